@@ -1,0 +1,41 @@
+# The two commands of the README: `make reproduce` and `make test`.
+# Each creates .venv from environment.txt when it is missing or out of date
+# (quick when it is there), installs mirrorlab into it, then runs its job.
+
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.mirrorlab-installed
+NBVAL := --nbval --nbval-sanitize-with tests/nbval_sanitize.cfg --nbval-cell-timeout 600
+
+.PHONY: reproduce test test-fast bench notebooks student-copy clean-venv
+
+$(STAMP): environment.txt pyproject.toml
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "mirrorlab needs Python 3.11 (pybullet has wheels up to 3.11): install it, or run make PYTHON=/path/to/python3.11")'
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r environment.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	@touch $(STAMP)
+
+## reproduce: evaluate the shipped checkpoints, write figures/results.md and the figures
+reproduce: $(STAMP)
+	$(BIN)/python -m mirrorlab reproduce
+
+## test: the whole suite, nbval on every notebook included
+test: $(STAMP)
+	$(BIN)/python -m pytest -n 2 --dist loadscope tests notebooks $(NBVAL)
+
+## test-fast: the unit tests only, without the notebooks
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -n 2 tests
+
+## bench: speed benchmark (env-only ceiling, mirrorlab PPO, Stable-Baselines3 PPO)
+bench: $(STAMP)
+	$(BIN)/python benchmarks/speed.py
+
+## notebooks: re-run every notebook in place, storing its outputs
+notebooks: $(STAMP)
+	$(BIN)/python -m jupyter nbconvert --to notebook --execute --inplace notebooks/*.ipynb
+
+clean-venv:
+	rm -rf $(VENV)

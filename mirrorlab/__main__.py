@@ -1,0 +1,169 @@
+"""The command line: ``python -m mirrorlab COMMAND ...`` (or ``mirrorlab COMMAND``).
+
+Commands:
+  train      train an approach on an env with PPO (progress bar, CSV log, checkpoints, --resume)
+  evaluate   pose evaluation of a checkpoint (JSON with --json, else a short table)
+  poses      write a pose set (poses visited under random movement) to a .npz file
+  reproduce  evaluate the shipped checkpoints and write the results table and figures
+
+A mistake in the input ends with one line on stderr naming the problem and the fix.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def _add_train(sub):
+    p = sub.add_parser("train", help="train with PPO")
+    p.add_argument("--env", default="reacher", help="agent: reacher (default)")
+    p.add_argument("--approach", default="modular", help="network approach: modular (default)")
+    p.add_argument("--preset", default="tuned", help="PPO preset: tuned (default) or thesis")
+    p.add_argument("--frames", type=int, default=1_000_000, help="total environment frames (all envs together)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--reward", default="velocity", help="absolute, velocity (default) or velocity-costs")
+    p.add_argument("--targets", default="visited", help="visited (default) or uniform target sampling")
+    p.add_argument("--out", required=True, help="run folder (log.csv, last.pt, best.pt)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="override a PPO setting, e.g. --set lr=1e-4 (repeatable)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _add_evaluate(sub):
+    p = sub.add_parser("evaluate", help="pose evaluation of a checkpoint")
+    p.add_argument("checkpoint")
+    p.add_argument("--poses", type=int, default=100, help="number of target poses (100)")
+    p.add_argument("--seed", type=int, default=1, help="evaluation seed (targets and start poses)")
+    p.add_argument("--threshold", type=float, default=0.1, help="potential under which a frame counts (0.1)")
+    p.add_argument("--hold", type=int, default=50, help="consecutive frames under the threshold to reach a pose (50)")
+    p.add_argument("--max-frames", type=int, default=300, help="frames per pose before moving on (300)")
+    p.add_argument("--potential", default="euclidean", help="euclidean (thesis code, default) or sum-abs (thesis text)")
+    p.add_argument("--pose-set", default="test", help="test (default), train, or a .npz pose file")
+    p.add_argument("--targets", default="ground-truth", help="ground-truth (default)")
+    p.add_argument("--stochastic", action="store_true", help="sample actions instead of taking the mean")
+    p.add_argument("--trace", help="write the potential of every frame to this CSV")
+    p.add_argument("--plot", help="write a potential plot (PNG) like the thesis's Figure 25")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+
+
+def _add_poses(sub):
+    p = sub.add_parser("poses", help="write a pose set made by random movement")
+    p.add_argument("--env", default="reacher")
+    p.add_argument("--n", type=int, default=1000, help="number of poses")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--hold", type=int, default=10, help="frames each random action is held")
+    p.add_argument("--out", required=True, help=".npz file")
+
+
+def _add_reproduce(sub):
+    p = sub.add_parser("reproduce", help="evaluate shipped checkpoints, write results and figures")
+    p.add_argument("--data", default="data", help="folder of shipped runs")
+    p.add_argument("--figures", default="figures", help="folder for the results table and figures")
+    p.add_argument("--poses", type=int, default=100)
+    p.add_argument("--seed", type=int, default=2026, help="evaluation seed (not used in training)")
+
+
+def _parse_overrides(items: list[str]) -> dict:
+    from dataclasses import fields
+
+    from mirrorlab.errors import MirrorlabError
+    from mirrorlab.ppo import PPOConfig
+
+    types = {f.name: f.type for f in fields(PPOConfig)}
+    out = {}
+    for item in items:
+        key, eq, value = item.partition("=")
+        if not eq or key not in types:
+            raise MirrorlabError(f"--set {item!r}: expected FIELD=VALUE with FIELD one of {', '.join(types)}")
+        kind = types[key]
+        try:
+            if kind in ("bool", bool):
+                if value.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError(value)
+                out[key] = value.lower() in ("true", "1")
+            elif kind in ("int", int):
+                out[key] = int(value)
+            elif kind in ("float", float):
+                out[key] = float(value)
+            else:
+                out[key] = value
+        except ValueError:
+            raise MirrorlabError(f"--set {item!r}: {value!r} is not a valid {kind}") from None
+    return out
+
+
+def cmd_train(a) -> int:
+    from mirrorlab.training import train
+
+    out = train(env=a.env, approach=a.approach, preset=a.preset, frames=a.frames, seed=a.seed, out=a.out,
+                resume=a.resume, reward=a.reward, targets=a.targets, overrides=_parse_overrides(a.set),
+                progress=not a.no_progress)
+    print(f"done: {out}/best.pt (best test), {out}/last.pt, {out}/log.csv")
+    return 0
+
+
+def cmd_evaluate(a) -> int:
+    from mirrorlab.evaluation import evaluate_poses
+    from mirrorlab.training import load_policy
+
+    policy, ckpt = load_policy(a.checkpoint)
+    result = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=a.poses, seed=a.seed,
+                            threshold=a.threshold, hold=a.hold, max_frames=a.max_frames, potential=a.potential,
+                            pose_set=a.pose_set, targets=a.targets, deterministic=not a.stochastic,
+                            progress=not a.json)
+    summary = {"checkpoint": a.checkpoint, "env": ckpt["env"], "approach": ckpt["approach"],
+               "trained_frames": ckpt["frames"], **result.summary()}
+    if a.trace:
+        result.save_trace(a.trace)
+    if a.plot:
+        from mirrorlab.plots import potential_plot
+
+        potential_plot(result, a.plot, title=f"{ckpt['env']} {ckpt['approach']}: potential per pose")
+    if a.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        width = max(len(k) for k in summary)
+        for k, v in summary.items():
+            print(f"{k:<{width}}  {v}")
+    return 0
+
+
+def cmd_poses(a) -> int:
+    from mirrorlab.envs import get_agent
+    from mirrorlab.poses import random_movement
+
+    poses = random_movement(get_agent(a.env), a.n, a.seed, hold=a.hold)
+    poses.save(a.out)
+    print(f"wrote {len(poses)} {a.env} poses to {a.out}")
+    return 0
+
+
+def cmd_reproduce(a) -> int:
+    from mirrorlab.reproduce import reproduce
+
+    reproduce(data=a.data, figures=a.figures, poses=a.poses, seed=a.seed)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    from mirrorlab.errors import MirrorlabError
+
+    parser = argparse.ArgumentParser(prog="python -m mirrorlab", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add in (_add_train, _add_evaluate, _add_poses, _add_reproduce):
+        add(sub)
+    a = parser.parse_args(argv)
+    try:
+        return {"train": cmd_train, "evaluate": cmd_evaluate, "poses": cmd_poses,
+                "reproduce": cmd_reproduce}[a.command](a)
+    except MirrorlabError as e:
+        print(f"mirrorlab: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,47 @@
+"""Agents in front of a mirror: every agent is a spec plugged into one ``MirrorEnv``.
+
+``ENVS`` maps the command line's short names to registered gymnasium ids.
+"""
+from __future__ import annotations
+
+import gymnasium as gym
+
+from mirrorlab.envs.body import AgentSpec
+from mirrorlab.errors import unknown_name
+
+ENVS = {"reacher": "mirrorlab/Reacher-v0"}
+"""short name -> gymnasium id"""
+
+_ENTRY_POINTS = {"reacher": "mirrorlab.envs.reacher:ReacherEnv"}
+
+
+def get_agent(name: str) -> AgentSpec:
+    """The :class:`AgentSpec` of the agent called ``name``."""
+    if name == "reacher":
+        from mirrorlab.envs.reacher import REACHER
+
+        return REACHER
+    raise unknown_name("env", name, ENVS)
+
+
+def env_id(name: str) -> str:
+    """Gymnasium id for a short env name ("reacher") or an id itself."""
+    if name in ENVS:
+        return ENVS[name]
+    if name in ENVS.values():
+        return name
+    raise unknown_name("env", name, ENVS)
+
+
+def make(name: str, **kwargs) -> gym.Env:
+    """``gymnasium.make`` by short name or id, with a one-line error for unknown names."""
+    return gym.make(env_id(name), **kwargs)
+
+
+def register_all() -> None:
+    for short, gid in ENVS.items():
+        if gid not in gym.registry:
+            gym.register(gid, entry_point=_ENTRY_POINTS[short])
+
+
+register_all()

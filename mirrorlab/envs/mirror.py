@@ -1,0 +1,206 @@
+"""The mirror environment: one environment for every agent.
+
+The agent's body lives in one physics world; a second, passive copy of the same
+body, the mirror, lives in another and holds the target pose. Both are
+photographed by the same camera, so the target looks exactly like the agent
+would in that pose. Targets are the agent's own poses (see ``poses.py``).
+
+Observation (a ``gymnasium.spaces.Dict``, any subset of these keys):
+
+- ``state``:        float32 (feature_dim + n_joints,) pose features, then joint speeds
+- ``target_state``: float32 (feature_dim,) the target pose's features
+- ``image``:        uint8 (3, H, W) RGB picture of the agent
+- ``target_image``: uint8 (3, H, W) RGB picture of the target
+
+Images are rendered only when their key is asked for, and the target image
+only once per target.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import gymnasium as gym
+import numpy as np
+
+from mirrorlab.envs.body import AgentSpec
+from mirrorlab.envs.world import PybulletWorld
+from mirrorlab.errors import MirrorlabError, unknown_name
+from mirrorlab.poses import pose_pool
+from mirrorlab.rewards import REWARDS, get_reward
+
+OBS_KEYS = ("state", "target_state", "image", "target_image")
+STATE_KEYS = ("state", "target_state")
+TARGET_SAMPLING = ("visited", "uniform")
+
+
+class MirrorEnv(gym.Env):
+    """An agent in front of the mirror, learning to take the pose it sees.
+
+    Args:
+        agent: the body (an :class:`AgentSpec`).
+        reward: "absolute", "velocity" (default, the thesis's choice) or "velocity-costs".
+        targets: "visited" (default: poses the agent visited under random
+            movement, as the thesis code did) or "uniform" (joint angles uniform
+            within the ranges).
+        poses: for "visited": "train" (default), "test", or a ``.npz`` pose file.
+        episode_frames: frames per episode before truncation (300, as the thesis).
+        image_size: side of the square observation images in pixels (40).
+        obs_keys: which observation keys to produce (all four by default).
+        render_mode: None or "rgb_array" (agent and target side by side).
+        render_size: side in pixels of each half of the ``render()`` picture.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 60}
+
+    def __init__(
+        self,
+        agent: AgentSpec,
+        reward: str = "velocity",
+        targets: str = "visited",
+        poses: str | Path = "train",
+        episode_frames: int = 300,
+        image_size: int = 40,
+        obs_keys: tuple[str, ...] = OBS_KEYS,
+        render_mode: str | None = None,
+        render_size: int = 320,
+    ):
+        if targets not in TARGET_SAMPLING:
+            raise unknown_name("target sampling", targets, TARGET_SAMPLING)
+        bad = [k for k in obs_keys if k not in OBS_KEYS]
+        if bad or not obs_keys:
+            raise MirrorlabError(f"unknown observation keys {bad or '(none)'}: choose from {', '.join(OBS_KEYS)}")
+        if render_mode not in (None, "rgb_array"):
+            raise unknown_name("render mode", str(render_mode), ["rgb_array"])
+        if int(image_size) < 8:
+            raise MirrorlabError(f"image_size {image_size} is too small: use 8 pixels or more (default 40)")
+        if int(episode_frames) < 1:
+            raise MirrorlabError(f"episode_frames {episode_frames} must be a positive number of frames")
+        self.agent = agent
+        self.reward_name = reward
+        self.reward_fn = get_reward(reward)
+        self.target_sampling = targets
+        self.poses = pose_pool(agent, poses) if targets == "visited" else None
+        self.episode_frames = int(episode_frames)
+        self.image_size = int(image_size)
+        self.obs_keys = tuple(k for k in OBS_KEYS if k in obs_keys)  # canonical order
+        self.render_mode = render_mode
+        self.render_size = int(render_size)
+
+        n, f = agent.n_joints, agent.feature_dim
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        image = gym.spaces.Box(0, 255, shape=(3, self.image_size, self.image_size), dtype=np.uint8)
+        high = np.concatenate([np.full(f, agent.feature_bound), np.full(n, agent.max_joint_speed)]).astype(np.float32)
+        spaces = {
+            "state": gym.spaces.Box(-high, high, dtype=np.float32),
+            "target_state": gym.spaces.Box(-high[:f], high[:f], dtype=np.float32),
+            "image": image,
+            "target_image": image,
+        }
+        self.observation_space = gym.spaces.Dict({k: spaces[k] for k in self.obs_keys})
+
+        self.world = PybulletWorld(agent)
+        self.mirror = PybulletWorld(agent)  # the passive copy that holds the target pose
+        self.target_q = np.zeros(n)
+        self.target_features = np.zeros(f)
+        self._target_image: np.ndarray | None = None
+        self._frame = 0
+        self._potential = 0.0
+        self.features = np.zeros(f)  # the agent's pose features at this frame
+
+    # --- targets ------------------------------------------------------------
+    def sample_target(self) -> np.ndarray:
+        """A new target pose (joint angles, radians) by this env's target sampling."""
+        if self.target_sampling == "uniform":
+            return self.agent.sample_uniform(self.np_random)
+        return self.poses.q[self.np_random.integers(len(self.poses))].copy()
+
+    def set_target(self, q: np.ndarray) -> None:
+        """Put the mirror in pose ``q`` (radians) and make it the target.
+
+        The previous-frame potential is re-measured against the new target, so
+        the next velocity reward holds no jump from the change of target (the
+        original code computed the first reward of an episode against the old
+        target).
+        """
+        q = np.asarray(q, dtype=np.float64)
+        if q.shape != (self.agent.n_joints,):
+            raise MirrorlabError(f"target pose of shape {q.shape} for {self.agent.name}: expected ({self.agent.n_joints},) joint angles")
+        self.mirror.set_pose(q)
+        self.target_q = q
+        self.target_features = self.mirror.features()
+        self._target_image = None
+        self._potential = self.potential()
+
+    def potential(self) -> float:
+        """D: Euclidean distance between the agent's and the target's pose features."""
+        self.features = self.world.features()
+        return float(np.linalg.norm(self.features - self.target_features))
+
+    # --- gymnasium API ------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start pose for the agent, then a new target (options: ``target_pose``, ``start_pose``)."""
+        super().reset(seed=seed)
+        options = options or {}
+        start = options.get("start_pose")
+        self.world.set_pose(self.agent.sample_start(self.np_random) if start is None else np.asarray(start))
+        target = options.get("target_pose")
+        # the target is set after the agent's start pose, so D_0 is measured
+        # against this episode's target
+        self.set_target(self.sample_target() if target is None else target)
+        self._frame = 0
+        return self._observation(), {"potential": self._potential}
+
+    def step(self, action):
+        a = self._check_action(action)
+        self.agent.actuator.frame(self.world, a, self.agent.physics.frame_skip)
+        self._frame += 1
+        previous, self._potential = self._potential, self.potential()
+        reward = float(self.reward_fn(previous, self._potential, a))
+        truncated = self._frame >= self.episode_frames
+        return self._observation(), reward, False, truncated, {"potential": self._potential}
+
+    def render(self):
+        """Agent (left) and target (right) as one uint8 RGB picture (H, 2W + 4, 3)."""
+        if self.render_mode != "rgb_array":
+            return None
+        s = self.render_size
+        self.mirror.set_pose(self.target_q)
+        halves = [w.render(s).transpose(1, 2, 0).copy() for w in (self.world, self.mirror)]
+        for img, label in zip(halves, ("agent", "target")):
+            cv2.putText(img, label, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (20, 20, 20), 2, cv2.LINE_AA)
+        gap = np.full((s, 4, 3), 255, dtype=np.uint8)
+        return np.concatenate([halves[0], gap, halves[1]], axis=1)
+
+    def close(self):
+        self.world.close()
+        self.mirror.close()
+
+    # --- helpers ------------------------------------------------------------
+    def _check_action(self, action) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64)
+        n = self.agent.n_joints
+        if a.shape != (n,):
+            raise MirrorlabError(f"action of shape {a.shape} for {self.agent.name}: expected shape ({n},) with values in [-1, 1]")
+        if not np.all(np.isfinite(a)):
+            raise MirrorlabError(f"action {a.tolist()} holds NaN or inf: the policy diverged; check its inputs and learning rate")
+        return np.clip(a, -1.0, 1.0)
+
+    def _observation(self) -> dict:
+        obs = {}
+        if "state" in self.obs_keys:
+            _, qd = self.world.joint_state()
+            # self.features was read by potential() this frame
+            obs["state"] = np.concatenate([self.features, qd]).astype(np.float32)
+        if "target_state" in self.obs_keys:
+            obs["target_state"] = self.target_features.astype(np.float32)
+        if "image" in self.obs_keys:
+            obs["image"] = self.world.render(self.image_size)
+        if "target_image" in self.obs_keys:
+            if self._target_image is None:
+                self._target_image = self.mirror.render(self.image_size)
+            obs["target_image"] = self._target_image.copy()
+        return obs
+
+
+__all__ = ["MirrorEnv", "OBS_KEYS", "STATE_KEYS", "REWARDS"]

@@ -1,0 +1,104 @@
+"""The thesis's planar reacher in the mirror (``mirrorlab/Reacher-v0``)."""
+from __future__ import annotations
+
+import math
+
+from mirrorlab.envs.actuators import TorqueActuator
+from mirrorlab.envs.body import AgentSpec, Camera, Physics
+from mirrorlab.envs.mirror import OBS_KEYS, MirrorEnv
+
+REACHER = AgentSpec(
+    name="reacher",
+    model="reacher.urdf",
+    joints=("shoulder", "elbow"),
+    # unlimited hinges: the ranges are what uniform target sampling draws from
+    joint_ranges=((-math.pi, math.pi), (-math.pi, math.pi)),
+    key_points=("forearm", "hand"),  # the forearm link's frame sits on the elbow
+    key_point_axes=(0, 1),
+    features="key_points",
+    actuator=TorqueActuator(scale=2.5, damping=1.0),
+    physics=Physics(timestep=0.0165 / 4, frame_skip=4, gravity=0.0),
+    camera=Camera(eye=(0.0, 0.0, 1.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=52.0),
+    start_pose=(0.0, 0.0),
+    start_noise=0.01,
+    # no speed exceeds torque / damping = 2.5 rad/s by much; 10 leaves room
+    max_joint_speed=10.0,
+    feature_bound=0.5,  # the arm reaches 0.4 m
+)
+
+
+class ReacherEnv(MirrorEnv):
+    """A planar two-link arm that learns to take the pose of its mirror image.
+
+    The thesis's custom reacher (section 3.3): two 0.2 m links hinged about z
+    in a horizontal plane (no gravity effect, no friction, no collisions,
+    unlimited joints), driven by torques, photographed from above.
+
+    ## Action space
+
+    ``Box(-1, 1, (2,), float32)``; values outside are clipped.
+
+    | index | action | unit |
+    |---|---|---|
+    | 0 | torque on the shoulder hinge, 2.5 * a | N m |
+    | 1 | torque on the elbow hinge, 2.5 * a | N m |
+
+    Each joint also feels a viscous damping torque of -1.0 * speed (N m s/rad),
+    so full torque settles at 2.5 rad/s. One frame is 4 physics steps of
+    0.0165 / 4 s (0.0165 s, about 60 frames a second).
+
+    ## Observation space
+
+    ``Dict`` with the keys asked for in ``obs_keys`` (all by default):
+
+    | key | shape | content | unit |
+    |---|---|---|---|
+    | state | (6,) float32 | elbow x, y; hand x, y; shoulder speed; elbow speed | m, rad/s |
+    | target_state | (4,) float32 | the target's elbow x, y; hand x, y | m |
+    | image | (3, 40, 40) uint8 | top-down RGB picture of the agent | |
+    | target_image | (3, 40, 40) uint8 | the same camera's picture of the target | |
+
+    The shoulder is at the origin; the key points lie within 0.4 m of it.
+
+    ## Rewards
+
+    From the potential D, the Euclidean distance (m) between the agent's key
+    points and the target's (see ``mirrorlab.rewards``):
+
+    | reward | r_t |
+    |---|---|
+    | absolute | -D_t |
+    | velocity (default) | D_{t-1} - D_t |
+    | velocity-costs | D_{t-1} - D_t - 0.1 * abs(a_t) |
+
+    ## Starting state
+
+    Both joint angles uniform in [-0.01, 0.01] rad, at rest. The target is a
+    pose the arm visited under random movement (``targets="visited"``, from
+    the ``poses`` pool) or uniform joint angles in [-pi, pi]
+    (``targets="uniform"``). It is set after the start pose and before the
+    first reward.
+
+    ## Episode end
+
+    No termination: the arm can always keep trying. Truncation after
+    ``episode_frames`` frames (300).
+
+    ## Arguments
+
+    | argument | default | meaning |
+    |---|---|---|
+    | reward | "velocity" | reward function name |
+    | targets | "visited" | "visited" or "uniform" target sampling |
+    | poses | "train" | pose pool for visited targets: "train", "test" or a .npz file |
+    | episode_frames | 300 | frames per episode |
+    | image_size | 40 | side of the observation images, pixels |
+    | obs_keys | all four | which observation keys to produce |
+    | render_mode | None | "rgb_array": agent and target side by side |
+    | render_size | 320 | pixels per side of each half of ``render()`` |
+
+    ``gymnasium.make("mirrorlab/Reacher-v0", reward="absolute")`` passes them on.
+    """
+
+    def __init__(self, obs_keys: tuple[str, ...] = OBS_KEYS, **kwargs):
+        super().__init__(REACHER, obs_keys=obs_keys, **kwargs)

@@ -1,0 +1,125 @@
+"""The backend seam: one body in one physics world.
+
+:class:`PybulletWorld` is the simulated backend. Everything the mirror
+environment does to a body (set a pose, read joint angles and key points,
+apply motor commands, take a picture) goes through these few methods, so a
+real-robot backend (Pepper over NAOqi) can stand in its place later.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pybullet
+
+from mirrorlab.envs.body import AgentSpec
+
+
+class PybulletWorld:
+    """A pybullet DIRECT-mode world holding one copy of the agent's body."""
+
+    def __init__(self, agent: AgentSpec):
+        self.agent = agent
+        # raw pybullet calls with an explicit client id: BulletClient's wrapper
+        # costs a few microseconds a call, which adds up in the step loop
+        self.cid = pybullet.connect(pybullet.DIRECT)
+        c = _Client(self.cid)
+        c.setTimeStep(agent.physics.timestep)
+        c.setGravity(0, 0, -agent.physics.gravity)
+        self.c = c
+        self.body = c.loadURDF(
+            str(agent.model_path),
+            useFixedBase=True,
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_SELF_COLLISION,
+        )
+        names = {}
+        for i in range(c.getNumJoints(self.body)):
+            info = c.getJointInfo(self.body, i)
+            names[info[1].decode()] = i  # joint name -> index
+            names["link:" + info[12].decode()] = i  # child link name -> index
+        missing = [j for j in agent.joints if j not in names]
+        missing += [k for k in agent.key_points if "link:" + k not in names]
+        if missing:
+            raise ValueError(f"{agent.model_path.name} lacks joints/links {missing}")
+        self.joint_ids = [names[j] for j in agent.joints]
+        self.key_point_ids = [names["link:" + k] for k in agent.key_points]
+        for i in range(-1, c.getNumJoints(self.body)):
+            # no friction anywhere: the agent's own damping is in its actuator
+            c.changeDynamics(self.body, i, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0)
+        # pybullet starts every joint with a velocity motor holding it still;
+        # switch those off so that torque control is the only drive
+        c.setJointMotorControlArray(
+            self.body, self.joint_ids, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self.joint_ids)
+        )
+        cam = agent.camera
+        self._view = c.computeViewMatrix(cam.eye, cam.target, cam.up)
+        self._proj = c.computeProjectionMatrixFOV(cam.fov, 1.0, cam.near, cam.far)
+
+    # --- state --------------------------------------------------------------
+    def set_pose(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+        """Teleport the joints to angles ``q`` (radians) and speeds ``qd`` (rad/s)."""
+        qd = np.zeros(len(q)) if qd is None else qd
+        for i, a, v in zip(self.joint_ids, q, qd):
+            self.c.resetJointState(self.body, i, float(a), float(v))
+
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(angles in radians, speeds in rad/s), each of shape (n_joints,)."""
+        states = self.c.getJointStates(self.body, self.joint_ids)
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def joint_speeds(self) -> np.ndarray:
+        return np.array([s[1] for s in self.c.getJointStates(self.body, self.joint_ids)])
+
+    def key_points(self) -> np.ndarray:
+        """World positions of the key-point links (their URDF frames), shape (K, 3), metres."""
+        states = self.c.getLinkStates(self.body, self.key_point_ids, computeForwardKinematics=1)
+        return np.array([s[4] for s in states])
+
+    def features(self) -> np.ndarray:
+        """The pose features the potential is measured on, shape (feature_dim,).
+
+        Key-point coordinates (metres, the agent's ``key_point_axes`` of each
+        key point, key point by key point) or joint angles (radians).
+        """
+        if self.agent.features == "joint_angles":
+            return self.joint_state()[0]
+        return self.key_points()[:, list(self.agent.key_point_axes)].reshape(-1)
+
+    # --- motion -------------------------------------------------------------
+    def set_torques(self, torque: np.ndarray) -> None:
+        self.c.setJointMotorControlArray(
+            self.body, self.joint_ids, pybullet.TORQUE_CONTROL, forces=torque.tolist()
+        )
+
+    def step_physics(self) -> None:
+        self.c.stepSimulation()
+
+    # --- camera -------------------------------------------------------------
+    def render(self, size: int) -> np.ndarray:
+        """The camera's picture of the body: uint8 RGB of shape (3, size, size)."""
+        _, _, rgba, _, _ = self.c.getCameraImage(
+            size, size, self._view, self._proj,
+            renderer=pybullet.ER_TINY_RENDERER, flags=pybullet.ER_NO_SEGMENTATION_MASK,
+        )
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(size, size, 4)[:, :, :3]
+        return np.ascontiguousarray(rgb.transpose(2, 0, 1))
+
+    def close(self) -> None:
+        if self.cid is not None and pybullet.isConnected(self.cid):
+            pybullet.disconnect(self.cid)
+        self.cid = None
+
+
+class _Client:
+    """``pybullet.f(..., physicsClientId=cid)`` as ``client.f(...)``, bound once per name."""
+
+    def __init__(self, cid: int):
+        self._cid = cid
+
+    def __getattr__(self, name):
+        f = getattr(pybullet, name)
+        cid = self._cid
+
+        def call(*args, **kwargs):
+            return f(*args, physicsClientId=cid, **kwargs)
+
+        setattr(self, name, call)  # cache: later lookups skip __getattr__
+        return call

@@ -1,0 +1,116 @@
+"""Pose evaluation: how many target poses does a policy reach? (thesis 3.6, Table 8)
+
+The thesis code's protocol, which mirrorlab uses by default:
+
+- for each of ``poses`` targets, the agent starts again from its start pose;
+- the potential is the Euclidean distance between the agent's and the
+  target's pose features (metres for key points, radians for joint angles);
+- a pose is reached when the potential stays under ``threshold`` (0.1) for
+  ``hold`` (50) consecutive frames;
+- the target changes when it is reached or after ``max_frames`` (300) frames.
+
+The thesis text describes the potential as the sum of absolute distances;
+``potential="sum-abs"`` measures that instead (a stricter test: the sum of
+absolute values is never smaller than the Euclidean norm).
+
+Targets come from the ``test`` pose pool by default, which training never
+samples, drawn with the evaluation seed.
+"""
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from mirrorlab import envs as mirror_envs
+from mirrorlab.errors import unknown_name
+from mirrorlab.ppo import Policy, obs_to_tensors
+
+POTENTIALS = ("euclidean", "sum-abs")
+TARGET_SOURCES = ("ground-truth",)
+"""where the policy's target state comes from at test time ("understand" joins in chapter 9)"""
+
+
+@dataclass
+class PoseEvaluation:
+    """The outcome of :func:`evaluate_poses`. ``traces[i]`` is pose i's potential per frame."""
+
+    reached: int
+    attempted: int
+    frames_to_reach: list = field(default_factory=list)
+    """frames until pose i counted as reached (its hold completed), or None"""
+    traces: list = field(default_factory=list)
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def success_rate(self) -> float:
+        return self.reached / self.attempted if self.attempted else 0.0
+
+    def summary(self) -> dict:
+        done = [f for f in self.frames_to_reach if f is not None]
+        final = [t[-1] for t in self.traces]
+        return {
+            "reached": self.reached, "attempted": self.attempted,
+            "success_rate": round(self.success_rate, 4),
+            "mean_frames_to_reach": round(float(np.mean(done)), 1) if done else None,
+            "median_final_potential": round(float(np.median(final)), 4) if final else None,
+            **self.settings,
+        }
+
+    def save_trace(self, path: str | Path) -> None:
+        """CSV with columns pose, frame, potential, reached (for a plot like Figure 25)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["pose", "frame", "potential", "reached"])
+            for i, trace in enumerate(self.traces):
+                reached = int(self.frames_to_reach[i] is not None)
+                for t, d in enumerate(trace):
+                    w.writerow([i, t + 1, f"{d:.5f}", reached])
+
+
+@torch.no_grad()
+def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None = None, poses: int = 100,
+                   seed: int = 1, threshold: float = 0.1, hold: int = 50, max_frames: int = 300,
+                   potential: str = "euclidean", pose_set: str = "test", targets: str = "ground-truth",
+                   deterministic: bool = True, progress: bool = False) -> PoseEvaluation:
+    """Run the pose-evaluation protocol on ``poses`` targets; see the module docstring."""
+    from tqdm.auto import tqdm
+
+    if potential not in POTENTIALS:
+        raise unknown_name("potential", potential, POTENTIALS)
+    if targets not in TARGET_SOURCES:
+        raise unknown_name("target source", targets, TARGET_SOURCES)
+    kwargs = dict(env_kwargs or {})
+    kwargs.update(poses=pose_set, episode_frames=max_frames, targets="visited")
+    env = mirror_envs.make(env, obs_keys=policy.obs_keys, **kwargs)
+    base = env.unwrapped
+    reached, frames_to_reach, traces = 0, [], []
+    try:
+        for i in tqdm(range(poses), disable=not progress, desc="poses", unit="pose"):
+            obs, _ = env.reset(seed=seed if i == 0 else None)
+            run, trace, done_at = 0, [], None
+            for t in range(max_frames):
+                x = obs_to_tensors({k: v[None] for k, v in obs.items()}, policy.obs_keys, "cpu")
+                obs, _, _, _, info = env.step(policy.act(x, deterministic)[0].numpy())
+                if potential == "euclidean":
+                    d = info["potential"]
+                else:
+                    d = float(np.abs(base.features - base.target_features).sum())
+                trace.append(d)
+                run = run + 1 if d < threshold else 0
+                if run >= hold:
+                    done_at = t + 1
+                    break
+            reached += done_at is not None
+            frames_to_reach.append(done_at)
+            traces.append(trace)
+    finally:
+        env.close()
+    settings = {"threshold": threshold, "hold_frames": hold, "max_frames": max_frames, "potential": potential,
+                "pose_set": pose_set, "seed": seed, "targets": targets, "deterministic": deterministic}
+    return PoseEvaluation(reached, poses, frames_to_reach, traces, settings)

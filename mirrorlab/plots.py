@@ -1,0 +1,71 @@
+"""Figures: training curves (like the thesis's Figures 17-21) and potential traces (Figure 25).
+
+Every function writes a PNG (and returns the matplotlib figure), using the
+non-interactive Agg backend when no display is set, so it works in scripts,
+CI and notebooks alike.
+"""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import matplotlib
+
+if not os.environ.get("DISPLAY") and "ipykernel" not in os.environ.get("JPY_PARENT_PID", "") and matplotlib.get_backend().lower() not in ("module://matplotlib_inline.backend_inline",):
+    try:
+        import IPython  # noqa: F401
+
+        in_notebook = IPython.get_ipython() is not None
+    except ImportError:
+        in_notebook = False
+    if not in_notebook:
+        matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def _save(fig, path):
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=120, bbox_inches="tight")
+    return fig
+
+
+def training_curve(rows: list[dict], path=None, title: str = "training"):
+    """Mean episode reward and periodic test score against frames, from ``read_log`` rows."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    frames = [r["frames"] for r in rows]
+    mean = [r["episode_reward_mean"] for r in rows]
+    std = [r["episode_reward_std"] for r in rows]
+    ax.plot(frames, mean, label="mean episode reward (training)", color="tab:blue")
+    lo = [m - s for m, s in zip(mean, std)]
+    hi = [m + s for m, s in zip(mean, std)]
+    ax.fill_between(frames, lo, hi, alpha=0.2, color="tab:blue")
+    tests = [(r["frames"], r["test_score"]) for r in rows if not math.isnan(r["test_score"])]
+    if tests:
+        ax.plot(*zip(*tests), "o-", label="periodic test (5 episodes)", color="tab:orange")
+    ax.set_xlabel("frames")
+    ax.set_ylabel("episode reward")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return _save(fig, path)
+
+
+def potential_plot(result, path=None, title: str = "potential", threshold: float | None = None, max_poses: int = 10):
+    """Potential per frame for the first ``max_poses`` poses of a pose evaluation (like Figure 25)."""
+    threshold = result.settings.get("threshold", 0.1) if threshold is None else threshold
+    fig, ax = plt.subplots(figsize=(7, 4))
+    t0 = 0
+    for i, trace in enumerate(result.traces[:max_poses]):
+        color = "tab:green" if result.frames_to_reach[i] is not None else "tab:red"
+        ax.plot(range(t0, t0 + len(trace)), trace, color=color, lw=1.2)
+        ax.axvline(t0, color="grey", lw=0.5, alpha=0.5)
+        t0 += len(trace)
+    ax.axhline(threshold, color="black", ls="--", lw=1, label=f"threshold {threshold}")
+    ax.set_xlabel("frame (a new target at each grey line; green = reached)")
+    ax.set_ylabel("potential")
+    ax.set_title(title)
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return _save(fig, path)

@@ -1,0 +1,121 @@
+"""Target poses: the agent's own, visited while it moves at random.
+
+The thesis code did not draw targets as random joint angles: it let the agent
+move under uniform random actions and stored the poses it passed through
+(section 3.7). :func:`random_movement` does the same in a world of its own.
+One difference, on purpose: each random action is held for ``hold`` frames.
+Resampled every frame (``hold=1``, the thesis code) the damped reacher
+jitters near its start pose and the "random" targets barely differ; held for
+10 frames (0.165 s) the visited poses cover the workspace.
+
+Pose pools are made on demand and cached per process: the ``train`` pool
+(seed 0) serves training, the ``test`` pool (seed 1) serves pose evaluation,
+so evaluation poses are never training targets. A pool can be saved as
+``.npz`` (arrays ``q`` and ``features``, plus metadata) and loaded back.
+"""
+from __future__ import annotations
+
+import functools
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mirrorlab.envs.body import AgentSpec
+from mirrorlab.errors import MirrorlabError
+
+POOL_SEEDS = {"train": 0, "test": 1}
+"""the random-movement seed behind each named pool"""
+POOL_SIZE = 2000
+"""poses per named pool"""
+
+
+@dataclass
+class PoseSet:
+    """Poses of one agent.
+
+    ``q``: joint angles, shape (N, n_joints), radians.
+    ``features``: the matching pose features, shape (N, feature_dim)
+    (metres for key points, radians for joint angles).
+    """
+
+    agent: str
+    q: np.ndarray
+    features: np.ndarray
+    meta: dict
+
+    def __len__(self) -> int:
+        return len(self.q)
+
+    def save(self, path: str | Path) -> None:
+        """Write atomically: a crash leaves the old file or the new one, never half."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, q=self.q, features=self.features,
+                     meta=np.array(json.dumps({"agent": self.agent, **self.meta})))
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path: str | Path, agent: AgentSpec | None = None) -> "PoseSet":
+        path = Path(path)
+        if not path.is_file():
+            raise MirrorlabError(f"pose set {path} does not exist: make one with `python -m mirrorlab poses`")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                q, features = z["q"], z["features"]
+        except Exception as e:  # noqa: BLE001 - any failure to read means a bad file
+            raise MirrorlabError(f"pose set {path} is not a readable mirrorlab pose file ({e})") from None
+        name = meta.pop("agent")
+        if agent is not None and (name != agent.name or q.shape[1] != agent.n_joints):
+            raise MirrorlabError(f"pose set {path} is for agent {name!r}, not {agent.name!r}")
+        return cls(name, q, features, meta)
+
+
+def random_movement(agent: AgentSpec, n: int, seed: int, hold: int = 10, every: int = 10) -> PoseSet:
+    """``n`` poses visited by ``agent`` under uniform random actions.
+
+    The body starts at its start pose and moves continuously for ``n * every``
+    frames; each action is uniform in [-1, 1]^n_joints and held for ``hold``
+    frames; a pose is recorded every ``every`` frames. Deterministic by seed.
+    """
+    from mirrorlab.envs.world import PybulletWorld  # pybullet only when poses are made
+
+    rng = np.random.default_rng(seed)
+    world = PybulletWorld(agent)
+    try:
+        world.set_pose(agent.sample_start(rng))
+        qs, fs = [], []
+        action = np.zeros(agent.n_joints)
+        for frame in range(n * every):
+            if frame % hold == 0:
+                action = rng.uniform(-1.0, 1.0, agent.n_joints)
+            agent.actuator.frame(world, action, agent.physics.frame_skip)
+            if frame % every == every - 1:
+                qs.append(world.joint_state()[0])
+                fs.append(world.features())
+    finally:
+        world.close()
+    meta = {"seed": seed, "hold": hold, "every": every, "source": "random movement"}
+    return PoseSet(agent.name, np.array(qs), np.array(fs), meta)
+
+
+@functools.lru_cache(maxsize=8)
+def _named_pool(agent_name: str, split: str) -> PoseSet:
+    from mirrorlab.envs import get_agent
+
+    return random_movement(get_agent(agent_name), POOL_SIZE, POOL_SEEDS[split])
+
+
+def pose_pool(agent: AgentSpec, poses: str | Path) -> PoseSet:
+    """The pose set named ``"train"`` or ``"test"``, or loaded from an ``.npz`` path."""
+    if isinstance(poses, str) and poses in POOL_SEEDS:
+        return _named_pool(agent.name, poses)
+    if isinstance(poses, (str, Path)) and str(poses).endswith(".npz"):
+        return PoseSet.load(poses, agent)
+    raise MirrorlabError(f"unknown pose set {poses!r}: use 'train', 'test' or a path to a .npz pose file")

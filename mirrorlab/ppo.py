@@ -1,0 +1,360 @@
+"""Proximal Policy Optimization, from scratch, readable top to bottom.
+
+The algorithm of Schulman et al. (2017) as the thesis used it (section 2.6.4,
+Tables 3-4), with the implementation details of modern PPO code available as
+switches (Huang et al., "The 37 implementation details of PPO", 2022):
+
+1. collect ``rollout_steps`` frames in each of ``num_envs`` environments
+   (``gymnasium.vector``), actions ~ Normal(mean(s), std);
+2. compute advantages with GAE(gamma, lambda);
+3. for ``epochs`` passes over the rollout in minibatches, minimise
+   the clipped surrogate loss + value_coef * value loss - entropy_coef * entropy.
+
+Two presets: ``thesis`` (the thesis's exact values) and ``tuned`` (what learns
+fastest on a 2-core CPU here). The same seed gives the same numbers on the CPU.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, fields, replace
+
+import numpy as np
+import torch
+from torch import nn
+
+from mirrorlab.errors import MirrorlabError, unknown_name
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """Every PPO hyperparameter, with the thesis's value as the default."""
+
+    num_envs: int = 4
+    """parallel environments (the thesis ran 4 processes)"""
+    rollout_steps: int = 2048
+    """frames collected per environment before each update ("exploration steps")"""
+    epochs: int = 8
+    """passes over each rollout"""
+    minibatch_size: int = 256
+    """samples per gradient step"""
+    gamma: float = 0.99
+    """discount factor"""
+    gae_lambda: float = 0.95
+    """GAE's lambda (the thesis's tau)"""
+    clip: float = 0.2
+    """the surrogate's clip range epsilon: ratios outside [1 - clip, 1 + clip] get no gradient"""
+    lr: float = 3e-4
+    """Adam learning rate"""
+    anneal_lr: bool = False
+    """decay the learning rate linearly to 0 over training"""
+    adam_eps: float = 1e-8
+    """Adam's epsilon"""
+    value_coef: float = 1.0
+    """weight of the value loss mean((V - R)^2)"""
+    entropy_coef: float = 0.0
+    """weight of the entropy bonus (the thesis used none)"""
+    max_grad_norm: float = 5.0
+    """gradient-norm clip"""
+    norm_adv: bool = True
+    """normalise advantages per minibatch"""
+    clip_value: bool = False
+    """clip the value update like the policy's (CleanRL's value clipping)"""
+    std_start: float = math.exp(-0.6)
+    """action std at the start of training"""
+    std_end: float = math.exp(-1.7)
+    """action std at the end of training, reached linearly over the total frames
+    (the thesis code counted frames per process, so its std stopped at e^-0.875)"""
+    learned_std: bool = False
+    """learn a state-independent log std (initialised at std_start) instead of the schedule"""
+    hidden: int = 256
+    """width of the two hidden layers"""
+    separate_critic: bool = False
+    """give the value its own hidden layers instead of sharing the policy's"""
+    ortho_init: bool = False
+    """orthogonal initialisation (gain sqrt 2; policy head 0.01; value head 1)"""
+    reward_scale: float = 1.0
+    """rewards are multiplied by this before the advantages are computed"""
+    bootstrap_truncation: bool = False
+    """at a time-limit truncation, bootstrap from the value of the final state
+    instead of treating the episode as over (the thesis code did the latter)"""
+    vector: str = "async"
+    """"async" (one process per environment) or "sync" (all in this process)"""
+    test_every: int = 200_000
+    """frames between the periodic tests that pick the best checkpoint"""
+    test_episodes: int = 5
+    """episodes per periodic test (mean episode reward, deterministic actions)"""
+
+    @property
+    def batch_size(self) -> int:
+        return self.num_envs * self.rollout_steps
+
+
+PRESETS: dict[str, PPOConfig] = {
+    "thesis": PPOConfig(),
+    "tuned": PPOConfig(
+        num_envs=8, rollout_steps=256, epochs=10, minibatch_size=256, lr=1e-3, anneal_lr=True,
+        adam_eps=1e-5, value_coef=0.5, max_grad_norm=0.5, std_start=math.exp(-0.6),
+        learned_std=True, separate_critic=True, ortho_init=True, reward_scale=10.0,
+        bootstrap_truncation=True, test_every=50_000,
+    ),
+}
+
+
+def get_preset(name: str, **overrides) -> PPOConfig:
+    """The preset called ``name`` with some fields replaced."""
+    if name not in PRESETS:
+        raise unknown_name("preset", name, PRESETS)
+    known = {f.name for f in fields(PPOConfig)}
+    bad = sorted(set(overrides) - known)
+    if bad:
+        raise MirrorlabError(f"unknown PPO setting {bad[0]!r}: choose from {', '.join(sorted(known))}")
+    return replace(PRESETS[name], **overrides)
+
+
+def config_dict(config: PPOConfig) -> dict:
+    return asdict(config)
+
+
+# --- the pieces -------------------------------------------------------------
+
+def compute_gae(rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor,
+                next_value: torch.Tensor, gamma: float, lam: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """Generalised advantage estimation.
+
+    ``rewards``, ``values``, ``dones``: (T, N); ``dones[t] = 1`` when the episode
+    ended with step t (the next observation belongs to a new episode).
+    ``next_value``: (N,) value of the observation after the last step.
+    Returns (advantages, returns), each (T, N), with returns = advantages + values.
+
+        delta_t = r_t + gamma * V_{t+1} * (1 - done_t) - V_t
+        A_t     = delta_t + gamma * lam * (1 - done_t) * A_{t+1}
+    """
+    T = rewards.shape[0]
+    advantages = torch.zeros_like(rewards)
+    last = torch.zeros_like(next_value)
+    for t in reversed(range(T)):
+        v_next = next_value if t == T - 1 else values[t + 1]
+        live = 1.0 - dones[t]
+        delta = rewards[t] + gamma * v_next * live - values[t]
+        last = delta + gamma * lam * live * last
+        advantages[t] = last
+    return advantages, advantages + values
+
+
+def clipped_surrogate(ratio: torch.Tensor, advantages: torch.Tensor, clip: float) -> torch.Tensor:
+    """PPO's policy loss, to be minimised: -mean(min(r A, clip(r, 1-eps, 1+eps) A))."""
+    unclipped = ratio * advantages
+    clipped = torch.clamp(ratio, 1.0 - clip, 1.0 + clip) * advantages
+    return -torch.min(unclipped, clipped).mean()
+
+
+def gaussian_log_prob(actions: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """log N(actions; mean, exp(log_std)) summed over action dimensions: (B, A) -> (B,)."""
+    var = torch.exp(2 * log_std)
+    return (-((actions - mean) ** 2) / (2 * var) - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+
+
+class Policy(nn.Module):
+    """A network plus the Gaussian action distribution around its mean.
+
+    ``log_std`` (action_dim,) is a learned parameter (``learned_std``) or a
+    buffer that PPO sets from the thesis's linear schedule; in the latter case
+    the policy's parameters are exactly the network's (Table 5).
+    """
+
+    def __init__(self, net: nn.Module, action_dim: int, std: float, learned_std: bool):
+        super().__init__()
+        self.net = net
+        self.obs_keys = net.obs_keys
+        log_std = torch.full((action_dim,), math.log(std))
+        if learned_std:
+            self.log_std = nn.Parameter(log_std)
+        else:
+            self.register_buffer("log_std", log_std)
+
+    def forward(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.net(obs)
+
+    @torch.no_grad()
+    def act(self, obs: dict[str, torch.Tensor], deterministic: bool = True) -> torch.Tensor:
+        """Actions for a batch of observations: the mean, or a sample around it."""
+        mean, _ = self.net(obs)
+        if deterministic:
+            return mean
+        return mean + torch.randn_like(mean) * self.log_std.exp()
+
+
+def obs_to_tensors(obs: dict[str, np.ndarray], keys, device) -> dict[str, torch.Tensor]:
+    """numpy observations -> tensors. Images stay uint8 and are scaled by /255 in the network."""
+    out = {}
+    for k in keys:
+        t = torch.from_numpy(np.asarray(obs[k]))
+        out[k] = t.to(device) if t.dtype == torch.uint8 else t.to(device, torch.float32)
+    return out
+
+
+@dataclass
+class Rollout:
+    """One update's worth of experience; every tensor is (T, N, ...)."""
+
+    obs: dict[str, torch.Tensor]
+    actions: torch.Tensor
+    log_probs: torch.Tensor
+    values: torch.Tensor
+    rewards: torch.Tensor
+    dones: torch.Tensor
+    advantages: torch.Tensor
+    returns: torch.Tensor
+
+
+class PPO:
+    """PPO over a ``gymnasium.vector`` environment (autoreset mode SAME_STEP).
+
+    ``learn()`` alternates :meth:`collect` and :meth:`update`; a callback sees
+    each update's statistics (used by ``mirrorlab.training`` for logs, tests
+    and checkpoints).
+    """
+
+    def __init__(self, envs, policy: Policy, config: PPOConfig, total_frames: int,
+                 seed: int = 0, device: str | torch.device = "cpu"):
+        self.envs, self.policy, self.config = envs, policy, config
+        self.total_frames = int(total_frames)
+        self.device = torch.device(device)
+        self.optimizer = torch.optim.Adam(policy.parameters(), lr=config.lr, eps=config.adam_eps)
+        self.frames = 0
+        self.updates = 0
+        self.seed = seed
+        self.generator = torch.Generator().manual_seed(seed)  # action noise and minibatch order
+        self._obs = None
+        self._episode_return = np.zeros(config.num_envs)
+        self.finished_episodes: list[float] = []  # raw (unscaled) episode rewards
+        self.first_minibatch_ratio = None
+
+    # --- schedules ----------------------------------------------------------
+    def std(self) -> float:
+        """The thesis's action std, linear in the frames done out of the total."""
+        c = self.config
+        progress = min(self.frames / max(self.total_frames, 1), 1.0)
+        return c.std_start + (c.std_end - c.std_start) * progress
+
+    def _set_schedules(self) -> None:
+        c = self.config
+        if not c.learned_std:
+            self.policy.log_std.fill_(math.log(self.std()))
+        if c.anneal_lr:
+            frac = 1.0 - min(self.frames / max(self.total_frames, 1), 1.0)
+            self.optimizer.param_groups[0]["lr"] = c.lr * max(frac, 0.0)
+
+    # --- 1. rollout ---------------------------------------------------------
+    def reset_envs(self, seed: int) -> None:
+        obs, _ = self.envs.reset(seed=seed)
+        self._obs = obs
+        self._episode_return[:] = 0.0
+
+    @torch.no_grad()
+    def collect(self) -> Rollout:
+        c, keys, dev = self.config, self.policy.obs_keys, self.device
+        T, N = c.rollout_steps, c.num_envs
+        if self._obs is None:
+            self.reset_envs(self.seed)
+        first = obs_to_tensors(self._obs, keys, dev)
+        obs = {k: torch.zeros((T, N) + v.shape[1:], dtype=v.dtype, device=dev) for k, v in first.items()}
+        actions = torch.zeros((T, N) + self.envs.single_action_space.shape, device=dev)
+        log_probs, values, rewards, dones = (torch.zeros((T, N), device=dev) for _ in range(4))
+        log_std = self.policy.log_std.detach()
+        current = first
+        for t in range(T):
+            for k in keys:
+                obs[k][t] = current[k]
+            mean, value = self.policy(current)
+            noise = torch.randn(mean.shape, generator=self.generator).to(dev)
+            action = mean + noise * log_std.exp()
+            # the env clips to [-1, 1]; the unclipped action is stored, so its
+            # log-probability is the one the policy really sampled
+            next_obs, reward, terminated, truncated, info = self.envs.step(action.cpu().numpy())
+            done = np.logical_or(terminated, truncated)
+            self._episode_return += reward
+            for i in np.flatnonzero(done):
+                self.finished_episodes.append(float(self._episode_return[i]))
+                self._episode_return[i] = 0.0
+            reward = reward * c.reward_scale
+            if c.bootstrap_truncation and truncated.any():
+                # the episode did not end, time ran out: credit what the final
+                # state was still worth (SAME_STEP keeps it in info["final_obs"])
+                idx = np.flatnonzero(np.logical_and(truncated, ~terminated))
+                final = {k: np.stack([info["final_obs"][i][k] for i in idx]) for k in keys}
+                _, final_value = self.policy(obs_to_tensors(final, keys, dev))
+                reward = reward.copy()
+                reward[idx] += c.gamma * final_value.cpu().numpy()
+            actions[t], values[t] = action, value
+            log_probs[t] = gaussian_log_prob(action, mean, log_std)
+            rewards[t] = torch.as_tensor(reward, dtype=torch.float32)
+            dones[t] = torch.as_tensor(done, dtype=torch.float32)
+            self._obs = next_obs
+            current = obs_to_tensors(next_obs, keys, dev)
+        _, next_value = self.policy(current)
+        self.frames += T * N
+        advantages, returns = compute_gae(rewards, values, dones, next_value, c.gamma, c.gae_lambda)
+        return Rollout(obs, actions, log_probs, values, rewards, dones, advantages, returns)
+
+    # --- 2. update ----------------------------------------------------------
+    def update(self, rollout: Rollout) -> dict[str, float]:
+        c = self.config
+        B = rollout.actions.shape[0] * rollout.actions.shape[1]
+        flat = lambda x: x.reshape((B,) + x.shape[2:])  # noqa: E731
+        obs = {k: flat(v) for k, v in rollout.obs.items()}
+        actions, old_log_probs = flat(rollout.actions), flat(rollout.log_probs)
+        advantages, returns, old_values = flat(rollout.advantages), flat(rollout.returns), flat(rollout.values)
+        stats = {"policy_loss": [], "value_loss": [], "approx_kl": [], "clip_fraction": []}
+        self.first_minibatch_ratio = None
+        for _ in range(c.epochs):
+            order = torch.randperm(B, generator=self.generator).to(self.device)
+            for start in range(0, B, c.minibatch_size):
+                mb = order[start:start + c.minibatch_size]
+                mean, value = self.policy({k: v[mb] for k, v in obs.items()})
+                log_prob = gaussian_log_prob(actions[mb], mean, self.policy.log_std)
+                log_ratio = log_prob - old_log_probs[mb]
+                ratio = log_ratio.exp()
+                if self.first_minibatch_ratio is None:
+                    # before any step of this update the policy is the one that
+                    # collected the data: the ratio must be exactly 1
+                    self.first_minibatch_ratio = ratio.detach().clone()
+                adv = advantages[mb]
+                if c.norm_adv:
+                    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+                policy_loss = clipped_surrogate(ratio, adv, c.clip)
+                if c.clip_value:
+                    v_clipped = old_values[mb] + torch.clamp(value - old_values[mb], -c.clip, c.clip)
+                    value_loss = torch.max((value - returns[mb]) ** 2, (v_clipped - returns[mb]) ** 2).mean()
+                else:
+                    value_loss = ((value - returns[mb]) ** 2).mean()
+                loss = policy_loss + c.value_coef * value_loss
+                if c.entropy_coef:
+                    entropy = (self.policy.log_std + 0.5 * math.log(2 * math.pi * math.e)).sum()
+                    loss = loss - c.entropy_coef * entropy
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                nn.utils.clip_grad_norm_(self.policy.parameters(), c.max_grad_norm)
+                self.optimizer.step()
+                with torch.no_grad():
+                    stats["policy_loss"].append(policy_loss.item())
+                    stats["value_loss"].append(value_loss.item())
+                    stats["approx_kl"].append(((ratio - 1) - log_ratio).mean().item())
+                    stats["clip_fraction"].append(((ratio - 1).abs() > c.clip).float().mean().item())
+        self.updates += 1
+        return {k: float(np.mean(v)) for k, v in stats.items()}
+
+    # --- 3. the loop --------------------------------------------------------
+    def learn(self, callback=None) -> None:
+        """Train until ``total_frames``; ``callback(self, stats)`` after each update
+        may return False to stop early."""
+        while self.frames < self.total_frames:
+            self._set_schedules()
+            t0 = time.perf_counter()
+            rollout = self.collect()
+            stats = self.update(rollout)
+            stats["seconds"] = time.perf_counter() - t0
+            stats["std"] = float(self.policy.log_std.exp().mean())
+            if callback is not None and callback(self, stats) is False:
+                break

@@ -1,0 +1,57 @@
+"""The thesis's three reward functions (section 3.4), chosen by name.
+
+All three are functions of the potential ``D``: the Euclidean distance between
+the agent's pose features and the target's (metres between key points for the
+reacher and the humanoid, radians between joint angles for Pepper).
+
+- ``absolute``:        r_t = -D_t
+- ``velocity``:        r_t = D_{t-1} - D_t   (the thesis's choice)
+- ``velocity-costs``:  r_t = D_{t-1} - D_t - 0.1 * |a_t|
+
+``|a_t|`` is the Euclidean norm of the clipped action. The thesis text
+subtracts the cost; its code added it (a sign bug, with a default weight of
++0.1): mirrorlab follows the text. Over an episode the velocity rewards
+telescope: sum_t r_t = D_0 - D_T.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from mirrorlab.errors import unknown_name
+
+COST_WEIGHT = 0.1
+"""weight of the movement cost in ``velocity-costs`` (thesis text)"""
+
+RewardFn = Callable[[float, float, np.ndarray], float]
+
+
+def absolute(d_prev: float, d: float, action: np.ndarray) -> float:
+    """-D_t: the closer, the better, at every frame."""
+    return -d
+
+
+def velocity(d_prev: float, d: float, action: np.ndarray) -> float:
+    """D_{t-1} - D_t: the reward for the distance covered towards the target this frame."""
+    return d_prev - d
+
+
+def velocity_costs(d_prev: float, d: float, action: np.ndarray) -> float:
+    """The velocity reward minus a movement cost 0.1 * |a_t|."""
+    return d_prev - d - COST_WEIGHT * float(np.linalg.norm(action))
+
+
+REWARDS: dict[str, RewardFn] = {
+    "absolute": absolute,
+    "velocity": velocity,
+    "velocity-costs": velocity_costs,
+}
+
+
+def get_reward(name: str) -> RewardFn:
+    """The reward function called ``name``; a one-line error lists the choices."""
+    try:
+        return REWARDS[name]
+    except KeyError:
+        raise unknown_name("reward", name, REWARDS) from None

@@ -1,0 +1,265 @@
+"""The ``train`` command: PPO on a mirror environment with logs, tests and checkpoints.
+
+A run folder holds:
+
+- ``log.csv``: one row per PPO update (columns in :data:`LOG_COLUMNS`);
+- ``last.pt``: the latest checkpoint, written after every update (for ``--resume``);
+- ``best.pt``: the checkpoint with the best periodic test score (the thesis's
+  test: mean episode reward over ``test_episodes`` episodes, mean actions);
+- ``run.json``: the run's settings and the command that started it.
+
+Everything is written atomically; Ctrl-C or a kill loses at most the update
+in progress, and ``--resume`` carries on from ``last.pt``.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium.vector import AutoresetMode
+
+from mirrorlab import envs as mirror_envs
+from mirrorlab.checkpoint import FORMAT, VERSION, atomic_save, command_line, git_commit, load_checkpoint
+from mirrorlab.errors import MirrorlabError
+from mirrorlab.networks import APPROACHES, make_network
+from mirrorlab.ppo import PPO, Policy, PPOConfig, get_preset, obs_to_tensors
+
+LOG_COLUMNS = [
+    "frames", "updates", "time_s", "episode_reward_mean", "episode_reward_std", "episodes",
+    "policy_loss", "value_loss", "approx_kl", "clip_fraction", "std", "lr", "steps_per_s", "test_score",
+]
+TEST_SEED = 10_000
+"""seed of the periodic test's episodes (fixed, so scores compare across the run)"""
+
+
+def device() -> torch.device:
+    """The GPU when torch sees one, else the CPU."""
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def make_envs(env: str, num_envs: int, vector: str = "sync", seed: int | None = None, **env_kwargs):
+    """``num_envs`` copies of ``env`` in a gymnasium vector env (autoreset SAME_STEP)."""
+    if vector not in ("sync", "async"):
+        raise MirrorlabError(f"unknown vector mode {vector!r}: choose async or sync")
+    envs = gym.make_vec(mirror_envs.env_id(env), num_envs=num_envs, vectorization_mode=vector,
+                        vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP}, **env_kwargs)
+    return envs
+
+
+def build_policy(approach: str, obs_space, action_space, config: PPOConfig) -> Policy:
+    """The approach's network wrapped with the action distribution of ``config``."""
+    net = make_network(approach, obs_space, action_space, hidden=config.hidden,
+                       separate_critic=config.separate_critic, ortho_init=config.ortho_init)
+    return Policy(net, action_space.shape[0], config.std_start, config.learned_std)
+
+
+def load_policy(path, expect: dict | None = None) -> tuple[Policy, dict]:
+    """(policy, checkpoint) from a checkpoint file, ready to act on the CPU."""
+    ckpt = load_checkpoint(path, expect)
+    config = PPOConfig(**ckpt["ppo"])
+    env = mirror_envs.make(ckpt["env"], obs_keys=APPROACHES[ckpt["approach"]].obs_keys, **ckpt["env_kwargs"])
+    try:
+        policy = build_policy(ckpt["approach"], env.observation_space, env.action_space, config)
+    finally:
+        env.close()
+    try:
+        policy.load_state_dict(ckpt["policy"])
+    except RuntimeError as e:
+        raise MirrorlabError(f"checkpoint {path} does not fit the {ckpt['approach']} network ({str(e).splitlines()[0][:100]})") from None
+    policy.eval()
+    return policy, ckpt
+
+
+@torch.no_grad()
+def test_policy(policy: Policy, env: gym.Env, episodes: int, seed: int = TEST_SEED) -> float:
+    """The thesis's periodic test: mean total reward over ``episodes`` episodes, mean actions."""
+    totals = []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        total, done = 0.0, False
+        while not done:
+            action = policy.act(obs_to_tensors({k: v[None] for k, v in obs.items()}, policy.obs_keys, "cpu"))
+            obs, reward, terminated, truncated, _ = env.step(action[0].numpy())
+            total += reward
+            done = terminated or truncated
+        totals.append(total)
+    return float(np.mean(totals))
+
+
+def _write_text_atomic(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def read_log(path: str | Path) -> list[dict]:
+    """The rows of a ``log.csv`` as dicts of floats (empty cells become NaN)."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return [{k: (float(v) if v not in ("", None) else math.nan) for k, v in r.items()} for r in rows]
+
+
+class RunLog:
+    """``log.csv``, appended row by row and flushed, so a crash keeps every finished update."""
+
+    def __init__(self, path: Path, keep_until_frames: int | None = None):
+        self.path = path
+        if keep_until_frames is not None and path.exists():
+            # resuming: drop rows past the checkpoint (and a half-written last line)
+            buf = io.StringIO()
+            w = csv.DictWriter(buf, LOG_COLUMNS)
+            w.writeheader()
+            with open(path, newline="") as f:
+                for row in csv.DictReader(f):
+                    try:
+                        if None not in row.values() and int(float(row["frames"])) <= keep_until_frames:
+                            w.writerow(row)
+                    except (ValueError, TypeError):
+                        break
+            _write_text_atomic(path, buf.getvalue())
+        elif not path.exists():
+            _write_text_atomic(path, ",".join(LOG_COLUMNS) + "\n")
+        self._file = open(path, "a", newline="")
+        self._writer = csv.DictWriter(self._file, LOG_COLUMNS)
+
+    def write(self, row: dict) -> None:
+        self._writer.writerow({k: row.get(k, "") for k in LOG_COLUMNS})
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned", frames: int = 1_000_000,
+          seed: int = 0, out: str | Path = "runs/reacher", resume: bool = False, reward: str = "velocity",
+          targets: str = "visited", overrides: dict | None = None, progress: bool = True,
+          command: str | None = None) -> Path:
+    """Train ``approach`` on ``env`` with PPO; returns the run folder.
+
+    ``overrides`` replaces fields of the preset (``{"lr": 1e-4}``). With
+    ``resume=True`` an interrupted run in ``out`` continues from ``last.pt``.
+    """
+    from tqdm.auto import tqdm
+
+    out = Path(out)
+    mirror_envs.env_id(env)  # one-line error for an unknown env, before any work
+    if approach not in APPROACHES:
+        from mirrorlab.errors import unknown_name
+        raise unknown_name("approach", approach, APPROACHES)
+    config = get_preset(preset, **(overrides or {}))
+    env_kwargs = {"reward": reward, "targets": targets}
+    from mirrorlab.rewards import get_reward
+    get_reward(reward)
+    if frames <= 0:
+        raise MirrorlabError(f"--frames {frames} must be a positive number of frames")
+
+    last_path, best_path = out / "last.pt", out / "best.pt"
+    ckpt = None
+    if resume:
+        if not last_path.exists():
+            raise MirrorlabError(f"cannot resume: {last_path} does not exist (start the run without --resume)")
+        ckpt = load_checkpoint(last_path, {"env": env, "approach": approach, "preset": preset, "seed": seed,
+                                           "env_kwargs": env_kwargs})
+        config = PPOConfig(**ckpt["ppo"])
+    elif last_path.exists():
+        raise MirrorlabError(f"{out} already holds a run: add --resume to continue it, or choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    command = command or command_line()
+    if ckpt is None:
+        _write_text_atomic(out / "run.json", json.dumps({
+            "env": env, "approach": approach, "preset": preset, "frames": frames, "seed": seed,
+            "env_kwargs": env_kwargs, "ppo": asdict(config), "command": command, "git_commit": git_commit(),
+        }, indent=2) + "\n")
+
+    torch.manual_seed(seed)
+    np.random.seed(seed)
+    dev = device()
+    obs_keys = APPROACHES[approach].obs_keys
+    envs = make_envs(env, config.num_envs, config.vector, obs_keys=obs_keys, **env_kwargs)
+    test_env = mirror_envs.make(env, obs_keys=obs_keys, **env_kwargs)
+    policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config).to(dev)
+    ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev)
+    best_score = -math.inf
+    elapsed0 = 0.0
+    if ckpt is not None:
+        policy.load_state_dict(ckpt["policy"])
+        ppo.optimizer.load_state_dict(ckpt["optimizer"])
+        ppo.generator.set_state(ckpt["rng"]["generator"])
+        torch.set_rng_state(ckpt["rng"]["torch"])
+        ppo.frames, ppo.updates = ckpt["frames"], ckpt["updates"]
+        best_score = ckpt.get("best_test_score", -math.inf)
+        elapsed0 = ckpt.get("time_s", 0.0)
+    # a resumed run starts fresh episodes, seeded by how far it got
+    ppo.reset_envs(seed + 1000 * ppo.updates)
+    log = RunLog(out / "log.csv", keep_until_frames=ppo.frames if ckpt is not None else None)
+
+    def checkpoint(extra: dict | None = None) -> dict:
+        return {
+            "format": FORMAT, "version": VERSION, "env": env, "approach": approach, "preset": preset,
+            "env_kwargs": env_kwargs, "ppo": asdict(config), "seed": seed, "total_frames": frames,
+            "frames": ppo.frames, "updates": ppo.updates, "time_s": elapsed0 + time.perf_counter() - start,
+            "policy": {k: v.detach().cpu() for k, v in policy.state_dict().items()},
+            "command": command, "git_commit": git_commit_at_start, **(extra or {}),
+        }
+
+    git_commit_at_start = git_commit()
+    start = time.perf_counter()
+    bar = tqdm(total=frames, initial=min(ppo.frames, frames), unit="frame", unit_scale=True,
+               disable=not progress, dynamic_ncols=True, desc=f"{env} {approach}")
+    next_test = (ppo.frames // config.test_every + 1) * config.test_every
+    state = {"best": best_score}
+
+    def on_update(p: PPO, stats: dict) -> bool:
+        episodes = p.finished_episodes[-4 * config.num_envs:]
+        row = {
+            "frames": p.frames, "updates": p.updates, "time_s": round(elapsed0 + time.perf_counter() - start, 2),
+            "episode_reward_mean": float(np.mean(episodes)) if episodes else "",
+            "episode_reward_std": float(np.std(episodes)) if episodes else "",
+            "episodes": len(p.finished_episodes), "steps_per_s": round(config.batch_size / stats["seconds"], 1),
+            "lr": p.optimizer.param_groups[0]["lr"],
+            **{k: stats[k] for k in ("policy_loss", "value_loss", "approx_kl", "clip_fraction", "std")},
+        }
+        nonlocal next_test
+        if p.frames >= next_test or p.frames >= frames:
+            score = test_policy(policy.cpu() if dev.type != "cpu" else policy, test_env, config.test_episodes)
+            policy.to(dev)
+            row["test_score"] = score
+            next_test = (p.frames // config.test_every + 1) * config.test_every
+            if score > state["best"]:
+                state["best"] = score
+                atomic_save(checkpoint({"test_score": score}), best_path)
+        atomic_save(checkpoint({
+            "optimizer": p.optimizer.state_dict(), "best_test_score": state["best"],
+            "rng": {"generator": p.generator.get_state(), "torch": torch.get_rng_state()},
+        }), last_path)
+        log.write(row)  # after the checkpoint: a logged row always has its checkpoint
+        bar.update(min(p.frames, frames) - bar.n)
+        bar.set_postfix(reward=f"{row['episode_reward_mean'] or 0:.3f}", steps_s=f"{row['steps_per_s']:.0f}",
+                        best=f"{state['best']:.3f}", refresh=False)
+        return True
+
+    try:
+        ppo.learn(on_update)
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"interrupted at {ppo.frames} frames; {last_path} holds the last finished update: "
+              f"continue with the same command and --resume")
+        raise
+    finally:
+        bar.close()
+        log.close()
+        envs.close()
+        test_env.close()
+    return out

@@ -1,0 +1,29 @@
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+os.environ.setdefault("PYTHONWARNINGS", "ignore")
+
+
+def run_cli(*args, timeout=300, check=False):
+    """``python -m mirrorlab ARGS`` in a subprocess; returns the CompletedProcess."""
+    p = subprocess.run([sys.executable, "-m", "mirrorlab", *map(str, args)], capture_output=True, text=True,
+                       timeout=timeout, cwd=ROOT)
+    if check and p.returncode != 0:
+        raise AssertionError(f"exit {p.returncode}\n{p.stdout}\n{p.stderr}")
+    return p
+
+
+@pytest.fixture
+def cli():
+    return run_cli
+
+
+def error_line(stderr: str) -> str:
+    """The stderr lines mirrorlab wrote, without pybullet's banner."""
+    lines = [l for l in stderr.strip().splitlines() if l.strip() and not l.startswith("pybullet build time")]
+    return "\n".join(lines)

@@ -1,0 +1,146 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import mirrorlab  # noqa: F401  (registers the envs)
+from mirrorlab.envs import make
+from mirrorlab.errors import MirrorlabError
+
+STATE_ONLY = ("state", "target_state")
+
+
+def test_check_env_passes_with_images():
+    env = gym.make("mirrorlab/Reacher-v0", render_mode="rgb_array")
+    check_env(env.unwrapped)
+    env.close()
+
+
+def test_observation_layout():
+    env = make("reacher", image_size=24)
+    obs, info = env.reset(seed=0)
+    assert obs["state"].shape == (6,) and obs["state"].dtype == np.float32
+    assert obs["target_state"].shape == (4,)
+    assert obs["image"].shape == (3, 24, 24) and obs["image"].dtype == np.uint8
+    assert obs["target_image"].shape == (3, 24, 24)
+    # the start pose is the arm stretched along x: elbow at (0.2, 0), hand at (0.4, 0)
+    assert np.allclose(obs["state"][:4], [0.2, 0.0, 0.4, 0.0], atol=0.01)
+    # the images show something: the arm is not the background colour everywhere
+    assert obs["image"].std() > 5 and not np.array_equal(obs["image"], obs["target_image"])
+    env.close()
+
+
+def test_render_shows_agent_and_target_side_by_side():
+    env = make("reacher", render_mode="rgb_array", render_size=100)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (100, 204, 3) and frame.dtype == np.uint8
+    env.close()
+
+
+def test_images_are_rendered_only_when_asked(monkeypatch):
+    from mirrorlab.envs.world import PybulletWorld
+
+    calls = []
+    original = PybulletWorld.render
+    monkeypatch.setattr(PybulletWorld, "render", lambda self, size: calls.append(size) or original(self, size))
+    env = make("reacher", obs_keys=STATE_ONLY)
+    env.reset(seed=0)
+    for _ in range(20):
+        env.step(env.action_space.sample())
+    assert calls == []
+    env.close()
+    env = make("reacher")
+    env.reset(seed=0)
+    for _ in range(20):
+        env.step(env.action_space.sample())
+    # one agent image per frame, and the target image only once for its target
+    assert len(calls) == 21 + 1
+    env.close()
+
+
+def test_the_first_reward_is_measured_against_the_new_target():
+    env = make("reacher", obs_keys=STATE_ONLY, reward="velocity")
+    _, info = env.reset(seed=1)
+    d0 = info["potential"]
+    d_direct = float(np.linalg.norm(env.unwrapped.world.features() - env.unwrapped.target_features))
+    assert d0 == pytest.approx(d_direct)
+    _, r, _, _, info = env.step(np.zeros(2))
+    assert r == pytest.approx(d0 - info["potential"])
+    env.close()
+
+
+def test_episode_is_truncated_after_episode_frames():
+    env = make("reacher", obs_keys=STATE_ONLY, episode_frames=7)
+    env.reset(seed=0)
+    flags = [env.step(np.zeros(2))[3] for _ in range(7)]
+    assert flags == [False] * 6 + [True]
+    env.close()
+
+
+def test_same_seed_same_episode():
+    def rollout():
+        env = make("reacher", obs_keys=STATE_ONLY)
+        obs, _ = env.reset(seed=42)
+        out = [obs["target_state"]]
+        for a in np.linspace(-1, 1, 30):
+            out.append(env.step(np.array([a, -a]))[0]["state"])
+        env.close()
+        return np.concatenate(out)
+
+    assert np.array_equal(rollout(), rollout())
+
+
+def test_uniform_and_visited_targets_differ_and_stay_in_reach():
+    for targets in ("visited", "uniform"):
+        env = make("reacher", obs_keys=STATE_ONLY, targets=targets)
+        ts = np.array([env.reset(seed=i)[0]["target_state"] for i in range(30)])
+        env.close()
+        hands = np.linalg.norm(ts[:, 2:], axis=1)
+        assert hands.max() <= 0.4 + 1e-6
+        assert ts.std(0).min() > 0.05  # spread over the workspace, not near the start pose
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_vector_envs(mode):
+    envs = gym.make_vec("mirrorlab/Reacher-v0", num_envs=2, vectorization_mode=mode, obs_keys=STATE_ONLY)
+    obs, _ = envs.reset(seed=0)
+    assert obs["state"].shape == (2, 6)
+    for _ in range(5):
+        obs, r, term, trunc, _ = envs.step(envs.action_space.sample())
+    assert r.shape == (2,)
+    envs.close()
+
+
+def test_stable_baselines3_trains_with_multi_input_policy():
+    sb3 = pytest.importorskip("stable_baselines3")
+    env = gym.make("mirrorlab/Reacher-v0", image_size=36)
+    model = sb3.PPO("MultiInputPolicy", env, n_steps=64, batch_size=32, n_epochs=1, verbose=0, device="cpu")
+    model.learn(total_timesteps=128)
+    action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
+    assert action.shape == (2,)
+    env.close()
+
+
+@pytest.mark.parametrize("action, message", [
+    (np.zeros(3), r"action of shape \(3,\) for reacher: expected shape \(2,\)"),
+    (np.array([np.nan, 0.0]), "holds NaN or inf"),
+])
+def test_bad_actions_give_one_line_errors(action, message):
+    env = make("reacher", obs_keys=STATE_ONLY)
+    env.reset(seed=0)
+    with pytest.raises(MirrorlabError, match=message) as e:
+        env.unwrapped.step(action)
+    assert "\n" not in str(e.value)
+    env.close()
+
+
+def test_bad_env_options():
+    with pytest.raises(MirrorlabError, match="unknown env 'pendulum'"):
+        make("pendulum")
+    with pytest.raises(MirrorlabError, match="unknown target sampling"):
+        make("reacher", targets="random")
+    with pytest.raises(MirrorlabError, match="unknown observation keys"):
+        make("reacher", obs_keys=("depth",))
+    with pytest.raises(MirrorlabError, match="unknown reward"):
+        make("reacher", reward="distance")

@@ -1,0 +1,105 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from mirrorlab.errors import MirrorlabError
+from mirrorlab.ppo import PPO, clipped_surrogate, compute_gae, gaussian_log_prob, get_preset
+from mirrorlab.training import build_policy, make_envs
+
+STATE_ONLY = ("state", "target_state")
+
+
+def test_gae_by_hand():
+    # gamma 0.9, lambda 0.8; the episode ends with step 1, so step 0 does not see step 2
+    rewards = torch.tensor([[1.0], [2.0], [3.0]])
+    values = torch.tensor([[0.5], [1.0], [1.5]])
+    dones = torch.tensor([[0.0], [1.0], [0.0]])
+    adv, ret = compute_gae(rewards, values, dones, torch.tensor([2.0]), gamma=0.9, lam=0.8)
+    # delta_2 = 3 + 0.9 * 2 - 1.5 = 3.3          A_2 = 3.3
+    # delta_1 = 2 + 0 - 1 = 1 (episode over)     A_1 = 1
+    # delta_0 = 1 + 0.9 * 1 - 0.5 = 1.4          A_0 = 1.4 + 0.9 * 0.8 * 1 = 2.12
+    assert adv[:, 0].tolist() == pytest.approx([2.12, 1.0, 3.3])
+    assert ret[:, 0].tolist() == pytest.approx([2.62, 2.0, 4.8])
+
+
+def test_gae_with_lambda_one_is_the_discounted_return_minus_value():
+    r = torch.rand(6, 2)
+    v = torch.rand(6, 2)
+    adv, _ = compute_gae(r, v, torch.zeros(6, 2), torch.zeros(2), gamma=0.5, lam=1.0)
+    g = sum(0.5 ** k * r[k] for k in range(6))
+    assert torch.allclose(adv[0], g - v[0])
+
+
+def test_clipped_surrogate():
+    ratio = torch.tensor([0.5, 1.0, 1.5])
+    adv = torch.tensor([1.0, 1.0, 1.0])
+    # min(r A, clip(r) A): 0.5 (unclipped is smaller), 1.0, 1.2 (clipped at 1 + 0.2)
+    assert clipped_surrogate(ratio, adv, 0.2).item() == pytest.approx(-(0.5 + 1.0 + 1.2) / 3)
+    # negative advantages: min(-1.5, -1.2) = -1.5 keeps the ratio's full penalty
+    assert clipped_surrogate(torch.tensor([1.5]), torch.tensor([-1.0]), 0.2).item() == pytest.approx(1.5)
+
+
+def test_gaussian_log_prob_matches_torch():
+    mean, log_std, a = torch.randn(4, 3), torch.randn(3), torch.randn(4, 3)
+    expected = torch.distributions.Normal(mean, log_std.exp()).log_prob(a).sum(-1)
+    assert torch.allclose(gaussian_log_prob(a, mean, log_std), expected, atol=1e-5)
+
+
+def _ppo(seed=0, preset="tuned", **overrides):
+    config = get_preset(preset, num_envs=2, rollout_steps=64, minibatch_size=32, epochs=2, vector="sync",
+                        **overrides)
+    envs = make_envs("reacher", config.num_envs, "sync", obs_keys=STATE_ONLY)
+    torch.manual_seed(seed)
+    policy = build_policy("modular", envs.single_observation_space, envs.single_action_space, config)
+    return PPO(envs, policy, config, total_frames=10_000, seed=seed)
+
+
+@pytest.mark.parametrize("preset", ["thesis", "tuned"])
+def test_ratio_is_exactly_one_on_the_first_minibatch(preset):
+    ppo = _ppo(preset=preset)
+    ppo._set_schedules()
+    ppo.update(ppo.collect())
+    assert torch.allclose(ppo.first_minibatch_ratio, torch.ones_like(ppo.first_minibatch_ratio), atol=1e-6)
+    ppo.envs.close()
+
+
+def test_same_seed_same_rollout_and_update():
+    def run(seed):
+        ppo = _ppo(seed)
+        ro = ppo.collect()
+        stats = ppo.update(ro)
+        ppo.envs.close()
+        return ro, stats, [p.detach().clone() for p in ppo.policy.parameters()]
+
+    a, b, c = run(0), run(0), run(1)
+    assert torch.equal(a[0].actions, b[0].actions) and torch.equal(a[0].rewards, b[0].rewards)
+    assert a[1] == b[1]
+    assert all(torch.equal(x, y) for x, y in zip(a[2], b[2]))
+    assert not torch.equal(a[0].actions, c[0].actions)
+
+
+def test_thesis_std_schedule_counts_total_frames():
+    ppo = _ppo(preset="thesis")
+    ppo.frames = 0
+    assert ppo.std() == pytest.approx(math.exp(-0.6))
+    ppo.frames = 5_000
+    assert ppo.std() == pytest.approx((math.exp(-0.6) + math.exp(-1.7)) / 2)
+    ppo.frames = 10_000
+    assert ppo.std() == pytest.approx(math.exp(-1.7))
+    ppo.envs.close()
+
+
+def test_thesis_preset_values():
+    c = get_preset("thesis")
+    assert (c.clip, c.rollout_steps, c.epochs, c.minibatch_size, c.gamma, c.gae_lambda) == (0.2, 2048, 8, 256, 0.99, 0.95)
+    assert (c.lr, c.adam_eps, c.value_coef, c.entropy_coef, c.max_grad_norm) == (3e-4, 1e-8, 1.0, 0.0, 5.0)
+    assert c.num_envs * c.rollout_steps == 8192
+
+
+def test_unknown_preset_and_setting():
+    with pytest.raises(MirrorlabError, match="unknown preset 'fast'"):
+        get_preset("fast")
+    with pytest.raises(MirrorlabError, match="unknown PPO setting 'learning_rate'"):
+        get_preset("tuned", learning_rate=1.0)

@@ -1,0 +1,42 @@
+import numpy as np
+import pytest
+
+from mirrorlab import rewards
+from mirrorlab.errors import MirrorlabError
+
+
+def test_absolute_is_minus_distance():
+    assert rewards.absolute(0.7, 0.25, np.zeros(2)) == -0.25
+
+
+def test_velocity_is_distance_covered():
+    assert rewards.velocity(0.7, 0.25, np.ones(2)) == pytest.approx(0.45)
+    assert rewards.velocity(0.25, 0.7, np.ones(2)) == pytest.approx(-0.45)
+
+
+def test_velocity_costs_subtracts_a_tenth_of_the_action_norm():
+    # |(0.6, 0.8)| = 1, so the cost is 0.1 (subtracted: the thesis text, not its code's bonus)
+    assert rewards.velocity_costs(0.7, 0.25, np.array([0.6, 0.8])) == pytest.approx(0.45 - 0.1)
+    assert rewards.velocity_costs(0.7, 0.25, np.zeros(2)) == pytest.approx(0.45)
+
+
+def test_get_reward_by_name_and_one_line_error():
+    assert rewards.get_reward("velocity") is rewards.velocity
+    with pytest.raises(MirrorlabError, match="unknown reward 'speed': choose one of absolute, velocity, velocity-costs"):
+        rewards.get_reward("speed")
+
+
+def test_velocity_rewards_of_an_episode_sum_to_d0_minus_dT():
+    from mirrorlab.envs import make
+
+    env = make("reacher", obs_keys=("state", "target_state"), reward="velocity", episode_frames=60)
+    _, info = env.reset(seed=3)
+    d0, total, done = info["potential"], 0.0, False
+    rng = np.random.default_rng(0)
+    while not done:
+        _, r, term, trunc, info = env.step(rng.uniform(-1, 1, 2))
+        total += r
+        done = term or trunc
+    env.close()
+    assert total == pytest.approx(d0 - info["potential"], abs=1e-9)
+    assert abs(total) > 1e-3  # the arm did move
