@@ -67,6 +67,9 @@ class PPOConfig:
     (the thesis code counted frames per process, so its std stopped at e^-0.875)"""
     learned_std: bool = False
     """learn a state-independent log std (initialised at std_start) instead of the schedule"""
+    obs_norm: bool = False
+    """normalise float observations by running mean and std (kept in the policy, so
+    checkpoints carry them); the statistics change only between updates"""
     hidden: int = 256
     """width of the two hidden layers"""
     separate_critic: bool = False
@@ -92,11 +95,13 @@ class PPOConfig:
 
 PRESETS: dict[str, PPOConfig] = {
     "thesis": PPOConfig(),
+    # measured on the reacher (500k frames, 50 test poses): gamma 0.99 -> 0.95 took
+    # the reach rate from 18 % to 35 %, observation normalisation from 35 % to 82 %
     "tuned": PPOConfig(
-        num_envs=8, rollout_steps=256, epochs=10, minibatch_size=256, lr=1e-3, anneal_lr=True,
-        adam_eps=1e-5, value_coef=0.5, max_grad_norm=0.5, std_start=math.exp(-0.6),
-        learned_std=True, separate_critic=True, ortho_init=True, reward_scale=10.0,
-        bootstrap_truncation=True, test_every=50_000,
+        num_envs=8, rollout_steps=256, epochs=10, minibatch_size=256, gamma=0.95, gae_lambda=0.9,
+        lr=1e-3, anneal_lr=True, adam_eps=1e-5, value_coef=0.5, max_grad_norm=0.5,
+        std_start=math.exp(-0.6), learned_std=True, obs_norm=True, separate_critic=True, ortho_init=True,
+        reward_scale=10.0, bootstrap_truncation=True, test_every=50_000,
     ),
 }
 
@@ -155,15 +160,43 @@ def gaussian_log_prob(actions: torch.Tensor, mean: torch.Tensor, log_std: torch.
     return (-((actions - mean) ** 2) / (2 * var) - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
 
 
+class RunningNorm(nn.Module):
+    """(x - mean) / std, clipped to +-10, with statistics merged batch by batch (Chan et al.)."""
+
+    def __init__(self, shape: tuple[int, ...]):
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(shape))
+        self.register_buffer("var", torch.ones(shape))
+        self.register_buffer("count", torch.tensor(1e-4))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.clamp((x - self.mean) / torch.sqrt(self.var + 1e-8), -10.0, 10.0)
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor) -> None:
+        x = x.reshape(-1, *self.mean.shape).double()
+        n, mean, var = x.shape[0], x.mean(0), x.var(0, unbiased=False)
+        total = self.count + n
+        delta = mean - self.mean
+        new_mean = self.mean + delta * n / total
+        m2 = self.var * self.count + var * n + delta ** 2 * self.count * n / total
+        self.mean.copy_(new_mean)
+        self.var.copy_(m2 / total)
+        self.count.copy_(total)
+
+
 class Policy(nn.Module):
     """A network plus the Gaussian action distribution around its mean.
 
     ``log_std`` (action_dim,) is a learned parameter (``learned_std``) or a
     buffer that PPO sets from the thesis's linear schedule; in the latter case
-    the policy's parameters are exactly the network's (Table 5).
+    the policy's parameters are exactly the network's (Table 5). With
+    ``obs_norm_shapes`` given, float observations are normalised by running
+    statistics (buffers, not parameters).
     """
 
-    def __init__(self, net: nn.Module, action_dim: int, std: float, learned_std: bool):
+    def __init__(self, net: nn.Module, action_dim: int, std: float, learned_std: bool,
+                 obs_norm_shapes: dict[str, tuple[int, ...]] | None = None):
         super().__init__()
         self.net = net
         self.obs_keys = net.obs_keys
@@ -172,14 +205,24 @@ class Policy(nn.Module):
             self.log_std = nn.Parameter(log_std)
         else:
             self.register_buffer("log_std", log_std)
+        self.norms = nn.ModuleDict({k: RunningNorm(s) for k, s in (obs_norm_shapes or {}).items()})
+
+    def normalise(self, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        if not self.norms:
+            return obs
+        return {k: (self.norms[k](v) if k in self.norms else v) for k, v in obs.items()}
+
+    def update_norms(self, obs: dict[str, torch.Tensor]) -> None:
+        for k, norm in self.norms.items():
+            norm.update(obs[k])
 
     def forward(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.net(obs)
+        return self.net(self.normalise(obs))
 
     @torch.no_grad()
     def act(self, obs: dict[str, torch.Tensor], deterministic: bool = True) -> torch.Tensor:
         """Actions for a batch of observations: the mean, or a sample around it."""
-        mean, _ = self.net(obs)
+        mean, _ = self(obs)
         if deterministic:
             return mean
         return mean + torch.randn_like(mean) * self.log_std.exp()
@@ -261,7 +304,8 @@ class PPO:
         first = obs_to_tensors(self._obs, keys, dev)
         obs = {k: torch.zeros((T, N) + v.shape[1:], dtype=v.dtype, device=dev) for k, v in first.items()}
         actions = torch.zeros((T, N) + self.envs.single_action_space.shape, device=dev)
-        log_probs, values, rewards, dones = (torch.zeros((T, N), device=dev) for _ in range(4))
+        means = torch.zeros_like(actions)
+        values, rewards, dones = (torch.zeros((T, N), device=dev) for _ in range(3))
         log_std = self.policy.log_std.detach()
         current = first
         for t in range(T):
@@ -287,13 +331,13 @@ class PPO:
                 _, final_value = self.policy(obs_to_tensors(final, keys, dev))
                 reward = reward.copy()
                 reward[idx] += c.gamma * final_value.cpu().numpy()
-            actions[t], values[t] = action, value
-            log_probs[t] = gaussian_log_prob(action, mean, log_std)
-            rewards[t] = torch.as_tensor(reward, dtype=torch.float32)
-            dones[t] = torch.as_tensor(done, dtype=torch.float32)
+            actions[t], means[t], values[t] = action, mean, value
+            rewards[t] = torch.from_numpy(np.asarray(reward, dtype=np.float32))
+            dones[t] = torch.from_numpy(done.astype(np.float32))
             self._obs = next_obs
             current = obs_to_tensors(next_obs, keys, dev)
         _, next_value = self.policy(current)
+        log_probs = gaussian_log_prob(actions, means, log_std)  # all T * N at once
         self.frames += T * N
         advantages, returns = compute_gae(rewards, values, dones, next_value, c.gamma, c.gae_lambda)
         return Rollout(obs, actions, log_probs, values, rewards, dones, advantages, returns)
@@ -342,6 +386,9 @@ class PPO:
                     stats["value_loss"].append(value_loss.item())
                     stats["approx_kl"].append(((ratio - 1) - log_ratio).mean().item())
                     stats["clip_fraction"].append(((ratio - 1).abs() > c.clip).float().mean().item())
+        # new observation statistics only now, so that the next rollout and its
+        # update see the same normalisation (and the first ratio stays exactly 1)
+        self.policy.update_norms(obs)
         self.updates += 1
         return {k: float(np.mean(v)) for k, v in stats.items()}
 

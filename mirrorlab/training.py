@@ -60,7 +60,10 @@ def build_policy(approach: str, obs_space, action_space, config: PPOConfig) -> P
     """The approach's network wrapped with the action distribution of ``config``."""
     net = make_network(approach, obs_space, action_space, hidden=config.hidden,
                        separate_critic=config.separate_critic, ortho_init=config.ortho_init)
-    return Policy(net, action_space.shape[0], config.std_start, config.learned_std)
+    norm_shapes = None
+    if config.obs_norm:
+        norm_shapes = {k: obs_space[k].shape for k in net.obs_keys if obs_space[k].dtype != np.uint8}
+    return Policy(net, action_space.shape[0], config.std_start, config.learned_std, norm_shapes)
 
 
 def load_policy(path, expect: dict | None = None) -> tuple[Policy, dict]:

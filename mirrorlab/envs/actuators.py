@@ -26,10 +26,12 @@ class TorqueActuator:
     damping: float = 0.0
 
     def frame(self, world, action: np.ndarray, frame_skip: int) -> None:
-        torque = self.scale * action
+        # plain Python floats: for a handful of joints this beats numpy's per-call cost
+        torque = [self.scale * float(a) for a in action]
+        b = self.damping
         for _ in range(frame_skip):
-            if self.damping:
-                world.set_torques(torque - self.damping * world.joint_speeds())
+            if b:
+                world.set_torques([t - b * v for t, v in zip(torque, world.joint_speeds())])
             else:
                 world.set_torques(torque)
             world.step_physics()

@@ -179,12 +179,12 @@ class MirrorEnv(gym.Env):
     # --- helpers ------------------------------------------------------------
     def _check_action(self, action) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
-        n = self.agent.n_joints
-        if a.shape != (n,):
+        if a.shape != self.action_space.shape:
+            n = self.agent.n_joints
             raise MirrorlabError(f"action of shape {a.shape} for {self.agent.name}: expected shape ({n},) with values in [-1, 1]")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise MirrorlabError(f"action {a.tolist()} holds NaN or inf: the policy diverged; check its inputs and learning rate")
-        return np.clip(a, -1.0, 1.0)
+        return a.clip(-1.0, 1.0)
 
     def _observation(self) -> dict:
         obs = {}

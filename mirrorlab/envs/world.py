@@ -65,8 +65,9 @@ class PybulletWorld:
         states = self.c.getJointStates(self.body, self.joint_ids)
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
-    def joint_speeds(self) -> np.ndarray:
-        return np.array([s[1] for s in self.c.getJointStates(self.body, self.joint_ids)])
+    def joint_speeds(self) -> list[float]:
+        """Joint speeds in rad/s, as a list (the actuator's inner loop wants floats)."""
+        return [s[1] for s in self.c.getJointStates(self.body, self.joint_ids)]
 
     def key_points(self) -> np.ndarray:
         """World positions of the key-point links (their URDF frames), shape (K, 3), metres."""
@@ -84,10 +85,9 @@ class PybulletWorld:
         return self.key_points()[:, list(self.agent.key_point_axes)].reshape(-1)
 
     # --- motion -------------------------------------------------------------
-    def set_torques(self, torque: np.ndarray) -> None:
-        self.c.setJointMotorControlArray(
-            self.body, self.joint_ids, pybullet.TORQUE_CONTROL, forces=torque.tolist()
-        )
+    def set_torques(self, torque) -> None:
+        """Joint torques in N m, a sequence of n_joints floats."""
+        self.c.setJointMotorControlArray(self.body, self.joint_ids, pybullet.TORQUE_CONTROL, forces=torque)
 
     def step_physics(self) -> None:
         self.c.stepSimulation()

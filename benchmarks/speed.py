@@ -1,0 +1,130 @@
+"""Speed benchmark: env-only ceiling, mirrorlab's PPO, Stable-Baselines3's PPO.
+
+All measured in one run, on this machine, on the same environment
+(``mirrorlab/Reacher-v0``, state-only observations), the same number of
+environments, rollout length, epochs, minibatch size and network size
+(two hidden layers of 256, tanh, separate actor and critic), one torch
+thread each. Measurements alternate between the contenders for ``--rounds``
+rounds and the median of each is reported, so a noisy neighbour hurts all
+alike. Prints a table and the ratios; ``--json`` writes them to a file.
+
+    python benchmarks/speed.py                 # state-only reacher
+    python benchmarks/speed.py --frames 40960 --rounds 3
+
+SB3 comes with ``pip install -e .[bench]`` (it is in environment.txt).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+
+import numpy as np
+import torch
+
+import mirrorlab  # noqa: F401  (registers the envs)
+from mirrorlab.ppo import PPO, get_preset
+from mirrorlab.training import build_policy, make_envs
+
+OBS = ("state", "target_state")
+
+
+def env_only(config, frames: int, vector: str) -> float:
+    """Frames per second of the vector env alone under uniform random actions: the ceiling."""
+    envs = make_envs("reacher", config.num_envs, vector, obs_keys=OBS)
+    envs.reset(seed=0)
+    rng = np.random.default_rng(0)
+    steps = frames // config.num_envs
+    actions = rng.uniform(-1, 1, (steps,) + envs.action_space.shape).astype(np.float32)
+    t0 = time.perf_counter()
+    for a in actions:
+        envs.step(a)
+    dt = time.perf_counter() - t0
+    envs.close()
+    return steps * config.num_envs / dt
+
+
+def mirrorlab_ppo(config, frames: int, vector: str) -> float:
+    """Training frames per second of mirrorlab's PPO (rollouts and updates)."""
+    envs = make_envs("reacher", config.num_envs, vector, obs_keys=OBS)
+    policy = build_policy("modular", envs.single_observation_space, envs.single_action_space, config)
+    ppo = PPO(envs, policy, config, total_frames=frames, seed=0)
+    ppo.reset_envs(0)
+    t0 = time.perf_counter()
+    ppo.learn()
+    dt = time.perf_counter() - t0
+    envs.close()
+    return ppo.frames / dt
+
+
+def sb3_ppo(config, frames: int, vector: str) -> float:
+    """Training frames per second of Stable-Baselines3's PPO with the same settings."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO as SB3PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    vec_cls = DummyVecEnv if vector == "sync" else SubprocVecEnv
+    envs = make_vec_env(lambda: gym.make("mirrorlab/Reacher-v0", obs_keys=OBS), n_envs=config.num_envs,
+                        vec_env_cls=vec_cls)
+    model = SB3PPO(
+        "MultiInputPolicy", envs, n_steps=config.rollout_steps, batch_size=config.minibatch_size,
+        n_epochs=config.epochs, learning_rate=config.lr, gamma=config.gamma, gae_lambda=config.gae_lambda,
+        clip_range=config.clip, max_grad_norm=config.max_grad_norm, vf_coef=config.value_coef,
+        policy_kwargs={"net_arch": {"pi": [config.hidden] * 2, "vf": [config.hidden] * 2},
+                       "activation_fn": torch.nn.Tanh},
+        device="cpu", seed=0, verbose=0,
+    )
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=frames)
+    dt = time.perf_counter() - t0
+    envs.close()
+    return model.num_timesteps / dt
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--frames", type=int, default=32768, help="frames per measurement")
+    ap.add_argument("--rounds", type=int, default=3, help="alternating rounds; the median is reported")
+    ap.add_argument("--vector", default="sync", help="sync (default) or async, for every contender")
+    ap.add_argument("--json", help="write the results to this file")
+    a = ap.parse_args()
+    torch.set_num_threads(1)
+    # the tuned preset's batch shape, with a separate critic so that SB3's net_arch matches exactly
+    config = get_preset("tuned", vector=a.vector)
+    contenders = {"env-only (random actions)": env_only, "mirrorlab PPO": mirrorlab_ppo}
+    try:
+        import stable_baselines3  # noqa: F401
+
+        contenders["Stable-Baselines3 PPO"] = sb3_ppo
+    except ImportError:
+        print("stable-baselines3 is not installed (pip install -e .[bench]): skipping it")
+    results = {name: [] for name in contenders}
+    for r in range(a.rounds):
+        for name, fn in contenders.items():
+            results[name].append(fn(config, a.frames, a.vector))
+            print(f"round {r + 1}/{a.rounds}  {name:<28} {results[name][-1]:8.0f} frames/s", flush=True)
+    med = {k: statistics.median(v) for k, v in results.items()}
+    print()
+    print(f"machine: {platform.processor() or platform.machine()}, torch threads 1, vector={a.vector}, "
+          f"{config.num_envs} envs x {config.rollout_steps} steps, {config.epochs} epochs, "
+          f"minibatch {config.minibatch_size}, {a.frames} frames x {a.rounds} rounds (median)")
+    print(f"{'':<28} {'frames/s':>9}")
+    for k, v in med.items():
+        print(f"{k:<28} {v:9.0f}")
+    ceiling, ours = med["env-only (random actions)"], med["mirrorlab PPO"]
+    ratios = {"mirrorlab / env-only": ours / ceiling}
+    if "Stable-Baselines3 PPO" in med:
+        ratios["mirrorlab / SB3"] = ours / med["Stable-Baselines3 PPO"]
+    for k, v in ratios.items():
+        print(f"{k:<28} {v:9.2f}")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"frames_per_s": med, "all": results, "ratios": ratios, "frames": a.frames,
+                       "rounds": a.rounds, "vector": a.vector}, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,74 @@
+import csv
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from conftest import ROOT, error_line
+
+from mirrorlab.checkpoint import load_checkpoint
+from mirrorlab.training import LOG_COLUMNS, load_policy, read_log, train
+
+SMALL = {"num_envs": 2, "rollout_steps": 256, "minibatch_size": 128, "epochs": 4, "vector": "sync",
+         "test_every": 1024, "test_episodes": 1}
+SMALL_SET = [x for k, v in SMALL.items() for x in ("--set", f"{k}={v}")]
+
+
+def test_train_writes_log_checkpoints_and_provenance(tmp_path):
+    out = train(frames=2048, out=tmp_path / "run", overrides=SMALL, progress=False, command="pytest")
+    rows = read_log(out / "log.csv")
+    assert [r["frames"] for r in rows] == [512, 1024, 1536, 2048]
+    assert list(rows[0]) == LOG_COLUMNS
+    assert not np.isnan(rows[1]["test_score"]) and not np.isnan(rows[-1]["test_score"])
+    for name in ("last.pt", "best.pt"):
+        ckpt = torch.load(out / name, weights_only=True)  # the safe loader reads it
+        assert ckpt["command"] == "pytest" and ckpt["git_commit"]
+        assert ckpt["env"] == "reacher" and ckpt["approach"] == "modular"
+    policy, ckpt = load_policy(out / "best.pt")
+    assert policy.obs_keys == ("state", "target_state")
+
+
+def test_a_short_training_run_raises_the_mean_reward(tmp_path):
+    # absolute reward, 24k frames: the mean episode reward (-sum of distances) climbs
+    overrides = dict(SMALL, num_envs=4, test_every=10**9)
+    out = train(frames=24_576, out=tmp_path / "run", reward="absolute", overrides=overrides, progress=False,
+                seed=1)
+    rows = [r for r in read_log(out / "log.csv") if not np.isnan(r["episode_reward_mean"])]
+    first = np.mean([r["episode_reward_mean"] for r in rows[:4]])
+    last = np.mean([r["episode_reward_mean"] for r in rows[-4:]])
+    assert last > first + 5, (first, last)
+
+
+def test_resume_after_a_kill_continues_the_log(tmp_path):
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "mirrorlab", "train", "--frames", "16384", "--out", str(out), "--no-progress",
+           *SMALL_SET]
+    p = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if (out / "log.csv").exists() and len((out / "log.csv").read_text().splitlines()) >= 4:
+            break
+        time.sleep(0.2)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    killed_at = load_checkpoint(out / "last.pt")["frames"]
+    assert 0 < killed_at < 16384
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    assert "already holds a run" in error_line(again.stderr) and again.returncode == 2
+    done = subprocess.run(cmd + ["--resume"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    frames = [r["frames"] for r in read_log(out / "log.csv")]
+    assert frames == list(range(512, 16384 + 1, 512))  # every update once, none lost, none twice
+    assert load_checkpoint(out / "last.pt")["frames"] == 16384
+
+
+def test_resume_refuses_a_different_run(tmp_path):
+    out = train(frames=512, out=tmp_path / "run", overrides=SMALL, progress=False)
+    from mirrorlab.errors import MirrorlabError
+
+    with pytest.raises(MirrorlabError, match="is for seed 0, not 5"):
+        train(frames=1024, out=out, overrides=SMALL, progress=False, resume=True, seed=5)
