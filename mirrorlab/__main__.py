@@ -59,8 +59,8 @@ def _add_poses(sub):
 
 def _add_reproduce(sub):
     p = sub.add_parser("reproduce", help="evaluate shipped checkpoints, write results and figures")
-    p.add_argument("--data", default="data", help="folder of shipped runs")
-    p.add_argument("--figures", default="figures", help="folder for the results table and figures")
+    p.add_argument("--data", default=None, help="folder of shipped runs (default: the checkout's data/)")
+    p.add_argument("--figures", default=None, help="folder for the results table and figures (default: figures/)")
     p.add_argument("--poses", type=int, default=100)
     p.add_argument("--seed", type=int, default=2026, help="evaluation seed (not used in training)")
 

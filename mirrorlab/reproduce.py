@@ -92,8 +92,11 @@ def results_markdown(results: list[dict], seed: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-def reproduce(data: str | Path = "data", figures: str | Path = "figures", poses: int = 100, seed: int = 2026) -> list[dict]:
-    data, figures = Path(data), Path(figures)
+def reproduce(data: str | Path | None = None, figures: str | Path | None = None, poses: int = 100,
+              seed: int = 2026) -> list[dict]:
+    from mirrorlab.paths import DATA, FIGURES
+
+    data, figures = Path(data or DATA), Path(figures or FIGURES)
     shipped = [e for e in TABLE_8 if (data / e.name / "best.pt").exists()]
     if not shipped:
         raise MirrorlabError(f"no shipped checkpoints under {data}/: expected {data}/{TABLE_8[0].name}/best.pt")

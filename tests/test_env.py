@@ -144,3 +144,21 @@ def test_bad_env_options():
         make("reacher", obs_keys=("depth",))
     with pytest.raises(MirrorlabError, match="unknown reward"):
         make("reacher", reward="distance")
+
+
+def test_reacher_joints_follow_the_thesis_armature_law():
+    # A dq/dt = 2.5 a - b dq with A = b = 1: from rest under constant torque,
+    # dq(T) = 2.5 a (1 - e^-T) and q(T) = 2.5 a (T - (1 - e^-T))
+    import math
+
+    env = make("reacher", obs_keys=STATE_ONLY).unwrapped
+    env.reset(seed=0)
+    env.world.set_pose(np.zeros(2))
+    for _ in range(60):
+        env.step(np.array([1.0, -0.5]))
+    q, qd = env.world.joint_state()
+    T = 60 * 0.0165
+    w = np.array([2.5, -1.25])
+    assert qd == pytest.approx(w * (1 - math.exp(-T)), rel=0.02)
+    assert q == pytest.approx(w * (T - (1 - math.exp(-T))), rel=0.02)
+    env.close()

@@ -59,9 +59,19 @@ def _ppo(seed=0, preset="tuned", **overrides):
 @pytest.mark.parametrize("preset", ["thesis", "tuned"])
 def test_ratio_is_exactly_one_on_the_first_minibatch(preset):
     ppo = _ppo(preset=preset)
-    ppo._set_schedules()
+    for _ in range(2):  # the second update runs with observation statistics from the first rollout
+        ppo._set_schedules()
+        ppo.update(ppo.collect())
+        assert torch.allclose(ppo.first_minibatch_ratio, torch.ones_like(ppo.first_minibatch_ratio), atol=1e-6)
+    ppo.envs.close()
+
+
+def test_observation_statistics_are_learned_and_saved():
+    ppo = _ppo(preset="tuned")
     ppo.update(ppo.collect())
-    assert torch.allclose(ppo.first_minibatch_ratio, torch.ones_like(ppo.first_minibatch_ratio), atol=1e-6)
+    norm = ppo.policy.norms["state"]
+    assert norm.count > 100 and not torch.allclose(norm.mean, torch.zeros_like(norm.mean))
+    assert "norms.state.mean" in ppo.policy.state_dict()
     ppo.envs.close()
 
 

@@ -7,6 +7,7 @@ joint angles under position control, and gets an actuator of its own here.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,3 +36,36 @@ class TorqueActuator:
             else:
                 world.set_torques(torque)
             world.step_physics()
+
+
+@dataclass(frozen=True)
+class ArmatureActuator:
+    """Joints driven like the thesis's MuJoCo reacher: A dq/dt = scale * action - b * dq.
+
+    The thesis's model gave each hinge an armature (rotor inertia reflected to
+    the joint) of A = 1 kg m^2 and damping b = 1 N m s/rad, on links of a few
+    grams: each joint was, to within 0.1 %, an independent first-order system.
+    Torque sets the speed it relaxes to (scale * action / b: 2.5 rad/s at full
+    torque) with time constant A / b (1 s). pybullet has no armature, so this
+    actuator solves that law exactly for the frame's constant torque and places
+    the joints (pybullet then does the kinematics and the pictures):
+
+        w = scale * a / b,  k = b / A,  T = frame_skip * timestep
+        dq(T) = w + (dq0 - w) e^(-kT)
+        q(T)  = q0 + w T + (dq0 - w) (1 - e^(-kT)) / k
+
+    It suits bodies without gravity or contacts (the reacher); the humanoid
+    uses :class:`TorqueActuator`. Units: N m per unit action, N m s/rad, kg m^2.
+    """
+
+    scale: float
+    damping: float
+    armature: float
+
+    def frame(self, world, action: np.ndarray, frame_skip: int) -> None:
+        T = frame_skip * world.agent.physics.timestep
+        k = self.damping / self.armature
+        decay = math.exp(-k * T)
+        q, dq = world.joint_state()
+        w = self.scale * np.asarray(action, dtype=np.float64) / self.damping
+        world.set_pose(q + w * T + (dq - w) * (1.0 - decay) / k, w + (dq - w) * decay)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from mirrorlab.envs.actuators import TorqueActuator
+from mirrorlab.envs.actuators import ArmatureActuator
 from mirrorlab.envs.body import AgentSpec, Camera, Physics
 from mirrorlab.envs.mirror import OBS_KEYS, MirrorEnv
 
@@ -16,7 +16,7 @@ REACHER = AgentSpec(
     key_points=("forearm", "hand"),  # the forearm link's frame sits on the elbow
     key_point_axes=(0, 1),
     features="key_points",
-    actuator=TorqueActuator(scale=2.5, damping=1.0),
+    actuator=ArmatureActuator(scale=2.5, damping=1.0, armature=1.0),
     physics=Physics(timestep=0.0165 / 4, frame_skip=4, gravity=0.0),
     camera=Camera(eye=(0.0, 0.0, 1.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=52.0),
     start_pose=(0.0, 0.0),

@@ -1,11 +1,10 @@
 <?xml version="1.0"?>
 <!-- mirrorlab's planar reacher (the thesis's custom reacher, section 3.3).
-     Two 0.2 m links hinged about z in the horizontal plane. The thesis's
-     MuJoCo-style model used armature 1 and damping 1; pybullet has no armature,
-     so each link carries a rotor-like inertia of 0.5 kg m^2 about its joint axis
-     (the inertial origin sits on the joint), which gives the same terminal speed
-     (torque / damping) and a time constant of about half a second to a second.
-     Joint damping and zero link damping are set by mirrorlab at load time. -->
+     Two 0.2 m links hinged about z in the horizontal plane, each a light rod
+     (60 g). The thesis's joint dynamics (armature 1 kg m^2, damping 1) are not
+     in this file: pybullet has no armature, so mirrorlab's ArmatureActuator
+     solves them and places the joints; pybullet does the kinematics and the
+     pictures. -->
 <robot name="reacher">
   <material name="base_grey"><color rgba="0.35 0.35 0.35 1"/></material>
   <material name="upper_blue"><color rgba="0.15 0.35 0.85 1"/></material>
@@ -18,13 +17,13 @@
   </link>
 
   <link name="upper_arm">
-    <inertial><origin xyz="0 0 0"/><mass value="0.05"/><inertia ixx="0.5" ixy="0" ixz="0" iyy="0.5" iyz="0" izz="0.5"/></inertial>
+    <inertial><origin xyz="0.1 0 0"/><mass value="0.06"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="2e-4" iyz="0" izz="2e-4"/></inertial>
     <!-- a capsule along x: cylinder turned by pi/2 about y, plus rounded ends -->
     <visual><origin xyz="0.1 0 0" rpy="0 1.5707963 0"/><geometry><cylinder radius="0.022" length="0.2"/></geometry><material name="upper_blue"/></visual>
   </link>
 
   <link name="forearm">
-    <inertial><origin xyz="0 0 0"/><mass value="0.05"/><inertia ixx="0.5" ixy="0" ixz="0" iyy="0.5" iyz="0" izz="0.5"/></inertial>
+    <inertial><origin xyz="0.1 0 0"/><mass value="0.06"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="2e-4" iyz="0" izz="2e-4"/></inertial>
     <visual><origin xyz="0 0 0"/><geometry><sphere radius="0.022"/></geometry><material name="base_grey"/></visual>
     <visual><origin xyz="0.1 0 0" rpy="0 1.5707963 0"/><geometry><cylinder radius="0.02" length="0.2"/></geometry><material name="fore_orange"/></visual>
   </link>

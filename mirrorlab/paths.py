@@ -1,0 +1,18 @@
+"""Where the course's shipped files are: ``data/`` and ``figures/`` of the checkout.
+
+mirrorlab is installed editable (``pip install -e .``) from its repository, so
+the folders sit beside the package. ``MIRRORLAB_DATA`` overrides ``data/``.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+DATA = Path(os.environ.get("MIRRORLAB_DATA", REPO / "data"))
+FIGURES = REPO / "figures"
+
+
+def shipped(run: str, name: str = "best.pt") -> Path:
+    """A file of a shipped run, e.g. ``shipped("reacher-modular")`` -> data/reacher-modular/best.pt."""
+    return DATA / run / name
