@@ -4,9 +4,12 @@ Every network maps a dict of observation tensors to ``(action mean, value)``
 and says which observation keys it reads (``obs_keys``), so that the
 environment renders only what the network looks at.
 
-This module holds the coordination network of the modular approach. The
-understanding CNN and the semi-modular and combined networks join
-``APPROACHES`` when they are built (chapter 10).
+- modular: :class:`CoordinationNet` on (state, target state);
+- semi-modular: :class:`PixelPolicyNet` on (image, target image, state, target state);
+- combined: :class:`PixelPolicyNet` on (image, target image, state): only what
+  is known at test time.
+
+The understanding CNN is in ``understanding.py``.
 """
 from __future__ import annotations
 
@@ -17,6 +20,7 @@ import torch
 from torch import nn
 
 from mirrorlab.errors import MirrorlabError, unknown_name
+from mirrorlab.understanding import conv_stack, flat_size, to_float_image
 
 
 def mlp(in_dim: int, hidden: int, layers: int = 2) -> nn.Sequential:
@@ -68,6 +72,54 @@ class CoordinationNet(nn.Module):
 
     def forward(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
         x = torch.cat([obs["state"], obs["target_state"]], dim=-1)
+        h = self.trunk(x)
+        hv = h if self.critic_trunk is None else self.critic_trunk(x)
+        return self.mean(h), self.value(hv).squeeze(-1)
+
+
+class PixelPolicyNet(nn.Module):
+    """The semi-modular (Figure 15) and combined (Figure 16) networks.
+
+    A pixel embedding of cat(image, target image) (6 channels; 64, 64, 32 maps,
+    5x5, stride 2, ReLU; 40x40 -> 32 * 2 * 2 = 128 features), concatenated with
+    the state (and, semi-modular only, the target state) -> two tanh layers of
+    ``hidden`` -> action mean and value. Reacher parameter counts at 3x40x40:
+    semi-modular 265,507, combined 264,483 (Table 5).
+
+    Input: ``image``, ``target_image`` (B, 3, H, W) uint8; ``state`` (B, state_dim);
+    ``target_state`` (B, target_dim) when ``use_target_state``.
+    Output: action mean (B, action_dim), value (B,).
+    """
+
+    def __init__(self, state_dim: int, target_dim: int, action_dim: int, image_size: int = 40,
+                 use_target_state: bool = True, hidden: int = 256, maps=(64, 64, 32),
+                 separate_critic: bool = False, ortho_init: bool = False):
+        super().__init__()
+        self.use_target_state = use_target_state
+        self.obs_keys = ("state", "target_state", "image", "target_image") if use_target_state else (
+            "state", "image", "target_image")
+        self.pixels = conv_stack(6, maps)
+        in_dim = flat_size(self.pixels, 6, image_size) + state_dim + (target_dim if use_target_state else 0)
+        self.trunk = mlp(in_dim, hidden)
+        self.critic_trunk = mlp(in_dim, hidden) if separate_critic else None
+        self.mean = nn.Linear(hidden, action_dim)
+        self.value = nn.Linear(hidden, 1)
+        if ortho_init:
+            for part in (self.trunk, self.critic_trunk):
+                if part is not None:
+                    orthogonal_init(part, math.sqrt(2))
+            orthogonal_init(self.mean, 0.01)
+            orthogonal_init(self.value, 1.0)
+
+    def embed(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        pixels = to_float_image(torch.cat([obs["image"], obs["target_image"]], dim=1))
+        parts = [self.pixels(pixels), obs["state"]]
+        if self.use_target_state:
+            parts.append(obs["target_state"])
+        return torch.cat(parts, dim=-1)
+
+    def forward(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        x = self.embed(obs)
         h = self.trunk(x)
         hv = h if self.critic_trunk is None else self.critic_trunk(x)
         return self.mean(h), self.value(hv).squeeze(-1)

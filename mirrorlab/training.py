@@ -30,9 +30,10 @@ from gymnasium.vector import AutoresetMode
 
 from mirrorlab import envs as mirror_envs
 from mirrorlab.checkpoint import FORMAT, VERSION, atomic_save, command_line, git_commit, load_checkpoint
-from mirrorlab.errors import MirrorlabError
+from mirrorlab.errors import MirrorlabError, unknown_name
 from mirrorlab.networks import APPROACHES, make_network
 from mirrorlab.ppo import PPO, Policy, PPOConfig, get_preset, obs_to_tensors
+from mirrorlab.rewards import get_reward
 
 LOG_COLUMNS = [
     "frames", "updates", "time_s", "episode_reward_mean", "episode_reward_std", "episodes",
@@ -159,12 +160,10 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     out = Path(out)
     mirror_envs.env_id(env)  # one-line error for an unknown env, before any work
     if approach not in APPROACHES:
-        from mirrorlab.errors import unknown_name
         raise unknown_name("approach", approach, APPROACHES)
     config = get_preset(preset, **(overrides or {}))
     env_kwargs = {"reward": reward, "targets": targets}
-    from mirrorlab.rewards import get_reward
-    get_reward(reward)
+    get_reward(reward)  # one-line error for an unknown reward, before any work
     if frames <= 0:
         raise MirrorlabError(f"--frames {frames} must be a positive number of frames")
 
@@ -207,6 +206,8 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     # a resumed run starts fresh episodes, seeded by how far it got
     ppo.reset_envs(seed + 1000 * ppo.updates)
     log = RunLog(out / "log.csv", keep_until_frames=ppo.frames if ckpt is not None else None)
+    git_commit_at_start = git_commit()
+    start = time.perf_counter()
 
     def checkpoint(extra: dict | None = None) -> dict:
         return {
@@ -217,8 +218,6 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
             "command": command, "git_commit": git_commit_at_start, **(extra or {}),
         }
 
-    git_commit_at_start = git_commit()
-    start = time.perf_counter()
     bar = tqdm(total=frames, initial=min(ppo.frames, frames), unit="frame", unit_scale=True,
                disable=not progress, dynamic_ncols=True, desc=f"{env} {approach}")
     next_test = (ppo.frames // config.test_every + 1) * config.test_every

@@ -43,3 +43,24 @@ def test_unknown_approach_and_missing_keys():
     with pytest.raises(MirrorlabError, match="needs observation keys"):
         make_network("modular", env.observation_space, env.action_space)
     env.close()
+
+
+def test_understanding_semi_modular_and_combined_have_table_5_counts():
+    from mirrorlab.networks import PixelPolicyNet
+    from mirrorlab.understanding import UnderstandingNet
+
+    assert count_parameters(UnderstandingNet(4, image_size=40)) == 243_204
+    assert count_parameters(PixelPolicyNet(6, 4, 2, image_size=40)) == 265_507
+    assert count_parameters(PixelPolicyNet(6, 4, 2, image_size=40, use_target_state=False)) == 264_483
+
+
+@pytest.mark.parametrize("size", [32, 40, 64])
+def test_pixel_networks_take_other_image_sizes(size):
+    from mirrorlab.networks import PixelPolicyNet
+    from mirrorlab.understanding import UnderstandingNet
+
+    images = torch.randint(0, 256, (3, 3, size, size), dtype=torch.uint8)
+    assert UnderstandingNet(12, image_size=size)(images).shape == (3, 12)
+    obs = {"image": images, "target_image": images, "state": torch.zeros(3, 18), "target_state": torch.zeros(3, 12)}
+    mean, value = PixelPolicyNet(18, 12, 6, image_size=size)(obs)
+    assert mean.shape == (3, 6) and value.shape == (3,)

@@ -1,0 +1,48 @@
+"""The understanding network: from a picture of a pose to its internal state (thesis 3.5.1, Figure 13).
+
+Three convolutions (64, 64, 64 maps, 5x5, stride 2, no padding, ReLU), then
+Linear -> 128, ReLU, and a linear output of the target state. For the reacher
+at 3x40x40 the maps shrink 40 -> 18 -> 7 -> 2, the flattened features are
+64 * 2 * 2 = 256, and the network has 243,204 parameters (Table 5). Any image
+size of at least 29 pixels works: the flattened size is measured, not assumed.
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+def conv_stack(in_channels: int, maps: tuple[int, ...], kernel: int = 5, stride: int = 2) -> nn.Sequential:
+    """Convolutions with ReLU, no padding: the thesis's pixel embedding."""
+    layers, c = [], in_channels
+    for m in maps:
+        layers += [nn.Conv2d(c, m, kernel, stride), nn.ReLU()]
+        c = m
+    return nn.Sequential(*layers, nn.Flatten())
+
+
+def flat_size(stack: nn.Module, channels: int, image_size: int) -> int:
+    """Number of features ``stack`` makes from a (channels, image_size, image_size) picture."""
+    with torch.no_grad():
+        return stack(torch.zeros(1, channels, image_size, image_size)).shape[1]
+
+
+def to_float_image(x: torch.Tensor) -> torch.Tensor:
+    """uint8 pictures (B, 3, H, W) -> floats in [0, 1]; images stay uint8 until here."""
+    return x.float() / 255.0 if x.dtype == torch.uint8 else x
+
+
+class UnderstandingNet(nn.Module):
+    """Picture (B, 3, H, W) uint8 or float -> predicted target state (B, target_dim)."""
+
+    def __init__(self, target_dim: int, image_size: int = 40, maps=(64, 64, 64), hidden: int = 128):
+        super().__init__()
+        if image_size < 29:
+            raise ValueError(f"image_size {image_size} is too small for three 5x5 stride-2 convolutions: use 29 or more")
+        self.image_size = image_size
+        self.features = conv_stack(3, maps)
+        self.head = nn.Sequential(nn.Linear(flat_size(self.features, 3, image_size), hidden), nn.ReLU(),
+                                  nn.Linear(hidden, target_dim))
+
+    def forward(self, image: torch.Tensor) -> torch.Tensor:
+        return self.head(self.features(to_float_image(image)))
