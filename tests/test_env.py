@@ -147,11 +147,11 @@ def test_bad_env_options():
 
 
 def test_reacher_joints_follow_the_thesis_armature_law():
-    # A dq/dt = 2.5 a - b dq with A = b = 1: from rest under constant torque,
-    # dq(T) = 2.5 a (1 - e^-T) and q(T) = 2.5 a (T - (1 - e^-T))
+    # A dq/dt = 2.5 a - b dq with A = b = 1 (the thesis's model): from rest under
+    # constant torque, dq(T) = 2.5 a (1 - e^-T) and q(T) = 2.5 a (T - (1 - e^-T))
     import math
 
-    env = make("reacher", obs_keys=STATE_ONLY).unwrapped
+    env = make("reacher", obs_keys=STATE_ONLY, armature=1.0).unwrapped
     env.reset(seed=0)
     env.world.set_pose(np.zeros(2))
     for _ in range(60):
@@ -159,6 +159,6 @@ def test_reacher_joints_follow_the_thesis_armature_law():
     q, qd = env.world.joint_state()
     T = 60 * 0.0165
     w = np.array([2.5, -1.25])
-    assert qd == pytest.approx(w * (1 - math.exp(-T)), rel=0.02)
-    assert q == pytest.approx(w * (T - (1 - math.exp(-T))), rel=0.02)
+    assert qd == pytest.approx(w * (1 - math.exp(-T)), rel=1e-6)
+    assert q == pytest.approx(w * (T - (1 - math.exp(-T))), rel=1e-6)
     env.close()

@@ -1,6 +1,7 @@
 """The thesis's planar reacher in the mirror (``mirrorlab/Reacher-v0``)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from mirrorlab.envs.actuators import ArmatureActuator
@@ -16,7 +17,9 @@ REACHER = AgentSpec(
     key_points=("forearm", "hand"),  # the forearm link's frame sits on the elbow
     key_point_axes=(0, 1),
     features="key_points",
-    actuator=ArmatureActuator(scale=2.5, damping=1.0, armature=1.0),
+    # armature 0.25 kg m^2 (time constant 0.25 s); the thesis's model had 1.0 (1 s):
+    # ReacherEnv(armature=1.0) gives that. See the README's decisions for why.
+    actuator=ArmatureActuator(scale=2.5, damping=1.0, armature=0.25),
     physics=Physics(timestep=0.0165 / 4, frame_skip=4, gravity=0.0),
     camera=Camera(eye=(0.0, 0.0, 1.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=52.0),
     start_pose=(0.0, 0.0),
@@ -43,9 +46,10 @@ class ReacherEnv(MirrorEnv):
     | 0 | torque on the shoulder hinge, 2.5 * a | N m |
     | 1 | torque on the elbow hinge, 2.5 * a | N m |
 
-    Each joint also feels a viscous damping torque of -1.0 * speed (N m s/rad),
-    so full torque settles at 2.5 rad/s. One frame is 4 physics steps of
-    0.0165 / 4 s (0.0165 s, about 60 frames a second).
+    Each joint obeys A dq/dt = 2.5 a - 1.0 dq: a rotor of inertia A (the
+    armature, 0.25 kg m^2 by default) with viscous damping 1 N m s/rad, so full
+    torque settles at 2.5 rad/s with a time constant of A seconds. One frame is
+    0.0165 s (4 physics steps of 0.0165 / 4 s), about 60 frames a second.
 
     ## Observation space
 
@@ -96,9 +100,17 @@ class ReacherEnv(MirrorEnv):
     | obs_keys | all four | which observation keys to produce |
     | render_mode | None | "rgb_array": agent and target side by side |
     | render_size | 320 | pixels per side of each half of ``render()`` |
+    | armature | 0.25 | joint rotor inertia A in kg m^2 (the thesis's model: 1.0) |
 
     ``gymnasium.make("mirrorlab/Reacher-v0", reward="absolute")`` passes them on.
     """
 
-    def __init__(self, obs_keys: tuple[str, ...] = OBS_KEYS, **kwargs):
-        super().__init__(REACHER, obs_keys=obs_keys, **kwargs)
+    def __init__(self, obs_keys: tuple[str, ...] = OBS_KEYS, armature: float | None = None, **kwargs):
+        agent = REACHER
+        if armature is not None and armature != REACHER.actuator.armature:
+            if armature <= 0:
+                from mirrorlab.errors import MirrorlabError
+
+                raise MirrorlabError(f"armature {armature} must be a positive inertia in kg m^2 (the thesis used 1.0)")
+            agent = dataclasses.replace(REACHER, actuator=dataclasses.replace(REACHER.actuator, armature=armature))
+        super().__init__(agent, obs_keys=obs_keys, **kwargs)
