@@ -1,0 +1,47 @@
+import numpy as np
+import pytest
+import torch
+
+from mirrorlab.errors import MirrorlabError
+from mirrorlab.evaluation import evaluate_poses
+
+
+class StillPolicy:
+    """Never moves: a duck-typed stand-in for a trained policy."""
+
+    obs_keys = ("state", "target_state")
+
+    def act(self, obs, deterministic=True):
+        return torch.zeros(obs["state"].shape[0], 2)
+
+
+def test_a_pose_counts_after_hold_consecutive_frames_under_the_threshold():
+    r = evaluate_poses(StillPolicy(), poses=4, seed=0, threshold=10.0, hold=50)
+    assert (r.reached, r.attempted) == (4, 4)
+    assert r.frames_to_reach == [50, 50, 50, 50]  # the target changes as soon as it is reached
+
+
+def test_an_unreached_pose_is_tried_for_max_frames():
+    r = evaluate_poses(StillPolicy(), poses=3, seed=0, threshold=1e-6, max_frames=40)
+    assert r.reached == 0 and r.frames_to_reach == [None] * 3
+    assert [len(t) for t in r.traces] == [40, 40, 40]
+
+
+def test_sum_abs_potential_is_never_below_the_euclidean_one():
+    e = evaluate_poses(StillPolicy(), poses=3, seed=2, max_frames=5)
+    s = evaluate_poses(StillPolicy(), poses=3, seed=2, max_frames=5, potential="sum-abs")
+    assert all(np.all(np.array(a) >= np.array(b) - 1e-12) for a, b in zip(s.traces, e.traces))
+
+
+def test_same_seed_same_targets_and_other_seed_other_targets():
+    a = evaluate_poses(StillPolicy(), poses=3, seed=4, max_frames=2)
+    b = evaluate_poses(StillPolicy(), poses=3, seed=4, max_frames=2)
+    c = evaluate_poses(StillPolicy(), poses=3, seed=5, max_frames=2)
+    assert a.traces == b.traces and a.traces != c.traces
+
+
+def test_unknown_potential_and_target_source():
+    with pytest.raises(MirrorlabError, match="unknown potential"):
+        evaluate_poses(StillPolicy(), poses=1, potential="manhattan")
+    with pytest.raises(MirrorlabError, match="unknown target source"):
+        evaluate_poses(StillPolicy(), poses=1, targets="oracle")
