@@ -79,7 +79,7 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
                    potential: str = "euclidean", pose_set: str = "test", targets: str = "ground-truth",
                    deterministic: bool = True, progress: bool = False) -> PoseEvaluation:
     """Run the pose-evaluation protocol on ``poses`` targets; see the module docstring."""
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     if potential not in POTENTIALS:
         raise unknown_name("potential", potential, POTENTIALS)

@@ -24,6 +24,8 @@ class Experiment:
     thesis_attempted: int
     train: str
     """the command that made the shipped checkpoint"""
+    thesis_percent: float = 0.0
+    """the rate as the thesis printed it (it rounds down: 119/123 is "96.7 %")"""
     thesis_frames: int = 5_000_000
 
     @property
@@ -36,7 +38,7 @@ TABLE_8 = [
         name="reacher-modular",
         title="Reacher, modular, ground-truth target states",
         env="reacher", approach="modular", targets="ground-truth",
-        thesis_reached=119, thesis_attempted=123,
+        thesis_reached=119, thesis_attempted=123, thesis_percent=96.7,
         train="python -m mirrorlab train --env reacher --approach modular --preset tuned "
               "--frames 1000000 --seed 0 --out data/reacher-modular",
     ),

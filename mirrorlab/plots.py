@@ -12,15 +12,17 @@ from pathlib import Path
 
 import matplotlib
 
-if not os.environ.get("DISPLAY") and "ipykernel" not in os.environ.get("JPY_PARENT_PID", "") and matplotlib.get_backend().lower() not in ("module://matplotlib_inline.backend_inline",):
-    try:
-        import IPython  # noqa: F401
 
-        in_notebook = IPython.get_ipython() is not None
+def _in_ipython() -> bool:
+    try:
+        from IPython import get_ipython
     except ImportError:
-        in_notebook = False
-    if not in_notebook:
-        matplotlib.use("Agg")
+        return False
+    return get_ipython() is not None
+
+
+if not os.environ.get("DISPLAY") and not _in_ipython():
+    matplotlib.use("Agg")  # scripts and CI: files only, no window
 import matplotlib.pyplot as plt  # noqa: E402
 
 

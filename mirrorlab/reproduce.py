@@ -63,7 +63,8 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
     return {
         "name": exp.name, "title": exp.title,
         "thesis": {"reached": exp.thesis_reached, "attempted": exp.thesis_attempted,
-                   "rate": round(exp.thesis_rate, 4), "frames": exp.thesis_frames},
+                   "rate": round(exp.thesis_rate, 4), "percent": exp.thesis_percent,
+                   "frames": exp.thesis_frames},
         "mirrorlab": {**result.summary(), "trained_frames": ckpt["frames"], "eval_seconds": round(seconds, 1),
                       "checkpoint": str(run / "best.pt"), "command": ckpt["command"],
                       "git_commit": ckpt["git_commit"]},
@@ -83,7 +84,7 @@ def results_markdown(results: list[dict], seed: int) -> str:
     ]
     for r in results:
         t, m = r["thesis"], r["mirrorlab"]
-        lines.append(f"| {r['title']} | {t['reached']}/{t['attempted']} ({100 * t['rate']:.1f} %) | "
+        lines.append(f"| {r['title']} | {t['reached']}/{t['attempted']} ({t['percent']:.1f} %) | "
                      f"{t['frames']:,} | {m['reached']}/{m['attempted']} ({100 * m['success_rate']:.1f} %) | "
                      f"{m['trained_frames']:,} |")
     lines += ["", "Checkpoints and the commands that made them:", ""]

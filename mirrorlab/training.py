@@ -155,7 +155,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     ``overrides`` replaces fields of the preset (``{"lr": 1e-4}``). With
     ``resume=True`` an interrupted run in ``out`` continues from ``last.pt``.
     """
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     out = Path(out)
     mirror_envs.env_id(env)  # one-line error for an unknown env, before any work

@@ -33,14 +33,14 @@ def test_train_writes_log_checkpoints_and_provenance(tmp_path):
 
 
 def test_a_short_training_run_raises_the_mean_reward(tmp_path):
-    # absolute reward, 24k frames: the mean episode reward (-sum of distances) climbs
-    overrides = dict(SMALL, num_envs=4, test_every=10**9)
-    out = train(frames=24_576, out=tmp_path / "run", reward="absolute", overrides=overrides, progress=False,
-                seed=1)
+    # the tuned preset, 40k frames: the mean episode reward (D_0 - D_300) climbs (measured for
+    # seeds 1 and 2: from 0.025 to 0.115 and from 0.034 to 0.129)
+    out = train(frames=40_960, out=tmp_path / "run", overrides={"vector": "sync", "test_every": 10**9},
+                progress=False, seed=1)
     rows = [r for r in read_log(out / "log.csv") if not np.isnan(r["episode_reward_mean"])]
-    first = np.mean([r["episode_reward_mean"] for r in rows[:4]])
-    last = np.mean([r["episode_reward_mean"] for r in rows[-4:]])
-    assert last > first + 5, (first, last)
+    first = np.mean([r["episode_reward_mean"] for r in rows[:3]])
+    last = np.mean([r["episode_reward_mean"] for r in rows[-3:]])
+    assert last > first + 0.05, (first, last)
 
 
 def test_resume_after_a_kill_continues_the_log(tmp_path):

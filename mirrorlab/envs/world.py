@@ -7,10 +7,36 @@ real-robot backend (Pepper over NAOqi) can stand in its place later.
 """
 from __future__ import annotations
 
+import os
+import sys
+
 import numpy as np
-import pybullet
 
 from mirrorlab.envs.body import AgentSpec
+
+
+def _import_pybullet_quietly():
+    """``import pybullet`` without its "pybullet build time" banner.
+
+    pybullet prints the banner from C on import; in a notebook it lands in
+    whichever cell happens to flush next, which breaks nbval. Silence file
+    descriptor 2 for the import alone.
+    """
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            import pybullet
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+    return pybullet
+
+
+pybullet = _import_pybullet_quietly()
 
 
 class PybulletWorld:
