@@ -33,8 +33,10 @@ def test_train_writes_log_checkpoints_and_provenance(tmp_path):
 
 
 def test_a_short_training_run_raises_the_mean_reward(tmp_path):
-    # the tuned preset, 40k frames: the mean episode reward (D_0 - D_300) climbs (measured for
-    # seeds 1 and 2: from 0.025 to 0.115 and from 0.034 to 0.129)
+    # the tuned preset, 40k frames: the mean episode reward (D_0 - D_300) climbs (measured with
+    # one torch thread, seeds 1 and 2: from 0.025 to 0.115 and from 0.034 to 0.129). One thread
+    # makes the run bit-for-bit the measured one: other thread counts sum in another order.
+    torch.set_num_threads(1)
     out = train(frames=40_960, out=tmp_path / "run", overrides={"vector": "sync", "test_every": 10**9},
                 progress=False, seed=1)
     rows = [r for r in read_log(out / "log.csv") if not np.isnan(r["episode_reward_mean"])]
