@@ -27,7 +27,7 @@ import torch
 
 from mirrorlab import envs as mirror_envs
 from mirrorlab.errors import unknown_name
-from mirrorlab.ppo import Policy, obs_to_tensors
+from mirrorlab.ppo import Policy, act_on
 
 POTENTIALS = ("euclidean", "sum-abs")
 TARGET_SOURCES = ("ground-truth",)
@@ -95,8 +95,7 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
             obs, _ = env.reset(seed=seed if i == 0 else None)
             run, trace, done_at = 0, [], None
             for t in range(max_frames):
-                x = obs_to_tensors({k: v[None] for k, v in obs.items()}, policy.obs_keys, "cpu")
-                obs, _, _, _, info = env.step(policy.act(x, deterministic)[0].numpy())
+                obs, _, _, _, info = env.step(act_on(policy, obs, deterministic))
                 if potential == "euclidean":
                     d = info["potential"]
                 else:

@@ -238,6 +238,12 @@ def obs_to_tensors(obs: dict[str, np.ndarray], keys, device) -> dict[str, torch.
     return out
 
 
+def act_on(policy, obs: dict[str, np.ndarray], deterministic: bool = True) -> np.ndarray:
+    """The action (action_dim,) of ``policy`` for one unbatched numpy observation."""
+    x = obs_to_tensors({k: np.asarray(v)[None] for k, v in obs.items()}, policy.obs_keys, "cpu")
+    return policy.act(x, deterministic)[0].numpy()
+
+
 @dataclass
 class Rollout:
     """One update's worth of experience; every tensor is (T, N, ...)."""

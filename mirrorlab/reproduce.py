@@ -24,7 +24,7 @@ def pose_frames(policy, ckpt: dict, path: Path, seed: int, poses: int = 3) -> No
     import cv2
 
     from mirrorlab import envs as mirror_envs
-    from mirrorlab.ppo import obs_to_tensors
+    from mirrorlab.ppo import act_on
 
     env = mirror_envs.make(ckpt["env"], obs_keys=policy.obs_keys, render_mode="rgb_array", render_size=200,
                            poses="test", **ckpt["env_kwargs"])
@@ -34,8 +34,7 @@ def pose_frames(policy, ckpt: dict, path: Path, seed: int, poses: int = 3) -> No
             obs, _ = env.reset(seed=seed + i)
             first = env.render()
             for _ in range(150):
-                x = obs_to_tensors({k: v[None] for k, v in obs.items()}, policy.obs_keys, "cpu")
-                obs, *_ = env.step(policy.act(x)[0].numpy())
+                obs, *_ = env.step(act_on(policy, obs))
             rows.append(np.concatenate([first, np.full((first.shape[0], 12, 3), 255, np.uint8), env.render()], 1))
     finally:
         env.close()

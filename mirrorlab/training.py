@@ -32,7 +32,7 @@ from mirrorlab import envs as mirror_envs
 from mirrorlab.checkpoint import FORMAT, VERSION, atomic_save, command_line, git_commit, load_checkpoint
 from mirrorlab.errors import MirrorlabError, unknown_name
 from mirrorlab.networks import APPROACHES, make_network
-from mirrorlab.ppo import PPO, Policy, PPOConfig, get_preset, obs_to_tensors
+from mirrorlab.ppo import PPO, Policy, PPOConfig, act_on, get_preset
 from mirrorlab.rewards import get_reward
 
 LOG_COLUMNS = [
@@ -48,13 +48,12 @@ def device() -> torch.device:
     return torch.device("cuda" if torch.cuda.is_available() else "cpu")
 
 
-def make_envs(env: str, num_envs: int, vector: str = "sync", seed: int | None = None, **env_kwargs):
-    """``num_envs`` copies of ``env`` in a gymnasium vector env (autoreset SAME_STEP)."""
+def make_envs(env: str, num_envs: int, vector: str = "sync", **env_kwargs):
+    """``num_envs`` copies of ``env`` in a gymnasium vector env (autoreset SAME_STEP); seeded at reset."""
     if vector not in ("sync", "async"):
         raise MirrorlabError(f"unknown vector mode {vector!r}: choose async or sync")
-    envs = gym.make_vec(mirror_envs.env_id(env), num_envs=num_envs, vectorization_mode=vector,
+    return gym.make_vec(mirror_envs.env_id(env), num_envs=num_envs, vectorization_mode=vector,
                         vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP}, **env_kwargs)
-    return envs
 
 
 def build_policy(approach: str, obs_space, action_space, config: PPOConfig) -> Policy:
@@ -92,8 +91,7 @@ def test_policy(policy: Policy, env: gym.Env, episodes: int, seed: int = TEST_SE
         obs, _ = env.reset(seed=seed + i)
         total, done = 0.0, False
         while not done:
-            action = policy.act(obs_to_tensors({k: v[None] for k, v in obs.items()}, policy.obs_keys, "cpu"))
-            obs, reward, terminated, truncated, _ = env.step(action[0].numpy())
+            obs, reward, terminated, truncated, _ = env.step(act_on(policy, obs))
             total += reward
             done = terminated or truncated
         totals.append(total)
@@ -221,7 +219,6 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     bar = tqdm(total=frames, initial=min(ppo.frames, frames), unit="frame", unit_scale=True,
                disable=not progress, dynamic_ncols=True, desc=f"{env} {approach}")
     next_test = (ppo.frames // config.test_every + 1) * config.test_every
-    state = {"best": best_score}
 
     def on_update(p: PPO, stats: dict) -> bool:
         episodes = p.finished_episodes[-4 * config.num_envs:]
@@ -233,23 +230,23 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
             "lr": p.optimizer.param_groups[0]["lr"],
             **{k: stats[k] for k in ("policy_loss", "value_loss", "approx_kl", "clip_fraction", "std")},
         }
-        nonlocal next_test
+        nonlocal next_test, best_score
         if p.frames >= next_test or p.frames >= frames:
             score = test_policy(policy.cpu() if dev.type != "cpu" else policy, test_env, config.test_episodes)
             policy.to(dev)
             row["test_score"] = score
             next_test = (p.frames // config.test_every + 1) * config.test_every
-            if score > state["best"]:
-                state["best"] = score
+            if score > best_score:
+                best_score = score
                 atomic_save(checkpoint({"test_score": score}), best_path)
         atomic_save(checkpoint({
-            "optimizer": p.optimizer.state_dict(), "best_test_score": state["best"],
+            "optimizer": p.optimizer.state_dict(), "best_test_score": best_score,
             "rng": {"generator": p.generator.get_state(), "torch": torch.get_rng_state()},
         }), last_path)
         log.write(row)  # after the checkpoint: a logged row always has its checkpoint
         bar.update(min(p.frames, frames) - bar.n)
         bar.set_postfix(reward=f"{row['episode_reward_mean'] or 0:.3f}", steps_s=f"{row['steps_per_s']:.0f}",
-                        best=f"{state['best']:.3f}", refresh=False)
+                        best=f"{best_score:.3f}", refresh=False)
         return True
 
     try:

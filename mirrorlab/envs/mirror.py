@@ -30,7 +30,6 @@ from mirrorlab.poses import pose_pool
 from mirrorlab.rewards import REWARDS, get_reward
 
 OBS_KEYS = ("state", "target_state", "image", "target_image")
-STATE_KEYS = ("state", "target_state")
 TARGET_SAMPLING = ("visited", "uniform")
 
 
@@ -165,7 +164,6 @@ class MirrorEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         s = self.render_size
-        self.mirror.set_pose(self.target_q)
         halves = [w.render(s).transpose(1, 2, 0).copy() for w in (self.world, self.mirror)]
         for img, label in zip(halves, ("agent", "target")):
             cv2.putText(img, label, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (20, 20, 20), 2, cv2.LINE_AA)
@@ -203,4 +201,4 @@ class MirrorEnv(gym.Env):
         return obs
 
 
-__all__ = ["MirrorEnv", "OBS_KEYS", "STATE_KEYS", "REWARDS"]
+__all__ = ["MirrorEnv", "OBS_KEYS", "REWARDS"]
