@@ -3,6 +3,8 @@
 Commands:
   train      train an approach on an env with PPO (progress bar, CSV log, checkpoints, --resume)
   evaluate   pose evaluation of a checkpoint (JSON with --json, else a short table)
+  dataset    make the understanding dataset (pictures of the agent's own poses and their states)
+  understand train the understanding network on a dataset (progress bar, log.csv, best.pt, --resume)
   poses      write a pose set (poses visited under random movement) to a .npz file
   reproduce  evaluate the shipped checkpoints and write the results table and figures
 
@@ -55,6 +57,29 @@ def _add_poses(sub):
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--hold", type=int, default=10, help="frames each random action is held")
     p.add_argument("--out", required=True, help=".npz file")
+
+
+def _add_dataset(sub):
+    p = sub.add_parser("dataset", help="make the understanding dataset by random movement")
+    p.add_argument("--env", default="reacher")
+    p.add_argument("--train", type=int, default=200_000, help="training pictures (200000)")
+    p.add_argument("--val", type=int, default=100_000, help="validation pictures (100000)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--image-size", type=int, default=40, help="picture side in pixels (40)")
+    p.add_argument("--workers", type=int, default=None, help="parallel processes (default: one per core)")
+    p.add_argument("--out", required=True, help="dataset folder")
+
+
+def _add_understand(sub):
+    p = sub.add_parser("understand", help="train the understanding network")
+    p.add_argument("--dataset", required=True, help="dataset folder made by `dataset`")
+    p.add_argument("--epochs", type=int, default=20)
+    p.add_argument("--batch", type=int, default=1024, help="minibatch size (1024, the thesis)")
+    p.add_argument("--lr", type=float, default=3e-4, help="Adam learning rate (3e-4, the thesis)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="run folder (log.csv, last.pt, best.pt)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def _add_reproduce(sub):
@@ -140,6 +165,24 @@ def cmd_poses(a) -> int:
     return 0
 
 
+def cmd_dataset(a) -> int:
+    from mirrorlab.dataset import make_dataset
+
+    out = make_dataset(a.env, a.out, train=a.train, val=a.val, seed=a.seed, image_size=a.image_size,
+                       workers=a.workers)
+    print(f"wrote {a.train} training and {a.val} validation pictures of {a.env} to {out}")
+    return 0
+
+
+def cmd_understand(a) -> int:
+    from mirrorlab.understand import train_understanding
+
+    out = train_understanding(a.dataset, a.out, epochs=a.epochs, batch=a.batch, lr=a.lr, seed=a.seed,
+                              resume=a.resume, progress=not a.no_progress)
+    print(f"done: {out}/best.pt (lowest validation error), {out}/last.pt, {out}/log.csv")
+    return 0
+
+
 def cmd_reproduce(a) -> int:
     from mirrorlab.reproduce import reproduce
 
@@ -152,12 +195,12 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m mirrorlab", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_train, _add_evaluate, _add_poses, _add_reproduce):
+    for add in (_add_train, _add_evaluate, _add_dataset, _add_understand, _add_poses, _add_reproduce):
         add(sub)
     a = parser.parse_args(argv)
     try:
         return {"train": cmd_train, "evaluate": cmd_evaluate, "poses": cmd_poses,
-                "reproduce": cmd_reproduce}[a.command](a)
+                "dataset": cmd_dataset, "understand": cmd_understand, "reproduce": cmd_reproduce}[a.command](a)
     except MirrorlabError as e:
         print(f"mirrorlab: error: {e}", file=sys.stderr)
         return 2

@@ -18,9 +18,10 @@ import math
 import gymnasium as gym
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 from mirrorlab.errors import MirrorlabError, unknown_name
-from mirrorlab.understanding import conv_stack, flat_size, to_float_image
+from mirrorlab.understanding import conv_precision, conv_stack, flat_size, to_float_image
 
 
 def mlp(in_dim: int, hidden: int, layers: int = 2) -> nn.Sequential:
@@ -87,8 +88,15 @@ class PixelPolicyNet(nn.Module):
     semi-modular 265,507, combined 264,483 (Table 5).
 
     Input: ``image``, ``target_image`` (B, 3, H, W) uint8; ``state`` (B, state_dim);
-    ``target_state`` (B, target_dim) when ``use_target_state``.
+    ``target_state`` (B, target_dim) when ``use_target_state``; optionally
+    ``target_id`` (B,) int64, equal for samples that show the same target image.
     Output: action mean (B, action_dim), value (B,).
+
+    Why ``target_id``: the first convolution of cat(image, target) is the sum
+    of a convolution of the image and one of the target (its weights split
+    along the input channels). The target's part is computed once per distinct
+    target in the batch, not once per sample: a 2,048-frame rollout holds only
+    a dozen targets. The result is the same; only the work is less.
     """
 
     def __init__(self, state_dim: int, target_dim: int, action_dim: int, image_size: int = 40,
@@ -99,7 +107,8 @@ class PixelPolicyNet(nn.Module):
         self.obs_keys = ("state", "target_state", "image", "target_image") if use_target_state else (
             "state", "image", "target_image")
         self.pixels = conv_stack(6, maps)
-        in_dim = flat_size(self.pixels, 6, image_size) + state_dim + (target_dim if use_target_state else 0)
+        self.pixel_dim = flat_size(self.pixels, 6, image_size)
+        in_dim = self.pixel_dim + state_dim + (target_dim if use_target_state else 0)
         self.trunk = mlp(in_dim, hidden)
         self.critic_trunk = mlp(in_dim, hidden) if separate_critic else None
         self.mean = nn.Linear(hidden, action_dim)
@@ -111,21 +120,54 @@ class PixelPolicyNet(nn.Module):
             orthogonal_init(self.mean, 0.01)
             orthogonal_init(self.value, 1.0)
 
-    def embed(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        pixels = to_float_image(torch.cat([obs["image"], obs["target_image"]], dim=1))
-        parts = [self.pixels(pixels), obs["state"]]
-        if self.use_target_state:
-            parts.append(obs["target_state"])
-        return torch.cat(parts, dim=-1)
+    def pixel_features(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The pixel embedding (B, pixel_dim) of cat(image, target image), float32."""
+        image, target = obs["image"], obs["target_image"]
+        first, rest = self.pixels[0], self.pixels[1:]
+        w_image, w_target = first.weight[:, :3], first.weight[:, 3:]
+        with conv_precision(image.device):
+            h = F.conv2d(to_float_image(image), w_image, first.bias, first.stride)
+            ids = obs.get("target_id")
+            if ids is None:
+                h = h + F.conv2d(to_float_image(target), w_target, None, first.stride)
+            else:
+                unique, inverse = torch.unique(ids, return_inverse=True)
+                # the first sample of each distinct target stands for all of them
+                firsts = torch.full((len(unique),), len(ids), device=ids.device).scatter_reduce(
+                    0, inverse, torch.arange(len(ids), device=ids.device), "amin")
+                h = h + F.conv2d(to_float_image(target[firsts]), w_target, None, first.stride)[inverse]
+            features = rest(h)
+        return features.float()
 
-    def forward(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-        x = self.embed(obs)
+    def forward(self, obs: dict[str, torch.Tensor], with_features: bool = False):
+        pixels = self.pixel_features(obs)
+        parts = [pixels, obs["state"]] + ([obs["target_state"]] if self.use_target_state else [])
+        x = torch.cat(parts, dim=-1)
         h = self.trunk(x)
         hv = h if self.critic_trunk is None else self.critic_trunk(x)
-        return self.mean(h), self.value(hv).squeeze(-1)
+        out = self.mean(h), self.value(hv).squeeze(-1)
+        return (*out, pixels) if with_features else out
 
 
-APPROACHES = {"modular": CoordinationNet}
+class SemiModularNet(PixelPolicyNet):
+    """The semi-modular approach: pixels and both states (see :class:`PixelPolicyNet`)."""
+
+    obs_keys = ("state", "target_state", "image", "target_image")
+
+    def __init__(self, state_dim: int, target_dim: int, action_dim: int, **kwargs):
+        super().__init__(state_dim, target_dim, action_dim, use_target_state=True, **kwargs)
+
+
+class CombinedNet(PixelPolicyNet):
+    """The combined approach: pixels and the state only, what is known at test time."""
+
+    obs_keys = ("state", "image", "target_image")
+
+    def __init__(self, state_dim: int, target_dim: int, action_dim: int, **kwargs):
+        super().__init__(state_dim, target_dim, action_dim, use_target_state=False, **kwargs)
+
+
+APPROACHES = {"modular": CoordinationNet, "semi-modular": SemiModularNet, "combined": CombinedNet}
 """approach name -> network class"""
 
 
@@ -138,10 +180,12 @@ def make_network(approach: str, obs_space: gym.spaces.Dict, action_space: gym.sp
     missing = [k for k in cls.obs_keys if k not in obs_space.spaces]
     if missing:
         raise MirrorlabError(f"approach {approach!r} needs observation keys {missing}: create the env with obs_keys={cls.obs_keys}")
-    if approach == "modular":
-        return cls(obs_space["state"].shape[0], obs_space["target_state"].shape[0],
-                   action_space.shape[0], **kwargs)
-    raise AssertionError(approach)
+    state_dim = obs_space["state"].shape[0]
+    # the target state's size is the pose features' size, whether or not it is observed
+    target_dim = state_dim - action_space.shape[0]
+    if approach != "modular":
+        kwargs["image_size"] = obs_space["image"].shape[-1]
+    return cls(state_dim, target_dim, action_space.shape[0], **kwargs)
 
 
 def count_parameters(module: nn.Module) -> int:

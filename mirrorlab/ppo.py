@@ -81,6 +81,14 @@ class PPOConfig:
     bootstrap_truncation: bool = False
     """at a time-limit truncation, bootstrap from the value of the final state
     instead of treating the episode as over (the thesis code did the latter)"""
+    aux_target_coef: float = 0.0
+    """weight of an auxiliary loss, MSE (metres^2) between the target state and a
+    linear read-out of the pixel features; only for pixel networks that do not
+    read the target state (combined), in training only.
+    The mirror knows the pose it shows, so this is self-supervision, not a label:
+    it teaches the combined network's convolutions to see the target, which the
+    reward alone teaches slowly. The read-out is not part of the network
+    (Table 5's counts stay exact) and is never used to act."""
     vector: str = "async"
     """"async" (one process per environment) or "sync" (all in this process)"""
     test_every: int = 200_000
@@ -102,7 +110,7 @@ PRESETS: dict[str, PPOConfig] = {
         num_envs=8, rollout_steps=256, epochs=10, minibatch_size=256, gamma=0.95, gae_lambda=0.9,
         lr=3e-4, anneal_lr=True, adam_eps=1e-5, value_coef=0.5, max_grad_norm=0.5,
         std_start=math.exp(-0.6), learned_std=True, obs_norm=True, separate_critic=True, ortho_init=True,
-        reward_scale=10.0, bootstrap_truncation=True, test_every=50_000,
+        reward_scale=10.0, bootstrap_truncation=True, test_every=50_000, aux_target_coef=10.0,
     ),
 }
 
@@ -197,10 +205,12 @@ class Policy(nn.Module):
     """
 
     def __init__(self, net: nn.Module, action_dim: int, std: float, learned_std: bool,
-                 obs_norm_shapes: dict[str, tuple[int, ...]] | None = None):
+                 obs_norm_shapes: dict[str, tuple[int, ...]] | None = None, aux_target_dim: int = 0):
         super().__init__()
         self.net = net
         self.obs_keys = net.obs_keys
+        # the auxiliary read-out (see PPOConfig.aux_target_coef): pixel features -> target state
+        self.aux_head = nn.Linear(net.pixel_dim, aux_target_dim) if aux_target_dim else None
         log_std = torch.full((action_dim,), math.log(std))
         if learned_std:
             self.log_std = nn.Parameter(log_std)
@@ -217,8 +227,15 @@ class Policy(nn.Module):
         for k, norm in self.norms.items():
             norm.update(obs[k])
 
-    def forward(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.net(self.normalise(obs))
+    def forward(self, obs: dict[str, torch.Tensor], **kwargs):
+        return self.net(self.normalise(obs), **kwargs)
+
+    @property
+    def train_keys(self) -> tuple[str, ...]:
+        """Observation keys training needs: the network's, plus the target state for the auxiliary loss."""
+        if self.aux_head is not None and "target_state" not in self.obs_keys:
+            return self.obs_keys + ("target_state",)
+        return self.obs_keys
 
     @torch.no_grad()
     def act(self, obs: dict[str, torch.Tensor], deterministic: bool = True) -> torch.Tensor:
@@ -280,6 +297,9 @@ class PPO:
         self._episode_return = np.zeros(config.num_envs)
         self.finished_episodes: list[float] = []  # raw (unscaled) episode rewards
         self.first_minibatch_ratio = None
+        self._target_ids = np.zeros(config.num_envs, dtype=np.int64)
+        self._last_targets: np.ndarray | None = None
+        self._next_target_id = 0
 
     # --- schedules ----------------------------------------------------------
     def std(self) -> float:
@@ -301,14 +321,40 @@ class PPO:
         obs, _ = self.envs.reset(seed=seed)
         self._obs = obs
         self._episode_return[:] = 0.0
+        self._last_targets = None
+
+    def _target_id(self, obs: dict[str, np.ndarray]) -> torch.Tensor:
+        """(N,) int64: a number per distinct target, new whenever an env's target image changes.
+
+        The pixel networks compute the target image's part of their first
+        convolution once per number (see ``networks.PixelPolicyNet``).
+        """
+        targets = np.asarray(obs["target_image"])
+        if self._last_targets is None:
+            changed = np.ones(len(targets), dtype=bool)
+        else:
+            changed = (targets != self._last_targets).reshape(len(targets), -1).any(axis=1)
+        for i in np.flatnonzero(changed):
+            self._target_ids[i] = self._next_target_id
+            self._next_target_id += 1
+        self._last_targets = targets.copy()
+        return torch.from_numpy(self._target_ids.copy())
 
     @torch.no_grad()
     def collect(self) -> Rollout:
-        c, keys, dev = self.config, self.policy.obs_keys, self.device
+        c, keys, dev = self.config, self.policy.train_keys, self.device
         T, N = c.rollout_steps, c.num_envs
         if self._obs is None:
             self.reset_envs(self.seed)
-        first = obs_to_tensors(self._obs, keys, dev)
+        track_targets = "target_image" in keys
+
+        def tensors(o):
+            x = obs_to_tensors(o, keys, dev)
+            if track_targets:
+                x["target_id"] = self._target_id(o).to(dev)
+            return x
+
+        first = tensors(self._obs)
         obs = {k: torch.zeros((T, N) + v.shape[1:], dtype=v.dtype, device=dev) for k, v in first.items()}
         actions = torch.zeros((T, N) + self.envs.single_action_space.shape, device=dev)
         means = torch.zeros_like(actions)
@@ -316,7 +362,7 @@ class PPO:
         log_std = self.policy.log_std.detach()
         current = first
         for t in range(T):
-            for k in keys:
+            for k in current:
                 obs[k][t] = current[k]
             mean, value = self.policy(current)
             noise = torch.randn(mean.shape, generator=self.generator).to(dev)
@@ -334,15 +380,15 @@ class PPO:
                 # the episode did not end, time ran out: credit what the final
                 # state was still worth (SAME_STEP keeps it in info["final_obs"])
                 idx = np.flatnonzero(np.logical_and(truncated, ~terminated))
-                final = {k: np.stack([info["final_obs"][i][k] for i in idx]) for k in keys}
-                _, final_value = self.policy(obs_to_tensors(final, keys, dev))
+                final = {k: np.stack([info["final_obs"][i][k] for i in idx]) for k in self.policy.obs_keys}
+                _, final_value = self.policy(obs_to_tensors(final, self.policy.obs_keys, dev))
                 reward = reward.copy()
                 reward[idx] += c.gamma * final_value.cpu().numpy()
             actions[t], means[t], values[t] = action, mean, value
             rewards[t] = torch.from_numpy(np.asarray(reward, dtype=np.float32))
             dones[t] = torch.from_numpy(done.astype(np.float32))
             self._obs = next_obs
-            current = obs_to_tensors(next_obs, keys, dev)
+            current = tensors(next_obs)
         _, next_value = self.policy(current)
         log_probs = gaussian_log_prob(actions, means, log_std)  # all T * N at once
         self.frames += T * N
@@ -357,13 +403,19 @@ class PPO:
         obs = {k: flat(v) for k, v in rollout.obs.items()}
         actions, old_log_probs = flat(rollout.actions), flat(rollout.log_probs)
         advantages, returns, old_values = flat(rollout.advantages), flat(rollout.returns), flat(rollout.values)
-        stats = {"policy_loss": [], "value_loss": [], "approx_kl": [], "clip_fraction": []}
+        stats = {"policy_loss": [], "value_loss": [], "approx_kl": [], "clip_fraction": [], "aux_loss": []}
+        aux = self.policy.aux_head is not None and c.aux_target_coef > 0
         self.first_minibatch_ratio = None
         for _ in range(c.epochs):
             order = torch.randperm(B, generator=self.generator).to(self.device)
             for start in range(0, B, c.minibatch_size):
                 mb = order[start:start + c.minibatch_size]
-                mean, value = self.policy({k: v[mb] for k, v in obs.items()})
+                mb_obs = {k: v[mb] for k, v in obs.items()}
+                if aux:
+                    mean, value, pixels = self.policy(mb_obs, with_features=True)
+                    aux_loss = ((self.policy.aux_head(pixels) - mb_obs["target_state"]) ** 2).mean()
+                else:
+                    mean, value = self.policy(mb_obs)
                 log_prob = gaussian_log_prob(actions[mb], mean, self.policy.log_std)
                 log_ratio = log_prob - old_log_probs[mb]
                 ratio = log_ratio.exp()
@@ -381,6 +433,9 @@ class PPO:
                 else:
                     value_loss = ((value - returns[mb]) ** 2).mean()
                 loss = policy_loss + c.value_coef * value_loss
+                if aux:
+                    loss = loss + c.aux_target_coef * aux_loss
+                    stats["aux_loss"].append(aux_loss.item())
                 if c.entropy_coef:
                     entropy = (self.policy.log_std + 0.5 * math.log(2 * math.pi * math.e)).sum()
                     loss = loss - c.entropy_coef * entropy
@@ -397,7 +452,7 @@ class PPO:
         # update see the same normalisation (and the first ratio stays exactly 1)
         self.policy.update_norms(obs)
         self.updates += 1
-        return {k: float(np.mean(v)) for k, v in stats.items()}
+        return {k: float(np.mean(v)) if v else math.nan for k, v in stats.items()}
 
     # --- 3. the loop --------------------------------------------------------
     def learn(self, callback=None) -> None:

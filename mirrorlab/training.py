@@ -31,13 +31,14 @@ from gymnasium.vector import AutoresetMode
 from mirrorlab import envs as mirror_envs
 from mirrorlab.checkpoint import FORMAT, VERSION, atomic_save, command_line, git_commit, load_checkpoint
 from mirrorlab.errors import MirrorlabError, unknown_name
-from mirrorlab.networks import APPROACHES, make_network
+from mirrorlab.networks import APPROACHES, PixelPolicyNet, make_network
 from mirrorlab.ppo import PPO, Policy, PPOConfig, act_on, get_preset
 from mirrorlab.rewards import get_reward
 
 LOG_COLUMNS = [
     "frames", "updates", "time_s", "episode_reward_mean", "episode_reward_std", "episodes",
     "policy_loss", "value_loss", "approx_kl", "clip_fraction", "std", "lr", "steps_per_s", "test_score",
+    "aux_loss",
 ]
 TEST_SEED = 10_000
 """seed of the periodic test's episodes (fixed, so scores compare across the run)"""
@@ -63,7 +64,20 @@ def build_policy(approach: str, obs_space, action_space, config: PPOConfig) -> P
     norm_shapes = None
     if config.obs_norm:
         norm_shapes = {k: obs_space[k].shape for k in net.obs_keys if obs_space[k].dtype != np.uint8}
-    return Policy(net, action_space.shape[0], config.std_start, config.learned_std, norm_shapes)
+    aux_dim = 0
+    if config.aux_target_coef > 0 and isinstance(net, PixelPolicyNet) and not net.use_target_state:
+        aux_dim = obs_space["state"].shape[0] - action_space.shape[0]  # the target state's size
+    return Policy(net, action_space.shape[0], config.std_start, config.learned_std, norm_shapes, aux_dim)
+
+
+def train_obs_keys(approach: str, config: PPOConfig) -> tuple[str, ...]:
+    """What training envs must observe: the network's keys, plus the target state
+    when the auxiliary loss needs it (acting never reads it)."""
+    keys = APPROACHES[approach].obs_keys
+    if config.aux_target_coef > 0 and issubclass(APPROACHES[approach], PixelPolicyNet) and "target_state" not in keys:
+        # only networks that do not read the target state learn to see it this way
+        keys = keys + ("target_state",)
+    return keys
 
 
 def load_policy(path, expect: dict | None = None) -> tuple[Policy, dict]:
@@ -113,30 +127,36 @@ def read_log(path: str | Path) -> list[dict]:
 
 
 class RunLog:
-    """``log.csv``, appended row by row and flushed, so a crash keeps every finished update."""
+    """``log.csv``, appended row by row and flushed, so a crash keeps every finished row.
 
-    def __init__(self, path: Path, keep_until_frames: int | None = None):
+    ``key`` is the column that counts progress ("frames" for PPO, "epoch" for
+    the understanding network); resuming with ``keep_until`` drops the rows
+    past the checkpoint (and a half-written last line).
+    """
+
+    def __init__(self, path: Path, keep_until: int | None = None, columns: list[str] = LOG_COLUMNS,
+                 key: str = "frames"):
         self.path = path
-        if keep_until_frames is not None and path.exists():
-            # resuming: drop rows past the checkpoint (and a half-written last line)
+        self.columns = columns
+        if keep_until is not None and path.exists():
             buf = io.StringIO()
-            w = csv.DictWriter(buf, LOG_COLUMNS)
+            w = csv.DictWriter(buf, columns)
             w.writeheader()
             with open(path, newline="") as f:
                 for row in csv.DictReader(f):
                     try:
-                        if None not in row.values() and int(float(row["frames"])) <= keep_until_frames:
+                        if None not in row.values() and int(float(row[key])) <= keep_until:
                             w.writerow(row)
                     except (ValueError, TypeError):
                         break
             _write_text_atomic(path, buf.getvalue())
         elif not path.exists():
-            _write_text_atomic(path, ",".join(LOG_COLUMNS) + "\n")
+            _write_text_atomic(path, ",".join(columns) + "\n")
         self._file = open(path, "a", newline="")
-        self._writer = csv.DictWriter(self._file, LOG_COLUMNS)
+        self._writer = csv.DictWriter(self._file, columns)
 
     def write(self, row: dict) -> None:
-        self._writer.writerow({k: row.get(k, "") for k in LOG_COLUMNS})
+        self._writer.writerow({k: row.get(k, "") for k in self.columns})
         self._file.flush()
         os.fsync(self._file.fileno())
 
@@ -186,9 +206,8 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     torch.manual_seed(seed)
     np.random.seed(seed)
     dev = device()
-    obs_keys = APPROACHES[approach].obs_keys
-    envs = make_envs(env, config.num_envs, config.vector, obs_keys=obs_keys, **env_kwargs)
-    test_env = mirror_envs.make(env, obs_keys=obs_keys, **env_kwargs)
+    envs = make_envs(env, config.num_envs, config.vector, obs_keys=train_obs_keys(approach, config), **env_kwargs)
+    test_env = mirror_envs.make(env, obs_keys=APPROACHES[approach].obs_keys, **env_kwargs)
     policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config).to(dev)
     ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev)
     best_score = -math.inf
@@ -203,7 +222,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         elapsed0 = ckpt.get("time_s", 0.0)
     # a resumed run starts fresh episodes, seeded by how far it got
     ppo.reset_envs(seed + 1000 * ppo.updates)
-    log = RunLog(out / "log.csv", keep_until_frames=ppo.frames if ckpt is not None else None)
+    log = RunLog(out / "log.csv", keep_until=ppo.frames if ckpt is not None else None)
     git_commit_at_start = git_commit()
     start = time.perf_counter()
 
@@ -229,6 +248,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
             "episodes": len(p.finished_episodes), "steps_per_s": round(config.batch_size / stats["seconds"], 1),
             "lr": p.optimizer.param_groups[0]["lr"],
             **{k: stats[k] for k in ("policy_loss", "value_loss", "approx_kl", "clip_fraction", "std")},
+            "aux_loss": stats["aux_loss"] if not math.isnan(stats["aux_loss"]) else "",
         }
         nonlocal next_test, best_score
         if p.frames >= next_test or p.frames >= frames:

@@ -8,8 +8,35 @@ size of at least 29 pixels works: the flattened size is measured, not assumed.
 """
 from __future__ import annotations
 
+import contextlib
+import functools
+import os
+
 import torch
 from torch import nn
+
+
+@functools.lru_cache(maxsize=None)
+def bf16_convolutions(device_type: str) -> bool:
+    """Whether the convolutions run in bfloat16 on this device.
+
+    On CUDA and on CPUs with bfloat16 hardware (AVX512-BF16 / AMX, found by
+    oneDNN) the pixel convolutions are 1.7-2.3x faster in bfloat16; their
+    output goes back to float32 before the dense layers, which keep full
+    precision. Set ``MIRRORLAB_BF16=0`` to keep everything in float32.
+    """
+    if os.environ.get("MIRRORLAB_BF16", "1") == "0":
+        return False
+    if device_type == "cuda":
+        return True
+    return device_type == "cpu" and bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+
+
+def conv_precision(device: torch.device):
+    """Context for running convolutions: bfloat16 autocast where it pays (see :func:`bf16_convolutions`)."""
+    if bf16_convolutions(device.type):
+        return torch.autocast(device.type, dtype=torch.bfloat16)
+    return contextlib.nullcontext()
 
 
 def conv_stack(in_channels: int, maps: tuple[int, ...], kernel: int = 5, stride: int = 2) -> nn.Sequential:
@@ -45,4 +72,6 @@ class UnderstandingNet(nn.Module):
                                   nn.Linear(hidden, target_dim))
 
     def forward(self, image: torch.Tensor) -> torch.Tensor:
-        return self.head(self.features(to_float_image(image)))
+        with conv_precision(image.device):
+            f = self.features(to_float_image(image))
+        return self.head(f.float())

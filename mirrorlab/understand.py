@@ -1,0 +1,182 @@
+"""The ``understand`` command: supervised training of the understanding network (thesis 3.7).
+
+MSE between the predicted and the true target state, Adam (lr 3e-4), minibatches
+of 1024, as the thesis. After every epoch the whole validation split is scored;
+the checkpoint with the lowest validation MSE is kept as ``best.pt``. The error
+is also reported the way a person reads it: the mean distance in metres between
+each predicted key point and the true one (radians per joint for agents whose
+state is joint angles).
+
+A run folder holds ``log.csv`` (one row per epoch), ``best.pt``, ``last.pt``
+(for ``--resume``) and ``run.json``; all are written atomically.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from mirrorlab.checkpoint import FORMAT, VERSION, atomic_save, command_line, git_commit, load_checkpoint
+from mirrorlab.dataset import load_split
+from mirrorlab.errors import MirrorlabError
+from mirrorlab.understanding import UnderstandingNet
+
+KIND = "understanding"
+
+
+def point_errors(pred: np.ndarray, true: np.ndarray, agent) -> dict[str, float]:
+    """Mean error per key point in metres (Euclidean), or per joint in radians.
+
+    ``pred``, ``true``: (N, feature_dim) pose features.
+    Returns ``{"hand": 0.004, ...}`` plus ``"mean"`` over all points.
+    """
+    if agent.features == "key_points":
+        k = len(agent.key_points)
+        d = np.linalg.norm((pred - true).reshape(len(pred), k, -1), axis=-1)  # (N, k)
+        names = agent.key_points
+    else:
+        d, names = np.abs(pred - true), agent.joints
+    errors = {name: float(d[:, i].mean()) for i, name in enumerate(names)}
+    errors["mean"] = float(d.mean())
+    return errors
+
+
+def error_unit(agent) -> str:
+    return "m" if agent.features == "key_points" else "rad"
+
+
+@torch.no_grad()
+def predict(net: UnderstandingNet, images: np.ndarray, batch: int = 4096) -> np.ndarray:
+    """Predicted states (N, feature_dim) float32 for uint8 images (N, 3, H, W)."""
+    net.eval()
+    out = [net(torch.from_numpy(np.ascontiguousarray(images[i:i + batch]))).numpy()
+           for i in range(0, len(images), batch)]
+    return np.concatenate(out) if out else np.zeros((0, net.head[-1].out_features), np.float32)
+
+
+def log_columns(agent) -> list[str]:
+    unit = error_unit(agent)
+    names = agent.key_points if agent.features == "key_points" else agent.joints
+    return (["epoch", "time_s", "train_mse", "val_mse"] + [f"val_error_{n}_{unit}" for n in names]
+            + [f"val_error_mean_{unit}"])
+
+
+def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, batch: int = 1024,
+                        lr: float = 3e-4, seed: int = 0, resume: bool = False, progress: bool = True,
+                        command: str | None = None) -> Path:
+    """Train the understanding network on ``dataset``; returns the run folder ``out``."""
+    from tqdm import tqdm
+
+    from mirrorlab.envs import get_agent
+    from mirrorlab.training import RunLog, _write_text_atomic, device
+
+    if epochs < 1 or batch < 1 or not lr > 0:
+        raise MirrorlabError(f"--epochs {epochs} --batch {batch} --lr {lr}: all must be positive")
+    train_split, meta = load_split(dataset, "train")
+    val_split, _ = load_split(dataset, "val")
+    agent = get_agent(meta["env"])
+    out = Path(out)
+    last_path, best_path = out / "last.pt", out / "best.pt"
+    ckpt = None
+    if resume:
+        if not last_path.exists():
+            raise MirrorlabError(f"cannot resume: {last_path} does not exist (start the run without --resume)")
+        ckpt = load_checkpoint(last_path, {"kind": KIND, "env": meta["env"]})
+    elif last_path.exists():
+        raise MirrorlabError(f"{out} already holds a run: add --resume to continue it, or choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    command = command or command_line()
+    settings = {"dataset": str(dataset), "epochs": epochs, "batch": batch, "lr": lr, "seed": seed}
+    if ckpt is None:
+        _write_text_atomic(out / "run.json", json.dumps({**settings, "dataset_meta": meta, "command": command,
+                                                         "git_commit": git_commit()}, indent=2) + "\n")
+
+    torch.manual_seed(seed)
+    dev = device()
+    net = UnderstandingNet(agent.feature_dim, meta["image_size"]).to(dev)
+    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    generator = torch.Generator().manual_seed(seed)
+    epoch, best_val, elapsed0 = 0, math.inf, 0.0
+    if ckpt is not None:
+        net.load_state_dict(ckpt["network"])
+        opt.load_state_dict(ckpt["optimizer"])
+        generator.set_state(ckpt["rng"])
+        epoch, best_val, elapsed0 = ckpt["epoch"], ckpt["best_val_mse"], ckpt["time_s"]
+    columns = log_columns(agent)
+    log = RunLog(out / "log.csv", keep_until=epoch if ckpt is not None else None, columns=columns, key="epoch")
+    images = torch.from_numpy(train_split.images)  # uint8 until the network
+    states = torch.from_numpy(train_split.states)
+    n = len(states)
+    commit = git_commit()
+    start = time.perf_counter()
+
+    def checkpoint(extra: dict) -> dict:
+        return {"format": FORMAT, "version": VERSION, "kind": KIND, "env": meta["env"],
+                "image_size": meta["image_size"], "feature_dim": agent.feature_dim, "dataset": str(dataset),
+                "dataset_seed": meta["seed"], "epoch": epoch, "settings": settings,
+                "time_s": elapsed0 + time.perf_counter() - start,
+                "network": {k: v.detach().cpu() for k, v in net.state_dict().items()},
+                "command": command, "git_commit": commit, **extra}
+
+    bar = tqdm(total=epochs * n, initial=epoch * n, unit="img", unit_scale=True, disable=not progress,
+               dynamic_ncols=True, desc=f"understand {meta['env']}")
+    try:
+        while epoch < epochs:
+            net.train()
+            order = torch.randperm(n, generator=generator)
+            total, count = 0.0, 0
+            for i in range(0, n, batch):
+                idx = order[i:i + batch]
+                pred = net(images[idx].to(dev))
+                loss = torch.nn.functional.mse_loss(pred, states[idx].to(dev))
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
+                total += loss.item() * len(idx)
+                count += len(idx)
+                bar.update(len(idx))
+            epoch += 1
+            val_pred = predict(net.cpu(), val_split.images)
+            net.to(dev)
+            val_mse = float(np.mean((val_pred - val_split.states) ** 2))
+            errors = point_errors(val_pred, val_split.states, agent)
+            unit = error_unit(agent)
+            row = {"epoch": epoch, "time_s": round(elapsed0 + time.perf_counter() - start, 1),
+                   "train_mse": total / count, "val_mse": val_mse,
+                   **{f"val_error_{k}_{unit}": v for k, v in errors.items()}}
+            if val_mse < best_val:
+                best_val = val_mse
+                atomic_save(checkpoint({"val_mse": val_mse, "val_errors": errors, "unit": unit}), best_path)
+            atomic_save(checkpoint({"optimizer": opt.state_dict(), "rng": generator.get_state(),
+                                    "best_val_mse": best_val}), last_path)
+            log.write(row)
+            bar.set_postfix(val_mse=f"{val_mse:.2e}", error=f"{errors['mean'] * 1000:.1f}m{unit}", refresh=False)
+    except KeyboardInterrupt:
+        print(f"interrupted in epoch {epoch + 1}; {last_path} holds the last finished epoch: "
+              f"continue with the same command and --resume")
+        raise
+    finally:
+        bar.close()
+        log.close()
+    return out
+
+
+def load_understanding(path: str | Path, env: str | None = None, image_size: int | None = None) -> tuple[UnderstandingNet, dict]:
+    """(network on the CPU in eval mode, checkpoint) from an ``understand`` checkpoint."""
+    ckpt = load_checkpoint(path)
+    if ckpt.get("kind") != KIND:
+        raise MirrorlabError(f"checkpoint {path} is a {ckpt.get('approach', 'policy')} policy, not an understanding "
+                             f"network: pass the best.pt of an `understand` run")
+    if env is not None and ckpt["env"] != env:
+        raise MirrorlabError(f"understanding network {path} was trained on {ckpt['env']!r}, not {env!r}")
+    if image_size is not None and ckpt["image_size"] != image_size:
+        raise MirrorlabError(f"understanding network {path} reads {ckpt['image_size']}-pixel images, "
+                             f"the env makes {image_size}: use a network trained at that size")
+    net = UnderstandingNet(ckpt["feature_dim"], ckpt["image_size"])
+    net.load_state_dict(ckpt["network"])
+    net.eval()
+    return net, ckpt
