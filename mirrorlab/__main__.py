@@ -43,7 +43,10 @@ def _add_evaluate(sub):
     p.add_argument("--max-frames", type=int, default=300, help="frames per pose before moving on (300)")
     p.add_argument("--potential", default="euclidean", help="euclidean (thesis code, default) or sum-abs (thesis text)")
     p.add_argument("--pose-set", default="test", help="test (default), train, or a .npz pose file")
-    p.add_argument("--targets", default="ground-truth", help="ground-truth (default)")
+    p.add_argument("--targets", default="ground-truth",
+                   help="ground-truth (default) or understand: the target state is the understanding network's guess")
+    p.add_argument("--understanding", default=None,
+                   help="understanding checkpoint for --targets understand (default: data/ENV-understanding/best.pt)")
     p.add_argument("--stochastic", action="store_true", help="sample actions instead of taking the mean")
     p.add_argument("--trace", help="write the potential of every frame to this CSV")
     p.add_argument("--plot", help="write a potential plot (PNG) like the thesis's Figure 25")
@@ -137,7 +140,7 @@ def cmd_evaluate(a) -> int:
     result = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=a.poses, seed=a.seed,
                             threshold=a.threshold, hold=a.hold, max_frames=a.max_frames, potential=a.potential,
                             pose_set=a.pose_set, targets=a.targets, deterministic=not a.stochastic,
-                            progress=not a.json)
+                            progress=not a.json, understanding=a.understanding)
     summary = {"checkpoint": a.checkpoint, "env": ckpt["env"], "approach": ckpt["approach"],
                "trained_frames": ckpt["frames"], **result.summary()}
     if a.trace:

@@ -87,7 +87,7 @@ def _make_chunk(task) -> int:
 
 
 def make_dataset(env: str, out: str | Path, train: int, val: int, seed: int, image_size: int = 40,
-                 workers: int | None = None, progress: bool = True) -> Path:
+                 workers: int | None = None, progress: bool = True, chunk: int = CHUNK) -> Path:
     """Generate the dataset into folder ``out`` (see the module docstring) and return its path."""
     from mirrorlab.envs import get_agent
 
@@ -111,8 +111,8 @@ def make_dataset(env: str, out: str | Path, train: int, val: int, seed: int, ima
             np.lib.format.open_memmap(tmp, mode="w+", dtype=dtype, shape=shape).flush()
             paths.append(str(tmp))
             finals.append((tmp, out / f"{split}_{name}.npy"))
-        for index, start in enumerate(range(0, size, CHUNK)):
-            tasks.append((env, image_size, seed, split, index, start, min(CHUNK, size - start), paths))
+        for index, start in enumerate(range(0, size, chunk)):
+            tasks.append((env, image_size, seed, split, index, start, min(chunk, size - start), paths))
     workers = workers or min(len(tasks), os.cpu_count() or 1)
     bar = _progress(sum(sizes.values()), progress)
     # spawn, not fork: each worker opens its own pybullet worlds
@@ -123,7 +123,7 @@ def make_dataset(env: str, out: str | Path, train: int, val: int, seed: int, ima
     for tmp, final in finals:
         os.replace(tmp, final)
     meta = {"format": FORMAT, "version": VERSION, "env": env, "image_size": image_size, "seed": seed,
-            "sizes": sizes, "chunk": CHUNK, "every": EVERY, "feature_dim": agent.feature_dim,
+            "sizes": sizes, "chunk": chunk, "every": EVERY, "feature_dim": agent.feature_dim,
             "n_joints": agent.n_joints, "states": f"{agent.features} of {', '.join(agent.key_points)}",
             "command": command_line(), "git_commit": git_commit()}
     tmp = out / "dataset.json.tmp"

@@ -15,6 +15,11 @@ absolute values is never smaller than the Euclidean norm).
 
 Targets come from the ``test`` pose pool by default, which training never
 samples, drawn with the evaluation seed.
+
+``targets="understand"`` is Table 8's "understanding" rows: the policy's
+target state is what the understanding network sees in the target image
+(:class:`mirrorlab.understanding.UnderstoodTargets`), never the true one;
+success is still measured against the true target.
 """
 from __future__ import annotations
 
@@ -26,12 +31,13 @@ import numpy as np
 import torch
 
 from mirrorlab import envs as mirror_envs
-from mirrorlab.errors import unknown_name
+from mirrorlab.errors import MirrorlabError, unknown_name
 from mirrorlab.ppo import Policy, act_on
+from mirrorlab.understanding import UnderstoodTargets
 
 POTENTIALS = ("euclidean", "sum-abs")
-TARGET_SOURCES = ("ground-truth",)
-"""where the policy's target state comes from at test time ("understand" joins in chapter 9)"""
+TARGET_SOURCES = ("ground-truth", "understand")
+"""where the policy's target state comes from at test time"""
 
 
 @dataclass
@@ -77,8 +83,13 @@ class PoseEvaluation:
 def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None = None, poses: int = 100,
                    seed: int = 1, threshold: float = 0.1, hold: int = 50, max_frames: int = 300,
                    potential: str = "euclidean", pose_set: str = "test", targets: str = "ground-truth",
-                   deterministic: bool = True, progress: bool = False) -> PoseEvaluation:
-    """Run the pose-evaluation protocol on ``poses`` targets; see the module docstring."""
+                   deterministic: bool = True, progress: bool = False,
+                   understanding: str | Path | None = None) -> PoseEvaluation:
+    """Run the pose-evaluation protocol on ``poses`` targets; see the module docstring.
+
+    ``understanding``: the understanding network's checkpoint for
+    ``targets="understand"`` (default: the shipped ``data/<env>-understanding/best.pt``).
+    """
     from tqdm import tqdm
 
     if potential not in POTENTIALS:
@@ -87,7 +98,17 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
         raise unknown_name("target source", targets, TARGET_SOURCES)
     kwargs = dict(env_kwargs or {})
     kwargs.update(poses=pose_set, episode_frames=max_frames, targets="visited")
-    env = mirror_envs.make(env, obs_keys=policy.obs_keys, **kwargs)
+    obs_keys = policy.obs_keys
+    if targets == "understand":
+        if "target_state" not in obs_keys:
+            raise MirrorlabError("this policy reads no target state (combined approach): evaluate it with "
+                                 "--targets ground-truth, it already sees only the target image")
+        net = _understanding_net(understanding, env, kwargs.get("image_size", 40))
+        obs_keys = tuple(k for k in obs_keys if k != "target_state") + ("target_image",)
+    env_name = env
+    env = mirror_envs.make(env_name, obs_keys=obs_keys, **kwargs)
+    if targets == "understand":
+        env = UnderstoodTargets(env, net)
     base = env.unwrapped
     reached, frames_to_reach, traces = 0, [], []
     try:
@@ -112,4 +133,20 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
         env.close()
     settings = {"threshold": threshold, "hold_frames": hold, "max_frames": max_frames, "potential": potential,
                 "pose_set": pose_set, "seed": seed, "targets": targets, "deterministic": deterministic}
+    if targets == "understand":
+        settings["understanding"] = str(understanding or default_understanding(env_name))
     return PoseEvaluation(reached, poses, frames_to_reach, traces, settings)
+
+
+def default_understanding(env: str) -> Path:
+    """The shipped understanding network of ``env``."""
+    from mirrorlab.paths import DATA
+
+    return DATA / f"{env}-understanding" / "best.pt"
+
+
+def _understanding_net(path, env: str, image_size: int):
+    from mirrorlab.understand import load_understanding
+
+    net, _ = load_understanding(path or default_understanding(env), env=env, image_size=image_size)
+    return net

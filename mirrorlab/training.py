@@ -83,6 +83,9 @@ def train_obs_keys(approach: str, config: PPOConfig) -> tuple[str, ...]:
 def load_policy(path, expect: dict | None = None) -> tuple[Policy, dict]:
     """(policy, checkpoint) from a checkpoint file, ready to act on the CPU."""
     ckpt = load_checkpoint(path, expect)
+    if ckpt.get("kind", "policy") != "policy":
+        raise MirrorlabError(f"checkpoint {path} is an {ckpt['kind']} network, not a policy: pass a `train` run's "
+                             f"best.pt (use it with evaluate --understanding)")
     config = PPOConfig(**ckpt["ppo"])
     env = mirror_envs.make(ckpt["env"], obs_keys=APPROACHES[ckpt["approach"]].obs_keys, **ckpt["env_kwargs"])
     try:

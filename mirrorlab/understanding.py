@@ -12,6 +12,8 @@ import contextlib
 import functools
 import os
 
+import gymnasium as gym
+import numpy as np
 import torch
 from torch import nn
 
@@ -75,3 +77,35 @@ class UnderstandingNet(nn.Module):
         with conv_precision(image.device):
             f = self.features(to_float_image(image))
         return self.head(f.float())
+
+
+
+class UnderstoodTargets(gym.ObservationWrapper):
+    """Gymnasium wrapper: the target state the policy sees is the understanding network's guess.
+
+    Replaces ``obs["target_state"]`` by ``net(obs["target_image"])`` (adding
+    the key if the env does not observe it), so a policy trained on
+    ground-truth target states acts on what it *sees* (Table 8's
+    "understanding" rows). The true target state never reaches the policy.
+    The guess is made once per target image and reused while the target stays.
+    """
+
+    def __init__(self, env: gym.Env, net: UnderstandingNet):
+        super().__init__(env)
+        if "target_image" not in env.observation_space.spaces:
+            raise ValueError("UnderstoodTargets needs an env that observes target_image: add it to obs_keys")
+        f = env.unwrapped.agent.feature_dim
+        spaces = dict(env.observation_space.spaces)
+        spaces["target_state"] = gym.spaces.Box(-np.inf, np.inf, shape=(f,), dtype=np.float32)
+        self.observation_space = gym.spaces.Dict(spaces)
+        self.net = net.eval()
+        self._last_image: np.ndarray | None = None
+        self._guess: np.ndarray | None = None
+
+    def observation(self, obs: dict) -> dict:
+        image = obs["target_image"]
+        if self._last_image is None or not np.array_equal(image, self._last_image):
+            with torch.no_grad():
+                self._guess = self.net(torch.from_numpy(image[None].copy()))[0].numpy().astype(np.float32)
+            self._last_image = image.copy()
+        return {**obs, "target_state": self._guess.copy()}

@@ -64,3 +64,15 @@ def test_pixel_networks_take_other_image_sizes(size):
     obs = {"image": images, "target_image": images, "state": torch.zeros(3, 18), "target_state": torch.zeros(3, 12)}
     mean, value = PixelPolicyNet(18, 12, 6, image_size=size)(obs)
     assert mean.shape == (3, 6) and value.shape == (3,)
+
+
+@pytest.mark.parametrize("approach, count", [("semi-modular", 265_507), ("combined", 264_483)])
+def test_registered_pixel_approaches_have_table_5_counts_on_the_env(approach, count):
+    from mirrorlab.networks import APPROACHES
+
+    env = make("reacher", obs_keys=APPROACHES[approach].obs_keys)
+    net = make_network(approach, env.observation_space, env.action_space)
+    thesis = build_policy(approach, env.observation_space, env.action_space, get_preset("thesis"))
+    env.close()
+    assert count_parameters(net) == count
+    assert count_parameters(thesis) == count  # the thesis policy adds nothing to the network

@@ -1,0 +1,183 @@
+"""The understanding dataset, its training, and its use at test time (issue 3)."""
+import contextlib
+
+import numpy as np
+import pytest
+import torch
+
+from conftest import error_line
+from mirrorlab.dataset import load_split, make_dataset
+from mirrorlab.errors import MirrorlabError
+
+
+@pytest.fixture(scope="module")
+def small_dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ds") / "reacher"
+    make_dataset("reacher", out, train=600, val=200, seed=5, workers=2, progress=False, chunk=250)
+    return out
+
+
+def test_dataset_is_deterministic_by_seed_not_by_worker_count(small_dataset, tmp_path):
+    other = make_dataset("reacher", tmp_path / "again", train=600, val=200, seed=5, workers=1, progress=False,
+                         chunk=250)
+    third = make_dataset("reacher", tmp_path / "seed6", train=600, val=200, seed=6, workers=1, progress=False,
+                         chunk=250)
+    for split in ("train", "val"):
+        a, _ = load_split(small_dataset, split)
+        b, _ = load_split(other, split)
+        c, _ = load_split(third, split)
+        assert np.array_equal(a.images, b.images) and np.array_equal(a.states, b.states)
+        assert not np.array_equal(a.states, c.states)
+    train, meta = load_split(small_dataset, "train")
+    assert train.images.shape == (600, 3, 40, 40) and train.images.dtype == np.uint8
+    assert train.states.shape == (600, 4) and meta["env"] == "reacher"
+    # the poses differ from picture to picture (random movement, not one pose)
+    assert train.states.std(axis=0).min() > 0.05
+
+
+def test_stored_states_match_the_rendered_images(small_dataset):
+    from mirrorlab.envs import get_agent
+    from mirrorlab.envs.world import PybulletWorld
+
+    split, _ = load_split(small_dataset, "val")
+    agent = get_agent("reacher")
+    world = PybulletWorld(agent)
+    try:
+        for i in (0, 57, 199):
+            world.set_pose(split.q[i].astype(np.float64))
+            assert np.array_equal(world.render(40), split.images[i])
+            assert np.allclose(world.features(), split.states[i], atol=1e-5)
+    finally:
+        world.close()
+    # and different states give different pictures
+    assert not np.array_equal(split.images[0], split.images[199])
+
+
+def test_short_understanding_training_lowers_validation_loss(small_dataset, tmp_path):
+    from mirrorlab.training import read_log
+    from mirrorlab.understand import load_understanding, train_understanding
+
+    out = train_understanding(small_dataset, tmp_path / "u", epochs=4, batch=64, lr=1e-3, progress=False)
+    rows = read_log(out / "log.csv")
+    assert [r["epoch"] for r in rows] == [1, 2, 3, 4]
+    assert rows[-1]["val_mse"] < rows[0]["val_mse"]
+    assert rows[-1]["val_error_mean_m"] > 0 and "val_error_hand_m" in rows[-1]
+    net, ckpt = load_understanding(out / "best.pt", env="reacher", image_size=40)
+    assert ckpt["val_mse"] == min(r["val_mse"] for r in rows)
+    assert torch.load(out / "best.pt", weights_only=True)["kind"] == "understanding"
+    # resume: two more epochs continue the log
+    train_understanding(small_dataset, out, epochs=6, batch=64, lr=1e-3, progress=False, resume=True)
+    assert [r["epoch"] for r in read_log(out / "log.csv")] == [1, 2, 3, 4, 5, 6]
+
+
+def test_dataset_of_wrong_agent_or_size_and_incomplete_dataset_give_one_line_errors(small_dataset, tmp_path):
+    with pytest.raises(MirrorlabError, match="has 40-pixel images, not 32"):
+        load_split(small_dataset, "train", expect_image_size=32)
+    with pytest.raises(MirrorlabError, match="is of agent 'reacher', not 'pepper'"):
+        load_split(small_dataset, "train", expect_env="pepper")
+    (tmp_path / "half").mkdir()
+    with pytest.raises(MirrorlabError, match="incomplete"):
+        load_split(tmp_path / "half", "train")
+
+
+def test_understanding_and_policy_checkpoints_are_not_confused(small_dataset, tmp_path):
+    from mirrorlab.paths import DATA
+    from mirrorlab.training import load_policy
+    from mirrorlab.understand import load_understanding, train_understanding
+
+    out = train_understanding(small_dataset, tmp_path / "u", epochs=1, batch=128, progress=False)
+    with pytest.raises(MirrorlabError, match="is an understanding network, not a policy"):
+        load_policy(out / "best.pt")
+    with pytest.raises(MirrorlabError, match="not an understanding network"):
+        load_understanding(DATA / "reacher-modular" / "best.pt")
+    with pytest.raises(MirrorlabError, match="reads 40-pixel images, the env makes 64"):
+        load_understanding(out / "best.pt", image_size=64)
+
+
+def test_cli_dataset_and_understand(cli, tmp_path):
+    ds = tmp_path / "ds"
+    p = cli("dataset", "--env", "reacher", "--train", 300, "--val", 100, "--seed", 1, "--out", ds)
+    assert p.returncode == 0, p.stderr
+    p = cli("understand", "--dataset", ds, "--epochs", 1, "--batch", 100, "--out", tmp_path / "u", "--no-progress")
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "u" / "best.pt").exists()
+    p = cli("understand", "--dataset", tmp_path / "nothing", "--epochs", 1, "--out", tmp_path / "v")
+    assert p.returncode == 2 and error_line(p.stderr).count("\n") == 0
+    assert "does not exist" in p.stderr
+
+
+def test_understand_targets_give_the_policy_no_ground_truth(monkeypatch):
+    """Under --targets understand the policy sees the network's guess, never the true target state."""
+    from mirrorlab import evaluation
+    from mirrorlab.paths import DATA
+    from mirrorlab.training import load_policy
+    from mirrorlab.understanding import UnderstandingNet
+
+    policy, ckpt = load_policy(DATA / "reacher-modular" / "best.pt")
+    guess = np.array([0.11, 0.22, 0.33, 0.05], dtype=np.float32)
+
+    class Constant(UnderstandingNet):
+        def forward(self, image):
+            return torch.from_numpy(guess).expand(len(image), -1)
+
+    monkeypatch.setattr(evaluation, "_understanding_net", lambda *a: Constant(4))
+    seen = []
+    real_act_on = evaluation.act_on
+    monkeypatch.setattr(evaluation, "act_on", lambda pol, obs, det: seen.append(obs) or real_act_on(pol, obs, det))
+    result = evaluation.evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=2, seed=3, max_frames=20,
+                                       targets="understand")
+    assert result.attempted == 2 and len(seen) > 0
+    assert all(np.array_equal(o["target_state"], guess) for o in seen)
+    truth = evaluation.evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=1, seed=3, max_frames=5)
+    assert truth.traces[0] != result.traces[0][:5]  # acting on the guess moves the arm elsewhere
+
+
+def test_combined_policies_refuse_understand_targets(tmp_path):
+    from mirrorlab.evaluation import evaluate_poses
+    from mirrorlab.training import build_policy
+    from mirrorlab.envs import make
+    from mirrorlab.ppo import get_preset
+
+    env = make("reacher", obs_keys=("state", "image", "target_image"))
+    policy = build_policy("combined", env.observation_space, env.action_space, get_preset("tuned"))
+    env.close()
+    with pytest.raises(MirrorlabError, match="reads no target state"):
+        evaluate_poses(policy, "reacher", poses=1, targets="understand")
+
+
+def test_target_id_shortcut_computes_the_same_features(monkeypatch):
+    """The target half of the first convolution, computed once per target, changes nothing."""
+    from mirrorlab import networks
+    from mirrorlab.networks import SemiModularNet
+    from mirrorlab.understanding import to_float_image
+
+    monkeypatch.setattr(networks, "conv_precision", lambda device: contextlib.nullcontext())
+    net = SemiModularNet(6, 4, 2)
+    ids = torch.tensor([3, 3, 7, 3, 7, 9])
+    targets = torch.randint(0, 256, (10, 3, 40, 40), dtype=torch.uint8)
+    obs = {"image": torch.randint(0, 256, (6, 3, 40, 40), dtype=torch.uint8), "target_image": targets[ids],
+           "state": torch.zeros(6, 6), "target_state": torch.zeros(6, 4)}
+    reference = net.pixels(to_float_image(torch.cat([obs["image"], obs["target_image"]], dim=1)))
+    assert torch.allclose(net.pixel_features(obs), reference, atol=1e-5)
+    assert torch.allclose(net.pixel_features({**obs, "target_id": ids}), reference, atol=1e-5)
+
+
+def test_ppo_numbers_each_target_once_per_change():
+    from mirrorlab.ppo import PPO, get_preset
+    from mirrorlab.training import build_policy, make_envs, train_obs_keys
+
+    config = get_preset("tuned", num_envs=2, rollout_steps=8, vector="sync", epochs=1, minibatch_size=8)
+    envs = make_envs("reacher", 2, "sync", obs_keys=train_obs_keys("combined", config), episode_frames=5)
+    policy = build_policy("combined", envs.single_observation_space, envs.single_action_space, config)
+    ppo = PPO(envs, policy, config, total_frames=16)
+    rollout = ppo.collect()
+    envs.close()
+    ids = rollout.obs["target_id"]  # (T=8, N=2)
+    # episodes of 5 frames: a new number at frame 0 and 5 of each env, the same number in between
+    assert (ids[0:5] == ids[0]).all() and (ids[5:] != ids[0]).all()
+    assert len(torch.unique(ids)) == 4
+    # the combined network's training observes the target state (for the auxiliary
+    # read-out) but the network itself does not read it
+    assert "target_state" in rollout.obs and "target_state" not in policy.obs_keys
+    stats = ppo.update(rollout)
+    assert stats["aux_loss"] > 0
