@@ -95,6 +95,9 @@ class PPOConfig:
     """frames between the periodic tests that pick the best checkpoint"""
     test_episodes: int = 5
     """episodes per periodic test (mean episode reward, deterministic actions)"""
+    test_poses: int = 40
+    """poses per periodic pose evaluation (the log's ``test_poses_reached``; 0: none).
+    Logged only, to show how fast each approach learns; it picks no checkpoint"""
 
     @property
     def batch_size(self) -> int:

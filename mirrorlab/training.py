@@ -31,6 +31,7 @@ from gymnasium.vector import AutoresetMode
 from mirrorlab import envs as mirror_envs
 from mirrorlab.checkpoint import FORMAT, VERSION, atomic_save, command_line, git_commit, load_checkpoint
 from mirrorlab.errors import MirrorlabError, unknown_name
+from mirrorlab.evaluation import evaluate_poses
 from mirrorlab.networks import APPROACHES, PixelPolicyNet, make_network
 from mirrorlab.ppo import PPO, Policy, PPOConfig, act_on, get_preset
 from mirrorlab.rewards import get_reward
@@ -38,10 +39,11 @@ from mirrorlab.rewards import get_reward
 LOG_COLUMNS = [
     "frames", "updates", "time_s", "episode_reward_mean", "episode_reward_std", "episodes",
     "policy_loss", "value_loss", "approx_kl", "clip_fraction", "std", "lr", "steps_per_s", "test_score",
-    "aux_loss",
+    "aux_loss", "test_poses_reached",
 ]
 TEST_SEED = 10_000
-"""seed of the periodic test's episodes (fixed, so scores compare across the run)"""
+"""seed of the periodic test's episodes and poses (fixed, so scores compare across the run;
+never an evaluation seed of the results)"""
 
 
 def device() -> torch.device:
@@ -255,9 +257,13 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         }
         nonlocal next_test, best_score
         if p.frames >= next_test or p.frames >= frames:
-            score = test_policy(policy.cpu() if dev.type != "cpu" else policy, test_env, config.test_episodes)
-            policy.to(dev)
+            acting = policy.cpu() if dev.type != "cpu" else policy
+            score = test_policy(acting, test_env, config.test_episodes)
             row["test_score"] = score
+            if config.test_poses:
+                row["test_poses_reached"] = evaluate_poses(acting, env, env_kwargs, poses=config.test_poses,
+                                                           seed=TEST_SEED).success_rate
+            policy.to(dev)
             next_test = (p.frames // config.test_every + 1) * config.test_every
             if score > best_score:
                 best_score = score
