@@ -20,7 +20,7 @@ import sys
 def _add_train(sub):
     p = sub.add_parser("train", help="train with PPO")
     p.add_argument("--env", default="reacher", help="agent: reacher (default)")
-    p.add_argument("--approach", default="modular", help="network approach: modular (default)")
+    p.add_argument("--approach", default="modular", help="network approach: modular (default), semi-modular or combined")
     p.add_argument("--preset", default="tuned", help="PPO preset: tuned (default) or thesis")
     p.add_argument("--frames", type=int, default=1_000_000, help="total environment frames (all envs together)")
     p.add_argument("--seed", type=int, default=0)

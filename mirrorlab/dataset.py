@@ -133,7 +133,7 @@ def make_dataset(env: str, out: str | Path, train: int, val: int, seed: int, ima
 
 
 def _progress(total: int, enabled: bool):
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     return tqdm(total=total, unit="pictures", desc="dataset", disable=not enabled)
 

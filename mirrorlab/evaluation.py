@@ -98,17 +98,8 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
         raise unknown_name("target source", targets, TARGET_SOURCES)
     kwargs = dict(env_kwargs or {})
     kwargs.update(poses=pose_set, episode_frames=max_frames, targets="visited")
-    obs_keys = policy.obs_keys
-    if targets == "understand":
-        if "target_state" not in obs_keys:
-            raise MirrorlabError("this policy reads no target state (combined approach): evaluate it with "
-                                 "--targets ground-truth, it already sees only the target image")
-        net = _understanding_net(understanding, env, kwargs.get("image_size", 40))
-        obs_keys = tuple(k for k in obs_keys if k != "target_state") + ("target_image",)
     env_name = env
-    env = mirror_envs.make(env_name, obs_keys=obs_keys, **kwargs)
-    if targets == "understand":
-        env = UnderstoodTargets(env, net)
+    env = make_test_env(policy, env_name, kwargs, targets, understanding)
     base = env.unwrapped
     reached, frames_to_reach, traces = 0, [], []
     try:
@@ -136,6 +127,24 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     if targets == "understand":
         settings["understanding"] = str(understanding or default_understanding(env_name))
     return PoseEvaluation(reached, poses, frames_to_reach, traces, settings)
+
+
+def make_test_env(policy: Policy, env: str, env_kwargs: dict, targets: str = "ground-truth",
+                  understanding: str | Path | None = None, **extra):
+    """The env a policy is tested in: it observes what the policy reads, with the
+    target state coming from ``targets`` ("understand": the understanding network's guess)."""
+    if targets not in TARGET_SOURCES:
+        raise unknown_name("target source", targets, TARGET_SOURCES)
+    obs_keys = policy.obs_keys
+    kwargs = {**env_kwargs, **extra}
+    if targets == "understand":
+        if "target_state" not in obs_keys:
+            raise MirrorlabError("this policy reads no target state (combined approach): evaluate it with "
+                                 "--targets ground-truth, it already sees only the target image")
+        net = _understanding_net(understanding, env, kwargs.get("image_size", 40))
+        obs_keys = tuple(k for k in obs_keys if k != "target_state") + ("target_image",)
+        return UnderstoodTargets(mirror_envs.make(env, obs_keys=obs_keys, **kwargs), net)
+    return mirror_envs.make(env, obs_keys=obs_keys, **kwargs)
 
 
 def default_understanding(env: str) -> Path:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class Experiment:
     name: str
-    """short id, also the run folder's name under data/"""
+    """short id of the row (figures are named after it)"""
     title: str
     """the row's label, as in the thesis's Table 8"""
     env: str
@@ -27,20 +27,69 @@ class Experiment:
     thesis_percent: float = 0.0
     """the rate as the thesis printed it (it rounds down: 119/123 is "96.7 %")"""
     thesis_frames: int = 5_000_000
+    run: str = ""
+    """the shipped run folder under data/ (default: ``name``); rows that differ only
+    in their test-time targets share one"""
 
     @property
     def thesis_rate(self) -> float:
         return self.thesis_reached / self.thesis_attempted
 
+    @property
+    def folder(self) -> str:
+        return self.run or self.name
+
+
+def _train(approach: str, extra: str = "") -> str:
+    return (f"python -m mirrorlab train --env reacher --approach {approach} --preset tuned --frames 1000000 "
+            f"--seed 0 {extra}--out data/reacher-{approach}")
+
+
+# the pixel approaches trained with 5 epochs per update instead of the preset's 10: each
+# epoch over 2,048 pictures costs 2-3 s on one core, and 10 would not have finished here
+PIXEL_EXTRA = "--set epochs=5 --set vector=sync "
 
 TABLE_8 = [
     Experiment(
-        name="reacher-modular",
-        title="Reacher, modular, ground-truth target states",
+        name="reacher-modular", title="Reacher, modular, ground-truth target states",
         env="reacher", approach="modular", targets="ground-truth",
-        thesis_reached=119, thesis_attempted=123, thesis_percent=96.7,
-        train="python -m mirrorlab train --env reacher --approach modular --preset tuned "
-              "--frames 1000000 --seed 0 --out data/reacher-modular",
+        thesis_reached=119, thesis_attempted=123, thesis_percent=96.7, train=_train("modular"),
+    ),
+    Experiment(
+        name="reacher-modular-understand", title="Reacher, modular, understanding-predicted targets",
+        env="reacher", approach="modular", targets="understand", run="reacher-modular",
+        thesis_reached=115, thesis_attempted=121, thesis_percent=95.0, train=_train("modular"),
+    ),
+    Experiment(
+        name="reacher-semi-modular", title="Reacher, semi-modular, ground truth",
+        env="reacher", approach="semi-modular", targets="ground-truth",
+        thesis_reached=94, thesis_attempted=98, thesis_percent=95.9, train=_train("semi-modular", PIXEL_EXTRA),
+    ),
+    Experiment(
+        name="reacher-semi-modular-understand", title="Reacher, semi-modular, understanding",
+        env="reacher", approach="semi-modular", targets="understand", run="reacher-semi-modular",
+        thesis_reached=86, thesis_attempted=91, thesis_percent=94.5, train=_train("semi-modular", PIXEL_EXTRA),
+    ),
+    Experiment(
+        name="reacher-combined", title="Reacher, combined",
+        env="reacher", approach="combined", targets="ground-truth",
+        thesis_reached=85, thesis_attempted=95, thesis_percent=89.5, train=_train("combined", PIXEL_EXTRA),
     ),
 ]
-"""Table 8's rows that mirrorlab ships so far"""
+"""Table 8's reacher rows (the humanoid row joins with chapter 11)"""
+
+UNDERSTANDING = {
+    "reacher": "python -m mirrorlab dataset --env reacher --train 200000 --val 100000 --seed 0 "
+               "--out runs/reacher-dataset && python -m mirrorlab understand --dataset runs/reacher-dataset "
+               "--epochs 30 --seed 0 --out data/reacher-understanding",
+}
+"""the commands behind each shipped understanding network (data/<env>-understanding)"""
+
+TABLE_5 = [
+    # (network, approach or "understanding", env, thesis parameter count)
+    ("Reacher coordination (modular)", "modular", "reacher", 69_379),
+    ("Reacher semi-modular", "semi-modular", "reacher", 265_507),
+    ("Reacher combined", "combined", "reacher", 264_483),
+    ("Reacher understanding", "understanding", "reacher", 243_204),
+]
+"""Table 5's rows for the agents mirrorlab has (humanoid and Pepper join later)"""

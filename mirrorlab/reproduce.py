@@ -19,15 +19,15 @@ from mirrorlab.errors import MirrorlabError
 from mirrorlab.experiments import TABLE_8, Experiment
 
 
-def pose_frames(policy, ckpt: dict, path: Path, seed: int, poses: int = 3) -> None:
-    """A strip of render() pictures: for a few poses, the start and the frame the pose was held."""
+def pose_frames(policy, ckpt: dict, path: Path, seed: int, targets: str = "ground-truth", poses: int = 3) -> None:
+    """A strip of render() pictures: for a few poses, the start and the frame 150 frames later."""
     import cv2
 
-    from mirrorlab import envs as mirror_envs
+    from mirrorlab.evaluation import make_test_env
     from mirrorlab.ppo import act_on
 
-    env = mirror_envs.make(ckpt["env"], obs_keys=policy.obs_keys, render_mode="rgb_array", render_size=200,
-                           poses="test", **ckpt["env_kwargs"])
+    env = make_test_env(policy, ckpt["env"], ckpt["env_kwargs"], targets, render_mode="rgb_array", render_size=200,
+                        poses="test")
     rows = []
     try:
         for i in range(poses):
@@ -43,34 +43,80 @@ def pose_frames(policy, ckpt: dict, path: Path, seed: int, poses: int = 3) -> No
     cv2.imwrite(str(path), img[:, :, ::-1])
 
 
+def frames_to_reach(rows: list[dict], rate: float = 0.95) -> int | None:
+    """Frames of training until the periodic pose test first reached ``rate`` of its poses (None: never)."""
+    for r in rows:
+        if r.get("test_poses_reached", float("nan")) >= rate:
+            return int(r["frames"])
+    return None
+
+
 def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, seed: int) -> dict:
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.plots import potential_plot, training_curve
     from mirrorlab.training import load_policy, read_log
 
-    run = data / exp.name
+    run = data / exp.folder
     policy, ckpt = load_policy(run / "best.pt", expect={"env": exp.env, "approach": exp.approach})
     t0 = time.perf_counter()
+    understanding = data / f"{exp.env}-understanding" / "best.pt" if exp.targets == "understand" else None
     result = evaluate_poses(policy, exp.env, ckpt["env_kwargs"], poses=poses, seed=seed, targets=exp.targets,
-                            progress=True)
+                            understanding=understanding, progress=True)
     seconds = time.perf_counter() - t0
     rows = read_log(run / "log.csv") if (run / "log.csv").exists() else []
-    if rows:
+    if rows and exp.folder == exp.name:  # one training curve per run
         training_curve(rows, figures / f"{exp.name}_training.png", title=f"{exp.title}: training")
     potential_plot(result, figures / f"{exp.name}_potential.png", title=f"{exp.title}: potential per pose")
-    pose_frames(policy, ckpt, figures / f"{exp.name}_frames.png", seed=seed)
+    pose_frames(policy, ckpt, figures / f"{exp.name}_frames.png", seed=seed, targets=exp.targets)
     return {
         "name": exp.name, "title": exp.title,
         "thesis": {"reached": exp.thesis_reached, "attempted": exp.thesis_attempted,
                    "rate": round(exp.thesis_rate, 4), "percent": exp.thesis_percent,
                    "frames": exp.thesis_frames},
         "mirrorlab": {**result.summary(), "trained_frames": ckpt["frames"], "eval_seconds": round(seconds, 1),
+                      "frames_to_95_percent": frames_to_reach(rows),
                       "checkpoint": str(run / "best.pt"), "command": ckpt["command"],
                       "git_commit": ckpt["git_commit"]},
     }
 
 
-def results_markdown(results: list[dict], seed: int) -> str:
+def table_5() -> list[dict]:
+    """Table 5: the parameter counts of mirrorlab's networks next to the thesis's."""
+    from mirrorlab import envs as mirror_envs
+    from mirrorlab.experiments import TABLE_5
+    from mirrorlab.networks import APPROACHES, count_parameters, make_network
+    from mirrorlab.understanding import UnderstandingNet
+
+    rows = []
+    for title, approach, env_name, thesis in TABLE_5:
+        if approach == "understanding":
+            count = count_parameters(UnderstandingNet(mirror_envs.get_agent(env_name).feature_dim))
+        else:
+            env = mirror_envs.make(env_name, obs_keys=APPROACHES[approach].obs_keys)
+            count = count_parameters(make_network(approach, env.observation_space, env.action_space))
+            env.close()
+        rows.append({"network": title, "thesis": thesis, "mirrorlab": count})
+    return rows
+
+
+def understanding_errors(data: Path) -> list[dict]:
+    """The shipped understanding networks' validation errors, from their checkpoints."""
+    from mirrorlab.understand import load_understanding
+
+    out = []
+    for path in sorted(data.glob("*-understanding/best.pt")):
+        _, ckpt = load_understanding(path)
+        out.append({"env": ckpt["env"], "epoch": ckpt["epoch"], "val_mse": ckpt["val_mse"],
+                    "val_errors": ckpt["val_errors"], "unit": ckpt["unit"], "command": ckpt["command"],
+                    "git_commit": ckpt["git_commit"], "checkpoint": str(path)})
+    return out
+
+
+def _frames(n) -> str:
+    return f"{n:,}" if n is not None else "not in log"
+
+
+def results_markdown(results: list[dict], seed: int, counts: list[dict], understanding: list[dict]) -> str:
     lines = [
         "# Results: the thesis vs mirrorlab",
         "",
@@ -78,17 +124,33 @@ def results_markdown(results: list[dict], seed: int) -> str:
         f"frames, at most 300 frames per pose, agent reset at each target), on poses from the test pool, "
         f"evaluation seed {seed} (never used in training). Written by `make reproduce`.",
         "",
-        "| experiment | thesis (Table 8) | thesis frames | mirrorlab | mirrorlab frames |",
-        "|---|---|---|---|---|",
+        "## Table 8: poses reached",
+        "",
+        "| experiment | thesis (Table 8) | thesis frames | mirrorlab | mirrorlab frames | frames to 95 % (training log) |",
+        "|---|---|---|---|---|---|",
     ]
     for r in results:
         t, m = r["thesis"], r["mirrorlab"]
         lines.append(f"| {r['title']} | {t['reached']}/{t['attempted']} ({t['percent']:.1f} %) | "
                      f"{t['frames']:,} | {m['reached']}/{m['attempted']} ({100 * m['success_rate']:.1f} %) | "
-                     f"{m['trained_frames']:,} |")
+                     f"{m['trained_frames']:,} | {_frames(m['frames_to_95_percent'])} |")
+    lines += ["", "Frames to 95 %: the first periodic test during training (40 poses of the test pool, seed "
+              "10000, ground-truth targets) at which 95 % of its poses were reached.", "",
+              "## Table 5: parameters", "", "| network | thesis | mirrorlab |", "|---|---|---|"]
+    for c in counts:
+        lines.append(f"| {c['network']} | {c['thesis']:,} | {c['mirrorlab']:,} |")
+    if understanding:
+        lines += ["", "## Understanding networks: validation error", "",
+                  "| env | epoch kept | mean error per key point | per key point |", "|---|---|---|---|"]
+        for u in understanding:
+            scale, unit = (1000, "mm") if u["unit"] == "m" else (1, u["unit"])
+            per = ", ".join(f"{k} {scale * v:.1f} {unit}" for k, v in u["val_errors"].items() if k != "mean")
+            lines.append(f"| {u['env']} | {u['epoch']} | {scale * u['val_errors']['mean']:.1f} {unit} | {per} |")
     lines += ["", "Checkpoints and the commands that made them:", ""]
     for r in results:
         lines.append(f"- {r['name']}: `{r['mirrorlab']['command']}` (commit {r['mirrorlab']['git_commit']})")
+    for u in understanding:
+        lines.append(f"- {u['env']} understanding: `{u['command']}` (commit {u['git_commit']})")
     return "\n".join(lines) + "\n"
 
 
@@ -97,17 +159,20 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     from mirrorlab.paths import DATA, FIGURES
 
     data, figures = Path(data or DATA), Path(figures or FIGURES)
-    shipped = [e for e in TABLE_8 if (data / e.name / "best.pt").exists()]
+    shipped = [e for e in TABLE_8 if (data / e.folder / "best.pt").exists()
+               and (e.targets != "understand" or (data / f"{e.env}-understanding" / "best.pt").exists())]
     if not shipped:
-        raise MirrorlabError(f"no shipped checkpoints under {data}/: expected {data}/{TABLE_8[0].name}/best.pt")
+        raise MirrorlabError(f"no shipped checkpoints under {data}/: expected {data}/{TABLE_8[0].folder}/best.pt")
     results = []
     for exp in shipped:
         print(f"== {exp.title}")
         results.append(evaluate_experiment(exp, data, figures, poses, seed))
+    counts, understanding = table_5(), understanding_errors(data)
     figures.mkdir(parents=True, exist_ok=True)
-    md = results_markdown(results, seed)
+    md = results_markdown(results, seed, counts, understanding)
     (figures / "results.md").write_text(md)
-    (figures / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+    (figures / "results.json").write_text(json.dumps({"table_8": results, "table_5": counts,
+                                                      "understanding": understanding}, indent=2) + "\n")
     print()
     print(md)
     print(f"wrote {figures}/results.md, results.json and the figures")

@@ -10,7 +10,10 @@ SHIPPED = ROOT / "data" / "reacher-modular" / "best.pt"
 
 @pytest.mark.parametrize("args, message", [
     (["train", "--env", "pendulum", "--out", "x"], "unknown env 'pendulum': choose one of reacher"),
-    (["train", "--approach", "holistic", "--out", "x"], "unknown approach 'holistic': choose one of modular"),
+    (["train", "--approach", "holistic", "--out", "x"], "unknown approach 'holistic': choose one of combined, modular, semi-modular"),
+    (["evaluate", str(SHIPPED), "--targets", "guess"], "unknown target source 'guess'"),
+    (["evaluate", str(SHIPPED), "--targets", "understand", "--understanding", str(SHIPPED)], "not an understanding network"),
+    (["understand", "--dataset", "no/such", "--out", "x"], "dataset no/such: it does not exist"),
     (["train", "--reward", "speed", "--out", "x"], "unknown reward 'speed': choose one of absolute, velocity, velocity-costs"),
     (["train", "--preset", "fast", "--out", "x"], "unknown preset 'fast'"),
     (["train", "--set", "lr=fast", "--out", "x"], "'fast' is not a valid float"),

@@ -162,3 +162,22 @@ def test_reacher_joints_follow_the_thesis_armature_law():
     assert qd == pytest.approx(w * (1 - math.exp(-T)), rel=1e-6)
     assert q == pytest.approx(w * (T - (1 - math.exp(-T))), rel=1e-6)
     env.close()
+
+
+def test_project_puts_key_points_on_the_drawn_arm():
+    """world.project (used to draw key points on pictures) agrees with what render draws."""
+    import numpy as np
+
+    from mirrorlab.envs import get_agent
+    from mirrorlab.envs.world import PybulletWorld
+
+    world = PybulletWorld(get_agent("reacher"))
+    try:
+        world.set_pose(np.array([0.7, -1.2]))
+        img = world.render(80)
+        px = world.project(world.key_points(), 80).round().astype(int)
+        for col, row in px:
+            assert img[:, row - 1:row + 2, col - 1:col + 2].mean() < 200  # on the arm, not the white background
+        assert world.project(np.zeros((1, 3)), 80).round().tolist() == [[40, 40]]  # the base is in the middle
+    finally:
+        world.close()

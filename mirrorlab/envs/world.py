@@ -128,6 +128,18 @@ class PybulletWorld:
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(size, size, 4)[:, :, :3]
         return np.ascontiguousarray(rgb.transpose(2, 0, 1))
 
+    def project(self, points: np.ndarray, size: int) -> np.ndarray:
+        """Pixel coordinates (K, 2) as (column, row) of world points (K, 3) in a ``size`` picture.
+
+        The camera's own view and projection matrices (pybullet stores them
+        column-major), so a point lands where ``render`` draws it.
+        """
+        view = np.asarray(self._view).reshape(4, 4).T
+        proj = np.asarray(self._proj).reshape(4, 4).T
+        p = np.c_[np.asarray(points, dtype=np.float64), np.ones(len(points))] @ (proj @ view).T
+        ndc = p[:, :3] / p[:, 3:4]
+        return np.stack([(ndc[:, 0] + 1) / 2 * size, (1 - ndc[:, 1]) / 2 * size], axis=1)
+
     def close(self) -> None:
         if self.cid is not None and pybullet.isConnected(self.cid):
             pybullet.disconnect(self.cid)

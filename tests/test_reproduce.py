@@ -1,0 +1,44 @@
+"""make reproduce's pieces: Table 5, Table 8's rows, the results table."""
+import math
+
+from mirrorlab.experiments import TABLE_5, TABLE_8
+
+
+def test_table_5_counts_match_the_thesis():
+    from mirrorlab.reproduce import table_5
+
+    rows = table_5()
+    assert len(rows) == len(TABLE_5)
+    assert all(r["mirrorlab"] == r["thesis"] for r in rows), rows
+
+
+def test_table_8_has_the_five_reacher_rows_and_each_ships():
+    from mirrorlab.paths import DATA
+
+    assert [(e.approach, e.targets) for e in TABLE_8] == [
+        ("modular", "ground-truth"), ("modular", "understand"), ("semi-modular", "ground-truth"),
+        ("semi-modular", "understand"), ("combined", "ground-truth")]
+    for e in TABLE_8:
+        assert (DATA / e.folder / "best.pt").exists(), e.folder
+        assert (DATA / e.folder / "log.csv").exists(), e.folder
+    assert (DATA / "reacher-understanding" / "best.pt").exists()
+
+
+def test_frames_to_reach_reads_the_first_row_over_the_rate():
+    from mirrorlab.reproduce import frames_to_reach
+
+    rows = [{"frames": 100, "test_poses_reached": math.nan}, {"frames": 200, "test_poses_reached": 0.9},
+            {"frames": 300, "test_poses_reached": 0.95}, {"frames": 400, "test_poses_reached": 1.0}]
+    assert frames_to_reach(rows) == 300
+    assert frames_to_reach(rows[:2]) is None
+    assert frames_to_reach([{"frames": 5}]) is None
+
+
+def test_reproduce_writes_every_row_and_table_5(tmp_path):
+    from mirrorlab.reproduce import reproduce
+
+    results = reproduce(figures=tmp_path, poses=2, seed=2026)
+    assert [r["name"] for r in results] == [e.name for e in TABLE_8]
+    md = (tmp_path / "results.md").read_text()
+    assert "Table 5" in md and "265,507" in md and "Understanding networks" in md
+    assert (tmp_path / "reacher-combined_frames.png").exists()
