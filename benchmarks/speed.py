@@ -10,6 +10,12 @@ alike. Prints a table and the ratios; ``--json`` writes them to a file.
 
     python benchmarks/speed.py                 # state-only reacher
     python benchmarks/speed.py --frames 40960 --rounds 3
+    python benchmarks/speed.py --approaches    # also each approach's training speed on 2 cores
+
+``--approaches`` adds a second table: training frames per second of every
+approach (modular, semi-modular, combined) with the settings its shipped
+checkpoint was trained with (``experiments.TABLE_8``), on all cores (2 torch
+threads on the 2-core machine), with the env-only speed with and without images.
 
 SB3 comes with ``pip install -e .[bench]`` (it is in environment.txt).
 """
@@ -31,9 +37,9 @@ from mirrorlab.training import build_policy, make_envs
 OBS = ("state", "target_state")
 
 
-def env_only(config, frames: int, vector: str) -> float:
+def env_only(config, frames: int, vector: str, obs_keys: tuple[str, ...] = OBS) -> float:
     """Frames per second of the vector env alone under uniform random actions: the ceiling."""
-    envs = make_envs("reacher", config.num_envs, vector, obs_keys=OBS)
+    envs = make_envs("reacher", config.num_envs, vector, obs_keys=obs_keys)
     envs.reset(seed=0)
     rng = np.random.default_rng(0)
     steps = frames // config.num_envs
@@ -84,13 +90,76 @@ def sb3_ppo(config, frames: int, vector: str) -> float:
     return model.num_timesteps / dt
 
 
+def approach_ppo(approach: str, overrides: dict, frames: int) -> float:
+    """Training frames per second of one approach, with its shipped run's PPO settings."""
+    from mirrorlab.training import train_obs_keys
+
+    config = get_preset("tuned", **overrides)
+    envs = make_envs("reacher", config.num_envs, config.vector, obs_keys=train_obs_keys(approach, config))
+    policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config)
+    ppo = PPO(envs, policy, config, total_frames=frames, seed=0)
+    ppo.reset_envs(0)
+    t0 = time.perf_counter()
+    ppo.learn()
+    dt = time.perf_counter() - t0
+    envs.close()
+    return ppo.frames / dt
+
+
+def shipped_overrides(approach: str) -> dict:
+    """The --set overrides in the command that trained the shipped checkpoint of ``approach``."""
+    from mirrorlab.experiments import TABLE_8
+
+    train = next(e.train for e in TABLE_8 if e.approach == approach)
+    words = train.split()
+    out = {}
+    for i, w in enumerate(words):
+        if w == "--set":
+            key, _, value = words[i + 1].partition("=")
+            out[key] = int(value) if value.isdigit() else value
+    return out
+
+
+def approaches_table(frames: int, rounds: int) -> dict:
+    threads = torch.get_num_threads()
+    rows = {}
+    config = get_preset("tuned", vector="sync")
+    rows["env-only, state (random actions)"] = [env_only(config, frames, "sync") for _ in range(rounds)]
+    images = ("state", "target_state", "image", "target_image")
+    rows["env-only, with both images"] = [env_only(config, frames, "sync", images) for _ in range(rounds)]
+    for approach in ("modular", "semi-modular", "combined"):
+        overrides = shipped_overrides(approach)
+        n = frames if approach == "modular" else max(frames // 8, 4096)
+        rows[f"mirrorlab PPO, {approach} {overrides or ''}"] = [approach_ppo(approach, overrides, n)
+                                                                for _ in range(rounds)]
+        print(f"  {approach}: {statistics.median(rows[list(rows)[-1]]):.0f} frames/s", flush=True)
+    med = {k: statistics.median(v) for k, v in rows.items()}
+    print()
+    print(f"each approach with its shipped settings, torch threads {threads}, {rounds} rounds (median)")
+    for k, v in med.items():
+        print(f"{k:<60} {v:9.0f} frames/s")
+    return {"torch_threads": threads, "frames_per_s": med, "all": rows}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=32768, help="frames per measurement")
     ap.add_argument("--rounds", type=int, default=3, help="alternating rounds; the median is reported")
     ap.add_argument("--vector", default="sync", help="sync (default) or async, for every contender")
     ap.add_argument("--json", help="write the results to this file")
+    ap.add_argument("--approaches", action="store_true",
+                    help="also measure each approach's training speed with all cores")
+    ap.add_argument("--only-approaches", action="store_true", help="measure only the approaches table")
     a = ap.parse_args()
+    report = {}
+    if a.approaches or a.only_approaches:
+        torch.set_num_threads(max(torch.get_num_threads(), 1))
+        report["approaches"] = approaches_table(a.frames, a.rounds)
+        if a.only_approaches:
+            if a.json:
+                with open(a.json, "w") as f:
+                    json.dump(report, f, indent=2)
+            return
     torch.set_num_threads(1)
     # the tuned preset's batch shape, with a separate critic so that SB3's net_arch matches exactly
     config = get_preset("tuned", vector=a.vector)
@@ -123,7 +192,7 @@ def main() -> None:
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"frames_per_s": med, "all": results, "ratios": ratios, "frames": a.frames,
-                       "rounds": a.rounds, "vector": a.vector}, f, indent=2)
+                       "rounds": a.rounds, "vector": a.vector, **report}, f, indent=2)
 
 
 if __name__ == "__main__":
