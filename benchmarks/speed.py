@@ -8,6 +8,11 @@ thread each. Measurements alternate between the contenders for ``--rounds``
 rounds and the median of each is reported, so a noisy neighbour hurts all
 alike. Prints a table and the ratios; ``--json`` writes them to a file.
 
+"gradient steps only" times PPO's update alone (the same epochs and
+minibatches on a stored rollout): no PPO with these hyperparameters can train
+faster than one frame per (update time + env time), which gives the "best
+possible" ratios: a target above them cannot be met by implementation alone.
+
     python benchmarks/speed.py                 # state-only reacher
     python benchmarks/speed.py --frames 40960 --rounds 3
     python benchmarks/speed.py --approaches    # also each approach's training speed on 2 cores
@@ -63,6 +68,27 @@ def mirrorlab_ppo(config, frames: int, vector: str) -> float:
     dt = time.perf_counter() - t0
     envs.close()
     return ppo.frames / dt
+
+
+def gradient_steps_only(config, frames: int, vector: str) -> float:
+    """Frames per second if collecting the rollout cost nothing: only PPO's gradient steps.
+
+    The same epochs x minibatches of the same network on a stored rollout. Any
+    PPO with these hyperparameters and these torch kernels does at least this
+    work per frame, so this is an upper bound for every contender.
+    """
+    envs = make_envs("reacher", config.num_envs, vector, obs_keys=OBS)
+    policy = build_policy("modular", envs.single_observation_space, envs.single_action_space, config)
+    ppo = PPO(envs, policy, config, total_frames=frames, seed=0)
+    ppo.reset_envs(0)
+    rollout = ppo.collect()
+    envs.close()
+    updates = max(frames // config.batch_size, 1)
+    t0 = time.perf_counter()
+    for _ in range(updates):
+        ppo.update(rollout)
+    dt = time.perf_counter() - t0
+    return updates * config.batch_size / dt
 
 
 def sb3_ppo(config, frames: int, vector: str) -> float:
@@ -163,7 +189,8 @@ def main() -> None:
     torch.set_num_threads(1)
     # the tuned preset's batch shape, with a separate critic so that SB3's net_arch matches exactly
     config = get_preset("tuned", vector=a.vector)
-    contenders = {"env-only (random actions)": env_only, "mirrorlab PPO": mirrorlab_ppo}
+    contenders = {"env-only (random actions)": env_only, "gradient steps only (bound)": gradient_steps_only,
+                  "mirrorlab PPO": mirrorlab_ppo}
     try:
         import stable_baselines3  # noqa: F401
 
@@ -184,9 +211,12 @@ def main() -> None:
     for k, v in med.items():
         print(f"{k:<28} {v:9.0f}")
     ceiling, ours = med["env-only (random actions)"], med["mirrorlab PPO"]
-    ratios = {"mirrorlab / env-only": ours / ceiling}
+    bound = med["gradient steps only (bound)"]
+    ratios = {"mirrorlab / env-only": ours / ceiling,
+              "bound / env-only (best possible)": 1 / (1 / bound + 1 / ceiling) / ceiling}
     if "Stable-Baselines3 PPO" in med:
         ratios["mirrorlab / SB3"] = ours / med["Stable-Baselines3 PPO"]
+        ratios["bound / SB3 (best possible)"] = 1 / (1 / bound + 1 / ceiling) / med["Stable-Baselines3 PPO"]
     for k, v in ratios.items():
         print(f"{k:<28} {v:9.2f}")
     if a.json:
