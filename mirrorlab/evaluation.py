@@ -97,7 +97,12 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     if targets not in TARGET_SOURCES:
         raise unknown_name("target source", targets, TARGET_SOURCES)
     kwargs = dict(env_kwargs or {})
-    kwargs.update(poses=pose_set, episode_frames=max_frames, targets="visited")
+    if pose_set in mirror_envs.get_agent(env).named_poses:
+        # a named static pose (Pepper's "hurray"): the same target every time
+        kwargs.update(episode_frames=max_frames, targets=pose_set)
+        kwargs.pop("poses", None)
+    else:
+        kwargs.update(poses=pose_set, episode_frames=max_frames, targets="visited")
     env_name = env
     env = make_test_env(policy, env_name, kwargs, targets, understanding)
     base = env.unwrapped

@@ -2,8 +2,8 @@
 
 Each :class:`Experiment` names the shipped run folder in ``data/`` (made by
 the command in ``train``) and the thesis's result to set beside it. ``make
-reproduce`` evaluates every experiment whose checkpoint ships. Later
-chapters add rows here (semi-modular, combined, humanoid, Pepper).
+reproduce`` evaluates every experiment whose checkpoint ships: Table 8's
+rows, Table 6's Pepper runs, and Table 5's parameter counts.
 """
 from __future__ import annotations
 
@@ -76,7 +76,49 @@ TABLE_8 = [
         thesis_reached=85, thesis_attempted=95, thesis_percent=89.5, train=_train("combined", PIXEL_EXTRA),
     ),
 ]
-"""Table 8's reacher rows (the humanoid row joins with chapter 11)"""
+"""Table 8's rows"""
+
+TABLE_8.append(Experiment(
+    name="humanoid-modular", title="Humanoid, modular, ground truth",
+    env="humanoid", approach="modular", targets="ground-truth",
+    thesis_reached=0, thesis_attempted=34, thesis_percent=0.0,
+    train="python -m mirrorlab train --env humanoid --approach modular --preset tuned --frames 1000000 "
+          "--seed 0 --reward velocity-costs --set vector=sync --out data/humanoid-modular",
+))
+
+
+@dataclass(frozen=True)
+class PepperRun:
+    """One of Table 6's Pepper runs: a reward and a target, trained, then tested on the hurray pose."""
+
+    name: str
+    """the run folder under data/"""
+    title: str
+    reward: str
+    targets: str
+    """"hurray" (the static pose) or "visited" (random poses)"""
+    thesis_frames: int
+    thesis_hours: float
+    thesis_outcome: str
+    train: str
+
+
+def _pepper(name: str, reward: str, targets: str, frames: int) -> str:
+    return (f"python -m mirrorlab train --env pepper --approach modular --preset tuned --frames {frames} "
+            f"--seed 0 --reward {reward} --targets {targets} --set vector=sync --out data/{name}")
+
+
+TABLE_6 = [
+    PepperRun("pepper-absolute-hurray", "run 0: absolute reward, static hurray target", "absolute", "hurray",
+              300_000, 6.5, "not reported as reached", _pepper("pepper-absolute-hurray", "absolute", "hurray", 300_000)),
+    PepperRun("pepper-velocity-hurray", "run 1: velocity reward, static hurray target", "velocity", "hurray",
+              550_000, 11.5, "reached approximately, oscillating",
+              _pepper("pepper-velocity-hurray", "velocity", "hurray", 550_000)),
+    PepperRun("pepper-velocity-random", "run 2: velocity reward, random targets", "velocity", "visited",
+              800_000, 16.0, "never reached; hovered at a potential of about 1",
+              _pepper("pepper-velocity-random", "velocity", "visited", 800_000)),
+]
+"""Table 6 redone in simulation (the thesis ran Choregraphe's virtual Pepper, one robot, no parallelism)"""
 
 UNDERSTANDING = {
     "reacher": "python -m mirrorlab dataset --env reacher --train 200000 --val 100000 --seed 0 "
@@ -91,5 +133,7 @@ TABLE_5 = [
     ("Reacher semi-modular", "semi-modular", "reacher", 265_507),
     ("Reacher combined", "combined", "reacher", 264_483),
     ("Reacher understanding", "understanding", "reacher", 243_204),
+    ("Humanoid coordination (modular)", "modular", "humanoid", 75_527),
+    ("Pepper coordination (modular)", "modular", "pepper", 78_605),
 ]
-"""Table 5's rows for the agents mirrorlab has (humanoid and Pepper join later)"""
+"""Table 5's rows"""

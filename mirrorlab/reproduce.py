@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from mirrorlab.errors import MirrorlabError
-from mirrorlab.experiments import TABLE_8, Experiment
+from mirrorlab.experiments import TABLE_6, TABLE_8, Experiment
 
 
 def pose_frames(policy, ckpt: dict, path: Path, seed: int, targets: str = "ground-truth", poses: int = 3) -> None:
@@ -112,11 +112,54 @@ def understanding_errors(data: Path) -> list[dict]:
     return out
 
 
+def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int) -> dict:
+    """A Table 6 run: its training cost, the hurray pose held (10 tries), and random poses reached."""
+    from mirrorlab.evaluation import evaluate_poses
+    from mirrorlab.plots import potential_plot, training_curve
+    from mirrorlab.training import load_policy, read_log
+
+    folder = data / run.name
+    policy, ckpt = load_policy(folder / "best.pt", expect={"env": "pepper"})
+    rows = read_log(folder / "log.csv")
+    training_curve(rows, figures / f"{run.name}_training.png", title=f"Pepper {run.title}: training")
+    hurray = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=10, seed=seed, pose_set="hurray")
+    potential_plot(hurray, figures / f"{run.name}_hurray_potential.png",
+                   title=f"Pepper {run.title}: potential on the hurray pose (Figure 29)")
+    random = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=poses, seed=seed, progress=True)
+    last = rows[-1] if rows else {}
+    return {"name": run.name, "title": run.title,
+            "thesis": {"frames": run.thesis_frames, "hours": run.thesis_hours, "outcome": run.thesis_outcome},
+            "mirrorlab": {"trained_frames": ckpt["frames"], "wall_s": ckpt.get("time_s"),
+                          "cpu_s": last.get("cpu_s"), "hurray": hurray.summary(), "random": random.summary(),
+                          "command": ckpt["command"], "git_commit": ckpt["git_commit"]}}
+
+
 def _frames(n) -> str:
     return f"{n:,}" if n is not None else "not in log"
 
 
-def results_markdown(results: list[dict], seed: int, counts: list[dict], understanding: list[dict]) -> str:
+def _hours(seconds) -> str:
+    return "?" if seconds is None or seconds != seconds else f"{seconds / 3600:.2f} h"
+
+
+def pepper_markdown(pepper: list[dict]) -> list[str]:
+    lines = ["", "## Table 6: Pepper", "",
+             "| run | thesis frames | thesis time | thesis outcome | mirrorlab frames | mirrorlab wall / CPU time "
+             "| hurray held (10 tries) | random poses reached |", "|---|---|---|---|---|---|---|---|"]
+    for p in pepper:
+        t, m = p["thesis"], p["mirrorlab"]
+        h, r = m["hurray"], m["random"]
+        lines.append(f"| {p['title']} | {t['frames']:,} | {t['hours']} h | {t['outcome']} | {m['trained_frames']:,} "
+                     f"| {_hours(m['wall_s'])} / {_hours(m['cpu_s'])} | {h['reached']}/{h['attempted']} "
+                     f"(median final potential {h['median_final_potential']} rad) | {r['reached']}/{r['attempted']} |")
+    lines += ["", "The thesis trained on Choregraphe's virtual robot in real time, one robot; mirrorlab trains in "
+              "pybullet with 8 environments on 2 CPU cores. Hurray held: the potential (Euclidean distance over "
+              "the 12 joint angles) under 0.1 rad for 50 consecutive frames within 300 frames of StandInit."]
+    return lines
+
+
+def results_markdown(results: list[dict], seed: int, counts: list[dict], understanding: list[dict],
+                     pepper: list[dict] = ()) -> str:
     lines = [
         "# Results: the thesis vs mirrorlab",
         "",
@@ -146,8 +189,10 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
             scale, unit = (1000, "mm") if u["unit"] == "m" else (1, u["unit"])
             per = ", ".join(f"{k} {scale * v:.1f} {unit}" for k, v in u["val_errors"].items() if k != "mean")
             lines.append(f"| {u['env']} | {u['epoch']} | {scale * u['val_errors']['mean']:.1f} {unit} | {per} |")
+    if pepper:
+        lines += pepper_markdown(pepper)
     lines += ["", "Checkpoints and the commands that made them:", ""]
-    for r in results:
+    for r in [*results, *pepper]:
         lines.append(f"- {r['name']}: `{r['mirrorlab']['command']}` (commit {r['mirrorlab']['git_commit']})")
     for u in understanding:
         lines.append(f"- {u['env']} understanding: `{u['command']}` (commit {u['git_commit']})")
@@ -167,11 +212,16 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     for exp in shipped:
         print(f"== {exp.title}")
         results.append(evaluate_experiment(exp, data, figures, poses, seed))
+    pepper = []
+    for run in TABLE_6:
+        if (data / run.name / "best.pt").exists():
+            print(f"== Pepper {run.title}")
+            pepper.append(evaluate_pepper_run(run, data, figures, poses, seed))
     counts, understanding = table_5(), understanding_errors(data)
     figures.mkdir(parents=True, exist_ok=True)
-    md = results_markdown(results, seed, counts, understanding)
+    md = results_markdown(results, seed, counts, understanding, pepper)
     (figures / "results.md").write_text(md)
-    (figures / "results.json").write_text(json.dumps({"table_8": results, "table_5": counts,
+    (figures / "results.json").write_text(json.dumps({"table_8": results, "table_6": pepper, "table_5": counts,
                                                       "understanding": understanding}, indent=2) + "\n")
     print()
     print(md)

@@ -39,7 +39,7 @@ from mirrorlab.rewards import get_reward
 LOG_COLUMNS = [
     "frames", "updates", "time_s", "episode_reward_mean", "episode_reward_std", "episodes",
     "policy_loss", "value_loss", "approx_kl", "clip_fraction", "std", "lr", "steps_per_s", "test_score",
-    "aux_loss", "test_poses_reached",
+    "aux_loss", "test_poses_reached", "cpu_s",
 ]
 TEST_SEED = 10_000
 """seed of the periodic test's episodes and poses (fixed, so scores compare across the run;
@@ -115,6 +115,14 @@ def test_policy(policy: Policy, env: gym.Env, episodes: int, seed: int = TEST_SE
             done = terminated or truncated
         totals.append(total)
     return float(np.mean(totals))
+
+
+def cpu_seconds() -> float:
+    """CPU time (user + system, s) of this process and its finished children (async env workers)."""
+    import resource
+
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 def _write_text_atomic(path: Path, text: str) -> None:
@@ -216,7 +224,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config).to(dev)
     ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev)
     best_score = -math.inf
-    elapsed0 = 0.0
+    elapsed0, cpu0 = 0.0, 0.0
     if ckpt is not None:
         policy.load_state_dict(ckpt["policy"])
         ppo.optimizer.load_state_dict(ckpt["optimizer"])
@@ -225,17 +233,19 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         ppo.frames, ppo.updates = ckpt["frames"], ckpt["updates"]
         best_score = ckpt.get("best_test_score", -math.inf)
         elapsed0 = ckpt.get("time_s", 0.0)
+        cpu0 = ckpt.get("cpu_s", 0.0)
     # a resumed run starts fresh episodes, seeded by how far it got
     ppo.reset_envs(seed + 1000 * ppo.updates)
     log = RunLog(out / "log.csv", keep_until=ppo.frames if ckpt is not None else None)
     git_commit_at_start = git_commit()
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), cpu_seconds()
 
     def checkpoint(extra: dict | None = None) -> dict:
         return {
             "format": FORMAT, "version": VERSION, "env": env, "approach": approach, "preset": preset,
             "env_kwargs": env_kwargs, "ppo": asdict(config), "seed": seed, "total_frames": frames,
             "frames": ppo.frames, "updates": ppo.updates, "time_s": elapsed0 + time.perf_counter() - start,
+            "cpu_s": cpu0 + cpu_seconds() - cpu_start,
             "policy": {k: v.detach().cpu() for k, v in policy.state_dict().items()},
             "command": command, "git_commit": git_commit_at_start, **(extra or {}),
         }
@@ -248,6 +258,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         episodes = p.finished_episodes[-4 * config.num_envs:]
         row = {
             "frames": p.frames, "updates": p.updates, "time_s": round(elapsed0 + time.perf_counter() - start, 2),
+            "cpu_s": round(cpu0 + cpu_seconds() - cpu_start, 2),
             "episode_reward_mean": float(np.mean(episodes)) if episodes else "",
             "episode_reward_std": float(np.std(episodes)) if episodes else "",
             "episodes": len(p.finished_episodes), "steps_per_s": round(config.batch_size / stats["seconds"], 1),

@@ -9,10 +9,12 @@ import gymnasium as gym
 from mirrorlab.envs.body import AgentSpec
 from mirrorlab.errors import unknown_name
 
-ENVS = {"reacher": "mirrorlab/Reacher-v0"}
+ENVS = {"reacher": "mirrorlab/Reacher-v0", "pepper": "mirrorlab/Pepper-v0",
+        "humanoid": "mirrorlab/Humanoid-v0"}
 """short name -> gymnasium id"""
 
-_ENTRY_POINTS = {"reacher": "mirrorlab.envs.reacher:ReacherEnv"}
+_ENTRY_POINTS = {"reacher": "mirrorlab.envs.reacher:ReacherEnv", "pepper": "mirrorlab.envs.pepper:PepperEnv",
+                 "humanoid": "mirrorlab.envs.humanoid:HumanoidEnv"}
 
 
 def get_agent(name: str) -> AgentSpec:
@@ -21,6 +23,14 @@ def get_agent(name: str) -> AgentSpec:
         from mirrorlab.envs.reacher import REACHER
 
         return REACHER
+    if name == "humanoid":
+        from mirrorlab.envs.humanoid import HUMANOID
+
+        return HUMANOID
+    if name == "pepper":
+        from mirrorlab.envs.pepper import PEPPER
+
+        return PEPPER
     raise unknown_name("env", name, ENVS)
 
 

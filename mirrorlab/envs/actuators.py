@@ -69,3 +69,46 @@ class ArmatureActuator:
         q, dq = world.joint_state()
         w = self.scale * np.asarray(action, dtype=np.float64) / self.damping
         world.set_pose(q + w * T + (dq - w) * (1.0 - decay) / k, w + (dq - w) * decay)
+
+
+@dataclass(frozen=True)
+class IncrementalAngleActuator:
+    """The thesis's Pepper actions (Table 2): a joint-angle change at a fraction of max speed.
+
+    Each frame, joint i's command moves by the increment
+
+        delta_i = step_fraction * (high_i - low_i) * a_i     (5 % of its range at |a| = 1)
+
+    executed under position control at ``speed_fraction`` (10 %) of its max
+    speed ``max_speeds[i]``, and clipped to the joint's limits. This is what
+    the thesis sent the robot: ``ALMotion.changeAngles(names, delta, 0.1)``,
+    then a 0.05 s sleep (one frame).
+
+    The increment is added to the last *commanded* angle (the world's
+    ``commanded_angles``), not to the measured one: repeated small actions
+    then add up exactly, whatever the joints' tracking error or sensor noise,
+    as NAOqi adds ``changeAngles`` to its command. And as NAOqi's
+    interpolator, which moves the command at ``speed_fraction`` of max speed
+    and replaces it at the next call, the command travels at most
+    ``speed_fraction * max_speed * frame time`` per frame: the part of a large
+    delta that one frame cannot execute is dropped, not banked. Banking it
+    (command = last command + delta, however far ahead of the joint) would
+    hide a growing lead from the state the policy sees (angles and speeds),
+    and the arm would keep moving for many frames after the action stopped.
+    Units: fractions (1), rad/s.
+    """
+
+    max_speeds: tuple[float, ...]
+    """rad/s per joint, in the agent's joint order (the model's velocity limits)"""
+    step_fraction: float = 0.05
+    speed_fraction: float = 0.1
+
+    def frame(self, world, action: np.ndarray, frame_skip: int) -> None:
+        ranges = world.agent.ranges
+        low, high = ranges[:, 0], ranges[:, 1]
+        delta = self.step_fraction * (high - low) * np.asarray(action, dtype=np.float64)
+        reach = self.speed_fraction * np.asarray(self.max_speeds) * (frame_skip * world.agent.physics.timestep)
+        command = np.clip(world.commanded_angles() + np.clip(delta, -reach, reach), low, high)
+        world.set_position_targets(command, self.speed_fraction)
+        for _ in range(frame_skip):
+            world.step_physics()

@@ -83,6 +83,9 @@ class AgentSpec:
     """bounds the pose features in the observation space (m or rad)"""
     colors: dict = field(default_factory=dict)
     """optional link name -> RGBA overrides applied at load time"""
+    named_poses: dict = field(default_factory=dict)
+    """pose name -> joint angles (radians, in ``joints`` order): static targets
+    that ``MirrorEnv(targets=name)`` sets every episode (Pepper's "hurray")"""
 
     @property
     def model_path(self) -> Path:

@@ -40,8 +40,9 @@ class MirrorEnv(gym.Env):
         agent: the body (an :class:`AgentSpec`).
         reward: "absolute", "velocity" (default, the thesis's choice) or "velocity-costs".
         targets: "visited" (default: poses the agent visited under random
-            movement, as the thesis code did) or "uniform" (joint angles uniform
-            within the ranges).
+            movement, as the thesis code did), "uniform" (joint angles uniform
+            within the ranges) or the name of one of the agent's
+            ``named_poses`` (a static target, e.g. Pepper's "hurray").
         poses: for "visited": "train" (default), "test", or a ``.npz`` pose file.
         episode_frames: frames per episode before truncation (300, as the thesis).
         image_size: side of the square observation images in pixels (40).
@@ -64,8 +65,8 @@ class MirrorEnv(gym.Env):
         render_mode: str | None = None,
         render_size: int = 320,
     ):
-        if targets not in TARGET_SAMPLING:
-            raise unknown_name("target sampling", targets, TARGET_SAMPLING)
+        if targets not in TARGET_SAMPLING and targets not in agent.named_poses:
+            raise unknown_name("target sampling", targets, (*TARGET_SAMPLING, *agent.named_poses))
         bad = [k for k in obs_keys if k not in OBS_KEYS]
         if bad or not obs_keys:
             raise MirrorlabError(f"unknown observation keys {bad or '(none)'}: choose from {', '.join(OBS_KEYS)}")
@@ -112,6 +113,8 @@ class MirrorEnv(gym.Env):
         """A new target pose (joint angles, radians) by this env's target sampling."""
         if self.target_sampling == "uniform":
             return self.agent.sample_uniform(self.np_random)
+        if self.target_sampling in self.agent.named_poses:
+            return np.array(self.agent.named_poses[self.target_sampling], dtype=np.float64)
         return self.poses.q[self.np_random.integers(len(self.poses))].copy()
 
     def set_target(self, q: np.ndarray) -> None:

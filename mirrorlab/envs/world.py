@@ -7,6 +7,7 @@ real-robot backend (Pepper over NAOqi) can stand in its place later.
 """
 from __future__ import annotations
 
+import functools
 import os
 import sys
 
@@ -85,6 +86,7 @@ class PybulletWorld:
         qd = np.zeros(len(q)) if qd is None else qd
         for i, a, v in zip(self.joint_ids, q, qd):
             self.c.resetJointState(self.body, i, float(a), float(v))
+        self._commanded = None  # a teleport forgets any position command
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(angles in radians, speeds in rad/s), each of shape (n_joints,)."""
@@ -117,6 +119,42 @@ class PybulletWorld:
 
     def step_physics(self) -> None:
         self.c.stepSimulation()
+
+    # --- position control (Pepper) -------------------------------------------
+    _commanded: np.ndarray | None = None
+    """the angles last sent to ``set_position_targets``; None after ``set_pose``"""
+
+    def commanded_angles(self) -> np.ndarray:
+        """The joint angles last commanded (radians, (n_joints,)), the measured ones if none since ``set_pose``.
+
+        The command, not the sensors: a NAOqi backend answers with
+        ``ALMotion.getAngles(names, False)``.
+        """
+        return self.joint_state()[0] if self._commanded is None else self._commanded.copy()
+
+    def set_position_targets(self, q: np.ndarray, fraction_max_speed: float) -> None:
+        """Drive the joints towards angles ``q`` (radians) at ``fraction_max_speed`` of their max speeds.
+
+        Position control, as a robot's own motion controller does it: each
+        joint moves at up to ``fraction_max_speed`` times its model's velocity
+        limit, with at most its effort limit (both from the URDF), and holds
+        ``q`` once there. A NAOqi backend calls
+        ``ALMotion.setAngles(names, q, fraction_max_speed)``.
+        """
+        self._commanded = np.array(q, dtype=np.float64)
+        for i, a, (effort, speed) in zip(self.joint_ids, self._commanded, self._motor_limits):
+            # positionGain 1: the motor closes the remaining error within one
+            # step, limited only by maxVelocity and the effort (the default 0.1
+            # would lag the command by several frames)
+            self.c.setJointMotorControl2(
+                self.body, i, pybullet.POSITION_CONTROL, targetPosition=float(a), targetVelocity=0.0,
+                positionGain=1.0, velocityGain=1.0, force=effort, maxVelocity=fraction_max_speed * speed,
+            )
+
+    @functools.cached_property
+    def _motor_limits(self) -> list[tuple[float, float]]:
+        """(effort in N m, max speed in rad/s) of each actuated joint, from the model file."""
+        return [tuple(self.c.getJointInfo(self.body, i)[10:12]) for i in self.joint_ids]
 
     # --- camera -------------------------------------------------------------
     def render(self, size: int) -> np.ndarray:

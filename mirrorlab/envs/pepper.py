@@ -1,0 +1,191 @@
+"""SoftBank Robotics' Pepper in the mirror (``mirrorlab/Pepper-v0``): both arms, 12 joints.
+
+The numbers below are Pepper's own: joint names and order, limits, max
+speeds and the named postures come from Aldebaran/SoftBank's documentation
+(NAOqi and the Apache-2.0 Pepper URDF), as summarised in the course's
+reference notes on Pepper; the hurray pose is the thesis's (Ekstedt 2018).
+The model file ``assets/pepper.urdf`` is mirrorlab's own, from simple shapes.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from mirrorlab.envs.actuators import IncrementalAngleActuator
+from mirrorlab.envs.body import AgentSpec, Camera, Physics
+from mirrorlab.envs.mirror import OBS_KEYS, MirrorEnv
+
+# NAOqi's joint order (the chains "LArm" then "RArm"): the one order for the
+# state, the action and the target. (The thesis code listed its actions from
+# ShoulderRoll while its states came in this order: a mismatch not repeated.)
+ARM = ("ShoulderPitch", "ShoulderRoll", "ElbowYaw", "ElbowRoll", "WristYaw", "Hand")
+JOINTS = tuple("L" + j for j in ARM) + tuple("R" + j for j in ARM)
+
+# (low, high) in radians; the Hand joints in NAOqi's unit (fraction open).
+# Source: the Pepper URDF's <limit> tags (= NAOqi's; Table 1 of the thesis
+# gives the same ranges in degrees: +-119.5, 0.5 .. 89.5, +-104.5).
+_SHOULDER_PITCH = (-2.08567, 2.08567)
+_ELBOW_YAW = (-2.08567, 2.08567)
+_WRIST_YAW = (-1.82387, 1.82387)
+_HAND = (0.02, 0.98)
+_POSITIVE_ROLL = (0.00872665, 1.56207)
+_NEGATIVE_ROLL = (-1.56207, -0.00872665)
+JOINT_RANGES = (
+    _SHOULDER_PITCH, _POSITIVE_ROLL, _ELBOW_YAW, _NEGATIVE_ROLL, _WRIST_YAW, _HAND,  # left
+    _SHOULDER_PITCH, _NEGATIVE_ROLL, _ELBOW_YAW, _POSITIVE_ROLL, _WRIST_YAW, _HAND,  # right
+)
+
+# rad/s (the URDF's velocity limits, = NAOqi's max joint speeds), per arm
+_ARM_MAX_SPEEDS = (7.33998, 9.22756, 7.33998, 9.22756, 17.3835, 12.56)
+MAX_SPEEDS = _ARM_MAX_SPEEDS * 2
+
+# ALRobotPosture's "StandInit" (= "Stand"), arms only; the model file holds
+# the head and legs there (HeadPitch -0.2117, legs 0; HeadYaw 0 for -0.0077)
+STAND_INIT = (
+    1.5800, 0.1166, -1.2180, -0.5185, -0.0307, 0.5896,  # left
+    1.5800, -0.1150, 1.2257, 0.5185, 0.0276, 0.5888,  # right
+)
+
+# The thesis's static "hurray" target (arms raised), in the arm-chain order
+# above: ShoulderRoll second, where the joint limits put it (a negative
+# ShoulderRoll is impossible on the left arm). Its hand values, 0.0199 and
+# 0.01999, were sensor readings a hair under the Hand limit 0.02: HURRAY
+# holds them clipped into the limits.
+HURRAY_THESIS = (
+    -0.38450, 0.81796, -0.99049, -1.18418, -1.3949, 0.0199,  # left
+    -0.90522, -1.03321, -0.05766, 0.84596, 1.39495, 0.01999,  # right
+)
+HURRAY = tuple(float(np.clip(q, lo, hi)) for q, (lo, hi) in zip(HURRAY_THESIS, JOINT_RANGES))
+
+PEPPER = AgentSpec(
+    name="pepper",
+    model="pepper.urdf",
+    joints=JOINTS,
+    joint_ranges=JOINT_RANGES,
+    # elbows (the forearm's frame sits on the elbow) and wrists: for pictures
+    # only, the state and the potential are joint angles
+    key_points=("LForeArm", "l_wrist", "RForeArm", "r_wrist"),
+    features="joint_angles",
+    actuator=IncrementalAngleActuator(max_speeds=MAX_SPEEDS, step_fraction=0.05, speed_fraction=0.1),
+    # a frame is 0.05 s, the thesis's sleep after each changeAngles; no
+    # gravity: the robot's motion controller holds any commanded pose, and a
+    # simulated arm sagging under its effort limits would only add a tracking
+    # error the real robot does not show
+    physics=Physics(timestep=0.01, frame_skip=5, gravity=0.0),
+    # frontal, at chest height, framing the reach of both arms (0.4 m from the
+    # shoulders); the robot faces +x, so its left arm is on the picture's right
+    camera=Camera(eye=(2.4, 0.0, 0.05), target=(0.0, 0.0, 0.05), fov=29.0),
+    start_pose=STAND_INIT,
+    start_noise=0.0,
+    max_joint_speed=max(MAX_SPEEDS),  # no joint exceeds its own max speed
+    # the largest |limit| is 2.08567; pybullet's joint limits give by micro-radians
+    feature_bound=2.1,
+    named_poses={"hurray": HURRAY},
+)
+
+
+class PepperEnv(MirrorEnv):
+    """Pepper's two arms learn to take the pose of Pepper's mirror image.
+
+    The thesis's third agent (sections 3.2, 4.2): SoftBank Robotics' Pepper,
+    there moved over NAOqi in Choregraphe's simulator. Here a model of its
+    torso, head and arms from simple shapes with the real kinematics, joint
+    limits, max speeds and masses; the base is fixed, nothing collides, and the
+    joints are position controlled like the robot's own motion controller.
+
+    ## Action space
+
+    ``Box(-1, 1, (12,), float32)``; values outside are clipped. One action
+    per joint, in NAOqi's order (left arm, then right arm):
+
+    | index | joint | range (rad) | max speed (rad/s) | 5 % step (rad) |
+    |---|---|---|---|---|
+    | 0, 6 | L/RShoulderPitch (y; + turns the arm down) | +-2.08567 | 7.33998 | 0.2086 |
+    | 1, 7 | L/RShoulderRoll (z) | 0.00873 .. 1.56207 / -1.56207 .. -0.00873 | 9.22756 | 0.0777 |
+    | 2, 8 | L/RElbowYaw (x) | +-2.08567 | 7.33998 | 0.2086 |
+    | 3, 9 | L/RElbowRoll (z) | -1.56207 .. -0.00873 / 0.00873 .. 1.56207 | 9.22756 | 0.0777 |
+    | 4, 10 | L/RWristYaw (x) | +-1.82387 | 17.3835 | 0.1824 |
+    | 5, 11 | L/RHand (fraction open) | 0.02 .. 0.98 | 12.56 | 0.0480 |
+
+    Table 2 of the thesis: the joint's command changes by a times 5 % of its
+    range, executed at 10 % of its max speed, clipped to its limits (see
+    :class:`~mirrorlab.envs.actuators.IncrementalAngleActuator`). A frame
+    lasts 0.05 s (5 physics steps of 0.01 s), the thesis's sleep between two
+    ``changeAngles`` calls; at 10 % of max speed a joint travels at most
+    0.1 * max speed * 0.05 s in a frame (0.037 rad for ShoulderPitch), less
+    than the 5 % step for every joint but the hands: larger actions
+    saturate, as they did on the robot.
+
+    The Hand joints are in NAOqi's unit, the fraction the hand is open. The
+    model turns one finger hinge by that many radians (0.02 .. 0.98 rad), so
+    the state reads like NAOqi's and the opening shows in pictures.
+
+    ## Observation space
+
+    ``Dict`` with the keys asked for in ``obs_keys`` (all by default):
+
+    | key | shape | content | unit |
+    |---|---|---|---|
+    | state | (24,) float32 | the 12 joint angles, then the 12 joint speeds, in the action's order | rad (Hand: fraction), rad/s |
+    | target_state | (12,) float32 | the target's 12 joint angles | rad (Hand: fraction) |
+    | image | (3, 40, 40) uint8 | frontal RGB picture of the agent (its left arm on the picture's right) | |
+    | target_image | (3, 40, 40) uint8 | the same camera's picture of the target | |
+
+    The thesis's Pepper images were 64x64 (``image_size=64``).
+
+    ## Rewards
+
+    From the potential D, the Euclidean distance (rad) between the agent's
+    12 joint angles and the target's (see ``mirrorlab.rewards``):
+
+    | reward | r_t |
+    |---|---|
+    | absolute | -D_t |
+    | velocity (default) | D_{t-1} - D_t |
+    | velocity-costs | D_{t-1} - D_t - 0.1 * abs(a_t) |
+
+    ## Starting state
+
+    "StandInit" (ALRobotPosture's), at rest, every episode: arms hanging,
+    elbows slightly bent, hands half open. The target is set after the start
+    pose and before the first reward, one of:
+
+    | targets | the target |
+    |---|---|
+    | "visited" (default) | a pose the arms visited under random movement (the ``poses`` pool) |
+    | "uniform" | joint angles uniform within the limits (the thesis's random Pepper targets) |
+    | "hurray" | the thesis's static target, arms raised (``HURRAY``; Table 6's runs 0 and 1) |
+
+    ## Episode end
+
+    No termination. Truncation after ``episode_frames`` frames (300).
+
+    ## Arguments
+
+    | argument | default | meaning |
+    |---|---|---|
+    | reward | "velocity" | reward function name |
+    | targets | "visited" | "visited", "uniform" or "hurray" |
+    | poses | "train" | pose pool for visited targets: "train", "test" or a .npz file |
+    | episode_frames | 300 | frames per episode |
+    | image_size | 40 | side of the observation images, pixels (the thesis: 64) |
+    | obs_keys | all four | which observation keys to produce |
+    | render_mode | None | "rgb_array": agent and target side by side |
+    | render_size | 320 | pixels per side of each half of ``render()`` |
+
+    ``gymnasium.make("mirrorlab/Pepper-v0", targets="hurray")`` passes them on.
+
+    ## The backend seam
+
+    ``PEPPER`` holds no simulator specifics beyond its model file: the env
+    moves the body only through the world's methods. A NAOqi backend for the
+    real robot would implement them with ALMotion: ``set_position_targets``
+    as ``setAngles(names, angles, fractionMaxSpeed)``, ``commanded_angles``
+    as ``getAngles(names, False)``, the angles of ``joint_state`` as
+    ``getAngles(names, True)`` (speeds by differencing them over a frame),
+    ``set_pose`` as an interpolated ``setAngles`` (or
+    ``ALRobotPosture.goToPosture("StandInit", speed)``) that waits until done,
+    and ``render`` as a camera picture of the robot.
+    """
+
+    def __init__(self, obs_keys: tuple[str, ...] = OBS_KEYS, **kwargs):
+        super().__init__(PEPPER, obs_keys=obs_keys, **kwargs)
