@@ -37,5 +37,9 @@ bench: $(STAMP)
 notebooks: $(STAMP)
 	$(BIN)/python -m jupyter nbconvert --to notebook --execute --inplace notebooks/*.ipynb
 
+## student-copy: the notebooks with their solutions replaced by `raise NotImplementedError()`, in student/
+student-copy: $(STAMP)
+	$(BIN)/python -m mirrorlab student-copy student
+
 clean-venv:
 	rm -rf $(VENV)

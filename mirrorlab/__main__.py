@@ -7,6 +7,7 @@ Commands:
   understand train the understanding network on a dataset (progress bar, log.csv, best.pt, --resume)
   poses      write a pose set (poses visited under random movement) to a .npz file
   reproduce  evaluate the shipped checkpoints and write the results table and figures
+  student-copy  write the notebooks with their solutions replaced by `raise NotImplementedError()`
 
 A mistake in the input ends with one line on stderr naming the problem and the fix.
 """
@@ -19,7 +20,7 @@ import sys
 
 def _add_train(sub):
     p = sub.add_parser("train", help="train with PPO")
-    p.add_argument("--env", default="reacher", help="agent: reacher (default)")
+    p.add_argument("--env", default="reacher", help="agent: reacher (default), humanoid or pepper")
     p.add_argument("--approach", default="modular", help="network approach: modular (default), semi-modular or combined")
     p.add_argument("--preset", default="tuned", help="PPO preset: tuned (default) or thesis")
     p.add_argument("--frames", type=int, default=1_000_000, help="total environment frames (all envs together)")
@@ -42,7 +43,7 @@ def _add_evaluate(sub):
     p.add_argument("--hold", type=int, default=50, help="consecutive frames under the threshold to reach a pose (50)")
     p.add_argument("--max-frames", type=int, default=300, help="frames per pose before moving on (300)")
     p.add_argument("--potential", default="euclidean", help="euclidean (thesis code, default) or sum-abs (thesis text)")
-    p.add_argument("--pose-set", default="test", help="test (default), train, or a .npz pose file")
+    p.add_argument("--pose-set", default="test", help="test (default), train, a .npz pose file, or a named pose of the agent (pepper: hurray)")
     p.add_argument("--targets", default="ground-truth",
                    help="ground-truth (default) or understand: the target state is the understanding network's guess")
     p.add_argument("--understanding", default=None,
@@ -91,6 +92,12 @@ def _add_reproduce(sub):
     p.add_argument("--figures", default=None, help="folder for the results table and figures (default: figures/)")
     p.add_argument("--poses", type=int, default=100)
     p.add_argument("--seed", type=int, default=2026, help="evaluation seed (not used in training)")
+
+
+def _add_student_copy(sub):
+    p = sub.add_parser("student-copy", help="write the student copy of the notebooks (solutions taken out)")
+    p.add_argument("out", metavar="OUT_DIR", help="folder for the student notebooks (e.g. student/)")
+    p.add_argument("--notebooks", default=None, help="folder of the course notebooks (default: the checkout's notebooks/)")
 
 
 def _parse_overrides(items: list[str]) -> dict:
@@ -193,17 +200,27 @@ def cmd_reproduce(a) -> int:
     return 0
 
 
+def cmd_student_copy(a) -> int:
+    from mirrorlab.paths import REPO
+    from mirrorlab.student import make_student_copy
+
+    written = make_student_copy(a.notebooks or REPO / "notebooks", a.out)
+    print(f"wrote {len(written)} student notebooks to {a.out} ({sum(n for _, n in written)} solutions taken out)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     from mirrorlab.errors import MirrorlabError
 
     parser = argparse.ArgumentParser(prog="python -m mirrorlab", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_train, _add_evaluate, _add_dataset, _add_understand, _add_poses, _add_reproduce):
+    for add in (_add_train, _add_evaluate, _add_dataset, _add_understand, _add_poses, _add_reproduce, _add_student_copy):
         add(sub)
     a = parser.parse_args(argv)
     try:
         return {"train": cmd_train, "evaluate": cmd_evaluate, "poses": cmd_poses,
-                "dataset": cmd_dataset, "understand": cmd_understand, "reproduce": cmd_reproduce}[a.command](a)
+                "dataset": cmd_dataset, "understand": cmd_understand, "reproduce": cmd_reproduce,
+                "student-copy": cmd_student_copy}[a.command](a)
     except MirrorlabError as e:
         print(f"mirrorlab: error: {e}", file=sys.stderr)
         return 2
