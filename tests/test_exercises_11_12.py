@@ -42,7 +42,7 @@ def test_velocity_costs_mistakes(wrong, message):
 @pytest.mark.parametrize("wrong, message", [
     (lambda c, a, lo, hi, v, f: np.clip(c + 0.05 * (hi - lo) * a, lo, hi), "10 % of max speed cannot move"),
     (lambda c, a, lo, hi, v, f: c + np.clip(0.05 * (hi - lo) * a, -0.1 * v * f, 0.1 * v * f), "inside the joint limits"),
-    (lambda c, a, lo, hi, v, f: np.clip(c + np.clip(0.05 * (hi - lo) * a, -v * f, v * f), lo, hi), "not at full speed"),
+    (lambda c, a, lo, hi, v, f: np.clip(c + np.clip(0.05 * (hi - lo) * a, -v * f, v * f), lo, hi), "at 10 % of max speed"),
 ])
 def test_next_command_mistakes(wrong, message):
     with pytest.raises(ExerciseFailed, match=message):
