@@ -116,14 +116,14 @@ TABLE_6 = [
               _pepper("pepper-velocity-hurray", "velocity", "hurray", 550_000)),
     PepperRun("pepper-velocity-random", "run 2: velocity reward, random targets", "velocity", "visited",
               800_000, 16.0, "never reached; hovered at a potential of about 1",
-              _pepper("pepper-velocity-random", "velocity", "visited", 800_000)),
+              _pepper("pepper-velocity-random", "velocity", "visited", 1_000_000)),
 ]
 """Table 6 redone in simulation (the thesis ran Choregraphe's virtual Pepper, one robot, no parallelism)"""
 
 UNDERSTANDING = {
     "reacher": "python -m mirrorlab dataset --env reacher --train 200000 --val 100000 --seed 0 "
                "--out runs/reacher-dataset && python -m mirrorlab understand --dataset runs/reacher-dataset "
-               "--epochs 30 --seed 0 --out data/reacher-understanding",
+               "--epochs 12 --seed 0 --out data/reacher-understanding",
 }
 """the commands behind each shipped understanding network (data/<env>-understanding)"""
 
