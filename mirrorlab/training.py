@@ -236,6 +236,8 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         cpu0 = ckpt.get("cpu_s", 0.0)
     # a resumed run starts fresh episodes, seeded by how far it got
     ppo.reset_envs(seed + 1000 * ppo.updates)
+    if ckpt is None:
+        (out / "log.csv").unlink(missing_ok=True)  # a new run starts a new log (no last.pt: nothing to resume)
     log = RunLog(out / "log.csv", keep_until=ppo.frames if ckpt is not None else None)
     git_commit_at_start = git_commit()
     start, cpu_start = time.perf_counter(), cpu_seconds()
