@@ -79,7 +79,14 @@ TABLE_8 = [
 """Table 8's rows"""
 
 TABLE_8.append(Experiment(
-    name="humanoid-modular", title="Humanoid, modular, ground truth",
+    name="humanoid-velocity", title="Humanoid, modular, ground truth (velocity reward)",
+    env="humanoid", approach="modular", targets="ground-truth",
+    thesis_reached=0, thesis_attempted=34, thesis_percent=0.0,
+    train="python -m mirrorlab train --env humanoid --approach modular --preset tuned --frames 1000000 "
+          "--seed 0 --reward velocity --set vector=sync --out data/humanoid-velocity",
+))
+TABLE_8.append(Experiment(
+    name="humanoid-modular", title="Humanoid, modular, ground truth (velocity reward with movement cost)",
     env="humanoid", approach="modular", targets="ground-truth",
     thesis_reached=0, thesis_attempted=34, thesis_percent=0.0,
     train="python -m mirrorlab train --env humanoid --approach modular --preset tuned --frames 1000000 "

@@ -12,10 +12,11 @@ def test_table_5_counts_match_the_thesis():
     assert all(r["mirrorlab"] == r["thesis"] for r in rows), rows
 
 
-def test_table_8_has_the_five_reacher_rows_and_each_ships():
+def test_table_8_has_the_five_reacher_rows_and_every_row_ships():
     from mirrorlab.paths import DATA
 
-    assert [(e.approach, e.targets) for e in TABLE_8] == [
+    reacher = [e for e in TABLE_8 if e.env == "reacher"]
+    assert [(e.approach, e.targets) for e in reacher] == [
         ("modular", "ground-truth"), ("modular", "understand"), ("semi-modular", "ground-truth"),
         ("semi-modular", "understand"), ("combined", "ground-truth")]
     for e in TABLE_8:
@@ -42,3 +43,4 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
     md = (tmp_path / "results.md").read_text()
     assert "Table 5" in md and "265,507" in md and "Understanding networks" in md
     assert (tmp_path / "reacher-combined_frames.png").exists()
+    assert "Table 6: Pepper" in md and (tmp_path / "pepper-velocity-random_hurray_potential.png").exists()
