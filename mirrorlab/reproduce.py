@@ -135,7 +135,7 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int) -
 
 
 def _frames(n) -> str:
-    return f"{n:,}" if n is not None else "not in log"
+    return f"{n:,}" if n is not None else "never"
 
 
 def _hours(seconds) -> str:
