@@ -57,10 +57,10 @@ def env_only(config, frames: int, vector: str, obs_keys: tuple[str, ...] = OBS) 
     return steps * config.num_envs / dt
 
 
-def mirrorlab_ppo(config, frames: int, vector: str) -> float:
-    """Training frames per second of mirrorlab's PPO (rollouts and updates)."""
-    envs = make_envs("reacher", config.num_envs, vector, obs_keys=OBS)
-    policy = build_policy("modular", envs.single_observation_space, envs.single_action_space, config)
+def _timed_learn(approach: str, config, frames: int, vector: str, obs_keys) -> float:
+    """Training frames per second of mirrorlab's PPO (rollouts and updates) for one approach."""
+    envs = make_envs("reacher", config.num_envs, vector, obs_keys=obs_keys)
+    policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config)
     ppo = PPO(envs, policy, config, total_frames=frames, seed=0)
     ppo.reset_envs(0)
     t0 = time.perf_counter()
@@ -68,6 +68,11 @@ def mirrorlab_ppo(config, frames: int, vector: str) -> float:
     dt = time.perf_counter() - t0
     envs.close()
     return ppo.frames / dt
+
+
+def mirrorlab_ppo(config, frames: int, vector: str) -> float:
+    """Training frames per second of mirrorlab's PPO (rollouts and updates)."""
+    return _timed_learn("modular", config, frames, vector, OBS)
 
 
 def gradient_steps_only(config, frames: int, vector: str) -> float:
@@ -121,15 +126,7 @@ def approach_ppo(approach: str, overrides: dict, frames: int) -> float:
     from mirrorlab.training import train_obs_keys
 
     config = get_preset("tuned", **overrides)
-    envs = make_envs("reacher", config.num_envs, config.vector, obs_keys=train_obs_keys(approach, config))
-    policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config)
-    ppo = PPO(envs, policy, config, total_frames=frames, seed=0)
-    ppo.reset_envs(0)
-    t0 = time.perf_counter()
-    ppo.learn()
-    dt = time.perf_counter() - t0
-    envs.close()
-    return ppo.frames / dt
+    return _timed_learn(approach, config, frames, config.vector, train_obs_keys(approach, config))
 
 
 def shipped_overrides(approach: str) -> dict:
