@@ -22,8 +22,11 @@ reproduce: $(STAMP)
 	$(BIN)/python -m mirrorlab reproduce
 
 ## test: the whole suite, nbval on every notebook included
+# one torch/OpenMP thread per process: two test workers (and their notebook kernels)
+# share 2 cores, and oversubscribed OpenMP threads spin instead of working; the
+# notebooks' stored outputs were made with one thread too
 test: $(STAMP)
-	$(BIN)/python -m pytest -n 2 --dist loadscope tests notebooks $(NBVAL)
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadscope tests notebooks $(NBVAL)
 
 ## test-fast: the unit tests only, without the notebooks
 test-fast: $(STAMP)
