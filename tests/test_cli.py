@@ -9,7 +9,7 @@ SHIPPED = ROOT / "data" / "reacher-modular" / "best.pt"
 
 
 @pytest.mark.parametrize("args, message", [
-    (["train", "--env", "pendulum", "--out", "x"], "unknown env 'pendulum': choose one of reacher"),
+    (["train", "--env", "pendulum", "--out", "x"], "unknown env 'pendulum': choose one of humanoid, pepper, reacher"),
     (["train", "--approach", "holistic", "--out", "x"], "unknown approach 'holistic': choose one of combined, modular, semi-modular"),
     (["evaluate", str(SHIPPED), "--targets", "guess"], "unknown target source 'guess'"),
     (["evaluate", str(SHIPPED), "--targets", "understand", "--understanding", str(SHIPPED)], "not an understanding network"),
