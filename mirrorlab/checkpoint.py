@@ -70,6 +70,15 @@ def atomic_save(obj, path: str | Path) -> None:
         raise
 
 
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` to a temp file in the same folder, then rename over ``path``."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
 def load_checkpoint(path: str | Path, expect: dict | None = None) -> dict:
     """Load a mirrorlab checkpoint safely (``weights_only=True``).
 

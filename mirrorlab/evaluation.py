@@ -94,8 +94,6 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
 
     if potential not in POTENTIALS:
         raise unknown_name("potential", potential, POTENTIALS)
-    if targets not in TARGET_SOURCES:
-        raise unknown_name("target source", targets, TARGET_SOURCES)
     kwargs = dict(env_kwargs or {})
     if pose_set in mirror_envs.get_agent(env).named_poses:
         # a named static pose (Pepper's "hurray"): the same target every time

@@ -78,20 +78,21 @@ TABLE_8 = [
 ]
 """Table 8's rows"""
 
-TABLE_8.append(Experiment(
-    name="humanoid-velocity", title="Humanoid, modular, ground truth (velocity reward)",
-    env="humanoid", approach="modular", targets="ground-truth",
-    thesis_reached=0, thesis_attempted=34, thesis_percent=0.0,
-    train="python -m mirrorlab train --env humanoid --approach modular --preset tuned --frames 1000000 "
-          "--seed 0 --reward velocity --set vector=sync --out data/humanoid-velocity",
-))
-TABLE_8.append(Experiment(
-    name="humanoid-modular", title="Humanoid, modular, ground truth (velocity reward with movement cost)",
-    env="humanoid", approach="modular", targets="ground-truth",
-    thesis_reached=0, thesis_attempted=34, thesis_percent=0.0,
-    train="python -m mirrorlab train --env humanoid --approach modular --preset tuned --frames 1000000 "
-          "--seed 0 --reward velocity-costs --set vector=sync --out data/humanoid-modular",
-))
+
+
+def _humanoid(name: str, title: str, reward: str) -> Experiment:
+    return Experiment(
+        name=name, title=f"Humanoid, modular, ground truth ({title})", env="humanoid", approach="modular",
+        targets="ground-truth", thesis_reached=0, thesis_attempted=34, thesis_percent=0.0,
+        train=f"python -m mirrorlab train --env humanoid --approach modular --preset tuned --frames 1000000 "
+              f"--seed 0 --reward {reward} --set vector=sync --out data/{name}",
+    )
+
+
+TABLE_8 += [
+    _humanoid("humanoid-velocity", "velocity reward", "velocity"),
+    _humanoid("humanoid-modular", "velocity reward with movement cost", "velocity-costs"),
+]
 
 
 @dataclass(frozen=True)

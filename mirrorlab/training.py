@@ -18,7 +18,6 @@ import io
 import json
 import math
 import os
-import tempfile
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -29,7 +28,8 @@ import torch
 from gymnasium.vector import AutoresetMode
 
 from mirrorlab import envs as mirror_envs
-from mirrorlab.checkpoint import FORMAT, VERSION, atomic_save, command_line, git_commit, load_checkpoint
+from mirrorlab.checkpoint import (FORMAT, VERSION, atomic_save, atomic_write_text, command_line, git_commit,
+                                  load_checkpoint)
 from mirrorlab.errors import MirrorlabError, unknown_name
 from mirrorlab.evaluation import evaluate_poses
 from mirrorlab.networks import APPROACHES, PixelPolicyNet, make_network
@@ -125,13 +125,6 @@ def cpu_seconds() -> float:
     return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
-def _write_text_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def read_log(path: str | Path) -> list[dict]:
     """The rows of a ``log.csv`` as dicts of floats (empty cells become NaN)."""
     with open(path, newline="") as f:
@@ -162,9 +155,9 @@ class RunLog:
                             w.writerow(row)
                     except (ValueError, TypeError):
                         break
-            _write_text_atomic(path, buf.getvalue())
+            atomic_write_text(path, buf.getvalue())
         elif not path.exists():
-            _write_text_atomic(path, ",".join(columns) + "\n")
+            atomic_write_text(path, ",".join(columns) + "\n")
         self._file = open(path, "a", newline="")
         self._writer = csv.DictWriter(self._file, columns)
 
@@ -211,7 +204,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     out.mkdir(parents=True, exist_ok=True)
     command = command or command_line()
     if ckpt is None:
-        _write_text_atomic(out / "run.json", json.dumps({
+        atomic_write_text(out / "run.json", json.dumps({
             "env": env, "approach": approach, "preset": preset, "frames": frames, "seed": seed,
             "env_kwargs": env_kwargs, "ppo": asdict(config), "command": command, "git_commit": git_commit(),
         }, indent=2) + "\n")

@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mirrorlab.checkpoint import FORMAT, VERSION, atomic_save, command_line, git_commit, load_checkpoint
+from mirrorlab.checkpoint import (FORMAT, VERSION, atomic_save, atomic_write_text, command_line, git_commit,
+                                  load_checkpoint)
 from mirrorlab.dataset import load_split
 from mirrorlab.errors import MirrorlabError
 from mirrorlab.understanding import UnderstandingNet
@@ -72,7 +73,7 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     from tqdm import tqdm
 
     from mirrorlab.envs import get_agent
-    from mirrorlab.training import RunLog, _write_text_atomic, device
+    from mirrorlab.training import RunLog, device
 
     if epochs < 1 or batch < 1 or not lr > 0:
         raise MirrorlabError(f"--epochs {epochs} --batch {batch} --lr {lr}: all must be positive")
@@ -92,7 +93,7 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     command = command or command_line()
     settings = {"dataset": str(dataset), "epochs": epochs, "batch": batch, "lr": lr, "seed": seed}
     if ckpt is None:
-        _write_text_atomic(out / "run.json", json.dumps({**settings, "dataset_meta": meta, "command": command,
+        atomic_write_text(out / "run.json", json.dumps({**settings, "dataset_meta": meta, "command": command,
                                                          "git_commit": git_commit()}, indent=2) + "\n")
 
     torch.manual_seed(seed)
