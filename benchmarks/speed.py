@@ -16,6 +16,7 @@ possible" ratios: a target above them cannot be met by implementation alone.
     python benchmarks/speed.py                 # state-only reacher
     python benchmarks/speed.py --frames 40960 --rounds 3
     python benchmarks/speed.py --approaches    # also each approach's training speed on 2 cores
+    python benchmarks/speed.py --agents        # env-only speed of every agent, with and without images
 
 ``--approaches`` adds a second table: training frames per second of every
 approach (modular, semi-modular, combined) with the settings its shipped
@@ -42,9 +43,9 @@ from mirrorlab.training import build_policy, make_envs
 OBS = ("state", "target_state")
 
 
-def env_only(config, frames: int, vector: str, obs_keys: tuple[str, ...] = OBS) -> float:
+def env_only(config, frames: int, vector: str, obs_keys: tuple[str, ...] = OBS, env: str = "reacher") -> float:
     """Frames per second of the vector env alone under uniform random actions: the ceiling."""
-    envs = make_envs("reacher", config.num_envs, vector, obs_keys=obs_keys)
+    envs = make_envs(env, config.num_envs, vector, obs_keys=obs_keys)
     envs.reset(seed=0)
     rng = np.random.default_rng(0)
     steps = frames // config.num_envs
@@ -148,8 +149,7 @@ def approaches_table(frames: int, rounds: int) -> dict:
     rows = {}
     config = get_preset("tuned", vector="sync")
     rows["env-only, state (random actions)"] = [env_only(config, frames, "sync") for _ in range(rounds)]
-    images = ("state", "target_state", "image", "target_image")
-    rows["env-only, with both images"] = [env_only(config, frames, "sync", images) for _ in range(rounds)]
+    rows["env-only, with both images"] = [env_only(config, frames, "sync", IMAGES) for _ in range(rounds)]
     for approach in ("modular", "semi-modular", "combined"):
         overrides = shipped_overrides(approach)
         n = frames if approach == "modular" else max(frames // 8, 4096)
@@ -164,6 +164,30 @@ def approaches_table(frames: int, rounds: int) -> dict:
     return {"torch_threads": threads, "frames_per_s": med, "all": rows}
 
 
+IMAGES = ("state", "target_state", "image", "target_image")
+
+
+def agents_table(frames: int, rounds: int) -> dict:
+    """Env-only frames per second of every agent, without and with both images (one process,
+    the tuned preset's 8 envs in sync), alternating agents each round."""
+    from mirrorlab.envs import ENVS
+
+    config = get_preset("tuned", vector="sync")
+    rows = {f"{env}, {kind}": [] for env in ENVS for kind in ("state only", "with both images")}
+    for r in range(rounds):
+        for env in ENVS:
+            for kind, keys in (("state only", OBS), ("with both images", IMAGES)):
+                rows[f"{env}, {kind}"].append(env_only(config, frames, "sync", keys, env=env))
+                print(f"round {r + 1}/{rounds}  {env + ', ' + kind:<30} {rows[f'{env}, {kind}'][-1]:8.0f} frames/s",
+                      flush=True)
+    med = {k: statistics.median(v) for k, v in rows.items()}
+    print()
+    print(f"env-only, uniform random actions, {config.num_envs} envs in one process, {rounds} rounds (median)")
+    for k, v in med.items():
+        print(f"{k:<30} {v:9.0f} frames/s")
+    return {"frames_per_s": med, "all": rows, "frames": frames, "rounds": rounds}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=32768, help="frames per measurement")
@@ -173,8 +197,18 @@ def main() -> None:
     ap.add_argument("--approaches", action="store_true",
                     help="also measure each approach's training speed with all cores")
     ap.add_argument("--only-approaches", action="store_true", help="measure only the approaches table")
+    ap.add_argument("--agents", action="store_true",
+                    help="measure only the env-only speed of every agent (reacher, humanoid, pepper), with and "
+                         "without images")
     a = ap.parse_args()
     report = {}
+    if a.agents:
+        torch.set_num_threads(1)
+        report = agents_table(a.frames, a.rounds)
+        if a.json:
+            with open(a.json, "w") as f:
+                json.dump(report, f, indent=2)
+        return
     if a.approaches or a.only_approaches:
         torch.set_num_threads(max(torch.get_num_threads(), 1))
         report["approaches"] = approaches_table(a.frames, a.rounds)

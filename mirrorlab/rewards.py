@@ -49,6 +49,21 @@ REWARDS: dict[str, RewardFn] = {
 }
 
 
+def episode_rewards(potentials, actions, name: str) -> np.ndarray:
+    """The rewards r_1..r_T of one episode, as the mirror environment pays them.
+
+    ``potentials``: D_0..D_T, shape (T+1,) (D_0 is measured at reset, before any
+    action); ``actions``: a_1..a_T, shape (T, n_actions). Returns shape (T,).
+    For analysis and plots: the environment itself calls the reward once per frame.
+    """
+    fn = get_reward(name)
+    d = np.asarray(potentials, dtype=np.float64)
+    a = np.asarray(actions, dtype=np.float64)
+    if d.ndim != 1 or a.ndim != 2 or len(a) != len(d) - 1:
+        raise ValueError(f"episode_rewards needs T+1 potentials and T actions, got shapes {d.shape} and {a.shape}")
+    return np.array([fn(d[t - 1], d[t], a[t - 1]) for t in range(1, len(d))])
+
+
 def get_reward(name: str) -> RewardFn:
     """The reward function called ``name``; a one-line error lists the choices."""
     try:

@@ -40,3 +40,26 @@ def test_velocity_rewards_of_an_episode_sum_to_d0_minus_dT():
     env.close()
     assert total == pytest.approx(d0 - info["potential"], abs=1e-9)
     assert abs(total) > 1e-3  # the arm did move
+
+
+@pytest.mark.parametrize("name", ["absolute", "velocity", "velocity-costs"])
+def test_episode_rewards_match_what_the_environment_paid(name):
+    from mirrorlab.envs import make
+
+    env = make("reacher", obs_keys=("state", "target_state"), reward=name, episode_frames=40)
+    _, info = env.reset(seed=5)
+    potentials, actions, paid = [info["potential"]], [], []
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        a = rng.uniform(-1.2, 1.2, 2)  # some outside [-1, 1]: the env clips them before the cost
+        _, r, _, _, info = env.step(a)
+        potentials.append(info["potential"])
+        actions.append(np.clip(a, -1, 1))
+        paid.append(r)
+    env.close()
+    np.testing.assert_allclose(rewards.episode_rewards(potentials, actions, name), paid, atol=1e-12)
+
+
+def test_episode_rewards_wants_one_more_potential_than_actions():
+    with pytest.raises(ValueError, match="T\\+1 potentials and T actions"):
+        rewards.episode_rewards([0.3, 0.2], np.zeros((2, 2)), "velocity")

@@ -1,0 +1,57 @@
+import numpy as np, pytest
+from mirrorlab.exercises import ExerciseFailed, ch08
+from mirrorlab.rewards import COST_WEIGHT
+
+
+def test_references_pass_and_stubs_are_not_written_yet(capsys):
+    for name, check in ch08.CHECKS.items():
+        check(ch08.REFERENCE[name])
+        assert capsys.readouterr().out.startswith(f"correct: {name}")
+
+        def stub(*args):
+            raise NotImplementedError()
+
+        with pytest.raises(ExerciseFailed, match="not written yet"):
+            check(stub)
+
+
+def _velocity_for_all(d, a, kind):
+    d = np.asarray(d)
+    return d[:-1] - d[1:]
+
+
+def _cost_added(d, a, kind):
+    d, a = np.asarray(d), np.asarray(a)
+    r = -d[1:] if kind == "absolute" else d[:-1] - d[1:]
+    return r + COST_WEIGHT * np.linalg.norm(a, axis=1) if kind == "velocity-costs" else r
+
+
+def _absolute_before(d, a, kind):
+    d, a = np.asarray(d), np.asarray(a)
+    return -d[:-1] if kind == "absolute" else ch08.reference_rewards_from_trace(d, a, kind)
+
+
+def _one_too_many(d, a, kind):
+    d = np.asarray(d)
+    return -d if kind == "absolute" else np.r_[0.0, d[:-1] - d[1:]]
+
+
+@pytest.mark.parametrize("wrong, message", [
+    (_velocity_for_all, "this is the velocity reward; kind 'absolute'"),
+    (_cost_added, "the movement cost is added"),
+    (_absolute_before, "not before it"),
+    (_one_too_many, "D_0 is measured before the first action"),
+])
+def test_rewards_from_trace_mistakes(wrong, message):
+    with pytest.raises(ExerciseFailed, match=message):
+        ch08.check_rewards_from_trace(wrong)
+
+
+@pytest.mark.parametrize("wrong, message", [
+    (lambda n, f: 0.1 * n, "divide by the frame's duration"),
+    (lambda n, f: 0.1 * n * f, "don't multiply"),
+    (lambda n, f: n / f, "not \\|a\\|"),
+])
+def test_break_even_speed_mistakes(wrong, message):
+    with pytest.raises(ExerciseFailed, match=message):
+        ch08.check_break_even_speed(wrong)
