@@ -70,6 +70,11 @@ class PPOConfig:
     obs_norm: bool = False
     """normalise float observations by running mean and std (kept in the policy, so
     checkpoints carry them); the statistics change only between updates"""
+    target_offset: bool = False
+    """feed the network target_state - the pose part of the state (how far, and which way)
+    instead of the target state itself. A fixed subtraction before normalisation: no
+    parameter is added (Table 5's counts stay exact), and at test time it works on the
+    understanding network's guess as on the truth. Only for networks that read both"""
     hidden: int = 256
     """width of the two hidden layers"""
     separate_critic: bool = False
@@ -208,10 +213,15 @@ class Policy(nn.Module):
     """
 
     def __init__(self, net: nn.Module, action_dim: int, std: float, learned_std: bool,
-                 obs_norm_shapes: dict[str, tuple[int, ...]] | None = None, aux_target_dim: int = 0):
+                 obs_norm_shapes: dict[str, tuple[int, ...]] | None = None, aux_target_dim: int = 0,
+                 target_offset: bool = False):
         super().__init__()
         self.net = net
         self.obs_keys = net.obs_keys
+        if target_offset and not {"state", "target_state"} <= set(self.obs_keys):
+            raise MirrorlabError(f"target_offset needs a network that reads state and target_state; "
+                                 f"this one reads {', '.join(self.obs_keys)}")
+        self.target_offset = target_offset
         # the auxiliary read-out (see PPOConfig.aux_target_coef): pixel features -> target state
         self.aux_head = nn.Linear(net.pixel_dim, aux_target_dim) if aux_target_dim else None
         log_std = torch.full((action_dim,), math.log(std))
@@ -221,12 +231,23 @@ class Policy(nn.Module):
             self.register_buffer("log_std", log_std)
         self.norms = nn.ModuleDict({k: RunningNorm(s) for k, s in (obs_norm_shapes or {}).items()})
 
+    def offset(self, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """With ``target_offset``: target_state (B, F) becomes target_state - state[:, :F].
+        The state starts with the same pose features as the target (key points in metres,
+        or Pepper's joint angles in radians), so this is the way still to go."""
+        if not self.target_offset:
+            return obs
+        target = obs["target_state"]
+        return {**obs, "target_state": target - obs["state"][..., : target.shape[-1]]}
+
     def normalise(self, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        obs = self.offset(obs)
         if not self.norms:
             return obs
         return {k: (self.norms[k](v) if k in self.norms else v) for k, v in obs.items()}
 
     def update_norms(self, obs: dict[str, torch.Tensor]) -> None:
+        obs = self.offset(obs)
         for k, norm in self.norms.items():
             norm.update(obs[k])
 

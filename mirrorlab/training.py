@@ -69,7 +69,8 @@ def build_policy(approach: str, obs_space, action_space, config: PPOConfig) -> P
     aux_dim = 0
     if config.aux_target_coef > 0 and isinstance(net, PixelPolicyNet) and not net.use_target_state:
         aux_dim = obs_space["state"].shape[0] - action_space.shape[0]  # the target state's size
-    return Policy(net, action_space.shape[0], config.std_start, config.learned_std, norm_shapes, aux_dim)
+    return Policy(net, action_space.shape[0], config.std_start, config.learned_std, norm_shapes, aux_dim,
+                  target_offset=config.target_offset)
 
 
 def train_obs_keys(approach: str, config: PPOConfig) -> tuple[str, ...]:

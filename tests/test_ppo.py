@@ -113,3 +113,34 @@ def test_unknown_preset_and_setting():
         get_preset("fast")
     with pytest.raises(MirrorlabError, match="unknown PPO setting 'learning_rate'"):
         get_preset("tuned", learning_rate=1.0)
+
+
+def test_target_offset_feeds_the_way_still_to_go_and_adds_no_parameter():
+    from mirrorlab.envs import make
+    from mirrorlab.networks import count_parameters
+
+    env = make("pepper", obs_keys=("state", "target_state"))
+    plain = build_policy("modular", env.observation_space, env.action_space, get_preset("tuned"))
+    offset = build_policy("modular", env.observation_space, env.action_space, get_preset("tuned", target_offset=True))
+    assert count_parameters(offset.net) == count_parameters(plain.net)
+    thesis = build_policy("modular", env.observation_space, env.action_space, get_preset("thesis", target_offset=True))
+    assert count_parameters(thesis.net) == 78_605  # Table 5
+    obs, _ = env.reset(seed=0)
+    env.close()
+    batch = {k: torch.as_tensor(v)[None] for k, v in obs.items()}
+    seen = {}
+    offset.net.register_forward_pre_hook(lambda m, args: seen.update(args[0]))
+    offset.norms.clear()  # look at the raw input: no normalisation in between
+    offset(batch)
+    want = batch["target_state"] - batch["state"][:, :12]  # Pepper: state = 12 angles, then 12 speeds
+    torch.testing.assert_close(seen["target_state"], want)
+    assert seen["target_state"].abs().sum() > 0  # StandInit is not the target
+
+
+def test_target_offset_needs_a_network_that_reads_both_states():
+    from mirrorlab.envs import make
+
+    env = make("reacher", obs_keys=("state", "image", "target_image"))
+    with pytest.raises(MirrorlabError, match="target_offset needs a network that reads state and target_state"):
+        build_policy("combined", env.observation_space, env.action_space, get_preset("tuned", target_offset=True))
+    env.close()
