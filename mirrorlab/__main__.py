@@ -83,6 +83,10 @@ def _add_understand(sub):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="run folder (log.csv, last.pt, best.pt)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
+    p.add_argument("--network", default="understanding",
+                   help="understanding (default: picture -> pose) or pixels (the pixel approaches' embedding, "
+                        "pretrained to read both poses of an (image, target image) pair; use it with "
+                        "train --set init_pixels=OUT/best.pt)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -188,7 +192,7 @@ def cmd_understand(a) -> int:
     from mirrorlab.understand import train_understanding
 
     out = train_understanding(a.dataset, a.out, epochs=a.epochs, batch=a.batch, lr=a.lr, seed=a.seed,
-                              resume=a.resume, progress=not a.no_progress)
+                              resume=a.resume, progress=not a.no_progress, network=a.network)
     print(f"done: {out}/best.pt (lowest validation error), {out}/last.pt, {out}/log.csv")
     return 0
 

@@ -75,6 +75,10 @@ class PPOConfig:
     instead of the target state itself. A fixed subtraction before normalisation: no
     parameter is added (Table 5's counts stay exact), and at test time it works on the
     understanding network's guess as on the truth. Only for networks that read both"""
+    init_pixels: str = ""
+    """a pixel reader's best.pt (``understand --network pixels``) to start a pixel
+    network's convolutions from, and the combined network's auxiliary read-out from
+    its target half; "" trains them from scratch"""
     hidden: int = 256
     """width of the two hidden layers"""
     separate_critic: bool = False

@@ -73,6 +73,22 @@ def build_policy(approach: str, obs_space, action_space, config: PPOConfig) -> P
                   target_offset=config.target_offset)
 
 
+def init_pixels(policy: Policy, path: str | Path, env: str, image_size: int) -> None:
+    """Start a pixel policy's convolutions (and the combined network's auxiliary read-out)
+    from a pretrained :class:`mirrorlab.understanding.PixelReader` (``understand --network pixels``)."""
+    from mirrorlab.understand import load_pixel_reader
+
+    net = policy.net
+    maps = tuple(m.out_channels for m in net.pixels if isinstance(m, torch.nn.Conv2d))
+    reader, _ = load_pixel_reader(path, env, image_size, maps)
+    net.pixels.load_state_dict(reader.pixels.state_dict())
+    if policy.aux_head is not None:  # the reader's second half reads the target pose
+        f = policy.aux_head.out_features
+        with torch.no_grad():
+            policy.aux_head.weight.copy_(reader.readout.weight[f:])
+            policy.aux_head.bias.copy_(reader.readout.bias[f:])
+
+
 def train_obs_keys(approach: str, config: PPOConfig) -> tuple[str, ...]:
     """What training envs must observe: the network's keys, plus the target state
     when the auxiliary loss needs it (acting never reads it)."""
@@ -187,6 +203,9 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     if approach not in APPROACHES:
         raise unknown_name("approach", approach, APPROACHES)
     config = get_preset(preset, **(overrides or {}))
+    if config.init_pixels and not issubclass(APPROACHES[approach], PixelPolicyNet):
+        raise MirrorlabError(f"init_pixels is for the pixel approaches (semi-modular, combined): the {approach} "
+                             f"network has no convolutions")
     env_kwargs = {"reward": reward, "targets": targets}
     get_reward(reward)  # one-line error for an unknown reward, before any work
     if frames <= 0:
@@ -216,6 +235,8 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     envs = make_envs(env, config.num_envs, config.vector, obs_keys=train_obs_keys(approach, config), **env_kwargs)
     test_env = mirror_envs.make(env, obs_keys=APPROACHES[approach].obs_keys, **env_kwargs)
     policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config).to(dev)
+    if ckpt is None and config.init_pixels:
+        init_pixels(policy, config.init_pixels, env, envs.single_observation_space["image"].shape[-1])
     ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev)
     best_score = -math.inf
     elapsed0, cpu0 = 0.0, 0.0

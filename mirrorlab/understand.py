@@ -9,6 +9,12 @@ state is joint angles).
 
 A run folder holds ``log.csv`` (one row per epoch), ``best.pt``, ``last.pt``
 (for ``--resume``) and ``run.json``; all are written atomically.
+
+``network="pixels"`` trains a :class:`mirrorlab.understanding.PixelReader` instead:
+the semi-modular and combined networks' pixel embedding, reading pairs (image i,
+target image j) of the same dataset (j a fresh random partner each epoch) into both
+poses. Its logged errors are those of reading the *target* pose; a pixel policy
+starts from it with ``train --set init_pixels=PATH/best.pt``.
 """
 from __future__ import annotations
 
@@ -24,9 +30,11 @@ from mirrorlab.checkpoint import (FORMAT, VERSION, atomic_save, atomic_write_tex
                                   load_checkpoint)
 from mirrorlab.dataset import load_split
 from mirrorlab.errors import MirrorlabError
-from mirrorlab.understanding import UnderstandingNet
+from mirrorlab.understanding import PixelReader, UnderstandingNet
 
 KIND = "understanding"
+KINDS = {"understanding": KIND, "pixels": "pixel-reader"}
+"""``--network`` -> the checkpoint's kind"""
 
 
 def point_errors(pred: np.ndarray, true: np.ndarray, agent) -> dict[str, float]:
@@ -51,12 +59,22 @@ def error_unit(agent) -> str:
 
 
 @torch.no_grad()
-def predict(net: UnderstandingNet, images: np.ndarray, batch: int = 4096) -> np.ndarray:
-    """Predicted states (N, feature_dim) float32 for uint8 images (N, 3, H, W)."""
+def predict(net: UnderstandingNet, images: np.ndarray, batch: int = 4096, partners: np.ndarray | None = None) -> np.ndarray:
+    """Predicted states (N, feature_dim) float32 for uint8 images (N, 3, H, W).
+
+    For a :class:`PixelReader` pass ``partners`` (N,) int: sample i is the pair
+    (images[i], images[partners[i]]) and the result is (N, 2 * feature_dim)."""
     net.eval()
-    out = [net(torch.from_numpy(np.ascontiguousarray(images[i:i + batch]))).numpy()
-           for i in range(0, len(images), batch)]
-    return np.concatenate(out) if out else np.zeros((0, net.head[-1].out_features), np.float32)
+
+    def one(i):
+        x = torch.from_numpy(np.ascontiguousarray(images[i:i + batch]))
+        if partners is None:
+            return net(x).numpy()
+        return net(x, torch.from_numpy(np.ascontiguousarray(images[partners[i:i + batch]]))).numpy()
+
+    out = [one(i) for i in range(0, len(images), batch)]
+    dim = net.readout.out_features if partners is not None else net.head[-1].out_features
+    return np.concatenate(out) if out else np.zeros((0, dim), np.float32)
 
 
 def log_columns(agent) -> list[str]:
@@ -68,8 +86,9 @@ def log_columns(agent) -> list[str]:
 
 def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, batch: int = 1024,
                         lr: float = 3e-4, seed: int = 0, resume: bool = False, progress: bool = True,
-                        command: str | None = None) -> Path:
-    """Train the understanding network on ``dataset``; returns the run folder ``out``."""
+                        command: str | None = None, network: str = "understanding") -> Path:
+    """Train the understanding network (or, ``network="pixels"``, the pixel reader) on
+    ``dataset``; returns the run folder ``out``."""
     from tqdm import tqdm
 
     from mirrorlab.envs import get_agent
@@ -77,6 +96,9 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
 
     if epochs < 1 or batch < 1 or not lr > 0:
         raise MirrorlabError(f"--epochs {epochs} --batch {batch} --lr {lr}: all must be positive")
+    if network not in KINDS:
+        raise MirrorlabError(f"unknown --network {network!r}: choose one of {', '.join(KINDS)}")
+    kind, pairs = KINDS[network], network == "pixels"
     train_split, meta = load_split(dataset, "train")
     val_split, _ = load_split(dataset, "val")
     agent = get_agent(meta["env"])
@@ -86,19 +108,22 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     if resume:
         if not last_path.exists():
             raise MirrorlabError(f"cannot resume: {last_path} does not exist (start the run without --resume)")
-        ckpt = load_checkpoint(last_path, {"kind": KIND, "env": meta["env"]})
+        ckpt = load_checkpoint(last_path, {"kind": kind, "env": meta["env"]})
     elif last_path.exists():
         raise MirrorlabError(f"{out} already holds a run: add --resume to continue it, or choose another --out")
     out.mkdir(parents=True, exist_ok=True)
     command = command or command_line()
-    settings = {"dataset": str(dataset), "epochs": epochs, "batch": batch, "lr": lr, "seed": seed}
+    settings = {"dataset": str(dataset), "epochs": epochs, "batch": batch, "lr": lr, "seed": seed, "network": network}
     if ckpt is None:
         atomic_write_text(out / "run.json", json.dumps({**settings, "dataset_meta": meta, "command": command,
                                                          "git_commit": git_commit()}, indent=2) + "\n")
 
     torch.manual_seed(seed)
     dev = device()
-    net = UnderstandingNet(agent.feature_dim, meta["image_size"]).to(dev)
+    f = agent.feature_dim
+    net = (PixelReader(f, meta["image_size"]) if pairs else UnderstandingNet(f, meta["image_size"])).to(dev)
+    # a reader's validation pairs are fixed, so its epochs are compared on the same pairs
+    val_partners = np.random.default_rng(seed).permutation(len(val_split.states)) if pairs else None
     opt = torch.optim.Adam(net.parameters(), lr=lr)
     generator = torch.Generator().manual_seed(seed)
     epoch, best_val, elapsed0 = 0, math.inf, 0.0
@@ -116,24 +141,31 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     start = time.perf_counter()
 
     def checkpoint(extra: dict) -> dict:
-        return {"format": FORMAT, "version": VERSION, "kind": KIND, "env": meta["env"],
+        return {"format": FORMAT, "version": VERSION, "kind": kind, "env": meta["env"],
                 "image_size": meta["image_size"], "feature_dim": agent.feature_dim, "dataset": str(dataset),
                 "dataset_seed": meta["seed"], "epoch": epoch, "settings": settings,
+                **({"maps": list(net.maps)} if pairs else {}),
                 "time_s": elapsed0 + time.perf_counter() - start,
                 "network": {k: v.detach().cpu() for k, v in net.state_dict().items()},
                 "command": command, "git_commit": commit, **extra}
 
     bar = tqdm(total=epochs * n, initial=epoch * n, unit="img", unit_scale=True, disable=not progress,
-               dynamic_ncols=True, desc=f"understand {meta['env']}")
+               dynamic_ncols=True, desc=f"{'pixel reader' if pairs else 'understand'} {meta['env']}")
     try:
         while epoch < epochs:
             net.train()
             order = torch.randperm(n, generator=generator)
+            partner = torch.randperm(n, generator=generator) if pairs else None
             total, count = 0.0, 0
             for i in range(0, n, batch):
                 idx = order[i:i + batch]
-                pred = net(images[idx].to(dev))
-                loss = torch.nn.functional.mse_loss(pred, states[idx].to(dev))
+                if pairs:
+                    jdx = partner[i:i + batch]
+                    pred = net(images[idx].to(dev), images[jdx].to(dev))
+                    want = torch.cat([states[idx], states[jdx]], dim=1)
+                else:
+                    pred, want = net(images[idx].to(dev)), states[idx]
+                loss = torch.nn.functional.mse_loss(pred, want.to(dev))
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
@@ -141,17 +173,24 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
                 count += len(idx)
                 bar.update(len(idx))
             epoch += 1
-            val_pred = predict(net.cpu(), val_split.images)
+            val_pred = predict(net.cpu(), val_split.images, partners=val_partners)
             net.to(dev)
-            val_mse = float(np.mean((val_pred - val_split.states) ** 2))
-            errors = point_errors(val_pred, val_split.states, agent)
+            if pairs:  # (own pose, target pose): the target's is what a pixel policy must read
+                val_own = point_errors(val_pred[:, :f], val_split.states, agent)
+                val_pred = val_pred[:, f:]
+                val_true = val_split.states[val_partners]
+            else:
+                val_true = val_split.states
+            val_mse = float(np.mean((val_pred - val_true) ** 2))
+            errors = point_errors(val_pred, val_true, agent)
             unit = error_unit(agent)
             row = {"epoch": epoch, "time_s": round(elapsed0 + time.perf_counter() - start, 1),
                    "train_mse": total / count, "val_mse": val_mse,
                    **{f"val_error_{k}_{unit}": v for k, v in errors.items()}}
             if val_mse < best_val:
                 best_val = val_mse
-                atomic_save(checkpoint({"val_mse": val_mse, "val_errors": errors, "unit": unit}), best_path)
+                atomic_save(checkpoint({"val_mse": val_mse, "val_errors": errors, "unit": unit,
+                                        **({"val_errors_own": val_own} if pairs else {})}), best_path)
             atomic_save(checkpoint({"optimizer": opt.state_dict(), "rng": generator.get_state(),
                                     "best_val_mse": best_val}), last_path)
             log.write(row)
@@ -181,3 +220,18 @@ def load_understanding(path: str | Path, env: str | None = None, image_size: int
     net.load_state_dict(ckpt["network"])
     net.eval()
     return net, ckpt
+
+
+def load_pixel_reader(path: str | Path, env: str, image_size: int, maps) -> tuple[PixelReader, dict]:
+    """(pixel reader, checkpoint) from an ``understand --network pixels`` run, checked against the policy's
+    env, image size and convolution maps."""
+    ckpt = load_checkpoint(path)
+    if ckpt.get("kind") != KINDS["pixels"]:
+        raise MirrorlabError(f"init_pixels {path} is not a pixel reader (kind {ckpt.get('kind', 'policy')!r}): "
+                             f"make one with `python -m mirrorlab understand --network pixels`")
+    if ckpt["env"] != env or ckpt["image_size"] != image_size or tuple(ckpt["maps"]) != tuple(maps):
+        raise MirrorlabError(f"init_pixels {path} reads {ckpt['env']} at {ckpt['image_size']} pixels with maps "
+                             f"{tuple(ckpt['maps'])}; this policy needs {env} at {image_size} with {tuple(maps)}")
+    net = PixelReader(ckpt["feature_dim"], ckpt["image_size"], ckpt["maps"])
+    net.load_state_dict(ckpt["network"])
+    return net.eval(), ckpt

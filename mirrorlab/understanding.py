@@ -79,6 +79,30 @@ class UnderstandingNet(nn.Module):
         return self.head(f.float())
 
 
+class PixelReader(nn.Module):
+    """The pixel approaches' embedding with a linear read-out of both poses, for pretraining.
+
+    cat(image, target image) (B, 6, H, W) uint8 -> ``conv_stack(6, maps)`` (the same
+    layers as :class:`mirrorlab.networks.PixelPolicyNet`'s ``pixels``, so its weights
+    load into a semi-modular or combined network) -> Linear -> (own pose features,
+    target pose features) (B, 2 * feature_dim), metres for key points.
+
+    Trained by ``understand --network pixels`` on the understanding dataset, whose
+    pictures and states come from the agent's own movement: self-supervised, no label
+    a human made. ``train --set init_pixels=PATH`` starts a pixel policy from it.
+    """
+
+    def __init__(self, feature_dim: int, image_size: int = 40, maps=(64, 64, 32)):
+        super().__init__()
+        self.image_size, self.maps = image_size, tuple(maps)
+        self.pixels = conv_stack(6, maps)
+        self.readout = nn.Linear(flat_size(self.pixels, 6, image_size), 2 * feature_dim)
+
+    def forward(self, image: torch.Tensor, target_image: torch.Tensor) -> torch.Tensor:
+        with conv_precision(image.device):
+            f = self.pixels(torch.cat([to_float_image(image), to_float_image(target_image)], dim=1))
+        return self.readout(f.float())
+
 
 class UnderstoodTargets(gym.ObservationWrapper):
     """Gymnasium wrapper: the target state the policy sees is the understanding network's guess.

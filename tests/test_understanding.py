@@ -181,3 +181,46 @@ def test_ppo_numbers_each_target_once_per_change():
     assert "target_state" in rollout.obs and "target_state" not in policy.obs_keys
     stats = ppo.update(rollout)
     assert stats["aux_loss"] > 0
+
+
+def test_pixel_reader_pretraining_learns_and_starts_a_pixel_policy(small_dataset, tmp_path):
+    from mirrorlab.envs import make
+    from mirrorlab.ppo import get_preset
+    from mirrorlab.training import build_policy, init_pixels, read_log
+    from mirrorlab.understand import load_pixel_reader, train_understanding
+
+    out = train_understanding(small_dataset, tmp_path / "px", epochs=3, batch=64, lr=1e-3, progress=False,
+                              network="pixels")
+    rows = read_log(out / "log.csv")
+    assert rows[-1]["val_mse"] < rows[0]["val_mse"]
+    ckpt = torch.load(out / "best.pt", weights_only=True)
+    assert ckpt["kind"] == "pixel-reader" and set(ckpt["val_errors_own"]) == {"forearm", "hand", "mean"}
+    reader, _ = load_pixel_reader(out / "best.pt", "reacher", 40, (64, 64, 32))
+
+    env = make("reacher", obs_keys=("state", "image", "target_image", "target_state"))
+    policy = build_policy("combined", env.observation_space, env.action_space, get_preset("tuned"))
+    init_pixels(policy, out / "best.pt", "reacher", 40)
+    for a, b in zip(policy.net.pixels.state_dict().values(), reader.pixels.state_dict().values()):
+        assert torch.equal(a, b)
+    obs, _ = env.reset(seed=3)
+    env.close()
+    batch = {k: torch.as_tensor(v)[None] for k, v in obs.items()}
+    with torch.no_grad():  # the policy's split first convolution + aux read-out = the reader's target half
+        read = policy.aux_head(policy.net.pixel_features(batch))
+        want = reader(batch["image"], batch["target_image"])[:, 4:]
+    torch.testing.assert_close(read, want, atol=2e-2, rtol=2e-2)
+
+
+def test_init_pixels_errors_are_one_line(small_dataset, tmp_path):
+    from mirrorlab.training import train
+    from mirrorlab.understand import load_pixel_reader, train_understanding
+
+    with pytest.raises(MirrorlabError, match="init_pixels is for the pixel approaches"):
+        train(env="reacher", approach="modular", frames=256, out=tmp_path / "m", overrides={"init_pixels": "x.pt"},
+              progress=False)
+    u = train_understanding(small_dataset, tmp_path / "u", epochs=1, batch=128, progress=False)
+    with pytest.raises(MirrorlabError, match="is not a pixel reader"):
+        load_pixel_reader(u / "best.pt", "reacher", 40, (64, 64, 32))
+    px = train_understanding(small_dataset, tmp_path / "px", epochs=1, batch=128, progress=False, network="pixels")
+    with pytest.raises(MirrorlabError, match="this policy needs reacher at 64"):
+        load_pixel_reader(px / "best.pt", "reacher", 64, (64, 64, 32))
