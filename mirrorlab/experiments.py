@@ -3,7 +3,8 @@
 Each :class:`Experiment` names the shipped run folder in ``data/`` (made by
 the command in ``train``) and the thesis's result to set beside it. ``make
 reproduce`` evaluates every experiment whose checkpoint ships: Table 8's
-rows, Table 6's Pepper runs, and Table 5's parameter counts.
+rows, Table 7's reward comparison, Table 6's Pepper runs, and Table 5's
+parameter counts.
 """
 from __future__ import annotations
 
@@ -40,9 +41,9 @@ class Experiment:
         return self.run or self.name
 
 
-def _train(approach: str, extra: str = "") -> str:
+def _train(approach: str, extra: str = "", run: str = "") -> str:
     return (f"python -m mirrorlab train --env reacher --approach {approach} --preset tuned --frames 1000000 "
-            f"--seed 0 {extra}--out data/reacher-{approach}")
+            f"--seed 0 {extra}--out data/reacher-{run or approach}")
 
 
 # the pixel approaches trained with 5 epochs per update instead of the preset's 10: each
@@ -93,6 +94,30 @@ TABLE_8 += [
     _humanoid("humanoid-velocity", "velocity reward", "velocity"),
     _humanoid("humanoid-modular", "velocity reward with movement cost", "velocity-costs"),
 ]
+
+
+@dataclass(frozen=True)
+class RewardRun:
+    """One of Table 7's rows: the reacher trained with one reward function.
+
+    The thesis compared its three rewards by watching videos (Table 7 lists the
+    links); mirrorlab trains each with the same command but for ``--reward``
+    and measures them by pose evaluation."""
+
+    name: str
+    """the run folder under data/"""
+    reward: str
+    thesis_verdict: str
+    train: str
+
+
+TABLE_7 = [
+    RewardRun("reacher-absolute", "absolute", "video only", _train("modular", "--reward absolute ", "absolute")),
+    RewardRun("reacher-modular", "velocity", "chosen: the most useful in the videos", _train("modular")),
+    RewardRun("reacher-velocity-costs", "velocity-costs", "video only",
+              _train("modular", "--reward velocity-costs ", "velocity-costs")),
+]
+"""Table 7 measured: the three reward functions on the reacher (the velocity row is Table 8's modular run)"""
 
 
 @dataclass(frozen=True)

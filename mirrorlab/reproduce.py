@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from mirrorlab.errors import MirrorlabError
-from mirrorlab.experiments import TABLE_6, TABLE_8, Experiment
+from mirrorlab.experiments import TABLE_6, TABLE_7, TABLE_8, Experiment, RewardRun
 
 
 def pose_frames(policy, ckpt: dict, path: Path, seed: int, targets: str = "ground-truth", poses: int = 3) -> None:
@@ -134,6 +134,45 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int) -
                           "command": ckpt["command"], "git_commit": ckpt["git_commit"]}}
 
 
+def evaluate_reward_run(run: RewardRun, data: Path, figures: Path, poses: int, seed: int) -> dict:
+    """A Table 7 row: the reacher trained with one reward, by pose evaluation and its training log."""
+    from mirrorlab.evaluation import evaluate_poses
+    from mirrorlab.plots import potential_plot
+    from mirrorlab.training import load_policy, read_log
+
+    folder = data / run.name
+    policy, ckpt = load_policy(folder / "best.pt", expect={"env": "reacher", "approach": "modular"})
+    trained_with = ckpt["env_kwargs"].get("reward")
+    if trained_with != run.reward:
+        raise MirrorlabError(f"{folder}/best.pt was trained with the {trained_with!r} reward, not {run.reward!r}: "
+                             f"retrain it with `{run.train}`")
+    result = evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=poses, seed=seed, progress=True)
+    potential_plot(result, figures / f"reward-{run.reward}_potential.png",
+                   title=f"Reacher, {run.reward} reward: potential per pose")
+    rows = read_log(folder / "log.csv")
+    return {"name": run.name, "reward": run.reward, "thesis": run.thesis_verdict,
+            "mirrorlab": {**result.summary(), "trained_frames": ckpt["frames"],
+                          "frames_to_95_percent": frames_to_reach(rows),
+                          "best_test_poses_reached": max((r["test_poses_reached"] for r in rows
+                                                          if r["test_poses_reached"] == r["test_poses_reached"]),
+                                                         default=None),
+                          "command": ckpt["command"], "git_commit": ckpt["git_commit"]}}
+
+
+def rewards_markdown(rewards: list[dict]) -> list[str]:
+    lines = ["", "## Table 7: the reward functions on the reacher", "",
+             "| reward | thesis (Table 7: videos) | mirrorlab: poses reached | median final potential "
+             "| mean frames to reach | frames to 95 % (training log) |", "|---|---|---|---|---|---|"]
+    for r in rewards:
+        m = r["mirrorlab"]
+        lines.append(f"| {r['reward']} | {r['thesis']} | {m['reached']}/{m['attempted']} "
+                     f"| {m['median_final_potential']} m | {m['mean_frames_to_reach']} "
+                     f"| {_frames(m['frames_to_95_percent'])} |")
+    lines += ["", "Each row: the modular approach, ground-truth targets, the same training command but for "
+              "`--reward` (1M frames, seed 0)."]
+    return lines
+
+
 def _frames(n) -> str:
     return f"{n:,}" if n is not None else "never"
 
@@ -159,7 +198,7 @@ def pepper_markdown(pepper: list[dict]) -> list[str]:
 
 
 def results_markdown(results: list[dict], seed: int, counts: list[dict], understanding: list[dict],
-                     pepper: list[dict] = ()) -> str:
+                     pepper: list[dict] = (), rewards: list[dict] = ()) -> str:
     lines = [
         "# Results: the thesis vs mirrorlab",
         "",
@@ -189,10 +228,13 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
             scale, unit = (1000, "mm") if u["unit"] == "m" else (1, u["unit"])
             per = ", ".join(f"{k} {scale * v:.1f} {unit}" for k, v in u["val_errors"].items() if k != "mean")
             lines.append(f"| {u['env']} | {u['epoch']} | {scale * u['val_errors']['mean']:.1f} {unit} | {per} |")
+    if rewards:
+        lines += rewards_markdown(rewards)
     if pepper:
         lines += pepper_markdown(pepper)
     lines += ["", "Checkpoints and the commands that made them:", ""]
-    for r in [*results, *pepper]:
+    done = {r["name"] for r in results}
+    for r in [*results, *[w for w in rewards if w["name"] not in done], *pepper]:
         lines.append(f"- {r['name']}: `{r['mirrorlab']['command']}` (commit {r['mirrorlab']['git_commit']})")
     for u in understanding:
         lines.append(f"- {u['env']} understanding: `{u['command']}` (commit {u['git_commit']})")
@@ -217,11 +259,16 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
         if (data / run.name / "best.pt").exists():
             print(f"== Pepper {run.title}")
             pepper.append(evaluate_pepper_run(run, data, figures, poses, seed))
+    rewards = []
+    for run in TABLE_7:
+        if (data / run.name / "best.pt").exists():
+            print(f"== Reacher, {run.reward} reward")
+            rewards.append(evaluate_reward_run(run, data, figures, poses, seed))
     counts, understanding = table_5(), understanding_errors(data)
     figures.mkdir(parents=True, exist_ok=True)
-    md = results_markdown(results, seed, counts, understanding, pepper)
+    md = results_markdown(results, seed, counts, understanding, pepper, rewards)
     (figures / "results.md").write_text(md)
-    (figures / "results.json").write_text(json.dumps({"table_8": results, "table_6": pepper, "table_5": counts,
+    (figures / "results.json").write_text(json.dumps({"table_8": results, "table_7": rewards, "table_6": pepper, "table_5": counts,
                                                       "understanding": understanding}, indent=2) + "\n")
     print()
     print(md)

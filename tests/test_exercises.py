@@ -216,10 +216,11 @@ EXERCISE_NOTEBOOKS = [p for p in sorted(NOTEBOOKS.glob("*.ipynb"))
                       if any(_has_marker(c) for c in json.loads(p.read_text())["cells"])]
 
 
-def test_the_chapters_have_exercises():
+def test_every_chapter_has_exercises():
     names = [p.name for p in EXERCISE_NOTEBOOKS]
-    for chapter in ("02_activations.ipynb", "03_backprop_sgd_adam.ipynb", "04_architectures.ipynb"):
-        assert chapter in names
+    assert names == [p.name for p in sorted(NOTEBOOKS.glob("*.ipynb"))]
+    # COURSE.md's chapters 01-12 (13, moving targets and dance, comes with that work)
+    assert [n[:2] for n in names] == [f"{i:02d}" for i in range(1, 13)]
 
 
 @pytest.mark.parametrize("path", EXERCISE_NOTEBOOKS, ids=lambda p: p.name)

@@ -1,7 +1,7 @@
 """make reproduce's pieces: Table 5, Table 8's rows, the results table."""
 import math
 
-from mirrorlab.experiments import TABLE_5, TABLE_8
+from mirrorlab.experiments import TABLE_5, TABLE_7, TABLE_8
 
 
 def test_table_5_counts_match_the_thesis():
@@ -43,4 +43,35 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
     md = (tmp_path / "results.md").read_text()
     assert "Table 5" in md and "265,507" in md and "Understanding networks" in md
     assert (tmp_path / "reacher-combined_frames.png").exists()
+    assert "Table 7: the reward functions" in md and (tmp_path / "reward-absolute_potential.png").exists()
     assert "Table 6: Pepper" in md and (tmp_path / "pepper-velocity-random_hurray_potential.png").exists()
+
+
+def test_table_7_has_the_three_rewards_and_each_checkpoint_was_trained_with_its_own():
+    import torch
+
+    from mirrorlab.paths import DATA
+    from mirrorlab.rewards import REWARDS
+
+    assert sorted(r.reward for r in TABLE_7) == sorted(REWARDS)
+    for run in TABLE_7:
+        ckpt = torch.load(DATA / run.name / "best.pt", weights_only=True)
+        assert ckpt["env_kwargs"]["reward"] == run.reward, run.name
+        assert (DATA / run.name / "log.csv").exists(), run.name
+        # the rows differ only in their reward: the same command otherwise
+        assert ckpt["command"].replace(f"--reward {run.reward} ", "").replace(run.name, "X").startswith(
+            TABLE_7[1].train.replace(TABLE_7[1].name, "X")), ckpt["command"]
+
+
+def test_a_reward_run_trained_with_another_reward_is_refused(tmp_path):
+    import shutil
+
+    import pytest
+
+    from mirrorlab.errors import MirrorlabError
+    from mirrorlab.paths import DATA
+    from mirrorlab.reproduce import evaluate_reward_run
+
+    shutil.copytree(DATA / "reacher-modular", tmp_path / "reacher-absolute")  # a velocity run in the absolute slot
+    with pytest.raises(MirrorlabError, match="trained with the 'velocity' reward, not 'absolute'"):
+        evaluate_reward_run(TABLE_7[0], tmp_path, tmp_path, poses=1, seed=0)
