@@ -75,6 +75,10 @@ class PPOConfig:
     instead of the target state itself. A fixed subtraction before normalisation: no
     parameter is added (Table 5's counts stay exact), and at test time it works on the
     understanding network's guess as on the truth. Only for networks that read both"""
+    init_policy: str = ""
+    """a ``train`` checkpoint (same env and approach) to start from instead of random weights:
+    fine-tuning, e.g. with another reward. The new run keeps its own schedule (lr, std);
+    "" starts from scratch"""
     init_pixels: str = ""
     """a pixel reader's best.pt (``understand --network pixels``) to start a pixel
     network's convolutions from, and the combined network's auxiliary read-out from

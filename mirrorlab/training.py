@@ -237,6 +237,13 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config).to(dev)
     if ckpt is None and config.init_pixels:
         init_pixels(policy, config.init_pixels, env, envs.single_observation_space["image"].shape[-1])
+    if ckpt is None and config.init_policy:
+        start = load_checkpoint(config.init_policy, {"env": env, "approach": approach})
+        try:
+            policy.load_state_dict(start["policy"])
+        except RuntimeError as e:
+            raise MirrorlabError(f"init_policy {config.init_policy} does not fit this {approach} network "
+                                 f"({str(e).splitlines()[0][:100]}): train it with the same network settings") from None
     ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev)
     best_score = -math.inf
     elapsed0, cpu0 = 0.0, 0.0

@@ -74,3 +74,28 @@ def test_resume_refuses_a_different_run(tmp_path):
 
     with pytest.raises(MirrorlabError, match="is for seed 0, not 5"):
         train(frames=1024, out=out, overrides=SMALL, progress=False, resume=True, seed=5)
+
+
+def test_init_policy_starts_a_new_run_from_another_runs_weights(tmp_path):
+    first = train(frames=1024, out=tmp_path / "a", overrides={**SMALL, "test_poses": 0}, progress=False)
+    start = torch.load(first / "last.pt", weights_only=True)["policy"]
+    # lr 0: the new run cannot move the weights, so what it saves is what it started from
+    second = train(frames=512, out=tmp_path / "b", reward="absolute", progress=False,
+                   overrides={**SMALL, "test_poses": 0, "lr": 0.0, "init_policy": str(first / "last.pt")})
+    after = torch.load(second / "last.pt", weights_only=True)
+    assert after["ppo"]["init_policy"] == str(first / "last.pt")  # recorded in the checkpoint
+    for k, v in start.items():
+        if k.startswith("net."):
+            assert torch.equal(after["policy"][k], v), k
+    fresh = train(frames=512, out=tmp_path / "c", progress=False, overrides={**SMALL, "test_poses": 0, "lr": 0.0})
+    assert not torch.equal(torch.load(fresh / "last.pt", weights_only=True)["policy"]["net.mean.weight"],
+                           start["net.mean.weight"])
+
+
+def test_init_policy_of_another_env_is_a_one_line_error(tmp_path):
+    from mirrorlab.errors import MirrorlabError
+    from mirrorlab.paths import DATA
+
+    with pytest.raises(MirrorlabError, match="is for env 'humanoid', not 'reacher'"):
+        train(frames=512, out=tmp_path / "x", progress=False,
+              overrides={**SMALL, "init_policy": str(DATA / "humanoid-velocity" / "best.pt")})
