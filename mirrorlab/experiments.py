@@ -93,6 +93,7 @@ def _humanoid(name: str, title: str, reward: str) -> Experiment:
 TABLE_8 += [
     _humanoid("humanoid-velocity", "velocity reward", "velocity"),
     _humanoid("humanoid-modular", "velocity reward with movement cost", "velocity-costs"),
+    _humanoid("humanoid-absolute", "absolute reward", "absolute"),
 ]
 
 

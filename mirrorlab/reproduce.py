@@ -5,7 +5,8 @@ Writes to ``figures/``:
 - ``results.md`` and ``results.json``: thesis vs mirrorlab, row by row;
 - ``<run>_training.png``: the shipped training log's curve;
 - ``<run>_potential.png``: the potential per frame over the first poses (Figure 25's kind);
-- ``<run>_frames.png``: agent and target side by side at the start and end of a pose.
+- ``<run>_frames.png``: agent and target side by side at the start and end of a pose;
+- ``<run>_episode.gif``: one pose, frame by frame (the thesis's videos, Tables 7 and 9).
 """
 from __future__ import annotations
 
@@ -43,6 +44,32 @@ def pose_frames(policy, ckpt: dict, path: Path, seed: int, targets: str = "groun
     cv2.imwrite(str(path), img[:, :, ::-1])
 
 
+def episode_gif(policy, ckpt: dict, path: Path, seed: int, targets: str = "ground-truth", frames: int = 150,
+                every: int = 3, size: int = 140) -> None:
+    """An animated GIF of one test pose: agent and mirror side by side, every ``every``-th of ``frames`` frames
+    (at the env's own pace: 0.0165 s frames play at 0.05 s for ``every=3``)."""
+    from PIL import Image
+
+    from mirrorlab.evaluation import make_test_env
+    from mirrorlab.ppo import act_on
+
+    env = make_test_env(policy, ckpt["env"], ckpt["env_kwargs"], targets, render_mode="rgb_array", render_size=size,
+                        poses="test")
+    pictures = []
+    try:
+        obs, _ = env.reset(seed=seed)
+        for t in range(frames + 1):
+            if t % every == 0:
+                pictures.append(Image.fromarray(env.render()))
+            obs, *_ = env.step(act_on(policy, obs))
+    finally:
+        env.close()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".gif.tmp")
+    pictures[0].save(tmp, format="GIF", save_all=True, append_images=pictures[1:], duration=50, loop=0)
+    tmp.replace(path)  # atomic: a crash leaves the old GIF or the new one
+
+
 def frames_to_reach(rows: list[dict], rate: float = 0.95) -> int | None:
     """Frames of training until the periodic pose test first reached ``rate`` of its poses (None: never)."""
     for r in rows:
@@ -68,6 +95,7 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
         training_curve(rows, figures / f"{exp.name}_training.png", title=f"{exp.title}: training")
     potential_plot(result, figures / f"{exp.name}_potential.png", title=f"{exp.title}: potential per pose")
     pose_frames(policy, ckpt, figures / f"{exp.name}_frames.png", seed=seed, targets=exp.targets)
+    episode_gif(policy, ckpt, figures / f"{exp.name}_episode.gif", seed=seed, targets=exp.targets)
     return {
         "name": exp.name, "title": exp.title,
         "thesis": {"reached": exp.thesis_reached, "attempted": exp.thesis_attempted,
@@ -126,6 +154,7 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int) -
     potential_plot(hurray, figures / f"{run.name}_hurray_potential.png",
                    title=f"Pepper {run.title}: potential on the hurray pose (Figure 29)")
     random = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=poses, seed=seed, progress=True)
+    episode_gif(policy, ckpt, figures / f"{run.name}_episode.gif", seed=seed, frames=200, every=2)
     last = rows[-1] if rows else {}
     return {"name": run.name, "title": run.title,
             "thesis": {"frames": run.thesis_frames, "hours": run.thesis_hours, "outcome": run.thesis_outcome},
@@ -149,6 +178,7 @@ def evaluate_reward_run(run: RewardRun, data: Path, figures: Path, poses: int, s
     result = evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=poses, seed=seed, progress=True)
     potential_plot(result, figures / f"reward-{run.reward}_potential.png",
                    title=f"Reacher, {run.reward} reward: potential per pose")
+    episode_gif(policy, ckpt, figures / f"reward-{run.reward}_episode.gif", seed=seed)
     rows = read_log(folder / "log.csv")
     return {"name": run.name, "reward": run.reward, "thesis": run.thesis_verdict,
             "mirrorlab": {**result.summary(), "trained_frames": ckpt["frames"],
@@ -166,7 +196,7 @@ def rewards_markdown(rewards: list[dict]) -> list[str]:
     for r in rewards:
         m = r["mirrorlab"]
         lines.append(f"| {r['reward']} | {r['thesis']} | {m['reached']}/{m['attempted']} "
-                     f"| {m['median_final_potential']} m | {m['mean_frames_to_reach']} "
+                     f"| {m['median_final_potential']} m | {m['mean_frames_to_reach'] or '-'} "
                      f"| {_frames(m['frames_to_95_percent'])} |")
     lines += ["", "Each row: the modular approach, ground-truth targets, the same training command but for "
               "`--reward` (1M frames, seed 0)."]

@@ -43,6 +43,10 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
     md = (tmp_path / "results.md").read_text()
     assert "Table 5" in md and "265,507" in md and "Understanding networks" in md
     assert (tmp_path / "reacher-combined_frames.png").exists()
+    from PIL import Image
+
+    with Image.open(tmp_path / "reacher-modular_episode.gif") as gif:  # the episode, animated
+        assert gif.n_frames == 51 and gif.size[0] > gif.size[1]
     assert "Table 7: the reward functions" in md and (tmp_path / "reward-absolute_potential.png").exists()
     assert "Table 6: Pepper" in md and (tmp_path / "pepper-velocity-random_hurray_potential.png").exists()
 
