@@ -142,6 +142,14 @@ def _pepper(name: str, reward: str, targets: str, frames: int) -> str:
             f"--seed 0 --reward {reward} --targets {targets} --set vector=sync --out data/{name}")
 
 
+def _finetune(name: str, title: str, start: str, frames: int, lr: str) -> PepperRun:
+    """A random-target run that goes on from ``start``'s checkpoint at learning rate ``lr``."""
+    return PepperRun(name, title, "velocity", "visited", 800_000, 16.0,
+                     "never reached; hovered at a potential of about 1",
+                     _pepper(name, "velocity", "visited", frames).replace(
+                         " --set vector=sync", f" --set init_policy=data/{start}/best.pt --set lr={lr} --set vector=sync"))
+
+
 TABLE_6 = [
     PepperRun("pepper-absolute-hurray", "run 0: absolute reward, static hurray target", "absolute", "hurray",
               300_000, 6.5, "not reported as reached", _pepper("pepper-absolute-hurray", "absolute", "hurray", 300_000)),
@@ -151,6 +159,18 @@ TABLE_6 = [
     PepperRun("pepper-velocity-random", "run 2: velocity reward, random targets", "velocity", "visited",
               800_000, 16.0, "never reached; hovered at a potential of about 1",
               _pepper("pepper-velocity-random", "velocity", "visited", 1_000_000)),
+    # the end game of run 2 from one longer run: 3M frames, the learning rate annealed over all of them ...
+    PepperRun("pepper-velocity-random-3m", "run 2 at 3M frames", "velocity", "visited", 800_000, 16.0,
+              "never reached; hovered at a potential of about 1",
+              _pepper("pepper-velocity-random-3m", "velocity", "visited", 3_000_000)),
+    _finetune("pepper-velocity-random-3m-finetune", "run 2 at 3M frames, +700k frames at lr 3e-5",
+              "pepper-velocity-random-3m", 700_000, "3e-5"),
+    # ... and from run 2 itself, fine-tuned twice at falling learning rates (init_policy). Pepper's
+    # potential must fall under 0.1 rad over 12 joints: the end game wants small, careful updates
+    _finetune("pepper-velocity-random-finetune", "run 2, +1M frames at lr 1e-4", "pepper-velocity-random",
+              1_000_000, "1e-4"),
+    _finetune("pepper-velocity-random-finetune2", "run 2, +1M at lr 1e-4, +1M at lr 3e-5",
+              "pepper-velocity-random-finetune", 1_000_000, "3e-5"),
 ]
 """Table 6 redone in simulation (the thesis ran Choregraphe's virtual Pepper, one robot, no parallelism)"""
 
