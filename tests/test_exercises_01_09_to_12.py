@@ -1,4 +1,4 @@
-"""The checks of chapters 01 and 09-12 pass the reference and name plausible mistakes."""
+"""The checks of chapters 01 and 08-12 pass the reference and name plausible mistakes (08's mistakes: test_exercises_08.py)."""
 import math
 
 import numpy as np
@@ -7,9 +7,9 @@ import pytest
 import torch
 from torch.nn import functional as F
 
-from mirrorlab.exercises import ExerciseFailed, ch01, ch09, ch10, ch11, ch12
+from mirrorlab.exercises import ExerciseFailed, ch01, ch08, ch09, ch10, ch11, ch12
 
-MODULES = [ch01, ch09, ch10, ch11, ch12]
+MODULES = [ch01, ch08, ch09, ch10, ch11, ch12]
 
 
 @pytest.mark.parametrize("module", MODULES, ids=lambda m: m.__name__.rsplit(".", 1)[-1])

@@ -1,18 +1,9 @@
-import numpy as np, pytest
+"""Chapter 08's checks name the plausible mistakes (references and stubs: test_exercises_01_09_to_12.py)."""
+import numpy as np
+import pytest
+
 from mirrorlab.exercises import ExerciseFailed, ch08
 from mirrorlab.rewards import COST_WEIGHT
-
-
-def test_references_pass_and_stubs_are_not_written_yet(capsys):
-    for name, check in ch08.CHECKS.items():
-        check(ch08.REFERENCE[name])
-        assert capsys.readouterr().out.startswith(f"correct: {name}")
-
-        def stub(*args):
-            raise NotImplementedError()
-
-        with pytest.raises(ExerciseFailed, match="not written yet"):
-            check(stub)
 
 
 def _velocity_for_all(d, a, kind):
