@@ -99,6 +99,15 @@ def train_obs_keys(approach: str, config: PPOConfig) -> tuple[str, ...]:
     return keys
 
 
+def load_weights(policy: Policy, ckpt: dict, path) -> None:
+    """Put a ``train`` checkpoint's weights into ``policy``; a mismatch is a one-line error."""
+    try:
+        policy.load_state_dict(ckpt["policy"])
+    except RuntimeError as e:
+        raise MirrorlabError(f"checkpoint {path} does not fit the {ckpt['approach']} network "
+                             f"({str(e).splitlines()[0][:100]}): use one trained with the same network settings") from None
+
+
 def load_policy(path, expect: dict | None = None) -> tuple[Policy, dict]:
     """(policy, checkpoint) from a checkpoint file, ready to act on the CPU."""
     ckpt = load_checkpoint(path, expect)
@@ -111,10 +120,7 @@ def load_policy(path, expect: dict | None = None) -> tuple[Policy, dict]:
         policy = build_policy(ckpt["approach"], env.observation_space, env.action_space, config)
     finally:
         env.close()
-    try:
-        policy.load_state_dict(ckpt["policy"])
-    except RuntimeError as e:
-        raise MirrorlabError(f"checkpoint {path} does not fit the {ckpt['approach']} network ({str(e).splitlines()[0][:100]})") from None
+    load_weights(policy, ckpt, path)
     policy.eval()
     return policy, ckpt
 
@@ -238,12 +244,8 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     if ckpt is None and config.init_pixels:
         init_pixels(policy, config.init_pixels, env, envs.single_observation_space["image"].shape[-1])
     if ckpt is None and config.init_policy:
-        start = load_checkpoint(config.init_policy, {"env": env, "approach": approach})
-        try:
-            policy.load_state_dict(start["policy"])
-        except RuntimeError as e:
-            raise MirrorlabError(f"init_policy {config.init_policy} does not fit this {approach} network "
-                                 f"({str(e).splitlines()[0][:100]}): train it with the same network settings") from None
+        load_weights(policy, load_checkpoint(config.init_policy, {"env": env, "approach": approach}),
+                     config.init_policy)
     ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev)
     best_score = -math.inf
     elapsed0, cpu0 = 0.0, 0.0
