@@ -110,7 +110,13 @@ class PPOConfig:
     """episodes per periodic test (mean episode reward, deterministic actions)"""
     test_poses: int = 40
     """poses per periodic pose evaluation (the log's ``test_poses_reached``; 0: none).
-    Logged only, to show how fast each approach learns; it picks no checkpoint"""
+    Logged, to show how fast each approach learns; picks best.pt when ``best_by`` is "poses" """
+    best_by: str = "score"
+    """what picks best.pt among the periodic tests: "score" (the thesis's test: mean
+    episode reward) or "poses" (most of the ``test_poses`` reached, the score breaking
+    ties). The score rewards getting close fast; once a policy gets close, the pose
+    count is what the results measure (Pepper's fine-tunes: the best-scoring
+    checkpoint was not the one that reached most poses)"""
 
     @property
     def batch_size(self) -> int:

@@ -4,8 +4,9 @@ A run folder holds:
 
 - ``log.csv``: one row per PPO update (columns in :data:`LOG_COLUMNS`);
 - ``last.pt``: the latest checkpoint, written after every update (for ``--resume``);
-- ``best.pt``: the checkpoint with the best periodic test score (the thesis's
-  test: mean episode reward over ``test_episodes`` episodes, mean actions);
+- ``best.pt``: the checkpoint with the best periodic test (the thesis's test: mean
+  episode reward over ``test_episodes`` episodes, mean actions; or, with
+  ``best_by="poses"``, the most periodic test poses reached);
 - ``run.json``: the run's settings and the command that started it.
 
 Everything is written atomically; Ctrl-C or a kill loses at most the update
@@ -41,6 +42,8 @@ LOG_COLUMNS = [
     "policy_loss", "value_loss", "approx_kl", "clip_fraction", "std", "lr", "steps_per_s", "test_score",
     "aux_loss", "test_poses_reached", "cpu_s",
 ]
+BEST_BY = ("score", "poses")
+"""what can pick best.pt (``PPOConfig.best_by``)"""
 TEST_SEED = 10_000
 """seed of the periodic test's episodes and poses (fixed, so scores compare across the run;
 never an evaluation seed of the results)"""
@@ -209,6 +212,10 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     if approach not in APPROACHES:
         raise unknown_name("approach", approach, APPROACHES)
     config = get_preset(preset, **(overrides or {}))
+    if config.best_by not in BEST_BY:
+        raise unknown_name("best_by", config.best_by, BEST_BY)
+    if config.best_by == "poses" and not config.test_poses:
+        raise MirrorlabError("best_by=poses needs periodic test poses: set test_poses to a positive number")
     if config.init_pixels and not issubclass(APPROACHES[approach], PixelPolicyNet):
         raise MirrorlabError(f"init_pixels is for the pixel approaches (semi-modular, combined): the {approach} "
                              f"network has no convolutions")
@@ -247,7 +254,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         load_weights(policy, load_checkpoint(config.init_policy, {"env": env, "approach": approach}),
                      config.init_policy)
     ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev)
-    best_score = -math.inf
+    best = [-math.inf]  # the key of best.pt: [score] or [poses reached, score]
     elapsed0, cpu0 = 0.0, 0.0
     if ckpt is not None:
         policy.load_state_dict(ckpt["policy"])
@@ -255,7 +262,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         ppo.generator.set_state(ckpt["rng"]["generator"])
         torch.set_rng_state(ckpt["rng"]["torch"])
         ppo.frames, ppo.updates = ckpt["frames"], ckpt["updates"]
-        best_score = ckpt.get("best_test_score", -math.inf)
+        best = ckpt.get("best_key", [ckpt.get("best_test_score", -math.inf)])
         elapsed0 = ckpt.get("time_s", 0.0)
         cpu0 = ckpt.get("cpu_s", 0.0)
     # a resumed run starts fresh episodes, seeded by how far it got
@@ -292,7 +299,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
             **{k: stats[k] for k in ("policy_loss", "value_loss", "approx_kl", "clip_fraction", "std")},
             "aux_loss": stats["aux_loss"] if not math.isnan(stats["aux_loss"]) else "",
         }
-        nonlocal next_test, best_score
+        nonlocal next_test, best
         if p.frames >= next_test or p.frames >= frames:
             acting = policy.cpu() if dev.type != "cpu" else policy
             score = test_policy(acting, test_env, config.test_episodes)
@@ -302,17 +309,20 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
                                                            seed=TEST_SEED).success_rate
             policy.to(dev)
             next_test = (p.frames // config.test_every + 1) * config.test_every
-            if score > best_score:
-                best_score = score
-                atomic_save(checkpoint({"test_score": score}), best_path)
+            key = [row["test_poses_reached"], score] if config.best_by == "poses" else [score]
+            if key > best:
+                best = key
+                atomic_save(checkpoint({"test_score": score, **({"test_poses_reached": key[0]}
+                                                                if config.best_by == "poses" else {})}),
+                            best_path)
         atomic_save(checkpoint({
-            "optimizer": p.optimizer.state_dict(), "best_test_score": best_score,
+            "optimizer": p.optimizer.state_dict(), "best_test_score": best[-1], "best_key": best,
             "rng": {"generator": p.generator.get_state(), "torch": torch.get_rng_state()},
         }), last_path)
         log.write(row)  # after the checkpoint: a logged row always has its checkpoint
         bar.update(min(p.frames, frames) - bar.n)
         bar.set_postfix(reward=f"{row['episode_reward_mean'] or 0:.3f}", steps_s=f"{row['steps_per_s']:.0f}",
-                        best=f"{best_score:.3f}", refresh=False)
+                        best="/".join(f"{k:.3f}" for k in best), refresh=False)
         return True
 
     try:

@@ -99,3 +99,25 @@ def test_init_policy_of_another_env_is_a_one_line_error(tmp_path):
     with pytest.raises(MirrorlabError, match="is for env 'humanoid', not 'reacher'"):
         train(frames=512, out=tmp_path / "x", progress=False,
               overrides={**SMALL, "init_policy": str(DATA / "humanoid-velocity" / "best.pt")})
+
+
+def test_best_by_poses_keeps_the_checkpoint_that_reached_most_test_poses(tmp_path):
+    out = train(frames=4096, out=tmp_path / "run", progress=False,
+                overrides={**SMALL, "test_every": 512, "test_poses": 3, "best_by": "poses"})
+    tests = [r for r in read_log(out / "log.csv") if not np.isnan(r["test_score"])]
+    want = max(tests, key=lambda r: (r["test_poses_reached"], r["test_score"]))
+    best = torch.load(out / "best.pt", weights_only=True)
+    assert best["frames"] == want["frames"]
+    assert best["test_poses_reached"] == want["test_poses_reached"]
+    assert torch.load(out / "last.pt", weights_only=True)["best_key"] == [want["test_poses_reached"],
+                                                                        want["test_score"]]
+
+
+def test_best_by_is_checked_before_any_work(tmp_path):
+    from mirrorlab.errors import MirrorlabError
+
+    with pytest.raises(MirrorlabError, match="unknown best_by 'reward'"):
+        train(frames=512, out=tmp_path / "x", progress=False, overrides={**SMALL, "best_by": "reward"})
+    with pytest.raises(MirrorlabError, match="best_by=poses needs periodic test poses"):
+        train(frames=512, out=tmp_path / "y", progress=False, overrides={**SMALL, "best_by": "poses", "test_poses": 0})
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
