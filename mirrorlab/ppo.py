@@ -111,6 +111,11 @@ class PPOConfig:
     test_poses: int = 40
     """poses per periodic pose evaluation (the log's ``test_poses_reached``; 0: none).
     Logged, to show how fast each approach learns; picks best.pt when ``best_by`` is "poses" """
+    retry_missed: float = 0.0
+    """training envs only: the probability that a target missed at the end of an
+    episode (final potential at least 0.1) is the next episode's target too (the
+    env's ``retry_missed``); a curriculum of the poses the policy cannot yet take.
+    The periodic tests and the evaluation never retry"""
     best_by: str = "score"
     """what picks best.pt among the periodic tests: "score" (the thesis's test: mean
     episode reward) or "poses" (most of the ``test_poses`` reached, the score breaking

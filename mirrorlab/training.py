@@ -245,7 +245,11 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     torch.manual_seed(seed)
     np.random.seed(seed)
     dev = device()
-    envs = make_envs(env, config.num_envs, config.vector, obs_keys=train_obs_keys(approach, config), **env_kwargs)
+    # retry_missed is a training curriculum, not part of the task: it stays out of env_kwargs (which the
+    # tests and the evaluation rebuild their envs from)
+    retry = {"retry_missed": config.retry_missed} if config.retry_missed else {}
+    envs = make_envs(env, config.num_envs, config.vector, obs_keys=train_obs_keys(approach, config), **env_kwargs,
+                     **retry)
     test_env = mirror_envs.make(env, obs_keys=APPROACHES[approach].obs_keys, **env_kwargs)
     policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config).to(dev)
     if ckpt is None and config.init_pixels:

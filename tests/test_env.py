@@ -181,3 +181,29 @@ def test_project_puts_key_points_on_the_drawn_arm():
         assert world.project(np.zeros((1, 3)), 80).round().tolist() == [[40, 40]]  # the base is in the middle
     finally:
         world.close()
+
+
+def test_retry_missed_hands_a_missed_target_to_the_next_episode():
+    def targets(retry, steer):
+        """Targets of 12 short episodes; steer=True drives the arm onto its target before the end."""
+        env = make("reacher", obs_keys=STATE_ONLY, episode_frames=3, retry_missed=retry)
+        env.reset(seed=3)
+        out = []
+        for _ in range(12):
+            out.append(env.unwrapped.target_q.copy())
+            for _ in range(3):
+                if steer:  # put the arm on the target: the episode ends with its target reached
+                    env.unwrapped.world.set_pose(env.unwrapped.target_q)
+                env.step(np.zeros(2))
+            env.reset()
+        env.close()
+        return np.array(out)
+
+    def repeats(ts):
+        return int(np.sum(np.all(np.isclose(ts[1:], ts[:-1]), axis=1)))
+
+    assert repeats(targets(0.0, steer=False)) == 0  # the default: a new target every episode
+    assert repeats(targets(0.9, steer=True)) == 0  # reached targets are never retried
+    assert repeats(targets(0.9, steer=False)) >= 7  # missed ones come back (about 9 in 10)
+    with pytest.raises(MirrorlabError, match="retry_missed 1.0 must be a probability in"):
+        make("reacher", retry_missed=1.0)

@@ -121,3 +121,16 @@ def test_best_by_is_checked_before_any_work(tmp_path):
     with pytest.raises(MirrorlabError, match="best_by=poses needs periodic test poses"):
         train(frames=512, out=tmp_path / "y", progress=False, overrides={**SMALL, "best_by": "poses", "test_poses": 0})
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
+def test_retry_missed_reaches_the_training_envs_only(tmp_path, monkeypatch):
+    import mirrorlab.training as training
+
+    made = []
+    real = training.make_envs
+    monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
+    out = train(frames=1024, out=tmp_path / "run", progress=False, overrides={**SMALL, "retry_missed": 0.5})
+    assert made[0]["retry_missed"] == 0.5
+    ckpt = torch.load(out / "best.pt", weights_only=True)
+    assert "retry_missed" not in ckpt["env_kwargs"]  # the tests and the evaluation rebuild envs from these
+    assert ckpt["ppo"]["retry_missed"] == 0.5

@@ -31,6 +31,9 @@ from mirrorlab.rewards import REWARDS, get_reward
 
 OBS_KEYS = ("state", "target_state", "image", "target_image")
 TARGET_SAMPLING = ("visited", "uniform")
+MISSED_AT = 0.1
+"""final potential at or above which ``retry_missed`` counts an episode's target as missed
+(the pose evaluation's threshold)"""
 
 
 class MirrorEnv(gym.Env):
@@ -49,6 +52,12 @@ class MirrorEnv(gym.Env):
         obs_keys: which observation keys to produce (all four by default).
         render_mode: None or "rgb_array" (agent and target side by side).
         render_size: side in pixels of each half of the ``render()`` picture.
+        retry_missed: probability that an episode which ended with its target
+            missed (final potential at or above :data:`MISSED_AT`) hands the same
+            target to the next episode, from a new start pose (0: never, the
+            default). A training curriculum: the poses a policy misses come back
+            until it reaches them, instead of once in the pool's 2000. Never
+            used by the evaluation.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 60}
@@ -64,6 +73,7 @@ class MirrorEnv(gym.Env):
         obs_keys: tuple[str, ...] = OBS_KEYS,
         render_mode: str | None = None,
         render_size: int = 320,
+        retry_missed: float = 0.0,
     ):
         if targets not in TARGET_SAMPLING and targets not in agent.named_poses:
             raise unknown_name("target sampling", targets, (*TARGET_SAMPLING, *agent.named_poses))
@@ -76,7 +86,12 @@ class MirrorEnv(gym.Env):
             raise MirrorlabError(f"image_size {image_size} is too small: use 8 pixels or more (default 40)")
         if int(episode_frames) < 1:
             raise MirrorlabError(f"episode_frames {episode_frames} must be a positive number of frames")
+        if not 0.0 <= float(retry_missed) < 1.0:
+            raise MirrorlabError(f"retry_missed {retry_missed} must be a probability in [0, 1): 1 would keep a "
+                                 f"missed target forever")
         self.agent = agent
+        self.retry_missed = float(retry_missed)
+        self._missed = False  # did the last episode end with its target missed?
         self.reward_name = reward
         self.reward_fn = get_reward(reward)
         self.target_sampling = targets
@@ -147,6 +162,9 @@ class MirrorEnv(gym.Env):
         start = options.get("start_pose")
         self.world.set_pose(self.agent.sample_start(self.np_random) if start is None else np.asarray(start))
         target = options.get("target_pose")
+        if target is None and self.retry_missed and self._missed and self.np_random.random() < self.retry_missed:
+            target = self.target_q  # retry the missed target (the same pose, from a new start)
+        self._missed = False
         # the target is set after the agent's start pose, so D_0 is measured
         # against this episode's target
         self.set_target(self.sample_target() if target is None else target)
@@ -160,6 +178,7 @@ class MirrorEnv(gym.Env):
         previous, self._potential = self._potential, self.potential()
         reward = float(self.reward_fn(previous, self._potential, a))
         truncated = self._frame >= self.episode_frames
+        self._missed = truncated and self._potential >= MISSED_AT
         return self._observation(), reward, False, truncated, {"potential": self._potential}
 
     def render(self):
