@@ -26,7 +26,7 @@ def _add_train(sub):
     p.add_argument("--frames", type=int, default=1_000_000, help="total environment frames (all envs together)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--reward", default="velocity", help="absolute, velocity (default) or velocity-costs")
-    p.add_argument("--targets", default="visited", help="visited (default) or uniform target sampling")
+    p.add_argument("--targets", default="visited", help="visited (default), balanced (visited poses, rare ones drawn more often) or uniform target sampling")
     p.add_argument("--out", required=True, help="run folder (log.csv, last.pt, best.pt)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",

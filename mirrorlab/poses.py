@@ -77,6 +77,37 @@ class PoseSet:
         return cls(name, q, features, meta)
 
 
+def balanced_weights(q: np.ndarray, ranges: np.ndarray, k: int = 20) -> np.ndarray:
+    """Sampling weights that flatten a pose set's density over the joint space.
+
+    Random movement visits some regions often (the middle of the ranges) and
+    some rarely (a fully bent elbow: 3 % of the humanoid's visited poses).
+    Each pose is weighted by 1 / (number of poses within r of it), with r the
+    median distance to the ``k``-th nearest neighbour and distances measured
+    in joint angles divided by each joint's range (so every joint counts
+    alike). The rare regions come up about as often as the common ones, and
+    every target is still a pose the body took.
+
+    ``q``: (N, n_joints) radians; ``ranges``: (n_joints, 2) radians.
+    Returns (N,) weights summing to 1.
+    """
+    x = q / (ranges[:, 1] - ranges[:, 0])
+    sq = (x * x).sum(1)
+    k = min(k, len(x) - 1)
+
+    def distances(rows: slice) -> np.ndarray:
+        # squared distances by the Gram trick, a block of rows at a time, so memory
+        # stays (block, N) for a big pose file, never (N, N, n_joints)
+        d2 = sq[rows, None] + sq[None, :] - 2.0 * x[rows] @ x.T
+        return np.sqrt(np.maximum(d2, 0.0))
+
+    blocks = [slice(i, i + 2048) for i in range(0, len(x), 2048)]
+    r = float(np.median(np.concatenate([np.sort(distances(b), axis=1)[:, k] for b in blocks])))
+    counts = np.concatenate([(distances(b) <= r).sum(1) for b in blocks])
+    w = 1.0 / counts  # each pose counts itself: never a division by 0
+    return w / w.sum()
+
+
 def random_movement(agent: AgentSpec, n: int, seed: int, hold: int = 10, every: int = 10) -> PoseSet:
     """``n`` poses visited by ``agent`` under uniform random actions.
 

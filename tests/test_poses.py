@@ -3,7 +3,7 @@ import pytest
 
 from mirrorlab.envs import get_agent
 from mirrorlab.errors import MirrorlabError
-from mirrorlab.poses import PoseSet, pose_pool, random_movement
+from mirrorlab.poses import PoseSet, balanced_weights, pose_pool, random_movement
 
 
 def test_random_movement_is_deterministic_by_seed():
@@ -46,3 +46,42 @@ def test_features_match_the_stored_pose():
         hand = elbow + 0.2 * np.array([np.cos(q[0] + q[1]), np.sin(q[0] + q[1])])
         assert np.allclose(f, np.concatenate([elbow, hand]), atol=1e-5)
     world.close()
+
+
+def test_balanced_weights_favour_the_rare_region():
+    # 900 poses crowded near 0, 100 spread out: a crowded pose must weigh less
+    rng = np.random.default_rng(0)
+    q = np.concatenate([rng.normal(0.0, 0.05, (900, 2)), rng.uniform(-1.0, 1.0, (100, 2))])
+    ranges = np.array([[-1.0, 1.0], [-1.0, 1.0]])
+    w = balanced_weights(q, ranges)
+    assert w.shape == (1000,) and np.isclose(w.sum(), 1.0) and (w > 0).all()
+    assert w[900:].sum() > 0.3  # the sparse tenth of the set gets far more than a tenth of the draws
+    assert np.array_equal(w, balanced_weights(q, ranges))  # no randomness inside
+    # blocks of 2,048 rows give the same weights as one block would
+    big = rng.uniform(-1.0, 1.0, (2100, 2))
+    wb = balanced_weights(big, ranges)
+    d = np.linalg.norm(big[:, None] - big[None], axis=2) / 2.0
+    r = np.median(np.sort(d, axis=1)[:, 20])
+    ref = 1.0 / (d <= r).sum(1)
+    assert np.allclose(wb, ref / ref.sum())
+
+
+def test_balanced_targets_draw_rare_humanoid_poses_more_often():
+    from mirrorlab.envs import make
+
+    agent = get_agent("humanoid")
+    pool = pose_pool(agent, "train").q
+    elbow = 2  # the first arm's elbow: a fully bent one is rare under random movement
+    lo, hi = agent.ranges[elbow]
+    bent_at = lo + 0.85 * (hi - lo)
+    assert (pool[:, elbow] > bent_at).mean() < 0.05  # rare in the pool the targets come from
+    shares = {}
+    for targets in ("visited", "balanced"):
+        env = make("humanoid", obs_keys=("state",), targets=targets)
+        env.reset(seed=0)
+        draws = np.array([env.unwrapped.sample_target() for _ in range(2000)])
+        env.close()
+        inside = np.all((draws >= agent.ranges[:, 0] - 1e-9) & (draws <= agent.ranges[:, 1] + 1e-9), axis=1)
+        assert inside.all()
+        shares[targets] = (draws[:, elbow] > bent_at).mean()
+    assert shares["balanced"] > 1.5 * shares["visited"]

@@ -26,11 +26,11 @@ import numpy as np
 from mirrorlab.envs.body import AgentSpec
 from mirrorlab.envs.world import PybulletWorld
 from mirrorlab.errors import MirrorlabError, unknown_name
-from mirrorlab.poses import pose_pool
+from mirrorlab.poses import balanced_weights, pose_pool
 from mirrorlab.rewards import REWARDS, get_reward
 
 OBS_KEYS = ("state", "target_state", "image", "target_image")
-TARGET_SAMPLING = ("visited", "uniform")
+TARGET_SAMPLING = ("visited", "balanced", "uniform")
 MISSED_AT = 0.1
 """final potential at or above which ``retry_missed`` counts an episode's target as missed
 (the pose evaluation's threshold)"""
@@ -43,7 +43,9 @@ class MirrorEnv(gym.Env):
         agent: the body (an :class:`AgentSpec`).
         reward: "absolute", "velocity" (default, the thesis's choice) or "velocity-costs".
         targets: "visited" (default: poses the agent visited under random
-            movement, as the thesis code did), "uniform" (joint angles uniform
+            movement, as the thesis code did), "balanced" (the same poses, the
+            rarely visited ones drawn more often: see
+            :func:`mirrorlab.poses.balanced_weights`), "uniform" (joint angles uniform
             within the ranges) or the name of one of the agent's
             ``named_poses`` (a static target, e.g. Pepper's "hurray").
         poses: for "visited": "train" (default), "test", or a ``.npz`` pose file.
@@ -95,7 +97,8 @@ class MirrorEnv(gym.Env):
         self.reward_name = reward
         self.reward_fn = get_reward(reward)
         self.target_sampling = targets
-        self.poses = pose_pool(agent, poses) if targets == "visited" else None
+        self.poses = pose_pool(agent, poses) if targets in ("visited", "balanced") else None
+        self._pose_weights = balanced_weights(self.poses.q, agent.ranges) if targets == "balanced" else None
         self.episode_frames = int(episode_frames)
         self.image_size = int(image_size)
         self.obs_keys = tuple(k for k in OBS_KEYS if k in obs_keys)  # canonical order
@@ -130,6 +133,8 @@ class MirrorEnv(gym.Env):
             return self.agent.sample_uniform(self.np_random)
         if self.target_sampling in self.agent.named_poses:
             return np.array(self.agent.named_poses[self.target_sampling], dtype=np.float64)
+        if self._pose_weights is not None:
+            return self.poses.q[self.np_random.choice(len(self.poses), p=self._pose_weights)].copy()
         return self.poses.q[self.np_random.integers(len(self.poses))].copy()
 
     def set_target(self, q: np.ndarray) -> None:

@@ -152,6 +152,7 @@ class PepperEnv(MirrorEnv):
     | targets | the target |
     |---|---|
     | "visited" (default) | a pose the arms visited under random movement (the ``poses`` pool) |
+    | "balanced" | the same pool, rarely visited poses drawn more often (``mirrorlab.poses.balanced_weights``) |
     | "uniform" | joint angles uniform within the limits (the thesis's random Pepper targets) |
     | "hurray" | the thesis's static target, arms raised (``HURRAY``; Table 6's runs 0 and 1) |
 
@@ -164,7 +165,7 @@ class PepperEnv(MirrorEnv):
     | argument | default | meaning |
     |---|---|---|
     | reward | "velocity" | reward function name |
-    | targets | "visited" | "visited", "uniform" or "hurray" |
+    | targets | "visited" | "visited", "balanced", "uniform" or "hurray" |
     | poses | "train" | pose pool for visited targets: "train", "test" or a .npz file |
     | episode_frames | 300 | frames per episode |
     | image_size | 40 | side of the observation images, pixels (the thesis: 64) |

@@ -93,7 +93,7 @@ class ReacherEnv(MirrorEnv):
     | argument | default | meaning |
     |---|---|---|
     | reward | "velocity" | reward function name |
-    | targets | "visited" | "visited" or "uniform" target sampling |
+    | targets | "visited" | "visited", "balanced" or "uniform" target sampling |
     | poses | "train" | pose pool for visited targets: "train", "test" or a .npz file |
     | episode_frames | 300 | frames per episode |
     | image_size | 40 | side of the observation images, pixels |
