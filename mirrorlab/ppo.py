@@ -102,6 +102,18 @@ class PPOConfig:
     it teaches the combined network's convolutions to see the target, which the
     reward alone teaches slowly. The read-out is not part of the network
     (Table 5's counts stay exact) and is never used to act."""
+    teacher: str = ""
+    """a ``train`` checkpoint of a state-only policy (modular) on the same env, whose
+    action means this run's policy learns to match beside the PPO loss
+    (``teacher_coef``): kickstarting (Schmitt et al. 2018). The teacher reads the true
+    target state, which the training envs then also observe; the student acts on its
+    own observations, so it learns on the states it visits itself (as in DAgger). The
+    teacher is mirrorlab's own, trained in the mirror: no human label. For the combined
+    network, which must otherwise learn to see its target from the reward alone.
+    "" for none"""
+    teacher_coef: float = 0.0
+    """weight of the teacher loss: MSE between the policy's action mean and the teacher's
+    (actions in [-1, 1] units), for every minibatch of every epoch"""
     vector: str = "async"
     """"async" (one process per environment) or "sync" (all in this process)"""
     test_every: int = 200_000
@@ -327,8 +339,12 @@ class PPO:
     """
 
     def __init__(self, envs, policy: Policy, config: PPOConfig, total_frames: int,
-                 seed: int = 0, device: str | torch.device = "cpu"):
+                 seed: int = 0, device: str | torch.device = "cpu", teacher: Policy | None = None):
         self.envs, self.policy, self.config = envs, policy, config
+        self.teacher = teacher.to(device).eval() if teacher is not None else None
+        # what the rollout stores: the policy's keys, plus what the teacher reads
+        extra = tuple(k for k in (teacher.obs_keys if teacher is not None else ()) if k not in policy.train_keys)
+        self.train_keys = policy.train_keys + extra
         self.total_frames = int(total_frames)
         self.device = torch.device(device)
         self.optimizer = torch.optim.Adam(policy.parameters(), lr=config.lr, eps=config.adam_eps)
@@ -385,7 +401,7 @@ class PPO:
 
     @torch.no_grad()
     def collect(self) -> Rollout:
-        c, keys, dev = self.config, self.policy.train_keys, self.device
+        c, keys, dev = self.config, self.train_keys, self.device
         T, N = c.rollout_steps, c.num_envs
         if self._obs is None:
             self.reset_envs(self.seed)
@@ -446,8 +462,10 @@ class PPO:
         obs = {k: flat(v) for k, v in rollout.obs.items()}
         actions, old_log_probs = flat(rollout.actions), flat(rollout.log_probs)
         advantages, returns, old_values = flat(rollout.advantages), flat(rollout.returns), flat(rollout.values)
-        stats = {"policy_loss": [], "value_loss": [], "approx_kl": [], "clip_fraction": [], "aux_loss": []}
+        stats = {"policy_loss": [], "value_loss": [], "approx_kl": [], "clip_fraction": [], "aux_loss": [],
+                 "teacher_loss": []}
         aux = self.policy.aux_head is not None and c.aux_target_coef > 0
+        teach = self.teacher is not None and c.teacher_coef > 0
         self.first_minibatch_ratio = None
         for _ in range(c.epochs):
             order = torch.randperm(B, generator=self.generator).to(self.device)
@@ -479,6 +497,12 @@ class PPO:
                 if aux:
                     loss = loss + c.aux_target_coef * aux_loss
                     stats["aux_loss"].append(aux_loss.item())
+                if teach:
+                    with torch.no_grad():
+                        teacher_mean, _ = self.teacher(mb_obs)
+                    teacher_loss = ((mean - teacher_mean) ** 2).mean()
+                    loss = loss + c.teacher_coef * teacher_loss
+                    stats["teacher_loss"].append(teacher_loss.item())
                 if c.entropy_coef:
                     entropy = (self.policy.log_std + 0.5 * math.log(2 * math.pi * math.e)).sum()
                     loss = loss - c.entropy_coef * entropy

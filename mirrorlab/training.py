@@ -40,7 +40,7 @@ from mirrorlab.rewards import get_reward
 LOG_COLUMNS = [
     "frames", "updates", "time_s", "episode_reward_mean", "episode_reward_std", "episodes",
     "policy_loss", "value_loss", "approx_kl", "clip_fraction", "std", "lr", "steps_per_s", "test_score",
-    "aux_loss", "test_poses_reached", "cpu_s",
+    "aux_loss", "test_poses_reached", "cpu_s", "teacher_loss",
 ]
 BEST_BY = ("score", "poses")
 """what can pick best.pt (``PPOConfig.best_by``)"""
@@ -99,7 +99,20 @@ def train_obs_keys(approach: str, config: PPOConfig) -> tuple[str, ...]:
     if config.aux_target_coef > 0 and issubclass(APPROACHES[approach], PixelPolicyNet) and "target_state" not in keys:
         # only networks that do not read the target state learn to see it this way
         keys = keys + ("target_state",)
+    if config.teacher:  # the teacher (a state-only policy) reads the state and the true target state
+        keys = keys + tuple(k for k in ("state", "target_state") if k not in keys)
     return keys
+
+
+def load_teacher(path: str | Path, env: str) -> Policy:
+    """The teacher of ``PPOConfig.teacher``: a state-only policy trained on ``env``."""
+    teacher, ckpt = load_policy(path, {"env": env})
+    if issubclass(APPROACHES[ckpt["approach"]], PixelPolicyNet):
+        raise MirrorlabError(f"teacher {path} is a {ckpt['approach']} policy: a teacher must read states, not "
+                             f"images; pass a modular run's checkpoint")
+    for p in teacher.parameters():
+        p.requires_grad_(False)
+    return teacher
 
 
 def load_weights(policy: Policy, ckpt: dict, path) -> None:
@@ -219,6 +232,10 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     if config.init_pixels and not issubclass(APPROACHES[approach], PixelPolicyNet):
         raise MirrorlabError(f"init_pixels is for the pixel approaches (semi-modular, combined): the {approach} "
                              f"network has no convolutions")
+    if config.teacher_coef > 0 and not config.teacher:
+        raise MirrorlabError("teacher_coef needs a teacher: add --set teacher=PATH (a modular run's checkpoint)")
+    if config.teacher and config.teacher_coef <= 0:
+        raise MirrorlabError("a teacher needs a weight: add --set teacher_coef=1 (or another positive number)")
     env_kwargs = {"reward": reward, "targets": targets}
     get_reward(reward)  # one-line error for an unknown reward, before any work
     if frames <= 0:
@@ -257,7 +274,8 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     if ckpt is None and config.init_policy:
         load_weights(policy, load_checkpoint(config.init_policy, {"env": env, "approach": approach}),
                      config.init_policy)
-    ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev)
+    teacher = load_teacher(config.teacher, env) if config.teacher else None
+    ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev, teacher=teacher)
     best = [-math.inf]  # the key of best.pt: [score] or [poses reached, score]
     elapsed0, cpu0 = 0.0, 0.0
     if ckpt is not None:
@@ -301,7 +319,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
             "episodes": len(p.finished_episodes), "steps_per_s": round(config.batch_size / stats["seconds"], 1),
             "lr": p.optimizer.param_groups[0]["lr"],
             **{k: stats[k] for k in ("policy_loss", "value_loss", "approx_kl", "clip_fraction", "std")},
-            "aux_loss": stats["aux_loss"] if not math.isnan(stats["aux_loss"]) else "",
+            **{k: stats[k] if not math.isnan(stats[k]) else "" for k in ("aux_loss", "teacher_loss")},
         }
         nonlocal next_test, best
         if p.frames >= next_test or p.frames >= frames:

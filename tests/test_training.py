@@ -11,6 +11,7 @@ import torch
 from conftest import ROOT, error_line
 
 from mirrorlab.checkpoint import load_checkpoint
+from mirrorlab.paths import DATA
 from mirrorlab.training import LOG_COLUMNS, load_policy, read_log, train
 
 SMALL = {"num_envs": 2, "rollout_steps": 256, "minibatch_size": 128, "epochs": 4, "vector": "sync",
@@ -134,3 +135,41 @@ def test_retry_missed_reaches_the_training_envs_only(tmp_path, monkeypatch):
     ckpt = torch.load(out / "best.pt", weights_only=True)
     assert "retry_missed" not in ckpt["env_kwargs"]  # the tests and the evaluation rebuild envs from these
     assert ckpt["ppo"]["retry_missed"] == 0.5
+
+
+def test_teacher_settings_are_checked_before_any_work(tmp_path):
+    from mirrorlab.errors import MirrorlabError
+
+    with pytest.raises(MirrorlabError, match="teacher_coef needs a teacher"):
+        train(frames=512, out=tmp_path / "x", progress=False, overrides={**SMALL, "teacher_coef": 1.0})
+    with pytest.raises(MirrorlabError, match="a teacher needs a weight"):
+        train(frames=512, out=tmp_path / "y", progress=False,
+              overrides={**SMALL, "teacher": str(DATA / "reacher-modular" / "best.pt")})
+    with pytest.raises(MirrorlabError, match="must read states, not images"):
+        train(frames=512, out=tmp_path / "z", progress=False, approach="combined",
+              overrides={**SMALL, "teacher": str(DATA / "reacher-combined" / "best.pt"), "teacher_coef": 1.0})
+    with pytest.raises(MirrorlabError, match="is for env .humanoid., not .reacher."):  # a teacher of another env
+        train(frames=512, out=tmp_path / "w", progress=False, approach="combined",
+              overrides={**SMALL, "teacher": str(DATA / "humanoid-velocity" / "best.pt"), "teacher_coef": 1.0})
+
+
+def test_a_teacher_pulls_the_combined_policy_towards_its_actions(tmp_path, monkeypatch):
+    """Kickstarting: the combined network (images only) learns to act like the modular
+    teacher (which reads the true target state) on the states the student visits."""
+    import mirrorlab.training as training
+
+    made = []
+    real = training.make_envs
+    monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
+    teacher = str(DATA / "reacher-modular" / "best.pt")
+    small = {**SMALL, "rollout_steps": 128, "epochs": 8, "test_every": 10**9, "test_poses": 0, "lr": 1e-3,
+             "anneal_lr": False}
+    out = train(frames=2048, out=tmp_path / "run", approach="combined", progress=False,
+                overrides={**small, "teacher": teacher, "teacher_coef": 1.0})
+    assert "target_state" in made[0]["obs_keys"]  # the teacher's input, observed in training only
+    losses = [r["teacher_loss"] for r in read_log(out / "log.csv")]
+    assert len(losses) == 8 and not np.isnan(losses).any()
+    assert np.mean(losses[-2:]) < 0.7 * np.mean(losses[:2])
+    # the checkpoint is an ordinary combined policy: it acts on images and its state alone
+    policy, ckpt = load_policy(out / "last.pt")
+    assert policy.obs_keys == ("state", "image", "target_image") and ckpt["ppo"]["teacher"] == teacher
