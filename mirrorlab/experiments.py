@@ -11,6 +11,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
+CHECKPOINT_NOTE = (
+    "best.pt (the periodic test's pick during training) unless a validation pose evaluation, "
+    "`evaluate RUN/CKPT --poses 300 --seed 10001` (never the reported seed), found last.pt (the end "
+    "of training, the learning rate annealed to 0) better: the periodic tests of 40-100 poses saturate "
+    "or swing by 10-20 points on fine-tunes, too noisy to pick between checkpoints that differ by a few poses"
+)
+"""how a row's checkpoint is chosen"""
+
+
 @dataclass(frozen=True)
 class Experiment:
     name: str
@@ -31,6 +40,8 @@ class Experiment:
     run: str = ""
     """the shipped run folder under data/ (default: ``name``); rows that differ only
     in their test-time targets share one"""
+    checkpoint: str = "best.pt"
+    """which of the run's checkpoints the row evaluates (see :data:`CHECKPOINT_NOTE`)"""
 
     @property
     def thesis_rate(self) -> float:
@@ -50,16 +61,23 @@ def _train(approach: str, extra: str = "", run: str = "") -> str:
 # epoch over 2,048 pictures costs 2-3 s on one core, and 10 would not have finished here
 PIXEL_EXTRA = "--set epochs=5 --set vector=sync "
 
+# the modular rows: reacher-modular (1M frames, above) fine-tuned 500k frames at lr 1e-4 with
+# missed targets retried (a curriculum of the poses it could not yet take); validation
+# (300 poses, seed 10001): reacher-modular/best.pt 296, this run's best.pt 296, its last.pt 300
+MODULAR_RETRY = ("python -m mirrorlab train --env reacher --approach modular --preset tuned --frames 500000 "
+                 "--seed 0 --set init_policy=data/reacher-modular/best.pt --set lr=1e-4 --set retry_missed=0.5 "
+                 "--set best_by=poses --set test_poses=100 --out data/reacher-modular-retry --no-progress")
+
 TABLE_8 = [
     Experiment(
         name="reacher-modular", title="Reacher, modular, ground-truth target states",
-        env="reacher", approach="modular", targets="ground-truth",
-        thesis_reached=119, thesis_attempted=123, thesis_percent=96.7, train=_train("modular"),
+        env="reacher", approach="modular", targets="ground-truth", run="reacher-modular-retry",
+        checkpoint="last.pt", thesis_reached=119, thesis_attempted=123, thesis_percent=96.7, train=MODULAR_RETRY,
     ),
     Experiment(
         name="reacher-modular-understand", title="Reacher, modular, understanding-predicted targets",
-        env="reacher", approach="modular", targets="understand", run="reacher-modular",
-        thesis_reached=115, thesis_attempted=121, thesis_percent=95.0, train=_train("modular"),
+        env="reacher", approach="modular", targets="understand", run="reacher-modular-retry",
+        checkpoint="last.pt", thesis_reached=115, thesis_attempted=121, thesis_percent=95.0, train=MODULAR_RETRY,
     ),
     Experiment(
         name="reacher-semi-modular", title="Reacher, semi-modular, ground truth",
@@ -135,6 +153,8 @@ class PepperRun:
     thesis_hours: float
     thesis_outcome: str
     train: str
+    checkpoint: str = "best.pt"
+    """which of the run's checkpoints the row evaluates (see :data:`CHECKPOINT_NOTE`)"""
 
 
 def _pepper(name: str, reward: str, targets: str, frames: int) -> str:

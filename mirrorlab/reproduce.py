@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from mirrorlab.errors import MirrorlabError
-from mirrorlab.experiments import TABLE_6, TABLE_7, TABLE_8, Experiment, RewardRun
+from mirrorlab.experiments import CHECKPOINT_NOTE, TABLE_6, TABLE_7, TABLE_8, Experiment, RewardRun
 
 
 def pose_frames(policy, ckpt: dict, path: Path, seed: int, targets: str = "ground-truth", poses: int = 3) -> None:
@@ -84,7 +84,7 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
     from mirrorlab.training import load_policy, read_log
 
     run = data / exp.folder
-    policy, ckpt = load_policy(run / "best.pt", expect={"env": exp.env, "approach": exp.approach})
+    policy, ckpt = load_policy(run / exp.checkpoint, expect={"env": exp.env, "approach": exp.approach})
     t0 = time.perf_counter()
     understanding = data / f"{exp.env}-understanding" / "best.pt" if exp.targets == "understand" else None
     result = evaluate_poses(policy, exp.env, ckpt["env_kwargs"], poses=poses, seed=seed, targets=exp.targets,
@@ -103,7 +103,7 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
                    "frames": exp.thesis_frames},
         "mirrorlab": {**result.summary(), "trained_frames": ckpt["frames"], "eval_seconds": round(seconds, 1),
                       "frames_to_95_percent": frames_to_reach(rows),
-                      "checkpoint": str(run / "best.pt"), "command": ckpt["command"],
+                      "checkpoint": str(run / exp.checkpoint), "command": ckpt["command"],
                       "git_commit": ckpt["git_commit"]},
     }
 
@@ -147,7 +147,7 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int) -
     from mirrorlab.training import load_policy, read_log
 
     folder = data / run.name
-    policy, ckpt = load_policy(folder / "best.pt", expect={"env": "pepper"})
+    policy, ckpt = load_policy(folder / run.checkpoint, expect={"env": "pepper"})
     rows = read_log(folder / "log.csv")
     training_curve(rows, figures / f"{run.name}_training.png", title=f"Pepper {run.title}: training")
     hurray = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=10, seed=seed, pose_set="hurray")
@@ -160,6 +160,7 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int) -
             "thesis": {"frames": run.thesis_frames, "hours": run.thesis_hours, "outcome": run.thesis_outcome},
             "mirrorlab": {"trained_frames": ckpt["frames"], "wall_s": ckpt.get("time_s"),
                           "cpu_s": last.get("cpu_s"), "hurray": hurray.summary(), "random": random.summary(),
+                          "checkpoint": str(folder / run.checkpoint),
                           "command": ckpt["command"], "git_commit": ckpt["git_commit"]}}
 
 
@@ -265,9 +266,13 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
     lines += ["", "Checkpoints and the commands that made them:", ""]
     done = {r["name"] for r in results}
     for r in [*results, *[w for w in rewards if w["name"] not in done], *pepper]:
-        lines.append(f"- {r['name']}: `{r['mirrorlab']['command']}` (commit {r['mirrorlab']['git_commit']})")
+        chosen = r["mirrorlab"].get("checkpoint", "")
+        chosen = f" ({Path(chosen).parent.name}/{Path(chosen).name})" if chosen.endswith("last.pt") else ""
+        lines.append(f"- {r['name']}{chosen}: `{r['mirrorlab']['command']}` (commit {r['mirrorlab']['git_commit']})")
     for u in understanding:
         lines.append(f"- {u['env']} understanding: `{u['command']}` (commit {u['git_commit']})")
+    lines += ["", f"Each row evaluates its run's {CHECKPOINT_NOTE}. A run whose command has `init_policy` goes on "
+              "from another run's checkpoint: its frames and times add to that run's."]
     return "\n".join(lines) + "\n"
 
 
@@ -276,17 +281,18 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     from mirrorlab.paths import DATA, FIGURES
 
     data, figures = Path(data or DATA), Path(figures or FIGURES)
-    shipped = [e for e in TABLE_8 if (data / e.folder / "best.pt").exists()
+    shipped = [e for e in TABLE_8 if (data / e.folder / e.checkpoint).exists()
                and (e.targets != "understand" or (data / f"{e.env}-understanding" / "best.pt").exists())]
     if not shipped:
-        raise MirrorlabError(f"no shipped checkpoints under {data}/: expected {data}/{TABLE_8[0].folder}/best.pt")
+        raise MirrorlabError(f"no shipped checkpoints under {data}/: expected {data}/{TABLE_8[0].folder}/"
+                             f"{TABLE_8[0].checkpoint}")
     results = []
     for exp in shipped:
         print(f"== {exp.title}")
         results.append(evaluate_experiment(exp, data, figures, poses, seed))
     pepper = []
     for run in TABLE_6:
-        if (data / run.name / "best.pt").exists():
+        if (data / run.name / run.checkpoint).exists():
             print(f"== Pepper {run.title}")
             pepper.append(evaluate_pepper_run(run, data, figures, poses, seed))
     rewards = []

@@ -20,7 +20,7 @@ def test_table_8_has_the_five_reacher_rows_and_every_row_ships():
         ("modular", "ground-truth"), ("modular", "understand"), ("semi-modular", "ground-truth"),
         ("semi-modular", "understand"), ("combined", "ground-truth")]
     for e in TABLE_8:
-        assert (DATA / e.folder / "best.pt").exists(), e.folder
+        assert (DATA / e.folder / e.checkpoint).exists(), e.folder
         assert (DATA / e.folder / "log.csv").exists(), e.folder
     assert (DATA / "reacher-understanding" / "best.pt").exists()
 
@@ -46,7 +46,13 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
     from PIL import Image
 
     with Image.open(tmp_path / "reacher-modular_episode.gif") as gif:  # the episode, animated
-        assert gif.n_frames == 51 and gif.size[0] > gif.size[1]
+        # 51 pictures of 50 ms; the GIF writer merges identical neighbours (an arm holding still)
+        # into one longer frame, so the total time is what is fixed
+        total = 0
+        for i in range(gif.n_frames):
+            gif.seek(i)
+            total += gif.info["duration"]
+        assert gif.n_frames > 10 and total == 51 * 50 and gif.size[0] > gif.size[1]
     assert "Table 7: the reward functions" in md and (tmp_path / "reward-absolute_potential.png").exists()
     assert "Table 6: Pepper" in md and (tmp_path / "pepper-velocity-random_hurray_potential.png").exists()
 
