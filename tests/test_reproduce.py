@@ -85,3 +85,16 @@ def test_a_reward_run_trained_with_another_reward_is_refused(tmp_path):
     shutil.copytree(DATA / "reacher-modular", tmp_path / "reacher-absolute")  # a velocity run in the absolute slot
     with pytest.raises(MirrorlabError, match="trained with the 'velocity' reward, not 'absolute'"):
         evaluate_reward_run(TABLE_7[0], tmp_path, tmp_path, poses=1, seed=0)
+
+
+def test_every_row_names_the_command_that_made_its_checkpoint():
+    import torch
+
+    from mirrorlab.experiments import TABLE_6
+    from mirrorlab.paths import DATA
+
+    same = lambda c: c.replace(" --no-progress", "")  # noqa: E731  (a progress bar changes no result)
+    for row in [*TABLE_8, *TABLE_6]:
+        folder = getattr(row, "folder", None) or row.name
+        ckpt = torch.load(DATA / folder / row.checkpoint, weights_only=True)
+        assert same(ckpt["command"]) == same(row.train), row.name
