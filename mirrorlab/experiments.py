@@ -112,18 +112,6 @@ TABLE_8 += [
     _humanoid("humanoid-velocity", "velocity reward", "velocity"),
     _humanoid("humanoid-modular", "velocity reward with movement cost", "velocity-costs"),
     _humanoid("humanoid-absolute", "absolute reward", "absolute"),
-    # humanoid-velocity fine-tuned 1M frames at lr 1e-4 on balanced targets (the rarely visited
-    # poses, e.g. a fully bent elbow, drawn more often); validation (300 poses, seed 10001):
-    # humanoid-velocity/best.pt 284, this run's best.pt 287, its last.pt 288
-    Experiment(
-        name="humanoid-velocity-balanced", title="Humanoid, modular, ground truth (velocity reward, "
-        "+ 1M frames on balanced targets)", env="humanoid", approach="modular", targets="ground-truth",
-        checkpoint="last.pt", thesis_reached=0, thesis_attempted=34, thesis_percent=0.0,
-        train="python -m mirrorlab train --env humanoid --approach modular --preset tuned --frames 1000000 "
-              "--seed 0 --reward velocity --targets balanced --set init_policy=data/humanoid-velocity/best.pt "
-              "--set lr=1e-4 --set best_by=poses --set test_poses=100 --set vector=sync "
-              "--out data/humanoid-velocity-balanced --no-progress",
-    ),
 ]
 
 
