@@ -68,6 +68,16 @@ MODULAR_RETRY = ("python -m mirrorlab train --env reacher --approach modular --p
                  "--seed 0 --set init_policy=data/reacher-modular/best.pt --set lr=1e-4 --set retry_missed=0.5 "
                  "--set best_by=poses --set test_poses=100 --out data/reacher-modular-retry --no-progress")
 
+# the semi-modular rows: reacher-semi-modular (1M frames, the PIXEL_EXTRA settings) fine-tuned 300k frames
+# with the modular rows' policy as its teacher (kickstarting, PPOConfig.teacher); validation (300 poses,
+# seed 10001), ground truth / understanding: reacher-semi-modular 289 / 290, this run's best.pt 299 / 297
+# (its last.pt the same); the same fine-tune with retried targets and no teacher: 288
+SEMI_MODULAR_TEACHER = (
+    "python -m mirrorlab train --env reacher --approach semi-modular --preset tuned --frames 300000 --seed 0 "
+    "--set epochs=5 --set init_policy=data/reacher-semi-modular/best.pt --set teacher=data/reacher-modular-retry/"
+    "last.pt --set teacher_coef=1 --set lr=1e-4 --set best_by=poses --set test_poses=100 --set vector=sync "
+    "--out data/reacher-semi-modular-teacher --no-progress")
+
 TABLE_8 = [
     Experiment(
         name="reacher-modular", title="Reacher, modular, ground-truth target states",
@@ -81,13 +91,13 @@ TABLE_8 = [
     ),
     Experiment(
         name="reacher-semi-modular", title="Reacher, semi-modular, ground truth",
-        env="reacher", approach="semi-modular", targets="ground-truth",
-        thesis_reached=94, thesis_attempted=98, thesis_percent=95.9, train=_train("semi-modular", PIXEL_EXTRA),
+        env="reacher", approach="semi-modular", targets="ground-truth", run="reacher-semi-modular-teacher",
+        thesis_reached=94, thesis_attempted=98, thesis_percent=95.9, train=SEMI_MODULAR_TEACHER,
     ),
     Experiment(
         name="reacher-semi-modular-understand", title="Reacher, semi-modular, understanding",
-        env="reacher", approach="semi-modular", targets="understand", run="reacher-semi-modular",
-        thesis_reached=86, thesis_attempted=91, thesis_percent=94.5, train=_train("semi-modular", PIXEL_EXTRA),
+        env="reacher", approach="semi-modular", targets="understand", run="reacher-semi-modular-teacher",
+        thesis_reached=86, thesis_attempted=91, thesis_percent=94.5, train=SEMI_MODULAR_TEACHER,
     ),
     Experiment(
         name="reacher-combined", title="Reacher, combined",
