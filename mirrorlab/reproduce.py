@@ -70,6 +70,43 @@ def episode_gif(policy, ckpt: dict, path: Path, seed: int, targets: str = "groun
     tmp.replace(path)  # atomic: a crash leaves the old GIF or the new one
 
 
+def training_chain(ckpt: dict, run: Path, data: Path) -> list[tuple[int, list[dict]]]:
+    """The runs behind a checkpoint, first to last: (frames trained, log rows up to them) per run.
+
+    A fine-tune (``init_policy``) starts from another run's checkpoint, which may itself be a
+    fine-tune; its frames add to theirs. ``init_policy`` paths are as the command gave them,
+    relative to the repository root (``data/RUN/best.pt``) and looked up under ``data``.
+    """
+    import torch
+
+    from mirrorlab.training import read_log
+
+    chain, seen = [], set()
+    while True:
+        rows = read_log(run / "log.csv") if (run / "log.csv").exists() else []
+        chain.append((int(ckpt["frames"]), [r for r in rows if r["frames"] <= ckpt["frames"]]))
+        start = ckpt.get("ppo", {}).get("init_policy", "")
+        if not start:
+            return chain[::-1]
+        parts = Path(start).parts
+        path = data.joinpath(*parts[1:]) if parts[0] == "data" else Path(start)
+        if path in seen or not path.exists():  # a start that did not ship: count what is here
+            return chain[::-1]
+        seen.add(path)
+        ckpt, run = torch.load(path, weights_only=True, map_location="cpu"), path.parent
+
+
+def chain_frames_to_reach(chain: list[tuple[int, list[dict]]], rate: float = 0.95) -> int | None:
+    """Frames, counted through the whole chain, until a periodic pose test first reached ``rate``."""
+    offset = 0
+    for frames, rows in chain:
+        reached = frames_to_reach(rows, rate)
+        if reached is not None:
+            return offset + reached
+        offset += frames
+    return None
+
+
 def frames_to_reach(rows: list[dict], rate: float = 0.95) -> int | None:
     """Frames of training until the periodic pose test first reached ``rate`` of its poses (None: never)."""
     for r in rows:
@@ -91,6 +128,7 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
                             understanding=understanding, progress=True)
     seconds = time.perf_counter() - t0
     rows = read_log(run / "log.csv") if (run / "log.csv").exists() else []
+    chain = training_chain(ckpt, run, data)
     if rows and exp.folder == exp.name:  # one training curve per run
         training_curve(rows, figures / f"{exp.name}_training.png", title=f"{exp.title}: training")
     potential_plot(result, figures / f"{exp.name}_potential.png", title=f"{exp.title}: potential per pose")
@@ -101,8 +139,9 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
         "thesis": {"reached": exp.thesis_reached, "attempted": exp.thesis_attempted,
                    "rate": round(exp.thesis_rate, 4), "percent": exp.thesis_percent,
                    "frames": exp.thesis_frames},
-        "mirrorlab": {**result.summary(), "trained_frames": ckpt["frames"], "eval_seconds": round(seconds, 1),
-                      "frames_to_95_percent": frames_to_reach(rows),
+        "mirrorlab": {**result.summary(), "trained_frames": sum(f for f, _ in chain), "own_frames": ckpt["frames"],
+                      "eval_seconds": round(seconds, 1), "frames_to_95_percent": chain_frames_to_reach(chain),
+                      "runs": len(chain),
                       "checkpoint": str(run / exp.checkpoint), "command": ckpt["command"],
                       "git_commit": ckpt["git_commit"]},
     }
@@ -247,8 +286,10 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
         lines.append(f"| {r['title']} | {t['reached']}/{t['attempted']} ({t['percent']:.1f} %) | "
                      f"{t['frames']:,} | {m['reached']}/{m['attempted']} ({100 * m['success_rate']:.1f} %) | "
                      f"{m['trained_frames']:,} | {_frames(m['frames_to_95_percent'])} |")
-    lines += ["", "Frames to 95 %: the first periodic test during training (40 poses of the test pool, seed "
-              "10000, ground-truth targets) at which 95 % of its poses were reached.", "",
+    lines += ["", "Mirrorlab frames: every frame behind the checkpoint, a fine-tune's (`init_policy`) added to "
+              "those of the run it started from. Frames to 95 %: the first periodic test during training (40 or "
+              "100 poses of the test pool, seed 10000, ground-truth targets) at which 95 % of its poses were "
+              "reached, counted the same way.", "",
               "## Table 5: parameters", "", "| network | thesis | mirrorlab |", "|---|---|---|"]
     for c in counts:
         lines.append(f"| {c['network']} | {c['thesis']:,} | {c['mirrorlab']:,} |")
@@ -272,7 +313,8 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
     for u in understanding:
         lines.append(f"- {u['env']} understanding: `{u['command']}` (commit {u['git_commit']})")
     lines += ["", f"Each row evaluates its run's {CHECKPOINT_NOTE}. A run whose command has `init_policy` goes on "
-              "from another run's checkpoint: its frames and times add to that run's."]
+              "from another run's checkpoint: its frames and times add to that run's (Table 8 counts them in; "
+              "Table 6 gives each run's own)."]
     return "\n".join(lines) + "\n"
 
 

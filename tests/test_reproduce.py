@@ -98,3 +98,29 @@ def test_every_row_names_the_command_that_made_its_checkpoint():
         folder = getattr(row, "folder", None) or row.name
         ckpt = torch.load(DATA / folder / row.checkpoint, weights_only=True)
         assert same(ckpt["command"]) == same(row.train), row.name
+
+
+def test_a_fine_tunes_frames_add_to_those_of_the_run_it_started_from(tmp_path):
+    import shutil
+
+    import torch
+
+    from mirrorlab.paths import DATA
+    from mirrorlab.reproduce import chain_frames_to_reach, training_chain
+    from mirrorlab.training import read_log
+
+    ckpt = torch.load(DATA / "reacher-modular-retry" / "last.pt", weights_only=True)
+    start = torch.load(DATA / "reacher-modular" / "best.pt", weights_only=True)
+    assert ckpt["ppo"]["init_policy"] == "data/reacher-modular/best.pt"
+    chain = training_chain(ckpt, DATA / "reacher-modular-retry", DATA)
+    assert [f for f, _ in chain] == [start["frames"], ckpt["frames"]]
+    first = next(r["frames"] for r in read_log(DATA / "reacher-modular" / "log.csv")
+                 if r["test_poses_reached"] >= 0.95)
+    assert chain_frames_to_reach(chain) == first  # reached in the first run already
+    # a start that never reached 95 %: the fine-tune's own frames count on top of the start's
+    never = [(f, [{**r, "test_poses_reached": 0.5} for r in rows]) for f, rows in chain[:1]] + chain[1:]
+    fine = next(r["frames"] for r in chain[1][1] if r["test_poses_reached"] >= 0.95)
+    assert chain_frames_to_reach(never) == start["frames"] + fine
+    # a start that did not ship: the chain is what is there
+    shutil.copytree(DATA / "reacher-modular-retry", tmp_path / "reacher-modular-retry")
+    assert len(training_chain(ckpt, tmp_path / "reacher-modular-retry", tmp_path)) == 1
