@@ -201,6 +201,15 @@ TABLE_6 = [
               1_000_000, "1e-4"),
     _finetune("pepper-velocity-random-finetune2", "run 2, +1M at lr 1e-4, +1M at lr 3e-5",
               "pepper-velocity-random-finetune", 1_000_000, "3e-5"),
+    # ... and once more with less action noise: a fixed std schedule from 0.1 to 0.03 (the learned std had
+    # settled at 0.18, i.e. 0.18 x 5 % of a joint's range per frame, as large as the precision the end
+    # game needs); validation (300 poses, seed 10001): finetune2 250, this run 263
+    PepperRun("pepper-velocity-random-lownoise", "run 2, +1M at lr 1e-4, +1M at lr 3e-5, +500k at action std 0.1-0.03",
+              "velocity", "visited", 800_000, 16.0, "never reached; hovered at a potential of about 1",
+              "python -m mirrorlab train --env pepper --approach modular --preset tuned --frames 500000 --seed 0 "
+              "--reward velocity --targets visited --set init_policy=data/pepper-velocity-random-finetune2/best.pt "
+              "--set lr=3e-5 --set learned_std=false --set std_start=0.1 --set std_end=0.03 --set best_by=poses "
+              "--set test_poses=100 --set vector=sync --out data/pepper-velocity-random-lownoise --no-progress"),
 ]
 """Table 6 redone in simulation (the thesis ran Choregraphe's virtual Pepper, one robot, no parallelism)"""
 
