@@ -78,6 +78,16 @@ SEMI_MODULAR_TEACHER = (
     "last.pt --set teacher_coef=1 --set lr=1e-4 --set best_by=poses --set test_poses=100 --set vector=sync "
     "--out data/reacher-semi-modular-teacher --no-progress")
 
+# the combined row: reacher-combined (1M frames) kickstarted twice, 500k frames each, by the modular
+# policy (reacher-combined-teacher: lr 3e-4, teacher reacher-modular/best.pt; then this run: lr 1e-4,
+# teacher reacher-modular-retry/last.pt); validation (300 poses, seed 10001): reacher-combined 202,
+# reacher-combined-teacher 259, this run 271
+COMBINED_TEACHER = (
+    "python -m mirrorlab train --env reacher --approach combined --preset tuned --frames 500000 --seed 0 "
+    "--set epochs=5 --set init_policy=data/reacher-combined-teacher/last.pt --set teacher=data/reacher-modular-retry/"
+    "last.pt --set teacher_coef=1 --set lr=1e-4 --set best_by=poses --set test_poses=100 --set vector=sync "
+    "--out data/reacher-combined-teacher2 --no-progress")
+
 TABLE_8 = [
     Experiment(
         name="reacher-modular", title="Reacher, modular, ground-truth target states",
@@ -101,8 +111,8 @@ TABLE_8 = [
     ),
     Experiment(
         name="reacher-combined", title="Reacher, combined",
-        env="reacher", approach="combined", targets="ground-truth",
-        thesis_reached=85, thesis_attempted=95, thesis_percent=89.5, train=_train("combined", PIXEL_EXTRA),
+        env="reacher", approach="combined", targets="ground-truth", run="reacher-combined-teacher2",
+        thesis_reached=85, thesis_attempted=95, thesis_percent=89.5, train=COMBINED_TEACHER,
     ),
 ]
 """Table 8's rows"""
