@@ -78,15 +78,16 @@ SEMI_MODULAR_TEACHER = (
     "last.pt --set teacher_coef=1 --set lr=1e-4 --set best_by=poses --set test_poses=100 --set vector=sync "
     "--out data/reacher-semi-modular-teacher --no-progress")
 
-# the combined row: reacher-combined (1M frames) kickstarted twice, 500k frames each, by the modular
-# policy (reacher-combined-teacher: lr 3e-4, teacher reacher-modular/best.pt; then this run: lr 1e-4,
-# teacher reacher-modular-retry/last.pt); validation (300 poses, seed 10001): reacher-combined 202,
-# reacher-combined-teacher 259, this run 271
+# the combined row: reacher-combined (1M frames) kickstarted twice by the modular policy: 500k frames at
+# lr 3e-4, teacher_coef 1, teacher reacher-modular/best.pt (reacher-combined-teacher), then this run: 400k
+# frames at lr 1e-4, teacher_coef 10, teacher reacher-modular-retry/last.pt; validation (300 poses, seed
+# 10001): reacher-combined 202, reacher-combined-teacher 259, this run 285 (best.pt and last.pt alike; the
+# same second step at teacher_coef 1 and 500k frames: 271)
 COMBINED_TEACHER = (
-    "python -m mirrorlab train --env reacher --approach combined --preset tuned --frames 500000 --seed 0 "
+    "python -m mirrorlab train --env reacher --approach combined --preset tuned --frames 400000 --seed 0 "
     "--set epochs=5 --set init_policy=data/reacher-combined-teacher/last.pt --set teacher=data/reacher-modular-retry/"
-    "last.pt --set teacher_coef=1 --set lr=1e-4 --set best_by=poses --set test_poses=100 --set vector=sync "
-    "--out data/reacher-combined-teacher2 --no-progress")
+    "last.pt --set teacher_coef=10 --set lr=1e-4 --set best_by=poses --set test_poses=100 --set vector=sync "
+    "--out data/reacher-combined-teacher3 --no-progress")
 
 TABLE_8 = [
     Experiment(
@@ -111,7 +112,7 @@ TABLE_8 = [
     ),
     Experiment(
         name="reacher-combined", title="Reacher, combined",
-        env="reacher", approach="combined", targets="ground-truth", run="reacher-combined-teacher2",
+        env="reacher", approach="combined", targets="ground-truth", run="reacher-combined-teacher3",
         thesis_reached=85, thesis_attempted=95, thesis_percent=89.5, train=COMBINED_TEACHER,
     ),
 ]
@@ -220,6 +221,14 @@ TABLE_6 = [
               "--reward velocity --targets visited --set init_policy=data/pepper-velocity-random-finetune2/best.pt "
               "--set lr=3e-5 --set learned_std=false --set std_start=0.1 --set std_end=0.03 --set best_by=poses "
               "--set test_poses=100 --set vector=sync --out data/pepper-velocity-random-lownoise --no-progress"),
+    # and again, std 0.05-0.02 at lr 2e-5 for 1M frames; validation: best.pt (51k frames) 261, last.pt 276
+    PepperRun("pepper-velocity-random-lownoise2", "the same, +1M at action std 0.05-0.02", "velocity", "visited",
+              800_000, 16.0, "never reached; hovered at a potential of about 1",
+              "python -m mirrorlab train --env pepper --approach modular --preset tuned --frames 1000000 --seed 0 "
+              "--reward velocity --targets visited --set init_policy=data/pepper-velocity-random-lownoise/best.pt "
+              "--set lr=2e-5 --set learned_std=false --set std_start=0.05 --set std_end=0.02 --set best_by=poses "
+              "--set test_poses=100 --set vector=sync --out data/pepper-velocity-random-lownoise2 --no-progress",
+              checkpoint="last.pt"),
 ]
 """Table 6 redone in simulation (the thesis ran Choregraphe's virtual Pepper, one robot, no parallelism)"""
 

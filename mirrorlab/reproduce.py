@@ -96,6 +96,15 @@ def training_chain(ckpt: dict, run: Path, data: Path) -> list[tuple[int, list[di
         ckpt, run = torch.load(path, weights_only=True, map_location="cpu"), path.parent
 
 
+def chained_rows(chain: list[tuple[int, list[dict]]]) -> list[dict]:
+    """The log rows of a training chain, one after the other, frames counted through the chain."""
+    out, offset = [], 0
+    for frames, rows in chain:
+        out += [{**r, "frames": offset + r["frames"]} for r in rows]
+        offset += frames
+    return out
+
+
 def chain_frames_to_reach(chain: list[tuple[int, list[dict]]], rate: float = 0.95) -> int | None:
     """Frames, counted through the whole chain, until a periodic pose test first reached ``rate``."""
     offset = 0
@@ -129,8 +138,9 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
     seconds = time.perf_counter() - t0
     rows = read_log(run / "log.csv") if (run / "log.csv").exists() else []
     chain = training_chain(ckpt, run, data)
-    if rows and exp.folder == exp.name:  # one training curve per run
-        training_curve(rows, figures / f"{exp.name}_training.png", title=f"{exp.title}: training")
+    if rows and exp.targets == "ground-truth":  # one training curve per run (the understand rows share it)
+        runs = f", {len(chain)} chained runs" if len(chain) > 1 else ""
+        training_curve(chained_rows(chain), figures / f"{exp.name}_training.png", title=f"{exp.title}: training{runs}")
     potential_plot(result, figures / f"{exp.name}_potential.png", title=f"{exp.title}: potential per pose")
     pose_frames(policy, ckpt, figures / f"{exp.name}_frames.png", seed=seed, targets=exp.targets)
     episode_gif(policy, ckpt, figures / f"{exp.name}_episode.gif", seed=seed, targets=exp.targets)
