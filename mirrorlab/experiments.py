@@ -215,7 +215,7 @@ TABLE_6 = [
     # ... and once more with less action noise: a fixed std schedule from 0.1 to 0.03 (the learned std had
     # settled at 0.18, i.e. 0.18 x 5 % of a joint's range per frame, as large as the precision the end
     # game needs); validation (300 poses, seed 10001): finetune2 250, this run 263
-    PepperRun("pepper-velocity-random-lownoise", "run 2, +1M at lr 1e-4, +1M at lr 3e-5, +500k at action std 0.1-0.03",
+    PepperRun("pepper-velocity-random-lownoise", "run 2, +1M, +1M, +500k at action std 0.1-0.03",
               "velocity", "visited", 800_000, 16.0, "never reached; hovered at a potential of about 1",
               "python -m mirrorlab train --env pepper --approach modular --preset tuned --frames 500000 --seed 0 "
               "--reward velocity --targets visited --set init_policy=data/pepper-velocity-random-finetune2/best.pt "

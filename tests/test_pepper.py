@@ -231,10 +231,11 @@ def test_hurray_target_state_every_episode():
 
 
 def test_unknown_named_target_gives_one_line_error_with_choices():
-    with pytest.raises(MirrorlabError, match="unknown target sampling 'cheer': choose one of hurray, uniform, visited") as e:
+    with pytest.raises(MirrorlabError,
+                       match="unknown target sampling 'cheer': choose one of balanced, hurray, uniform, visited") as e:
         make("pepper", targets="cheer")
     assert "\n" not in str(e.value)
-    with pytest.raises(MirrorlabError, match="choose one of uniform, visited$"):
+    with pytest.raises(MirrorlabError, match="choose one of balanced, uniform, visited$"):
         make("reacher", targets="hurray")  # named poses are the agent's own
 
 
