@@ -57,10 +57,6 @@ def _train(approach: str, extra: str = "", run: str = "") -> str:
             f"--seed 0 {extra}--out data/reacher-{run or approach}")
 
 
-# the pixel approaches trained with 5 epochs per update instead of the preset's 10: each
-# epoch over 2,048 pictures costs 2-3 s on one core, and 10 would not have finished here
-PIXEL_EXTRA = "--set epochs=5 --set vector=sync "
-
 # the modular rows: reacher-modular (1M frames, above) fine-tuned 500k frames at lr 1e-4 with
 # missed targets retried (a curriculum of the poses it could not yet take); validation
 # (300 poses, seed 10001): reacher-modular/best.pt 296, this run's best.pt 296, its last.pt 300
@@ -68,7 +64,9 @@ MODULAR_RETRY = ("python -m mirrorlab train --env reacher --approach modular --p
                  "--seed 0 --set init_policy=data/reacher-modular/best.pt --set lr=1e-4 --set retry_missed=0.5 "
                  "--set best_by=poses --set test_poses=100 --out data/reacher-modular-retry --no-progress")
 
-# the semi-modular rows: reacher-semi-modular (1M frames, the PIXEL_EXTRA settings) fine-tuned 300k frames
+# the pixel approaches train with 5 epochs per update instead of the preset's 10 (--set epochs=5): each
+# epoch over 2,048 pictures costs 2-3 s on one core, and 10 would not have finished here.
+# the semi-modular rows: reacher-semi-modular (1M frames) fine-tuned 300k frames
 # with the modular rows' policy as its teacher (kickstarting, PPOConfig.teacher); validation (300 poses,
 # seed 10001), ground truth / understanding: reacher-semi-modular 289 / 290, this run's best.pt 299 / 297
 # (its last.pt the same); the same fine-tune with retried targets and no teacher: 288

@@ -127,7 +127,7 @@ def frames_to_reach(rows: list[dict], rate: float = 0.95) -> int | None:
 def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, seed: int) -> dict:
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.plots import potential_plot, training_curve
-    from mirrorlab.training import load_policy, read_log
+    from mirrorlab.training import load_policy
 
     run = data / exp.folder
     policy, ckpt = load_policy(run / exp.checkpoint, expect={"env": exp.env, "approach": exp.approach})
@@ -136,9 +136,8 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
     result = evaluate_poses(policy, exp.env, ckpt["env_kwargs"], poses=poses, seed=seed, targets=exp.targets,
                             understanding=understanding, progress=True)
     seconds = time.perf_counter() - t0
-    rows = read_log(run / "log.csv") if (run / "log.csv").exists() else []
-    chain = training_chain(ckpt, run, data)
-    if rows and exp.targets == "ground-truth":  # one training curve per run (the understand rows share it)
+    chain = training_chain(ckpt, run, data)  # its last run's log is this run's
+    if chain[-1][1] and exp.targets == "ground-truth":  # one training curve per run (the understand rows share it)
         runs = f", {len(chain)} chained runs" if len(chain) > 1 else ""
         training_curve(chained_rows(chain), figures / f"{exp.name}_training.png", title=f"{exp.title}: training{runs}")
     potential_plot(result, figures / f"{exp.name}_potential.png", title=f"{exp.title}: potential per pose")

@@ -99,8 +99,8 @@ def train_obs_keys(approach: str, config: PPOConfig) -> tuple[str, ...]:
     if config.aux_target_coef > 0 and issubclass(APPROACHES[approach], PixelPolicyNet) and "target_state" not in keys:
         # only networks that do not read the target state learn to see it this way
         keys = keys + ("target_state",)
-    if config.teacher:  # the teacher (a state-only policy) reads the state and the true target state
-        keys = keys + tuple(k for k in ("state", "target_state") if k not in keys)
+    if config.teacher:  # the teacher, a modular policy, reads the state and the true target state
+        keys = keys + tuple(k for k in APPROACHES["modular"].obs_keys if k not in keys)
     return keys
 
 
