@@ -27,6 +27,9 @@ def _add_train(sub):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--reward", default="velocity", help="absolute, velocity (default) or velocity-costs")
     p.add_argument("--targets", default="visited", help="visited (default), balanced (visited poses, rare ones drawn more often) or uniform target sampling")
+    p.add_argument("--features", default=None,
+                   help="what the state and target are made of: the agent's own (default), key_points or "
+                        "joint_angles (e.g. a joint-space teacher for the humanoid)")
     p.add_argument("--out", required=True, help="run folder (log.csv, last.pt, best.pt)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
@@ -138,7 +141,7 @@ def cmd_train(a) -> int:
 
     out = train(env=a.env, approach=a.approach, preset=a.preset, frames=a.frames, seed=a.seed, out=a.out,
                 resume=a.resume, reward=a.reward, targets=a.targets, overrides=_parse_overrides(a.set),
-                progress=not a.no_progress)
+                progress=not a.no_progress, features=a.features)
     print(f"done: {out}/best.pt (best test), {out}/last.pt, {out}/log.csv")
     return 0
 

@@ -31,6 +31,7 @@ from gymnasium.vector import AutoresetMode
 from mirrorlab import envs as mirror_envs
 from mirrorlab.checkpoint import (FORMAT, VERSION, atomic_save, atomic_write_text, command_line, git_commit,
                                   load_checkpoint)
+from mirrorlab.envs.mirror import FEATURES
 from mirrorlab.errors import MirrorlabError, unknown_name
 from mirrorlab.evaluation import evaluate_poses
 from mirrorlab.networks import APPROACHES, PixelPolicyNet, make_network
@@ -92,27 +93,63 @@ def init_pixels(policy: Policy, path: str | Path, env: str, image_size: int) -> 
             policy.aux_head.bias.copy_(reader.readout.bias[f:])
 
 
-def train_obs_keys(approach: str, config: PPOConfig) -> tuple[str, ...]:
+def train_obs_keys(approach: str, config: PPOConfig, teacher_keys: tuple[str, ...] | None = None) -> tuple[str, ...]:
     """What training envs must observe: the network's keys, plus the target state
-    when the auxiliary loss needs it (acting never reads it)."""
+    when the auxiliary loss needs it, plus what the teacher reads (``teacher_keys``;
+    by default a modular teacher's): acting never reads those."""
     keys = APPROACHES[approach].obs_keys
     if config.aux_target_coef > 0 and issubclass(APPROACHES[approach], PixelPolicyNet) and "target_state" not in keys:
         # only networks that do not read the target state learn to see it this way
         keys = keys + ("target_state",)
     if config.teacher:  # the teacher, a modular policy, reads the state and the true target state
-        keys = keys + tuple(k for k in APPROACHES["modular"].obs_keys if k not in keys)
+        teacher_keys = APPROACHES["modular"].obs_keys if teacher_keys is None else teacher_keys
+        keys = keys + tuple(k for k in teacher_keys if k not in keys)
     return keys
 
 
-def load_teacher(path: str | Path, env: str) -> Policy:
-    """The teacher of ``PPOConfig.teacher``: a state-only policy trained on ``env``."""
+class JointSpaceTeacher(torch.nn.Module):
+    """A teacher trained with ``features="joint_angles"`` (its state: joint angles and
+    speeds; its target: the target's joint angles), teaching a student whose state is
+    made of key points. It reads the student env's privileged keys
+    (:data:`mirrorlab.envs.mirror.PRIVILEGED_KEYS`), which hold exactly those numbers.
+
+    Learning by cheating (Chen et al. 2019): the teacher sees what the body knows
+    about itself and what the mirror knows about the target; the student learns to act
+    the same from what it will have at test time.
+    """
+
+    obs_keys = ("joint_state", "target_joints")
+
+    def __init__(self, policy: Policy):
+        super().__init__()
+        self.policy = policy
+
+    def forward(self, obs: dict[str, torch.Tensor], **kwargs):
+        return self.policy({"state": obs["joint_state"], "target_state": obs["target_joints"]}, **kwargs)
+
+
+def env_features(env: str, env_kwargs: dict) -> str:
+    """What a run's state is made of: its ``features`` override, else the agent's own."""
+    return env_kwargs.get("features") or mirror_envs.get_agent(env).features
+
+
+def load_teacher(path: str | Path, env: str, features: str | None = None) -> torch.nn.Module:
+    """The teacher of ``PPOConfig.teacher``: a state-only policy trained on ``env``,
+    on the student's features (a plain :class:`Policy`) or, for a key-point student,
+    on joint angles (wrapped in :class:`JointSpaceTeacher`)."""
     teacher, ckpt = load_policy(path, {"env": env})
     if issubclass(APPROACHES[ckpt["approach"]], PixelPolicyNet):
         raise MirrorlabError(f"teacher {path} is a {ckpt['approach']} policy: a teacher must read states, not "
                              f"images; pass a modular run's checkpoint")
     for p in teacher.parameters():
         p.requires_grad_(False)
-    return teacher
+    theirs, ours = env_features(env, ckpt["env_kwargs"]), features or mirror_envs.get_agent(env).features
+    if theirs == ours:
+        return teacher
+    if theirs == "joint_angles":
+        return JointSpaceTeacher(teacher)
+    raise MirrorlabError(f"teacher {path} acts on {theirs} and this run on {ours}: a teacher must use this run's "
+                         f"features or joint angles")
 
 
 def load_weights(policy: Policy, ckpt: dict, path) -> None:
@@ -212,10 +249,12 @@ class RunLog:
 def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned", frames: int = 1_000_000,
           seed: int = 0, out: str | Path = "runs/reacher", resume: bool = False, reward: str = "velocity",
           targets: str = "visited", overrides: dict | None = None, progress: bool = True,
-          command: str | None = None) -> Path:
+          command: str | None = None, features: str | None = None) -> Path:
     """Train ``approach`` on ``env`` with PPO; returns the run folder.
 
-    ``overrides`` replaces fields of the preset (``{"lr": 1e-4}``). With
+    ``overrides`` replaces fields of the preset (``{"lr": 1e-4}``). ``features``
+    ("key_points" or "joint_angles") overrides what the agent's state and target
+    are made of (see :class:`mirrorlab.envs.mirror.MirrorEnv`). With
     ``resume=True`` an interrupted run in ``out`` continues from ``last.pt``.
     """
     from tqdm import tqdm
@@ -237,6 +276,10 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     if config.teacher and config.teacher_coef <= 0:
         raise MirrorlabError("a teacher needs a weight: add --set teacher_coef=1 (or another positive number)")
     env_kwargs = {"reward": reward, "targets": targets}
+    if features:  # only when given, so that older runs' env_kwargs (and --resume checks) stay as they were
+        if features not in FEATURES:
+            raise unknown_name("features", features, FEATURES)
+        env_kwargs["features"] = features
     get_reward(reward)  # one-line error for an unknown reward, before any work
     if frames <= 0:
         raise MirrorlabError(f"--frames {frames} must be a positive number of frames")
@@ -265,8 +308,10 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     # retry_missed is a training curriculum, not part of the task: it stays out of env_kwargs (which the
     # tests and the evaluation rebuild their envs from)
     retry = {"retry_missed": config.retry_missed} if config.retry_missed else {}
-    envs = make_envs(env, config.num_envs, config.vector, obs_keys=train_obs_keys(approach, config), **env_kwargs,
-                     **retry)
+    teacher = load_teacher(config.teacher, env, features) if config.teacher else None
+    teacher_keys = teacher.obs_keys if teacher is not None else None
+    envs = make_envs(env, config.num_envs, config.vector, obs_keys=train_obs_keys(approach, config, teacher_keys),
+                     **env_kwargs, **retry)
     test_env = mirror_envs.make(env, obs_keys=APPROACHES[approach].obs_keys, **env_kwargs)
     policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config).to(dev)
     if ckpt is None and config.init_pixels:
@@ -274,7 +319,6 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     if ckpt is None and config.init_policy:
         load_weights(policy, load_checkpoint(config.init_policy, {"env": env, "approach": approach}),
                      config.init_policy)
-    teacher = load_teacher(config.teacher, env) if config.teacher else None
     ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev, teacher=teacher)
     best = [-math.inf]  # the key of best.pt: [score] or [poses reached, score]
     elapsed0, cpu0 = 0.0, 0.0

@@ -12,11 +12,18 @@ Observation (a ``gymnasium.spaces.Dict``, any subset of these keys):
 - ``image``:        uint8 (3, H, W) RGB picture of the agent
 - ``target_image``: uint8 (3, H, W) RGB picture of the target
 
+Two privileged keys, never produced unless asked for: what a teacher trained in
+joint space reads while a key-point student learns (``PPOConfig.teacher``):
+
+- ``joint_state``:   float32 (2 n_joints,) joint angles (rad), then joint speeds (rad/s)
+- ``target_joints``: float32 (n_joints,) the target pose's joint angles (rad)
+
 Images are rendered only when their key is asked for, and the target image
 only once per target.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -30,6 +37,8 @@ from mirrorlab.poses import balanced_weights, pose_pool
 from mirrorlab.rewards import REWARDS, get_reward
 
 OBS_KEYS = ("state", "target_state", "image", "target_image")
+PRIVILEGED_KEYS = ("joint_state", "target_joints")
+FEATURES = ("key_points", "joint_angles")
 TARGET_SAMPLING = ("visited", "balanced", "uniform")
 MISSED_AT = 0.1
 """final potential at or above which ``retry_missed`` counts an episode's target as missed
@@ -51,7 +60,8 @@ class MirrorEnv(gym.Env):
         poses: for "visited": "train" (default), "test", or a ``.npz`` pose file.
         episode_frames: frames per episode before truncation (300, as the thesis).
         image_size: side of the square observation images in pixels (40).
-        obs_keys: which observation keys to produce (all four by default).
+        obs_keys: which observation keys to produce (the four of :data:`OBS_KEYS`
+            by default; :data:`PRIVILEGED_KEYS` only when asked for).
         render_mode: None or "rgb_array" (agent and target side by side).
         render_size: side in pixels of each half of the ``render()`` picture.
         retry_missed: probability that an episode which ended with its target
@@ -60,6 +70,11 @@ class MirrorEnv(gym.Env):
             default). A training curriculum: the poses a policy misses come back
             until it reaches them, instead of once in the pool's 2000. Never
             used by the evaluation.
+        features: what the state, the target state and the potential are made
+            of: None (default) for the agent's own (key points for the reacher
+            and the humanoid, joint angles for Pepper), or "key_points" /
+            "joint_angles" to override it. The humanoid in joint angles is a
+            privileged task: a teacher for the key-point policy.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 60}
@@ -76,12 +91,24 @@ class MirrorEnv(gym.Env):
         render_mode: str | None = None,
         render_size: int = 320,
         retry_missed: float = 0.0,
+        features: str | None = None,
     ):
         if targets not in TARGET_SAMPLING and targets not in agent.named_poses:
             raise unknown_name("target sampling", targets, (*TARGET_SAMPLING, *agent.named_poses))
-        bad = [k for k in obs_keys if k not in OBS_KEYS]
+        bad = [k for k in obs_keys if k not in OBS_KEYS + PRIVILEGED_KEYS]
         if bad or not obs_keys:
-            raise MirrorlabError(f"unknown observation keys {bad or '(none)'}: choose from {', '.join(OBS_KEYS)}")
+            raise MirrorlabError(f"unknown observation keys {bad or '(none)'}: choose from "
+                                 f"{', '.join(OBS_KEYS + PRIVILEGED_KEYS)}")
+        if features is not None and features not in FEATURES:
+            raise unknown_name("features", str(features), FEATURES)
+        if features == "key_points" and not agent.key_points:
+            raise MirrorlabError(f"{agent.name} has no key points: use features=joint_angles (or leave it unset)")
+        # angles are unbounded in the observation space: a joint without limits winds past its
+        # range (the reacher's visited poses hold angles of -3 pi)
+        angle_bound = np.inf
+        if features is not None and features != agent.features:  # the same body, other numbers
+            bound = angle_bound if features == "joint_angles" else agent.feature_bound
+            agent = replace(agent, features=features, feature_bound=bound)
         if render_mode not in (None, "rgb_array"):
             raise unknown_name("render mode", str(render_mode), ["rgb_array"])
         if int(image_size) < 8:
@@ -101,7 +128,7 @@ class MirrorEnv(gym.Env):
         self._pose_weights = balanced_weights(self.poses.q, agent.ranges) if targets == "balanced" else None
         self.episode_frames = int(episode_frames)
         self.image_size = int(image_size)
-        self.obs_keys = tuple(k for k in OBS_KEYS if k in obs_keys)  # canonical order
+        self.obs_keys = tuple(k for k in OBS_KEYS + PRIVILEGED_KEYS if k in obs_keys)  # canonical order
         self.render_mode = render_mode
         self.render_size = int(render_size)
 
@@ -109,11 +136,14 @@ class MirrorEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         image = gym.spaces.Box(0, 255, shape=(3, self.image_size, self.image_size), dtype=np.uint8)
         high = np.concatenate([np.full(f, agent.feature_bound), np.full(n, agent.max_joint_speed)]).astype(np.float32)
+        joint_high = np.concatenate([np.full(n, angle_bound), np.full(n, agent.max_joint_speed)]).astype(np.float32)
         spaces = {
             "state": gym.spaces.Box(-high, high, dtype=np.float32),
             "target_state": gym.spaces.Box(-high[:f], high[:f], dtype=np.float32),
             "image": image,
             "target_image": image,
+            "joint_state": gym.spaces.Box(-joint_high, joint_high, dtype=np.float32),
+            "target_joints": gym.spaces.Box(-joint_high[:n], joint_high[:n], dtype=np.float32),
         }
         self.observation_space = gym.spaces.Dict({k: spaces[k] for k in self.obs_keys})
 
@@ -225,7 +255,12 @@ class MirrorEnv(gym.Env):
             if self._target_image is None:
                 self._target_image = self.mirror.render(self.image_size)
             obs["target_image"] = self._target_image.copy()
+        if "joint_state" in self.obs_keys:
+            q, qd = self.world.joint_state()
+            obs["joint_state"] = np.concatenate([q, qd]).astype(np.float32)
+        if "target_joints" in self.obs_keys:
+            obs["target_joints"] = self.target_q.astype(np.float32)
         return obs
 
 
-__all__ = ["MirrorEnv", "OBS_KEYS", "REWARDS"]
+__all__ = ["FEATURES", "MirrorEnv", "OBS_KEYS", "PRIVILEGED_KEYS", "REWARDS"]
