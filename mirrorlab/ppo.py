@@ -109,7 +109,9 @@ class PPOConfig:
     target state, which the training envs then also observe; the student acts on its
     own observations, so it learns on the states it visits itself (as in DAgger). The
     teacher is mirrorlab's own, trained in the mirror: no human label. For the combined
-    network, which must otherwise learn to see its target from the reward alone.
+    network, which must otherwise learn to see its target from the reward alone; and,
+    trained with ``train --features joint_angles``, a privileged teacher in joint space
+    for a key-point student (the humanoid; ``training.JointSpaceTeacher``).
     "" for none"""
     teacher_coef: float = 0.0
     """weight of the teacher loss: MSE between the policy's action mean and the teacher's

@@ -12,6 +12,15 @@ reacher and the humanoid, radians between joint angles for Pepper).
 subtracts the cost; its code added it (a sign bug, with a default weight of
 +0.1): mirrorlab follows the text. Over an episode the velocity rewards
 telescope: sum_t r_t = D_0 - D_T.
+
+One reward beyond the thesis, in :data:`BEYOND_THESIS` (``get_reward`` knows it,
+``REWARDS`` stays the thesis's three):
+
+- ``velocity-hold``:   r_t = D_{t-1} - D_t + 0.01 * [D_t < 0.1]
+
+the velocity reward plus a small bonus for every frame spent within the pose
+evaluation's threshold: what the evaluation counts (the pose held for 50 frames),
+paid for directly, where the velocity reward pays nothing for staying put.
 """
 from __future__ import annotations
 
@@ -23,6 +32,12 @@ from mirrorlab.errors import unknown_name
 
 COST_WEIGHT = 0.1
 """weight of the movement cost in ``velocity-costs`` (thesis text)"""
+
+HOLD_BONUS = 0.01
+"""bonus per frame within :data:`HOLD_WITHIN` in ``velocity-hold``: 200 frames held earn
+about what a 2-unit approach does"""
+HOLD_WITHIN = 0.1
+"""the pose evaluation's threshold (m or rad)"""
 
 RewardFn = Callable[[float, float, np.ndarray], float]
 
@@ -42,11 +57,19 @@ def velocity_costs(d_prev: float, d: float, action: np.ndarray) -> float:
     return d_prev - d - COST_WEIGHT * float(np.linalg.norm(action))
 
 
+def velocity_hold(d_prev: float, d: float, action: np.ndarray) -> float:
+    """The velocity reward plus 0.01 for a frame within the evaluation's threshold."""
+    return d_prev - d + (HOLD_BONUS if d < HOLD_WITHIN else 0.0)
+
+
 REWARDS: dict[str, RewardFn] = {
     "absolute": absolute,
     "velocity": velocity,
     "velocity-costs": velocity_costs,
 }
+"""the thesis's three rewards"""
+BEYOND_THESIS: dict[str, RewardFn] = {"velocity-hold": velocity_hold}
+"""mirrorlab's own rewards, measured against the thesis's"""
 
 
 def episode_rewards(potentials, actions, name: str) -> np.ndarray:
@@ -66,7 +89,8 @@ def episode_rewards(potentials, actions, name: str) -> np.ndarray:
 
 def get_reward(name: str) -> RewardFn:
     """The reward function called ``name``; a one-line error lists the choices."""
+    every = {**REWARDS, **BEYOND_THESIS}
     try:
-        return REWARDS[name]
+        return every[name]
     except KeyError:
-        raise unknown_name("reward", name, REWARDS) from None
+        raise unknown_name("reward", name, every) from None

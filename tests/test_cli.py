@@ -14,7 +14,7 @@ SHIPPED = ROOT / "data" / "reacher-modular" / "best.pt"
     (["evaluate", str(SHIPPED), "--targets", "guess"], "unknown target source 'guess'"),
     (["evaluate", str(SHIPPED), "--targets", "understand", "--understanding", str(SHIPPED)], "not an understanding network"),
     (["understand", "--dataset", "no/such", "--out", "x"], "dataset no/such: it does not exist"),
-    (["train", "--reward", "speed", "--out", "x"], "unknown reward 'speed': choose one of absolute, velocity, velocity-costs"),
+    (["train", "--reward", "speed", "--out", "x"], "unknown reward 'speed': choose one of absolute, velocity, velocity-costs, velocity-hold"),
     (["train", "--preset", "fast", "--out", "x"], "unknown preset 'fast'"),
     (["train", "--set", "lr=fast", "--out", "x"], "'fast' is not a valid float"),
     (["evaluate", "no/such.pt"], "checkpoint no/such.pt does not exist"),

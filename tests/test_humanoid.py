@@ -244,3 +244,39 @@ def test_random_actions_do_not_pin_joints_on_their_stops(hold):
     assert (worst_run < 100).all(), worst_run  # measured at most 58 frames in a row
     assert fastest < HUMANOID.max_joint_speed / 2
     env.close()
+
+
+@pytest.mark.filterwarnings("ignore:.*infinity:UserWarning")  # angles are unbounded: a joint may wind
+def test_the_humanoid_in_joint_angles_is_the_same_body_described_by_angles():
+    """features="joint_angles" (the privileged teacher's task): state = angles + speeds,
+    target = the target's angles, potential = their distance (rad); the privileged keys
+    of a key-point env hold the same numbers."""
+    keys = ("state", "target_state", "joint_state", "target_joints")
+    angles = make("humanoid", features="joint_angles", obs_keys=keys).unwrapped
+    points = make("humanoid", obs_keys=keys).unwrapped
+    obs_a, info_a = angles.reset(seed=5)
+    obs_p, info_p = points.reset(seed=5)
+    q, qd = angles.world.joint_state()
+    assert obs_a["state"].shape == (12,) and obs_a["target_state"].shape == (6,)
+    np.testing.assert_allclose(obs_a["state"], np.concatenate([q, qd]), atol=1e-6)
+    np.testing.assert_allclose(obs_a["target_state"], angles.target_q, atol=1e-6)
+    assert info_a["potential"] == pytest.approx(np.linalg.norm(q - angles.target_q))
+    # the same seed draws the same start and target: the key-point env's privileged keys are the angles
+    assert obs_p["state"].shape == (18,)
+    np.testing.assert_allclose(obs_p["joint_state"], obs_a["state"], atol=1e-6)
+    np.testing.assert_allclose(obs_p["target_joints"], obs_a["target_state"], atol=1e-6)
+    assert info_p["potential"] != pytest.approx(info_a["potential"])  # metres of key points, not radians
+    a = np.full(6, 0.3, dtype=np.float32)
+    obs_a, *_ = angles.step(a)
+    obs_p, *_ = points.step(a)
+    np.testing.assert_allclose(obs_p["joint_state"], obs_a["state"], atol=1e-5)
+    check_env(angles)
+    assert get_agent("humanoid").features == "key_points"  # the override is the env's, not the agent's
+
+
+def test_privileged_keys_only_when_asked_and_bad_features_named():
+    from mirrorlab.errors import MirrorlabError
+
+    assert set(make("humanoid").observation_space.spaces) == {"state", "target_state", "image", "target_image"}
+    with pytest.raises(MirrorlabError, match="unknown features 'angles': choose one of joint_angles, key_points"):
+        make("humanoid", features="angles")

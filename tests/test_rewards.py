@@ -20,9 +20,17 @@ def test_velocity_costs_subtracts_a_tenth_of_the_action_norm():
     assert rewards.velocity_costs(0.7, 0.25, np.zeros(2)) == pytest.approx(0.45)
 
 
+def test_velocity_hold_pays_a_bonus_only_within_the_threshold():
+    assert rewards.velocity_hold(0.12, 0.11, np.ones(2)) == pytest.approx(0.01)  # approach only
+    assert rewards.velocity_hold(0.10, 0.09, np.ones(2)) == pytest.approx(0.01 + 0.01)  # approach and bonus
+    assert rewards.velocity_hold(0.05, 0.05, np.zeros(2)) == pytest.approx(0.01)  # holding still pays
+    assert "velocity-hold" not in rewards.REWARDS  # the thesis's three stay three (Table 7)
+    assert rewards.get_reward("velocity-hold") is rewards.velocity_hold
+
+
 def test_get_reward_by_name_and_one_line_error():
     assert rewards.get_reward("velocity") is rewards.velocity
-    with pytest.raises(MirrorlabError, match="unknown reward 'speed': choose one of absolute, velocity, velocity-costs"):
+    with pytest.raises(MirrorlabError, match="unknown reward 'speed': choose one of absolute, velocity, velocity-costs, velocity-hold"):
         rewards.get_reward("speed")
 
 
@@ -42,7 +50,7 @@ def test_velocity_rewards_of_an_episode_sum_to_d0_minus_dT():
     assert abs(total) > 1e-3  # the arm did move
 
 
-@pytest.mark.parametrize("name", ["absolute", "velocity", "velocity-costs"])
+@pytest.mark.parametrize("name", ["absolute", "velocity", "velocity-costs", "velocity-hold"])
 def test_episode_rewards_match_what_the_environment_paid(name):
     from mirrorlab.envs import make
 

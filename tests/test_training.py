@@ -173,3 +173,30 @@ def test_a_teacher_pulls_the_combined_policy_towards_its_actions(tmp_path, monke
     # the checkpoint is an ordinary combined policy: it acts on images and its state alone
     policy, ckpt = load_policy(out / "last.pt")
     assert policy.obs_keys == ("state", "image", "target_image") and ckpt["ppo"]["teacher"] == teacher
+
+
+def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch):
+    """Learning by cheating: a humanoid teacher trained on joint angles (train --features
+    joint_angles) kickstarts the key-point policy through the privileged keys; the student's
+    checkpoint is the thesis's plain modular network."""
+    import mirrorlab.training as training
+    from mirrorlab.errors import MirrorlabError
+
+    made = []
+    real = training.make_envs
+    monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
+    teacher = str(DATA / "humanoid-joints-teacher" / "best.pt")
+    assert load_checkpoint(teacher)["env_kwargs"]["features"] == "joint_angles"
+    small = {**SMALL, "rollout_steps": 128, "epochs": 8, "test_every": 10**9, "test_poses": 0, "lr": 1e-3,
+             "anneal_lr": False}
+    out = train(env="humanoid", frames=2048, out=tmp_path / "run", progress=False,
+                overrides={**small, "teacher": teacher, "teacher_coef": 1.0})
+    assert {"joint_state", "target_joints"} <= set(made[0]["obs_keys"])  # the teacher's input, in training only
+    losses = [r["teacher_loss"] for r in read_log(out / "log.csv")]
+    assert len(losses) == 8 and np.mean(losses[-2:]) < 0.7 * np.mean(losses[:2])
+    policy, ckpt = load_policy(out / "last.pt")
+    assert policy.obs_keys == ("state", "target_state") and "features" not in ckpt["env_kwargs"]
+    # a key-point teacher cannot teach a joint-angle student
+    with pytest.raises(MirrorlabError, match="acts on key_points and this run on joint_angles"):
+        train(env="humanoid", frames=512, out=tmp_path / "x", progress=False, features="joint_angles",
+              overrides={**SMALL, "teacher": str(DATA / "humanoid-velocity" / "best.pt"), "teacher_coef": 1.0})
