@@ -125,7 +125,12 @@ class JointSpaceTeacher(torch.nn.Module):
         self.policy = policy
 
     def forward(self, obs: dict[str, torch.Tensor], **kwargs):
-        return self.policy({"state": obs["joint_state"], "target_state": obs["target_joints"]}, **kwargs)
+        out = self.policy({"state": obs["joint_state"], "target_state": obs["target_joints"]}, **kwargs)
+        # the action the teacher takes, as the env clips it: far from its target the joint-space teacher's
+        # means are bang-bang torques up to 5 units that the env executes as 1, and an MSE on the raw
+        # values (measured: teacher losses of 0.2-2.9, not falling) would pull the student towards numbers
+        # that mean nothing more than full torque
+        return (out[0].clamp(-1.0, 1.0), *out[1:])
 
 
 def env_features(env: str, env_kwargs: dict) -> str:
