@@ -127,7 +127,29 @@ def _humanoid(name: str, title: str, reward: str) -> Experiment:
     )
 
 
+# the humanoid taught by a privileged teacher (learning by cheating): data/humanoid-joints-teacher, the
+# same body with joint angles for state and target (train --features joint_angles, 1M frames; 100/100
+# test poses in joint space), kickstarts the thesis's key-point network from scratch through the
+# privileged observation keys; at test time the student alone acts, on key points. Validation (300 poses,
+# seed 10001): humanoid-velocity 284, this run 291 (best.pt and last.pt alike); the same teacher
+# fine-tuning humanoid-velocity/best.pt for 1M frames at lr 1e-4: 287 (best.pt) / 290 (last.pt); this run
+# fine-tuned 500k frames more at lr 1e-4 with the teacher: 293 / 294, within noise, not adopted
+HUMANOID_TEACHER = (
+    "python -m mirrorlab train --env humanoid --approach modular --preset tuned --frames 1000000 --seed 0 "
+    "--reward velocity --set teacher=data/humanoid-joints-teacher/best.pt --set teacher_coef=10 "
+    "--set best_by=poses --set test_poses=100 --set vector=sync --out data/humanoid-teacher-scratch --no-progress")
+HUMANOID_JOINT_TEACHER = (
+    "python -m mirrorlab train --env humanoid --approach modular --preset tuned --frames 1000000 --seed 0 "
+    "--reward velocity --features joint_angles --set best_by=poses --set test_poses=100 --set vector=sync "
+    "--out data/humanoid-joints-teacher --no-progress")
+"""the teacher behind :data:`HUMANOID_TEACHER` (not a Table 8 row: its targets are joint angles)"""
+
 TABLE_8 += [
+    Experiment(
+        name="humanoid-teacher", title="Humanoid, modular, ground truth (velocity reward, joint-space teacher)",
+        env="humanoid", approach="modular", targets="ground-truth", run="humanoid-teacher-scratch",
+        thesis_reached=0, thesis_attempted=34, thesis_percent=0.0, train=HUMANOID_TEACHER,
+    ),
     _humanoid("humanoid-velocity", "velocity reward", "velocity"),
     _humanoid("humanoid-modular", "velocity reward with movement cost", "velocity-costs"),
     _humanoid("humanoid-absolute", "absolute reward", "absolute"),

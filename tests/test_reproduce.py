@@ -124,3 +124,19 @@ def test_a_fine_tunes_frames_add_to_those_of_the_run_it_started_from(tmp_path):
     # a start that did not ship: the chain is what is there
     shutil.copytree(DATA / "reacher-modular-retry", tmp_path / "reacher-modular-retry")
     assert len(training_chain(ckpt, tmp_path / "reacher-modular-retry", tmp_path)) == 1
+
+
+def test_the_humanoid_rows_teacher_ships_with_its_command():
+    """The joint-space teacher is not a Table 8 row, but its student is: the teacher the student's
+    checkpoint names ships, made by the command the experiments record."""
+    import torch
+
+    from mirrorlab.experiments import HUMANOID_JOINT_TEACHER
+    from mirrorlab.paths import DATA
+
+    row = next(e for e in TABLE_8 if e.name == "humanoid-teacher")
+    student = torch.load(DATA / row.folder / row.checkpoint, weights_only=True)
+    assert student["ppo"]["teacher"] == "data/humanoid-joints-teacher/best.pt"
+    teacher = torch.load(DATA / "humanoid-joints-teacher" / "best.pt", weights_only=True)
+    assert teacher["env_kwargs"]["features"] == "joint_angles" and "features" not in student["env_kwargs"]
+    assert teacher["command"].replace(" --no-progress", "") == HUMANOID_JOINT_TEACHER.replace(" --no-progress", "")
