@@ -70,6 +70,13 @@ def episode_gif(policy, ckpt: dict, path: Path, seed: int, targets: str = "groun
     tmp.replace(path)  # atomic: a crash leaves the old GIF or the new one
 
 
+def under_data(path: str, data: Path) -> Path:
+    """A checkpoint path as a command gave it, relative to the repository root
+    (``data/RUN/best.pt``), looked up under ``data``."""
+    parts = Path(path).parts
+    return data.joinpath(*parts[1:]) if parts and parts[0] == "data" else Path(path)
+
+
 def training_chain(ckpt: dict, run: Path, data: Path) -> list[tuple[int, list[dict]]]:
     """The runs behind a checkpoint, first to last: (frames trained, log rows up to them) per run.
 
@@ -88,8 +95,7 @@ def training_chain(ckpt: dict, run: Path, data: Path) -> list[tuple[int, list[di
         start = ckpt.get("ppo", {}).get("init_policy", "")
         if not start:
             return chain[::-1]
-        parts = Path(start).parts
-        path = data.joinpath(*parts[1:]) if parts[0] == "data" else Path(start)
+        path = under_data(start, data)
         if path in seen or not path.exists():  # a start that did not ship: count what is here
             return chain[::-1]
         seen.add(path)
@@ -150,10 +156,26 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
                    "frames": exp.thesis_frames},
         "mirrorlab": {**result.summary(), "trained_frames": sum(f for f, _ in chain), "own_frames": ckpt["frames"],
                       "eval_seconds": round(seconds, 1), "frames_to_95_percent": chain_frames_to_reach(chain),
-                      "runs": len(chain),
+                      "runs": len(chain), **teacher_of(ckpt, data),
                       "checkpoint": str(run / exp.checkpoint), "command": ckpt["command"],
                       "git_commit": ckpt["git_commit"]},
     }
+
+
+def teacher_of(ckpt: dict, data: Path) -> dict:
+    """The teacher a checkpoint's run learned from (``PPOConfig.teacher``) and the frames behind
+    it (through its own ``init_policy`` chain), which a row's frame count leaves out: {} for an
+    untaught run."""
+    import torch
+
+    path = ckpt.get("ppo", {}).get("teacher", "")
+    if not path:
+        return {}
+    local = under_data(path, data)
+    if not local.exists():
+        return {"teacher": path, "teacher_frames": None}
+    teacher = torch.load(local, weights_only=True, map_location="cpu")
+    return {"teacher": path, "teacher_frames": sum(f for f, _ in training_chain(teacher, local.parent, data))}
 
 
 def table_5() -> list[dict]:
@@ -256,6 +278,10 @@ def _frames(n) -> str:
     return f"{n:,}" if n is not None else "never"
 
 
+def _teacher_frames(n) -> str:
+    return f"{n:,} frames" if n is not None else "not shipped"
+
+
 def _hours(seconds) -> str:
     return "?" if seconds is None or seconds != seconds else f"{seconds / 3600:.2f} h"
 
@@ -298,7 +324,13 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
     lines += ["", "Mirrorlab frames: every frame behind the checkpoint, a fine-tune's (`init_policy`) added to "
               "those of the run it started from. Frames to 95 %: the first periodic test during training (40 or "
               "100 poses of the test pool, seed 10000, ground-truth targets) at which 95 % of its poses were "
-              "reached, counted the same way.", "",
+              "reached, counted the same way."]
+    taught = [r for r in results if r["mirrorlab"].get("teacher")]
+    if taught:
+        lines += ["", "Taught rows (kickstarted by `teacher`; the frames behind the teacher, which the count above leaves out): " + "; ".join(
+            f"{r['title']}: {r['mirrorlab']['teacher']} ({_teacher_frames(r['mirrorlab']['teacher_frames'])})"
+            for r in taught) + "."]
+    lines += ["",
               "## Table 5: parameters", "", "| network | thesis | mirrorlab |", "|---|---|---|"]
     for c in counts:
         lines.append(f"| {c['network']} | {c['thesis']:,} | {c['mirrorlab']:,} |")

@@ -140,3 +140,16 @@ def test_the_humanoid_rows_teacher_ships_with_its_command():
     teacher = torch.load(DATA / "humanoid-joints-teacher" / "best.pt", weights_only=True)
     assert teacher["env_kwargs"]["features"] == "joint_angles" and "features" not in student["env_kwargs"]
     assert teacher["command"].replace(" --no-progress", "") == HUMANOID_JOINT_TEACHER.replace(" --no-progress", "")
+
+
+def test_a_taught_rows_teacher_and_its_frames_are_reported():
+    import torch
+
+    from mirrorlab.paths import DATA
+    from mirrorlab.reproduce import teacher_of
+
+    taught = torch.load(DATA / "humanoid-teacher-scratch" / "best.pt", weights_only=True)
+    teacher = torch.load(DATA / "humanoid-joints-teacher" / "best.pt", weights_only=True)
+    assert teacher_of(taught, DATA) == {"teacher": "data/humanoid-joints-teacher/best.pt",
+                                        "teacher_frames": teacher["frames"]}
+    assert teacher_of(teacher, DATA) == {}  # the teacher itself learned alone
