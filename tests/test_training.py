@@ -177,24 +177,48 @@ def test_a_teacher_pulls_the_combined_policy_towards_its_actions(tmp_path, monke
 
 def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch):
     """Learning by cheating: a humanoid teacher trained on joint angles (train --features
-    joint_angles) kickstarts the key-point policy through the privileged keys; the student's
-    checkpoint is the thesis's plain modular network."""
+    joint_angles) kickstarts the key-point policy through the privileged keys. After 2048 frames
+    the taught student acts more like the teacher, on states neither has trained on, than the same
+    run without the teacher (measured, one torch thread: MSE 0.55 against 0.81; with 4096 frames
+    0.64 against 0.95); the student's checkpoint is the thesis's plain modular network."""
     import mirrorlab.training as training
+    from mirrorlab.envs import make
     from mirrorlab.errors import MirrorlabError
+    from mirrorlab.ppo import obs_to_tensors
 
+    torch.set_num_threads(1)
     made = []
     real = training.make_envs
     monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
-    teacher = str(DATA / "humanoid-joints-teacher" / "best.pt")
-    assert load_checkpoint(teacher)["env_kwargs"]["features"] == "joint_angles"
+    teacher_path = str(DATA / "humanoid-joints-teacher" / "best.pt")
+    assert load_checkpoint(teacher_path)["env_kwargs"]["features"] == "joint_angles"
+    # states from random movement, with the privileged keys the teacher reads
+    keys = ("state", "target_state", "joint_state", "target_joints")
+    env, rng, batch = make("humanoid", obs_keys=keys), np.random.default_rng(0), []
+    obs, _ = env.reset(seed=0)
+    for _ in range(300):
+        batch.append(obs)
+        obs, *_ = env.step(rng.uniform(-1, 1, 6))
+    env.close()
+    x = obs_to_tensors({k: np.stack([o[k] for o in batch]) for k in keys}, keys, "cpu")
+    teacher = training.load_teacher(teacher_path, "humanoid")
+    with torch.no_grad():
+        wanted = teacher(x)[0]
+    assert wanted.abs().max() <= 1.0  # the teacher's actions as the env executes them
     small = {**SMALL, "rollout_steps": 128, "epochs": 8, "test_every": 10**9, "test_poses": 0, "lr": 1e-3,
              "anneal_lr": False}
-    out = train(env="humanoid", frames=2048, out=tmp_path / "run", progress=False,
-                overrides={**small, "teacher": teacher, "teacher_coef": 1.0})
+    distance = {}
+    for name, extra in (("taught", {"teacher": teacher_path, "teacher_coef": 10.0}), ("alone", {})):
+        out = train(env="humanoid", frames=2048, out=tmp_path / name, progress=False, overrides={**small, **extra})
+        policy, ckpt = load_policy(out / "last.pt")
+        with torch.no_grad():
+            distance[name] = ((policy(x)[0] - wanted) ** 2).mean().item()
     assert {"joint_state", "target_joints"} <= set(made[0]["obs_keys"])  # the teacher's input, in training only
-    losses = [r["teacher_loss"] for r in read_log(out / "log.csv")]
-    assert len(losses) == 8 and np.mean(losses[-2:]) < 0.7 * np.mean(losses[:2])
-    policy, ckpt = load_policy(out / "last.pt")
+    assert not {"joint_state", "target_joints"} & set(made[1]["obs_keys"])
+    assert distance["taught"] < 0.8 * distance["alone"], distance
+    losses = [r["teacher_loss"] for r in read_log(tmp_path / "taught" / "log.csv")]
+    assert len(losses) == 8 and np.isfinite(losses).all()
+    policy, ckpt = load_policy(tmp_path / "taught" / "last.pt")
     assert policy.obs_keys == ("state", "target_state") and "features" not in ckpt["env_kwargs"]
     # a key-point teacher cannot teach a joint-angle student
     with pytest.raises(MirrorlabError, match="acts on key_points and this run on joint_angles"):
