@@ -70,6 +70,7 @@ REWARDS: dict[str, RewardFn] = {
 """the thesis's three rewards"""
 BEYOND_THESIS: dict[str, RewardFn] = {"velocity-hold": velocity_hold}
 """mirrorlab's own rewards, measured against the thesis's"""
+_EVERY_REWARD = {**REWARDS, **BEYOND_THESIS}
 
 
 def episode_rewards(potentials, actions, name: str) -> np.ndarray:
@@ -89,8 +90,7 @@ def episode_rewards(potentials, actions, name: str) -> np.ndarray:
 
 def get_reward(name: str) -> RewardFn:
     """The reward function called ``name``; a one-line error lists the choices."""
-    every = {**REWARDS, **BEYOND_THESIS}
     try:
-        return every[name]
+        return _EVERY_REWARD[name]
     except KeyError:
-        raise unknown_name("reward", name, every) from None
+        raise unknown_name("reward", name, _EVERY_REWARD) from None

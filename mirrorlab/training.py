@@ -148,7 +148,7 @@ def load_teacher(path: str | Path, env: str, features: str | None = None) -> tor
                              f"images; pass a modular run's checkpoint")
     for p in teacher.parameters():
         p.requires_grad_(False)
-    theirs, ours = env_features(env, ckpt["env_kwargs"]), features or mirror_envs.get_agent(env).features
+    theirs, ours = env_features(env, ckpt["env_kwargs"]), env_features(env, {"features": features})
     if theirs == ours:
         return teacher
     if theirs == "joint_angles":
