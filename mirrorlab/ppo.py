@@ -75,6 +75,14 @@ class PPOConfig:
     instead of the target state itself. A fixed subtraction before normalisation: no
     parameter is added (Table 5's counts stay exact), and at test time it works on the
     understanding network's guess as on the truth. Only for networks that read both"""
+    zero_at_target: bool = False
+    """act with the network's mean minus the mean it gives when its target is where it
+    already is (target state := the pose part of its state, target image := its image):
+    the action is then exactly zero at the target, whatever the network's bias. Two
+    passes through the same network, so no parameter is added (Table 5's counts stay
+    exact). For agents whose zero action holds the pose (Pepper's incremental angles);
+    measured on Pepper's shipped policy: its misses sat still at a fixed point 0.03-0.1
+    rad off the target, where the network's mean crossed zero"""
     init_policy: str = ""
     """a ``train`` checkpoint (same env and approach) to start from instead of random weights:
     fine-tuning, e.g. with another reward. The new run keeps its own schedule (lr, std);
@@ -247,7 +255,7 @@ class Policy(nn.Module):
 
     def __init__(self, net: nn.Module, action_dim: int, std: float, learned_std: bool,
                  obs_norm_shapes: dict[str, tuple[int, ...]] | None = None, aux_target_dim: int = 0,
-                 target_offset: bool = False):
+                 target_offset: bool = False, zero_at_target: bool = False):
         super().__init__()
         self.net = net
         self.obs_keys = net.obs_keys
@@ -255,6 +263,11 @@ class Policy(nn.Module):
             raise MirrorlabError(f"target_offset needs a network that reads state and target_state; "
                                  f"this one reads {', '.join(self.obs_keys)}")
         self.target_offset = target_offset
+        if zero_at_target and not ({"state", "target_state"} <= set(self.obs_keys)
+                                   or {"image", "target_image"} <= set(self.obs_keys)):
+            raise MirrorlabError(f"zero_at_target needs a network that reads a target beside its own state or "
+                                 f"image; this one reads {', '.join(self.obs_keys)}")
+        self.zero_at_target = zero_at_target
         # the auxiliary read-out (see PPOConfig.aux_target_coef): pixel features -> target state
         self.aux_head = nn.Linear(net.pixel_dim, aux_target_dim) if aux_target_dim else None
         log_std = torch.full((action_dim,), math.log(std))
@@ -284,8 +297,26 @@ class Policy(nn.Module):
         for k, norm in self.norms.items():
             norm.update(obs[k])
 
+    @staticmethod
+    def at_target(obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """``obs`` as it would be were the target where the agent already is: the target
+        state replaced by the pose part of the state (its first F features, as in
+        :meth:`offset`), the target image by the agent's own image."""
+        still = {k: v for k, v in obs.items() if k != "target_id"}  # the target images differ now
+        if "target_state" in obs:
+            still["target_state"] = obs["state"][..., : obs["target_state"].shape[-1]]
+        if "target_image" in obs:
+            still["target_image"] = obs["image"]
+        return still
+
     def forward(self, obs: dict[str, torch.Tensor], **kwargs):
-        return self.net(self.normalise(obs), **kwargs)
+        """(action mean (B, A), value (B,), ...): the network's outputs, the mean made
+        zero at the target with ``zero_at_target``."""
+        out = self.net(self.normalise(obs), **kwargs)
+        if not self.zero_at_target:
+            return out
+        still_mean = self.net(self.normalise(self.at_target(obs)))[0]
+        return (out[0] - still_mean, *out[1:])
 
     @property
     def train_keys(self) -> tuple[str, ...]:

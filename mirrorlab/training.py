@@ -74,7 +74,7 @@ def build_policy(approach: str, obs_space, action_space, config: PPOConfig) -> P
     if config.aux_target_coef > 0 and isinstance(net, PixelPolicyNet) and not net.use_target_state:
         aux_dim = obs_space["state"].shape[0] - action_space.shape[0]  # the target state's size
     return Policy(net, action_space.shape[0], config.std_start, config.learned_std, norm_shapes, aux_dim,
-                  target_offset=config.target_offset)
+                  target_offset=config.target_offset, zero_at_target=config.zero_at_target)
 
 
 def init_pixels(policy: Policy, path: str | Path, env: str, image_size: int) -> None:
