@@ -144,3 +144,44 @@ def test_target_offset_needs_a_network_that_reads_both_states():
     with pytest.raises(MirrorlabError, match="target_offset needs a network that reads state and target_state"):
         build_policy("combined", env.observation_space, env.action_space, get_preset("tuned", target_offset=True))
     env.close()
+
+
+def test_zero_at_target_makes_the_mean_zero_at_the_target_and_adds_no_parameter():
+    from mirrorlab.envs import make
+    from mirrorlab.networks import count_parameters
+
+    env = make("pepper", obs_keys=("state", "target_state"))
+    torch.manual_seed(0)
+    plain = build_policy("modular", env.observation_space, env.action_space, get_preset("thesis"))
+    torch.manual_seed(0)
+    zero = build_policy("modular", env.observation_space, env.action_space, get_preset("thesis", zero_at_target=True))
+    assert count_parameters(zero.net) == count_parameters(plain.net) == 78_605  # Table 5
+    obs, _ = env.reset(seed=0)
+    env.close()
+    batch = {k: torch.as_tensor(v)[None] for k, v in obs.items()}
+    there = {**batch, "target_state": batch["state"][:, :12]}  # Pepper: state = 12 angles, then 12 speeds
+    with torch.no_grad():
+        assert zero(there)[0].abs().max() == 0  # exactly: the same network, the same input, subtracted
+        assert plain(there)[0].abs().max() > 1e-3  # the plain network's bias is not zero there
+        want = plain(batch)[0] - plain(there)[0]
+        torch.testing.assert_close(zero(batch)[0], want)
+        torch.testing.assert_close(zero(batch)[1], plain(batch)[1])  # the value is the network's own
+
+
+@pytest.mark.parametrize("approach", ["semi-modular", "combined"])
+def test_zero_at_target_on_pixels_looks_at_itself_as_the_target(approach):
+    from mirrorlab.envs import make
+    from mirrorlab.networks import APPROACHES
+
+    keys = APPROACHES[approach].obs_keys
+    env = make("reacher", obs_keys=keys)
+    policy = build_policy(approach, env.observation_space, env.action_space, get_preset("tuned", zero_at_target=True))
+    obs, _ = env.reset(seed=0)
+    env.close()
+    batch = {k: torch.as_tensor(v)[None] for k, v in obs.items()}
+    there = {**batch, "target_image": batch["image"]}
+    if "target_state" in keys:
+        there["target_state"] = batch["state"][:, :4]  # the reacher: 4 key-point coordinates, then 2 speeds
+    with torch.no_grad():
+        assert policy(there)[0].abs().max() == 0
+        assert policy(batch)[0].abs().max() > 0  # the target pose is not the start pose
