@@ -249,6 +249,13 @@ TABLE_6 = [
               "--set lr=2e-5 --set learned_std=false --set std_start=0.05 --set std_end=0.02 --set best_by=poses "
               "--set test_poses=100 --set vector=sync --out data/pepper-velocity-random-lownoise2 --no-progress",
               checkpoint="last.pt"),
+    # run 2 once more from scratch, with the action mean made zero at the target (PPOConfig.zero_at_target):
+    # the misses above sat still 0.03-0.1 rad off their targets, where the network's mean crossed zero
+    PepperRun("pepper-zero-at-target-scratch", "run 2 with the mean zero at the target", "velocity", "visited",
+              800_000, 16.0, "never reached; hovered at a potential of about 1",
+              "python -m mirrorlab train --env pepper --approach modular --preset tuned --frames 1000000 --seed 0 "
+              "--reward velocity --targets visited --set zero_at_target=true --set best_by=poses "
+              "--set test_poses=100 --set vector=sync --out data/pepper-zero-at-target-scratch --no-progress"),
 ]
 """Table 6 redone in simulation (the thesis ran Choregraphe's virtual Pepper, one robot, no parallelism)"""
 

@@ -224,3 +224,22 @@ def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch
     with pytest.raises(MirrorlabError, match="acts on key_points and this run on joint_angles"):
         train(env="humanoid", frames=512, out=tmp_path / "x", progress=False, features="joint_angles",
               overrides={**SMALL, "teacher": str(DATA / "humanoid-velocity" / "best.pt"), "teacher_coef": 1.0})
+
+
+def test_zero_at_target_lets_a_short_pepper_run_reach_poses_the_plain_one_does_not(tmp_path):
+    # 16k frames of run 2 (velocity reward, random targets), seed 1, one thread, then 20
+    # validation poses. Measured: with zero_at_target 9 of 20 reached (median final potential
+    # 0.07 rad); without, 0 of 20 (2.48 rad): the plain network has not yet learned where zero is
+    from mirrorlab.evaluation import evaluate_poses
+
+    torch.set_num_threads(1)
+    outcome = {}
+    for zero in (False, True):
+        out = train(env="pepper", frames=16_384, out=tmp_path / str(zero), seed=1, reward="velocity",
+                    targets="visited", overrides={"vector": "sync", "test_every": 10**9, "zero_at_target": zero},
+                    progress=False)
+        policy, ckpt = load_policy(out / "last.pt")
+        assert policy.zero_at_target is zero  # the setting travels in the checkpoint
+        outcome[zero] = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=20, seed=10001)
+    assert outcome[True].reached >= 5 and outcome[False].reached <= 1, {z: r.reached for z, r in outcome.items()}
+    assert outcome[True].summary()["median_final_potential"] < 0.2 < outcome[False].summary()["median_final_potential"]
