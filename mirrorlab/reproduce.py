@@ -225,7 +225,8 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int) -
                    title=f"Pepper {run.title}: potential on the hurray pose (Figure 29)")
     random = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=poses, seed=seed, progress=True)
     episode_gif(policy, ckpt, figures / f"{run.name}_episode.gif", seed=seed, frames=200, every=2)
-    last = rows[-1] if rows else {}
+    # the CPU time behind the checkpoint: best.pt may have been written long before the run ended
+    last = next((r for r in rows if r["frames"] == ckpt["frames"]), rows[-1] if rows else {})
     return {"name": run.name, "title": run.title,
             "thesis": {"frames": run.thesis_frames, "hours": run.thesis_hours, "outcome": run.thesis_outcome},
             "mirrorlab": {"trained_frames": ckpt["frames"], "wall_s": ckpt.get("time_s"),
