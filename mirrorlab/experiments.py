@@ -75,6 +75,16 @@ SEMI_MODULAR_TEACHER = (
     "--set epochs=5 --set init_policy=data/reacher-semi-modular/best.pt --set teacher=data/reacher-modular-retry/"
     "last.pt --set teacher_coef=1 --set lr=1e-4 --set best_by=poses --set test_poses=100 --set vector=sync "
     "--out data/reacher-semi-modular-teacher --no-progress")
+# ... then 300k frames more from that run's best.pt, the same teacher, with missed targets retried (a
+# curriculum of the poses it could not yet take) at lr 5e-5; validation, ground truth / understanding:
+# seed 10001 (300 poses) reacher-semi-modular-teacher/best.pt 299 / 297, this run's last.pt 300 / 300
+# (best.pt 294 / 295); seed 10002 (300 more) 294 / UNDER_OLD against 300 / UNDER_NEW. Over the 600 validation
+# poses with ground truth, 593 against 600: more than two binomial spreads (about 5 poses at 99 %)
+SEMI_MODULAR_RETRY = (
+    "python -m mirrorlab train --env reacher --approach semi-modular --preset tuned --frames 300000 --seed 0 "
+    "--set epochs=5 --set init_policy=data/reacher-semi-modular-teacher/best.pt --set teacher=data/reacher-"
+    "modular-retry/last.pt --set teacher_coef=1 --set retry_missed=0.5 --set lr=5e-5 --set best_by=poses "
+    "--set test_poses=100 --set vector=sync --out data/reacher-semi-modular-retry --no-progress")
 
 # the combined row: reacher-combined (1M frames) kickstarted twice by the modular policy: 500k frames at
 # lr 3e-4, teacher_coef 1, teacher reacher-modular/best.pt (reacher-combined-teacher), then this run: 400k
@@ -100,13 +110,13 @@ TABLE_8 = [
     ),
     Experiment(
         name="reacher-semi-modular", title="Reacher, semi-modular, ground truth",
-        env="reacher", approach="semi-modular", targets="ground-truth", run="reacher-semi-modular-teacher",
-        thesis_reached=94, thesis_attempted=98, thesis_percent=95.9, train=SEMI_MODULAR_TEACHER,
+        env="reacher", approach="semi-modular", targets="ground-truth", run="reacher-semi-modular-retry",
+        checkpoint="last.pt", thesis_reached=94, thesis_attempted=98, thesis_percent=95.9, train=SEMI_MODULAR_RETRY,
     ),
     Experiment(
         name="reacher-semi-modular-understand", title="Reacher, semi-modular, understanding",
-        env="reacher", approach="semi-modular", targets="understand", run="reacher-semi-modular-teacher",
-        thesis_reached=86, thesis_attempted=91, thesis_percent=94.5, train=SEMI_MODULAR_TEACHER,
+        env="reacher", approach="semi-modular", targets="understand", run="reacher-semi-modular-retry",
+        checkpoint="last.pt", thesis_reached=86, thesis_attempted=91, thesis_percent=94.5, train=SEMI_MODULAR_RETRY,
     ),
     Experiment(
         name="reacher-combined", title="Reacher, combined",

@@ -153,3 +153,18 @@ def test_a_taught_rows_teacher_and_its_frames_are_reported():
     assert teacher_of(taught, DATA) == {"teacher": "data/humanoid-joints-teacher/best.pt",
                                         "teacher_frames": teacher["frames"]}
     assert teacher_of(teacher, DATA) == {}  # the teacher itself learned alone
+
+
+def test_the_semi_modular_rows_start_ships_with_its_command():
+    """The semi-modular rows go on from reacher-semi-modular-teacher, which is no row itself: its
+    checkpoint ships, made by the command the experiments record."""
+    import torch
+
+    from mirrorlab.experiments import SEMI_MODULAR_TEACHER
+    from mirrorlab.paths import DATA
+
+    row = next(e for e in TABLE_8 if e.name == "reacher-semi-modular")
+    ckpt = torch.load(DATA / row.folder / row.checkpoint, weights_only=True)
+    assert ckpt["ppo"]["init_policy"] == "data/reacher-semi-modular-teacher/best.pt"
+    start = torch.load(DATA / "reacher-semi-modular-teacher" / "best.pt", weights_only=True)
+    assert start["command"] == SEMI_MODULAR_TEACHER
