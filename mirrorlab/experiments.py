@@ -78,8 +78,9 @@ SEMI_MODULAR_TEACHER = (
 # ... then 300k frames more from that run's best.pt, the same teacher, with missed targets retried (a
 # curriculum of the poses it could not yet take) at lr 5e-5; validation, ground truth / understanding:
 # seed 10001 (300 poses) reacher-semi-modular-teacher/best.pt 299 / 297, this run's last.pt 300 / 300
-# (best.pt 294 / 295); seed 10002 (300 more) 294 / UNDER_OLD against 300 / UNDER_NEW. Over the 600 validation
-# poses with ground truth, 593 against 600: more than two binomial spreads (about 5 poses at 99 %)
+# (best.pt 294 / 295); seed 10002 (300 more) 294 / 294 against 300 / 299. Over the 600 validation
+# poses, 593 against 600 with ground truth and 591 against 599 with understanding: more than two binomial
+# spreads (about 5 poses at 99 %)
 SEMI_MODULAR_RETRY = (
     "python -m mirrorlab train --env reacher --approach semi-modular --preset tuned --frames 300000 --seed 0 "
     "--set epochs=5 --set init_policy=data/reacher-semi-modular-teacher/best.pt --set teacher=data/reacher-"
