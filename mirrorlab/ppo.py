@@ -283,8 +283,7 @@ class Policy(nn.Module):
         or Pepper's joint angles in radians), so this is the way still to go."""
         if not self.target_offset:
             return obs
-        target = obs["target_state"]
-        return {**obs, "target_state": target - obs["state"][..., : target.shape[-1]]}
+        return {**obs, "target_state": obs["target_state"] - self.pose_part(obs)}
 
     def normalise(self, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         obs = self.offset(obs)
@@ -298,13 +297,17 @@ class Policy(nn.Module):
             norm.update(obs[k])
 
     @staticmethod
-    def at_target(obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def pose_part(obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The pose features of the state, (B, F): its first F numbers, F the target state's size."""
+        return obs["state"][..., : obs["target_state"].shape[-1]]
+
+    @classmethod
+    def at_target(cls, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """``obs`` as it would be were the target where the agent already is: the target
-        state replaced by the pose part of the state (its first F features, as in
-        :meth:`offset`), the target image by the agent's own image."""
+        state replaced by :meth:`pose_part`, the target image by the agent's own image."""
         still = {k: v for k, v in obs.items() if k != "target_id"}  # the target images differ now
         if "target_state" in obs:
-            still["target_state"] = obs["state"][..., : obs["target_state"].shape[-1]]
+            still["target_state"] = cls.pose_part(obs)
         if "target_image" in obs:
             still["target_image"] = obs["image"]
         return still

@@ -226,11 +226,11 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int) -
     random = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=poses, seed=seed, progress=True)
     episode_gif(policy, ckpt, figures / f"{run.name}_episode.gif", seed=seed, frames=200, every=2)
     # the CPU time behind the checkpoint: best.pt may have been written long before the run ended
-    last = next((r for r in rows if r["frames"] == ckpt["frames"]), rows[-1] if rows else {})
+    at_ckpt = next((r for r in rows if r["frames"] == ckpt["frames"]), rows[-1] if rows else {})
     return {"name": run.name, "title": run.title,
             "thesis": {"frames": run.thesis_frames, "hours": run.thesis_hours, "outcome": run.thesis_outcome},
             "mirrorlab": {"trained_frames": ckpt["frames"], "wall_s": ckpt.get("time_s"),
-                          "cpu_s": last.get("cpu_s"), "hurray": hurray.summary(), "random": random.summary(),
+                          "cpu_s": at_ckpt.get("cpu_s"), "hurray": hurray.summary(), "random": random.summary(),
                           "checkpoint": str(folder / run.checkpoint),
                           "command": ckpt["command"], "git_commit": ckpt["git_commit"]}}
 
