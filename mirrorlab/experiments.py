@@ -97,6 +97,18 @@ COMBINED_TEACHER = (
     "--set epochs=5 --set init_policy=data/reacher-combined-teacher/last.pt --set teacher=data/reacher-modular-retry/"
     "last.pt --set teacher_coef=10 --set lr=1e-4 --set best_by=poses --set test_poses=100 --set vector=sync "
     "--out data/reacher-combined-teacher3 --no-progress")
+# ... then 300k frames more from that run's best.pt, the same teacher, with missed targets retried at lr 5e-5
+# and the auxiliary read-out's weight raised from 10 to 100 (the combined network's limit is seeing its
+# target; the read-out trains its pixel features to place it). Validation (seed 10001 / 10002, 300 poses
+# each): reacher-combined-teacher3/best.pt 285 / 279, this run's last.pt 292 / 286 (best.pt 285 at 10001);
+# the same round at aux_target_coef 10: 289 / 287 (last.pt). Over the 600 poses 578 against 564: more than
+# two binomial spreads (about 11 poses at 95 %)
+COMBINED_RETRY = (
+    "python -m mirrorlab train --env reacher --approach combined --preset tuned --frames 300000 --seed 0 "
+    "--set epochs=5 --set init_policy=data/reacher-combined-teacher3/best.pt --set teacher=data/reacher-modular-"
+    "retry/last.pt --set teacher_coef=10 --set retry_missed=0.5 --set aux_target_coef=100 --set lr=5e-5 "
+    "--set best_by=poses --set test_poses=100 --set vector=sync --out data/reacher-combined-retry-aux100 "
+    "--no-progress")
 
 TABLE_8 = [
     Experiment(
@@ -121,8 +133,8 @@ TABLE_8 = [
     ),
     Experiment(
         name="reacher-combined", title="Reacher, combined",
-        env="reacher", approach="combined", targets="ground-truth", run="reacher-combined-teacher3",
-        thesis_reached=85, thesis_attempted=95, thesis_percent=89.5, train=COMBINED_TEACHER,
+        env="reacher", approach="combined", targets="ground-truth", run="reacher-combined-retry-aux100",
+        checkpoint="last.pt", thesis_reached=85, thesis_attempted=95, thesis_percent=89.5, train=COMBINED_RETRY,
     ),
 ]
 """Table 8's rows"""

@@ -1,6 +1,8 @@
 """make reproduce's pieces: Table 5, Table 8's rows, the results table."""
 import math
 
+import pytest
+
 from mirrorlab.experiments import TABLE_5, TABLE_7, TABLE_8
 
 
@@ -155,16 +157,19 @@ def test_a_taught_rows_teacher_and_its_frames_are_reported():
     assert teacher_of(teacher, DATA) == {}  # the teacher itself learned alone
 
 
-def test_the_semi_modular_rows_start_ships_with_its_command():
-    """The semi-modular rows go on from reacher-semi-modular-teacher, which is no row itself: its
-    checkpoint ships, made by the command the experiments record."""
+@pytest.mark.parametrize("row_name, start, command", [
+    ("reacher-semi-modular", "reacher-semi-modular-teacher/best.pt", "SEMI_MODULAR_TEACHER"),
+    ("reacher-combined", "reacher-combined-teacher3/best.pt", "COMBINED_TEACHER"),
+])
+def test_a_fine_tuned_rows_start_ships_with_its_command(row_name, start, command):
+    """The pixel rows go on from a run that is no row itself: its checkpoint ships, made by the
+    command the experiments record."""
     import torch
 
-    from mirrorlab.experiments import SEMI_MODULAR_TEACHER
+    from mirrorlab import experiments
     from mirrorlab.paths import DATA
 
-    row = next(e for e in TABLE_8 if e.name == "reacher-semi-modular")
+    row = next(e for e in TABLE_8 if e.name == row_name)
     ckpt = torch.load(DATA / row.folder / row.checkpoint, weights_only=True)
-    assert ckpt["ppo"]["init_policy"] == "data/reacher-semi-modular-teacher/best.pt"
-    start = torch.load(DATA / "reacher-semi-modular-teacher" / "best.pt", weights_only=True)
-    assert start["command"] == SEMI_MODULAR_TEACHER
+    assert ckpt["ppo"]["init_policy"] == f"data/{start}"
+    assert torch.load(DATA / start, weights_only=True)["command"] == getattr(experiments, command)
