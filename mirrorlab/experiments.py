@@ -80,7 +80,8 @@ SEMI_MODULAR_TEACHER = (
 # seed 10001 (300 poses) reacher-semi-modular-teacher/best.pt 299 / 297, this run's last.pt 300 / 300
 # (best.pt 294 / 295); seed 10002 (300 more) 294 / 294 against 300 / 299. Over the 600 validation
 # poses, 593 against 600 with ground truth and 591 against 599 with understanding: more than two binomial
-# spreads (about 5 poses at 99 %)
+# spreads (about 5 poses at 99 %). On 1,000 poses of seed 10003: 986 / 986. A fourth round from this
+# run's last.pt (the same settings, or retry_missed 0.8) reached 979 and 978 there: not adopted
 SEMI_MODULAR_RETRY = (
     "python -m mirrorlab train --env reacher --approach semi-modular --preset tuned --frames 300000 --seed 0 "
     "--set epochs=5 --set init_policy=data/reacher-semi-modular-teacher/best.pt --set teacher=data/reacher-"
@@ -102,7 +103,8 @@ COMBINED_TEACHER = (
 # target; the read-out trains its pixel features to place it). Validation (seed 10001 / 10002, 300 poses
 # each): reacher-combined-teacher3/best.pt 285 / 279, this run's last.pt 292 / 286 (best.pt 285 at 10001);
 # the same round at aux_target_coef 10: 289 / 287 (last.pt). Over the 600 poses 578 against 564: more than
-# two binomial spreads (about 11 poses at 95 %)
+# two binomial spreads (about 11 poses at 95 %); on 1,000 poses of seed 10003 (no choice made on it) 951
+# against 917
 COMBINED_RETRY = (
     "python -m mirrorlab train --env reacher --approach combined --preset tuned --frames 300000 --seed 0 "
     "--set epochs=5 --set init_policy=data/reacher-combined-teacher3/best.pt --set teacher=data/reacher-modular-"
