@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from mirrorlab.experiments import TABLE_5, TABLE_7, TABLE_8
+from mirrorlab.experiments import COMBINED_TEACHER, SEMI_MODULAR_TEACHER, TABLE_5, TABLE_7, TABLE_8
 
 
 def test_table_5_counts_match_the_thesis():
@@ -158,18 +158,17 @@ def test_a_taught_rows_teacher_and_its_frames_are_reported():
 
 
 @pytest.mark.parametrize("row_name, start, command", [
-    ("reacher-semi-modular", "reacher-semi-modular-teacher/best.pt", "SEMI_MODULAR_TEACHER"),
-    ("reacher-combined", "reacher-combined-teacher3/best.pt", "COMBINED_TEACHER"),
-])
+    ("reacher-semi-modular", "reacher-semi-modular-teacher/best.pt", SEMI_MODULAR_TEACHER),
+    ("reacher-combined", "reacher-combined-teacher3/best.pt", COMBINED_TEACHER),
+], ids=["semi-modular", "combined"])
 def test_a_fine_tuned_rows_start_ships_with_its_command(row_name, start, command):
     """The pixel rows go on from a run that is no row itself: its checkpoint ships, made by the
     command the experiments record."""
     import torch
 
-    from mirrorlab import experiments
     from mirrorlab.paths import DATA
 
     row = next(e for e in TABLE_8 if e.name == row_name)
     ckpt = torch.load(DATA / row.folder / row.checkpoint, weights_only=True)
     assert ckpt["ppo"]["init_policy"] == f"data/{start}"
-    assert torch.load(DATA / start, weights_only=True)["command"] == getattr(experiments, command)
+    assert torch.load(DATA / start, weights_only=True)["command"] == command
