@@ -22,16 +22,30 @@ from torch import nn
 def bf16_convolutions(device_type: str) -> bool:
     """Whether the convolutions run in bfloat16 on this device.
 
-    On CUDA and on CPUs with bfloat16 hardware (AVX512-BF16 / AMX, found by
-    oneDNN) the pixel convolutions are 1.7-2.3x faster in bfloat16; their
-    output goes back to float32 before the dense layers, which keep full
-    precision. Set ``MIRRORLAB_BF16=0`` to keep everything in float32.
+    On CUDA and on CPUs with bfloat16 hardware (AVX512-BF16 or AMX-BF16) the
+    pixel convolutions are 1.7-2.3x faster in bfloat16; their output goes back
+    to float32 before the dense layers, which keep full precision. Set
+    ``MIRRORLAB_BF16=0`` to keep everything in float32.
+
+    oneDNN's own test (``torch.ops.mkldnn._is_mkldnn_bf16_supported``) also
+    says yes on plain AVX-512, where it emulates bfloat16 and the convolutions
+    run about 3x *slower* than in float32 (measured on a 2-core Xeon without
+    the instructions), so the CPU's instruction set decides.
     """
     if os.environ.get("MIRRORLAB_BF16", "1") == "0":
         return False
     if device_type == "cuda":
         return True
-    return device_type == "cpu" and bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    return device_type == "cpu" and _cpu_has_bf16_instructions()
+
+
+def _cpu_has_bf16_instructions() -> bool:
+    """Whether this CPU computes bfloat16 natively (AVX512-BF16 or AMX-BF16)."""
+    try:  # torch's CPU feature table (private, so a missing one means float32: always correct)
+        capability = torch._C._cpu._get_cpu_capability()
+    except (AttributeError, RuntimeError):
+        return False
+    return bool(capability.get("avx512_bf16") or capability.get("amx_bf16"))
 
 
 def conv_precision(device: torch.device):

@@ -224,3 +224,24 @@ def test_init_pixels_errors_are_one_line(small_dataset, tmp_path):
     px = train_understanding(small_dataset, tmp_path / "px", epochs=1, batch=128, progress=False, network="pixels")
     with pytest.raises(MirrorlabError, match="this policy needs reacher at 64"):
         load_pixel_reader(px / "best.pt", "reacher", 64, (64, 64, 32))
+
+
+@pytest.mark.parametrize("capability, expected", [
+    ({"avx512_f": True, "avx512_bf16": False, "amx_bf16": False}, False),  # plain AVX-512: oneDNN emulates
+    ({"avx512_f": True, "avx512_bf16": True, "amx_bf16": False}, True),
+    ({"avx512_f": True, "avx512_bf16": False, "amx_bf16": True}, True),
+])
+def test_bf16_convolutions_only_where_the_cpu_has_the_instructions(monkeypatch, capability, expected):
+    """Emulated bfloat16 is about 3x slower than float32 on a CPU without the instructions."""
+    from mirrorlab import understanding
+
+    monkeypatch.delenv("MIRRORLAB_BF16", raising=False)
+    monkeypatch.setattr(torch._C._cpu, "_get_cpu_capability", lambda: capability)
+    understanding.bf16_convolutions.cache_clear()
+    try:
+        assert understanding.bf16_convolutions("cpu") is expected
+        monkeypatch.setenv("MIRRORLAB_BF16", "0")
+        understanding.bf16_convolutions.cache_clear()
+        assert understanding.bf16_convolutions("cpu") is False
+    finally:
+        understanding.bf16_convolutions.cache_clear()  # the real machine's answer for the other tests
