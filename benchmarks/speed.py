@@ -17,11 +17,17 @@ possible" ratios: a target above them cannot be met by implementation alone.
     python benchmarks/speed.py --frames 40960 --rounds 3
     python benchmarks/speed.py --approaches    # also each approach's training speed on 2 cores
     python benchmarks/speed.py --agents        # env-only speed of every agent, with and without images
+    python benchmarks/speed.py --precision     # pixel training in float32 vs bfloat16 convolutions
 
 ``--approaches`` adds a second table: training frames per second of every
 approach (modular, semi-modular, combined) with the settings its shipped
 checkpoint was trained with (``experiments.TABLE_8``), on all cores (2 torch
 threads on the 2-core machine), with the env-only speed with and without images.
+
+``--precision`` times the semi-modular approach's training (its shipped settings,
+one torch thread) with its convolutions in float32 (``MIRRORLAB_BF16=0``) and in
+bfloat16 (``MIRRORLAB_BF16=1``), alternating, and prints the ratio beside the
+choice mirrorlab makes on this CPU by default.
 
 SB3 comes with ``pip install -e .[bench]`` (it is in environment.txt).
 """
@@ -134,14 +140,12 @@ def shipped_overrides(approach: str) -> dict:
     """The --set overrides in the command that trained the shipped checkpoint of ``approach``."""
     from mirrorlab.experiments import TABLE_8
 
+    from mirrorlab.__main__ import _parse_overrides
+
     train = next(e.train for e in TABLE_8 if e.approach == approach)
     words = train.split()
-    out = {}
-    for i, w in enumerate(words):
-        if w == "--set":
-            key, _, value = words[i + 1].partition("=")
-            out[key] = int(value) if value.isdigit() else value
-    return out
+    # the CLI's own parser, so that every field gets its type (lr=5e-5 a float, not a string)
+    return _parse_overrides([words[i + 1] for i, w in enumerate(words) if w == "--set"])
 
 
 def approaches_table(frames: int, rounds: int) -> dict:
@@ -188,6 +192,44 @@ def agents_table(frames: int, rounds: int) -> dict:
     return {"frames_per_s": med, "all": rows, "frames": frames, "rounds": rounds}
 
 
+def precision_table(frames: int, rounds: int) -> dict:
+    """Semi-modular training frames/s with float32 and with bfloat16 convolutions, alternating."""
+    import os
+
+    from mirrorlab import understanding
+
+    def measure(setting: str) -> float:
+        os.environ["MIRRORLAB_BF16"] = setting
+        understanding.bf16_convolutions.cache_clear()  # the choice is cached per process
+        return approach_ppo("semi-modular", shipped_overrides("semi-modular"), frames)
+
+    before = os.environ.get("MIRRORLAB_BF16")
+    rows = {"float32 (MIRRORLAB_BF16=0)": [], "bfloat16 (MIRRORLAB_BF16=1)": []}
+    try:
+        for r in range(rounds):
+            for name, setting in zip(rows, ("0", "1")):
+                rows[name].append(measure(setting))
+                print(f"round {r + 1}/{rounds}  {name:<28} {rows[name][-1]:7.0f} frames/s", flush=True)
+        os.environ.pop("MIRRORLAB_BF16", None)
+        understanding.bf16_convolutions.cache_clear()
+        default = "bfloat16" if understanding.bf16_convolutions("cpu") else "float32"
+    finally:
+        if before is None:
+            os.environ.pop("MIRRORLAB_BF16", None)
+        else:
+            os.environ["MIRRORLAB_BF16"] = before
+        understanding.bf16_convolutions.cache_clear()
+    med = {k: statistics.median(v) for k, v in rows.items()}
+    ratio = med["bfloat16 (MIRRORLAB_BF16=1)"] / med["float32 (MIRRORLAB_BF16=0)"]
+    print()
+    print(f"semi-modular training, shipped settings, torch threads 1, {frames} frames x {rounds} rounds (median)")
+    for k, v in med.items():
+        print(f"{k:<30} {v:7.0f} frames/s")
+    print(f"bfloat16 / float32: {ratio:.2f}; mirrorlab's default on this CPU: {default}")
+    return {"frames_per_s": med, "all": rows, "bf16_over_f32": ratio, "default": default,
+            "frames": frames, "rounds": rounds, "cpu": platform.processor() or platform.machine()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=32768, help="frames per measurement")
@@ -200,8 +242,17 @@ def main() -> None:
     ap.add_argument("--agents", action="store_true",
                     help="measure only the env-only speed of every agent (reacher, humanoid, pepper), with and "
                          "without images")
+    ap.add_argument("--precision", action="store_true",
+                    help="measure only pixel training with float32 vs bfloat16 convolutions")
     a = ap.parse_args()
     report = {}
+    if a.precision:
+        torch.set_num_threads(1)
+        report = precision_table(max(a.frames // 8, 4096), a.rounds)
+        if a.json:
+            with open(a.json, "w") as f:
+                json.dump(report, f, indent=2)
+        return
     if a.agents:
         torch.set_num_threads(1)
         report = agents_table(a.frames, a.rounds)

@@ -24,19 +24,27 @@ def bf16_convolutions(device_type: str) -> bool:
 
     On CUDA and on CPUs with bfloat16 hardware (AVX512-BF16 or AMX-BF16) the
     pixel convolutions are 1.7-2.3x faster in bfloat16; their output goes back
-    to float32 before the dense layers, which keep full precision. Set
-    ``MIRRORLAB_BF16=0`` to keep everything in float32.
+    to float32 before the dense layers, which keep full precision.
 
     oneDNN's own test (``torch.ops.mkldnn._is_mkldnn_bf16_supported``) also
     says yes on plain AVX-512, where it emulates bfloat16 and the convolutions
     run about 3x *slower* than in float32 (measured on a 2-core Xeon without
     the instructions), so the CPU's instruction set decides.
+
+    ``MIRRORLAB_BF16=0`` keeps everything in float32; ``MIRRORLAB_BF16=1``
+    runs bfloat16 wherever oneDNN can, emulated or not (``benchmarks/speed.py
+    --precision`` times both); unset, the instruction set decides.
     """
-    if os.environ.get("MIRRORLAB_BF16", "1") == "0":
+    setting = os.environ.get("MIRRORLAB_BF16", "auto")
+    if setting == "0":
         return False
     if device_type == "cuda":
         return True
-    return device_type == "cpu" and _cpu_has_bf16_instructions()
+    if device_type != "cpu":
+        return False
+    if setting == "1":
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    return _cpu_has_bf16_instructions()
 
 
 def _cpu_has_bf16_instructions() -> bool:

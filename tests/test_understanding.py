@@ -243,5 +243,8 @@ def test_bf16_convolutions_only_where_the_cpu_has_the_instructions(monkeypatch, 
         monkeypatch.setenv("MIRRORLAB_BF16", "0")
         understanding.bf16_convolutions.cache_clear()
         assert understanding.bf16_convolutions("cpu") is False
+        monkeypatch.setenv("MIRRORLAB_BF16", "1")  # forced on: wherever oneDNN runs bfloat16 at all
+        understanding.bf16_convolutions.cache_clear()
+        assert understanding.bf16_convolutions("cpu") is bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
     finally:
         understanding.bf16_convolutions.cache_clear()  # the real machine's answer for the other tests
