@@ -24,9 +24,10 @@ reproduce: $(STAMP)
 ## test: the whole suite, nbval on every notebook included
 # one torch/OpenMP thread per process: two test workers (and their notebook kernels)
 # share 2 cores, and oversubscribed OpenMP threads spin instead of working; the
-# notebooks' stored outputs were made with one thread too
+# notebooks' stored outputs were made with one thread too; and in float32 (MIRRORLAB_BF16=0): bfloat16
+# convolutions shift printed errors by a tenth of a millimetre, and which one a CPU runs depends on the CPU
 test: $(STAMP)
-	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadscope tests notebooks $(NBVAL)
+	OMP_NUM_THREADS=1 MIRRORLAB_BF16=0 $(BIN)/python -m pytest -n 2 --dist loadscope tests notebooks $(NBVAL)
 
 ## test-fast: the unit tests only, without the notebooks
 test-fast: $(STAMP)
@@ -38,7 +39,7 @@ bench: $(STAMP)
 
 ## notebooks: re-run every notebook in place, storing its outputs
 notebooks: $(STAMP)
-	$(BIN)/python -m jupyter nbconvert --to notebook --execute --inplace notebooks/*.ipynb
+	OMP_NUM_THREADS=1 MIRRORLAB_BF16=0 $(BIN)/python -m jupyter nbconvert --to notebook --execute --inplace notebooks/*.ipynb
 
 ## student-copy: the notebooks with their solutions replaced by `raise NotImplementedError()`, in student/
 student-copy: $(STAMP)
