@@ -138,9 +138,8 @@ def approach_ppo(approach: str, overrides: dict, frames: int) -> float:
 
 def shipped_overrides(approach: str) -> dict:
     """The --set overrides in the command that trained the shipped checkpoint of ``approach``."""
-    from mirrorlab.experiments import TABLE_8
-
     from mirrorlab.__main__ import _parse_overrides
+    from mirrorlab.experiments import TABLE_8
 
     train = next(e.train for e in TABLE_8 if e.approach == approach)
     words = train.split()
