@@ -43,6 +43,7 @@ import numpy as np
 import torch
 
 import mirrorlab  # noqa: F401  (registers the envs)
+from mirrorlab.checkpoint import atomic_write_text
 from mirrorlab.ppo import PPO, get_preset
 from mirrorlab.training import build_policy, make_envs
 
@@ -229,6 +230,12 @@ def precision_table(frames: int, rounds: int) -> dict:
             "frames": frames, "rounds": rounds, "cpu": platform.processor() or platform.machine()}
 
 
+def _write_json(path: str | None, report: dict) -> None:
+    """Write ``report`` to ``path`` (``--json``) atomically; nothing when no path was given."""
+    if path:
+        atomic_write_text(path, json.dumps(report, indent=2))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=32768, help="frames per measurement")
@@ -248,24 +255,18 @@ def main() -> None:
     if a.precision:
         torch.set_num_threads(1)
         report = precision_table(max(a.frames // 8, 4096), a.rounds)
-        if a.json:
-            with open(a.json, "w") as f:
-                json.dump(report, f, indent=2)
+        _write_json(a.json, report)
         return
     if a.agents:
         torch.set_num_threads(1)
         report = agents_table(a.frames, a.rounds)
-        if a.json:
-            with open(a.json, "w") as f:
-                json.dump(report, f, indent=2)
+        _write_json(a.json, report)
         return
     if a.approaches or a.only_approaches:
         torch.set_num_threads(max(torch.get_num_threads(), 1))
         report["approaches"] = approaches_table(a.frames, a.rounds)
         if a.only_approaches:
-            if a.json:
-                with open(a.json, "w") as f:
-                    json.dump(report, f, indent=2)
+            _write_json(a.json, report)
             return
     torch.set_num_threads(1)
     # the tuned preset's batch shape, with a separate critic so that SB3's net_arch matches exactly
@@ -300,10 +301,8 @@ def main() -> None:
         ratios["bound / SB3 (best possible)"] = 1 / (1 / bound + 1 / ceiling) / med["Stable-Baselines3 PPO"]
     for k, v in ratios.items():
         print(f"{k:<28} {v:9.2f}")
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump({"frames_per_s": med, "all": results, "ratios": ratios, "frames": a.frames,
-                       "rounds": a.rounds, "vector": a.vector, **report}, f, indent=2)
+    _write_json(a.json, {"frames_per_s": med, "all": results, "ratios": ratios, "frames": a.frames,
+                         "rounds": a.rounds, "vector": a.vector, **report})
 
 
 if __name__ == "__main__":

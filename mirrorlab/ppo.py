@@ -138,6 +138,12 @@ class PPOConfig:
     episode (final potential at least 0.1) is the next episode's target too (the
     env's ``retry_missed``); a curriculum of the poses the policy cannot yet take.
     The periodic tests and the evaluation never retry"""
+    train_episode_frames: int = 0
+    """training envs only: frames per training episode (0: the env's own, 300 for
+    the reacher). Shorter episodes spend fewer frames holding a reached pose and
+    more approaching one from the start pose, which is what the pose evaluation
+    times; with ``retry_missed`` a target not reached in time comes back. The
+    periodic tests and the evaluation keep the env's length"""
     best_by: str = "score"
     """what picks best.pt among the periodic tests: "score" (the thesis's test: mean
     episode reward) or "poses" (most of the ``test_poses`` reached, the score breaking

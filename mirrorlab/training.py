@@ -312,11 +312,13 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     dev = device()
     # retry_missed is a training curriculum, not part of the task: it stays out of env_kwargs (which the
     # tests and the evaluation rebuild their envs from)
-    retry = {"retry_missed": config.retry_missed} if config.retry_missed else {}
+    curriculum = {"retry_missed": config.retry_missed} if config.retry_missed else {}
+    if config.train_episode_frames:  # a curriculum as well: shorter training episodes only
+        curriculum["episode_frames"] = config.train_episode_frames
     teacher = load_teacher(config.teacher, env, features) if config.teacher else None
     teacher_keys = teacher.obs_keys if teacher is not None else None
     envs = make_envs(env, config.num_envs, config.vector, obs_keys=train_obs_keys(approach, config, teacher_keys),
-                     **env_kwargs, **retry)
+                     **env_kwargs, **curriculum)
     test_env = mirror_envs.make(env, obs_keys=APPROACHES[approach].obs_keys, **env_kwargs)
     policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config).to(dev)
     if ckpt is None and config.init_pixels:

@@ -124,17 +124,22 @@ def test_best_by_is_checked_before_any_work(tmp_path):
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
 
 
-def test_retry_missed_reaches_the_training_envs_only(tmp_path, monkeypatch):
+def test_the_curricula_reach_the_training_envs_only(tmp_path, monkeypatch):
     import mirrorlab.training as training
 
-    made = []
-    real = training.make_envs
+    made, tested = [], []
+    real, real_make = training.make_envs, training.mirror_envs.make
     monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
-    out = train(frames=1024, out=tmp_path / "run", progress=False, overrides={**SMALL, "retry_missed": 0.5})
-    assert made[0]["retry_missed"] == 0.5
+    monkeypatch.setattr(training.mirror_envs, "make", lambda *a, **kw: tested.append(kw) or real_make(*a, **kw))
+    out = train(frames=1024, out=tmp_path / "run", progress=False,
+                overrides={**SMALL, "retry_missed": 0.5, "train_episode_frames": 120})
+    assert made[0]["retry_missed"] == 0.5 and made[0]["episode_frames"] == 120
+    # the periodic tests (and their pose evaluation) keep the env's 300 frames
+    assert tested and all(kw.get("episode_frames", 300) == 300 and "retry_missed" not in kw for kw in tested)
     ckpt = torch.load(out / "best.pt", weights_only=True)
-    assert "retry_missed" not in ckpt["env_kwargs"]  # the tests and the evaluation rebuild envs from these
-    assert ckpt["ppo"]["retry_missed"] == 0.5
+    # the tests and the evaluation rebuild envs from env_kwargs: neither curriculum is in them
+    assert "retry_missed" not in ckpt["env_kwargs"] and "episode_frames" not in ckpt["env_kwargs"]
+    assert ckpt["ppo"]["retry_missed"] == 0.5 and ckpt["ppo"]["train_episode_frames"] == 120
 
 
 def test_teacher_settings_are_checked_before_any_work(tmp_path):
