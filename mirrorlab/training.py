@@ -310,10 +310,10 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     torch.manual_seed(seed)
     np.random.seed(seed)
     dev = device()
-    # retry_missed is a training curriculum, not part of the task: it stays out of env_kwargs (which the
-    # tests and the evaluation rebuild their envs from)
+    # the training curricula (retry_missed, train_episode_frames) are not part of the task: they stay out of
+    # env_kwargs (which the tests and the evaluation rebuild their envs from)
     curriculum = {"retry_missed": config.retry_missed} if config.retry_missed else {}
-    if config.train_episode_frames:  # a curriculum as well: shorter training episodes only
+    if config.train_episode_frames:
         curriculum["episode_frames"] = config.train_episode_frames
     teacher = load_teacher(config.teacher, env, features) if config.teacher else None
     teacher_keys = teacher.obs_keys if teacher is not None else None
