@@ -273,6 +273,12 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         raise unknown_name("best_by", config.best_by, BEST_BY)
     if config.best_by == "poses" and not config.test_poses:
         raise MirrorlabError("best_by=poses needs periodic test poses: set test_poses to a positive number")
+    # the curricula reach the envs only after run.json is written: check them here, by the options' names
+    if config.train_episode_frames < 0:
+        raise MirrorlabError(f"train_episode_frames {config.train_episode_frames} must be a positive number of "
+                             f"frames, or 0 for the env's own episode length")
+    if not 0.0 <= config.retry_missed < 1.0:
+        raise MirrorlabError(f"retry_missed {config.retry_missed} must be a probability in [0, 1)")
     if config.init_pixels and not issubclass(APPROACHES[approach], PixelPolicyNet):
         raise MirrorlabError(f"init_pixels is for the pixel approaches (semi-modular, combined): the {approach} "
                              f"network has no convolutions")

@@ -124,6 +124,16 @@ def test_best_by_is_checked_before_any_work(tmp_path):
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
 
 
+def test_the_curricula_are_checked_before_any_work(tmp_path):
+    from mirrorlab.errors import MirrorlabError
+
+    with pytest.raises(MirrorlabError, match="train_episode_frames -5 must be a positive number"):
+        train(frames=512, out=tmp_path / "x", progress=False, overrides={**SMALL, "train_episode_frames": -5})
+    with pytest.raises(MirrorlabError, match=r"retry_missed 1.0 must be a probability in \[0, 1\)"):
+        train(frames=512, out=tmp_path / "y", progress=False, overrides={**SMALL, "retry_missed": 1.0})
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
 def test_the_curricula_reach_the_training_envs_only(tmp_path, monkeypatch):
     import mirrorlab.training as training
 
