@@ -14,8 +14,11 @@ from mirrorlab.checkpoint import load_checkpoint
 from mirrorlab.paths import DATA
 from mirrorlab.training import LOG_COLUMNS, load_policy, read_log, train
 
+# test_poses 0: a periodic pose evaluation (40 poses x 300 frames) costs more than the 1024 frames of
+# training between tests, and made the kill-and-resume run take ~270 s alone, past its timeout on a busy CI
+# machine; the tests that are about pose evaluation turn it on themselves
 SMALL = {"num_envs": 2, "rollout_steps": 256, "minibatch_size": 128, "epochs": 4, "vector": "sync",
-         "test_every": 1024, "test_episodes": 1}
+         "test_every": 1024, "test_episodes": 1, "test_poses": 0}
 SMALL_SET = [x for k, v in SMALL.items() for x in ("--set", f"{k}={v}")]
 
 
@@ -78,17 +81,17 @@ def test_resume_refuses_a_different_run(tmp_path):
 
 
 def test_init_policy_starts_a_new_run_from_another_runs_weights(tmp_path):
-    first = train(frames=1024, out=tmp_path / "a", overrides={**SMALL, "test_poses": 0}, progress=False)
+    first = train(frames=1024, out=tmp_path / "a", overrides=SMALL, progress=False)
     start = torch.load(first / "last.pt", weights_only=True)["policy"]
     # lr 0: the new run cannot move the weights, so what it saves is what it started from
     second = train(frames=512, out=tmp_path / "b", reward="absolute", progress=False,
-                   overrides={**SMALL, "test_poses": 0, "lr": 0.0, "init_policy": str(first / "last.pt")})
+                   overrides={**SMALL, "lr": 0.0, "init_policy": str(first / "last.pt")})
     after = torch.load(second / "last.pt", weights_only=True)
     assert after["ppo"]["init_policy"] == str(first / "last.pt")  # recorded in the checkpoint
     for k, v in start.items():
         if k.startswith("net."):
             assert torch.equal(after["policy"][k], v), k
-    fresh = train(frames=512, out=tmp_path / "c", progress=False, overrides={**SMALL, "test_poses": 0, "lr": 0.0})
+    fresh = train(frames=512, out=tmp_path / "c", progress=False, overrides={**SMALL, "lr": 0.0})
     assert not torch.equal(torch.load(fresh / "last.pt", weights_only=True)["policy"]["net.mean.weight"],
                            start["net.mean.weight"])
 
@@ -177,7 +180,7 @@ def test_a_teacher_pulls_the_combined_policy_towards_its_actions(tmp_path, monke
     real = training.make_envs
     monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
     teacher = str(DATA / "reacher-modular" / "best.pt")
-    small = {**SMALL, "rollout_steps": 128, "epochs": 8, "test_every": 10**9, "test_poses": 0, "lr": 1e-3,
+    small = {**SMALL, "rollout_steps": 128, "epochs": 8, "test_every": 10**9, "lr": 1e-3,
              "anneal_lr": False}
     out = train(frames=2048, out=tmp_path / "run", approach="combined", progress=False,
                 overrides={**small, "teacher": teacher, "teacher_coef": 1.0})
@@ -220,7 +223,7 @@ def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch
     with torch.no_grad():
         wanted = teacher(x)[0]
     assert wanted.abs().max() <= 1.0  # the teacher's actions as the env executes them
-    small = {**SMALL, "rollout_steps": 128, "epochs": 8, "test_every": 10**9, "test_poses": 0, "lr": 1e-3,
+    small = {**SMALL, "rollout_steps": 128, "epochs": 8, "test_every": 10**9, "lr": 1e-3,
              "anneal_lr": False}
     distance = {}
     for name, extra in (("taught", {"teacher": teacher_path, "teacher_coef": 10.0}), ("alone", {})):
