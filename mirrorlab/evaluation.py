@@ -32,12 +32,14 @@ import torch
 
 from mirrorlab import envs as mirror_envs
 from mirrorlab.errors import MirrorlabError, unknown_name
-from mirrorlab.ppo import Policy, act_on
+from mirrorlab.ppo import Policy, obs_to_tensors
 from mirrorlab.understanding import UnderstoodTargets
 
 POTENTIALS = ("euclidean", "sum-abs")
 TARGET_SOURCES = ("ground-truth", "understand")
 """where the policy's target state comes from at test time"""
+PIXEL_LANES = 25
+"""poses a pixel policy tries side by side in :func:`evaluate_poses` (one batch per frame)"""
 
 
 @dataclass
@@ -84,16 +86,31 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
                    seed: int = 1, threshold: float = 0.1, hold: int = 50, max_frames: int = 300,
                    potential: str = "euclidean", pose_set: str = "test", targets: str = "ground-truth",
                    deterministic: bool = True, progress: bool = False,
-                   understanding: str | Path | None = None) -> PoseEvaluation:
+                   understanding: str | Path | None = None, lanes: int | None = None) -> PoseEvaluation:
     """Run the pose-evaluation protocol on ``poses`` targets; see the module docstring.
 
     ``understanding``: the understanding network's checkpoint for
     ``targets="understand"`` (default: the shipped ``data/<env>-understanding/best.pt``).
+
+    ``lanes``: how many poses run side by side, each in its own env, so the policy
+    acts on a batch of up to ``lanes`` observations at once. The starts and targets
+    are the sequential protocol's all the same: every one is drawn first, from one
+    env seeded with ``seed``, one reset per pose. ``lanes=1`` is the one-pose-at-a-time
+    loop. The default, :data:`PIXEL_LANES` for a policy that reads pictures and 1
+    otherwise, keeps every shipped count: a pixel network spends most of its time on
+    batches of one (measured: the semi-modular row's 100 poses 71 s -> 28 s, the same
+    frames to reach), while a state network is cheap and a pybullet world keeps a
+    little state from one pose to the next that set_pose does not reset (Pepper: 93
+    -> 91 random poses on its last row when its poses ran in 25 worlds).
     """
     from tqdm import tqdm
 
     if potential not in POTENTIALS:
         raise unknown_name("potential", potential, POTENTIALS)
+    if lanes is None:
+        lanes = PIXEL_LANES if {"image", "target_image"} & set(policy.obs_keys) else 1
+    if lanes < 1:
+        raise MirrorlabError(f"lanes {lanes} must be at least 1 (poses run side by side)")
     kwargs = dict(env_kwargs or {})
     if pose_set in mirror_envs.get_agent(env).named_poses:
         # a named static pose (Pepper's "hurray"): the same target every time
@@ -102,34 +119,82 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     else:
         kwargs.update(poses=pose_set, episode_frames=max_frames, targets="visited")
     env_name = env
-    env = make_test_env(policy, env_name, kwargs, targets, understanding)
-    base = env.unwrapped
-    reached, frames_to_reach, traces = 0, [], []
+    envs = []
+    traces: list = [None] * poses
+    frames_to_reach: list = [None] * poses
     try:
-        for i in tqdm(range(poses), disable=not progress, desc="poses", unit="pose"):
-            obs, _ = env.reset(seed=seed if i == 0 else None)
-            run, trace, done_at = 0, [], None
-            for t in range(max_frames):
-                obs, _, _, _, info = env.step(act_on(policy, obs, deterministic))
-                if potential == "euclidean":
-                    d = info["potential"]
-                else:
-                    d = float(np.abs(base.features - base.target_features).sum())
-                trace.append(d)
-                run = run + 1 if d < threshold else 0
-                if run >= hold:
-                    done_at = t + 1
-                    break
-            reached += done_at is not None
-            frames_to_reach.append(done_at)
-            traces.append(trace)
+        for _ in range(max(1, min(lanes, poses))):
+            envs.append(make_test_env(policy, env_name, kwargs, targets, understanding))
+        schedule = pose_schedule(envs[0], poses, seed)
+        waiting = iter(range(poses))
+        running: dict[int, _Attempt] = {}  # lane -> the pose it is on
+
+        def next_pose(lane: int) -> None:
+            i = next(waiting, None)
+            if i is None:
+                running.pop(lane, None)
+                return
+            start_q, target_q = schedule[i]
+            obs, _ = envs[lane].reset(options={"start_pose": start_q, "target_pose": target_q})
+            running[lane] = _Attempt(i, obs)
+
+        for lane in range(len(envs)):
+            next_pose(lane)
+        with tqdm(total=poses, disable=not progress, desc="poses", unit="pose") as bar:
+            while running:
+                order = list(running)
+                batch = {k: np.stack([running[lane].obs[k] for lane in order]) for k in policy.obs_keys}
+                actions = policy.act(obs_to_tensors(batch, policy.obs_keys, "cpu"), deterministic).numpy()
+                for lane, action in zip(order, actions):
+                    attempt = running[lane]
+                    attempt.obs, _, _, _, info = envs[lane].step(action)
+                    if potential == "euclidean":
+                        d = info["potential"]
+                    else:
+                        base = envs[lane].unwrapped
+                        d = float(np.abs(base.features - base.target_features).sum())
+                    attempt.trace.append(d)
+                    attempt.run = attempt.run + 1 if d < threshold else 0
+                    reached = attempt.run >= hold
+                    if reached or len(attempt.trace) >= max_frames:
+                        traces[attempt.pose] = attempt.trace
+                        frames_to_reach[attempt.pose] = len(attempt.trace) if reached else None
+                        bar.update()
+                        next_pose(lane)
     finally:
-        env.close()
+        for e in envs:
+            e.close()
     settings = {"threshold": threshold, "hold_frames": hold, "max_frames": max_frames, "potential": potential,
                 "pose_set": pose_set, "seed": seed, "targets": targets, "deterministic": deterministic}
     if targets == "understand":
         settings["understanding"] = str(understanding or default_understanding(env_name))
+    reached = sum(f is not None for f in frames_to_reach)
     return PoseEvaluation(reached, poses, frames_to_reach, traces, settings)
+
+
+@dataclass
+class _Attempt:
+    """One pose being tried in a lane: its index, the last observation, the run of frames under the threshold."""
+
+    pose: int
+    obs: dict
+    run: int = 0
+    trace: list = field(default_factory=list)
+
+
+def pose_schedule(env, poses: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(start pose, target pose) in radians for each of ``poses`` attempts, drawn as the
+    sequential protocol draws them: ``env`` reset with ``seed`` once, then once per pose.
+
+    Steps draw nothing from the env's generator, so these are the poses one env would
+    meet trying them one after another.
+    """
+    base = env.unwrapped  # its own reset: a wrapper's work on the observation is not needed here
+    schedule = []
+    for i in range(poses):
+        base.reset(seed=seed if i == 0 else None)
+        schedule.append((base.start_q.copy(), base.target_q.copy()))
+    return schedule
 
 
 def make_test_env(policy: Policy, env: str, env_kwargs: dict, targets: str = "ground-truth",

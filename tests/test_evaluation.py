@@ -45,3 +45,37 @@ def test_unknown_potential_and_target_source():
         evaluate_poses(StillPolicy(), poses=1, potential="manhattan")
     with pytest.raises(MirrorlabError, match="unknown target source"):
         evaluate_poses(StillPolicy(), poses=1, targets="oracle")
+
+
+def test_lanes_try_the_same_poses_as_one_pose_at_a_time():
+    # a trained policy, so poses end at different frames and the lanes fall out of step
+    from mirrorlab.paths import DATA
+    from mirrorlab.training import load_policy
+
+    policy, ckpt = load_policy(DATA / "reacher-modular" / "best.pt")
+    one = evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=12, seed=7, lanes=1)
+    five = evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=12, seed=7, lanes=5)
+    assert len(set(f for f in one.frames_to_reach)) > 3  # the lanes did fall out of step
+    assert five.frames_to_reach == one.frames_to_reach
+    assert np.allclose(np.concatenate(five.traces), np.concatenate(one.traces), atol=1e-5)
+
+
+def test_lanes_must_be_positive():
+    with pytest.raises(MirrorlabError, match="lanes 0 must be at least 1"):
+        evaluate_poses(StillPolicy(), poses=1, lanes=0)
+
+
+def test_pixel_policies_run_in_lanes_by_default_and_state_policies_one_pose_at_a_time(monkeypatch):
+    from mirrorlab import evaluation
+
+    class StillPixelPolicy(StillPolicy):
+        obs_keys = ("state", "target_state", "image", "target_image")
+
+    made = []
+    real = evaluation.make_test_env
+    monkeypatch.setattr(evaluation, "make_test_env", lambda *a, **k: made.append(1) or real(*a, **k))
+    evaluate_poses(StillPolicy(), poses=3, max_frames=2)
+    assert len(made) == 1
+    made.clear()
+    r = evaluate_poses(StillPixelPolicy(), poses=evaluation.PIXEL_LANES + 2, max_frames=2)
+    assert len(made) == evaluation.PIXEL_LANES and r.attempted == evaluation.PIXEL_LANES + 2

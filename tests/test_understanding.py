@@ -121,13 +121,19 @@ def test_understand_targets_give_the_policy_no_ground_truth(monkeypatch):
             return torch.from_numpy(guess).expand(len(image), -1)
 
     monkeypatch.setattr(evaluation, "_understanding_net", lambda *a: Constant(4))
-    seen = []
-    real_act_on = evaluation.act_on
-    monkeypatch.setattr(evaluation, "act_on", lambda pol, obs, det: seen.append(obs) or real_act_on(pol, obs, det))
-    result = evaluation.evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=2, seed=3, max_frames=20,
+    seen = []  # the target states the policy acted on, (lanes, 4) per step
+
+    class Watched:
+        obs_keys = policy.obs_keys
+
+        def act(self, obs, deterministic=True):
+            seen.append(obs["target_state"].numpy())
+            return policy.act(obs, deterministic)
+
+    result = evaluation.evaluate_poses(Watched(), "reacher", ckpt["env_kwargs"], poses=2, seed=3, max_frames=20,
                                        targets="understand")
     assert result.attempted == 2 and len(seen) > 0
-    assert all(np.array_equal(o["target_state"], guess) for o in seen)
+    assert all(np.array_equal(row, guess) for batch in seen for row in batch)
     truth = evaluation.evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=1, seed=3, max_frames=5)
     assert truth.traces[0] != result.traces[0][:5]  # acting on the guess moves the arm elsewhere
 

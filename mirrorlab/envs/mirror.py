@@ -150,6 +150,7 @@ class MirrorEnv(gym.Env):
         self.world = PybulletWorld(agent)
         self.mirror = PybulletWorld(agent)  # the passive copy that holds the target pose
         self.target_q = np.zeros(n)
+        self.start_q = np.zeros(n)  # this episode's start pose (radians)
         self.target_features = np.zeros(f)
         self._target_image: np.ndarray | None = None
         self._frame = 0
@@ -195,7 +196,8 @@ class MirrorEnv(gym.Env):
         super().reset(seed=seed)
         options = options or {}
         start = options.get("start_pose")
-        self.world.set_pose(self.agent.sample_start(self.np_random) if start is None else np.asarray(start))
+        self.start_q = self.agent.sample_start(self.np_random) if start is None else np.asarray(start, np.float64)
+        self.world.set_pose(self.start_q)  # start_q: the evaluation replays it in another env (lanes)
         target = options.get("target_pose")
         if target is None and self.retry_missed and self._missed and self.np_random.random() < self.retry_missed:
             target = self.target_q  # retry the missed target (the same pose, from a new start)
