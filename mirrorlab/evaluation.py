@@ -99,9 +99,9 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     loop. The default, :data:`PIXEL_LANES` for a policy that reads pictures and 1
     otherwise, keeps every shipped count: a pixel network spends most of its time on
     batches of one (measured: the semi-modular row's 100 poses 71 s -> 28 s, the same
-    frames to reach), while a state network is cheap and a pybullet world keeps a
-    little state from one pose to the next that set_pose does not reset (Pepper: 93
-    -> 91 random poses on its last row when its poses ran in 25 worlds).
+    frames to reach), while a state network is cheap, and a batch sums its floats in
+    another order (actions ~1e-6 apart), which flips a few of Pepper's poses that
+    hover near the threshold (93 -> 91 random poses on its last row with 25 lanes).
     """
     from tqdm import tqdm
 

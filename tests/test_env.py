@@ -207,3 +207,29 @@ def test_retry_missed_hands_a_missed_target_to_the_next_episode():
     assert repeats(targets(0.9, steer=False)) >= 7  # missed ones come back (about 9 in 10)
     with pytest.raises(MirrorlabError, match="retry_missed 1.0 must be a probability in"):
         make("reacher", retry_missed=1.0)
+
+
+@pytest.mark.parametrize("name", ["reacher", "humanoid", "pepper"])
+def test_an_episode_does_not_depend_on_the_one_before(name):
+    # pose evaluation relies on it: a pose's outcome is its start, target and actions', whichever
+    # episodes its world ran before (the lanes run poses in other worlds than one-at-a-time does)
+    def episode(env, actions):
+        env.reset(options={"start_pose": start, "target_pose": target})
+        for a in actions:
+            env.step(a)
+        return env.world.joint_state()
+
+    env = make(name, obs_keys=("state", "target_state"), targets="uniform").unwrapped  # no pose pool to build
+    env.reset(seed=0)
+    start, target = env.start_q.copy(), env.target_q.copy()
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (40, env.agent.n_joints))
+    first = episode(env, actions)
+    env.reset(seed=5)
+    for a in rng.uniform(-1, 1, (60, env.agent.n_joints)):
+        env.step(a)
+    again = episode(env, actions)
+    fresh = make(name, obs_keys=("state", "target_state"), targets="uniform").unwrapped
+    elsewhere = episode(fresh, actions)
+    for q in (again, elsewhere):
+        assert all(np.array_equal(x, y) for x, y in zip(first, q))

@@ -197,7 +197,7 @@ class MirrorEnv(gym.Env):
         options = options or {}
         start = options.get("start_pose")
         self.start_q = self.agent.sample_start(self.np_random) if start is None else np.asarray(start, np.float64)
-        self.world.set_pose(self.start_q)  # start_q: the evaluation replays it in another env (lanes)
+        self.world.set_pose(self.start_q)  # kept: pose evaluation replays it in another env (its lanes)
         target = options.get("target_pose")
         if target is None and self.retry_missed and self._missed and self.np_random.random() < self.retry_missed:
             target = self.target_q  # retry the missed target (the same pose, from a new start)
