@@ -155,10 +155,10 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
                         d = float(np.abs(base.features - base.target_features).sum())
                     attempt.trace.append(d)
                     attempt.run = attempt.run + 1 if d < threshold else 0
-                    reached = attempt.run >= hold
-                    if reached or len(attempt.trace) >= max_frames:
+                    held = attempt.run >= hold
+                    if held or len(attempt.trace) >= max_frames:
                         traces[attempt.pose] = attempt.trace
-                        frames_to_reach[attempt.pose] = len(attempt.trace) if reached else None
+                        frames_to_reach[attempt.pose] = len(attempt.trace) if held else None
                         bar.update()
                         next_pose(lane)
     finally:
