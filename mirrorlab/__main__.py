@@ -63,7 +63,10 @@ def _add_poses(sub):
     p.add_argument("--n", type=int, default=1000, help="number of poses")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--hold", type=int, default=10, help="frames each random action is held")
-    p.add_argument("--out", required=True, help=".npz file")
+    p.add_argument("--pool", choices=("train", "test"),
+                   help="write the named pool instead (its own size, seed and hold; --out defaults to "
+                        "data/poses/<env>-<pool>.npz, the file training and evaluation read)")
+    p.add_argument("--out", help=".npz file (required without --pool)")
 
 
 def _add_dataset(sub):
@@ -174,9 +177,16 @@ def cmd_evaluate(a) -> int:
 
 def cmd_poses(a) -> int:
     from mirrorlab.envs import get_agent
-    from mirrorlab.poses import random_movement
+    from mirrorlab.errors import MirrorlabError
+    from mirrorlab.poses import make_named_pool, pool_path, random_movement
 
-    poses = random_movement(get_agent(a.env), a.n, a.seed, hold=a.hold)
+    agent = get_agent(a.env)
+    if a.pool:
+        poses, a.out = make_named_pool(agent, a.pool), a.out or pool_path(a.env, a.pool)
+    elif not a.out:
+        raise MirrorlabError("poses needs --out FILE.npz (or --pool train|test for a named pool)")
+    else:
+        poses = random_movement(agent, a.n, a.seed, hold=a.hold)
     poses.save(a.out)
     print(f"wrote {len(poses)} {a.env} poses to {a.out}")
     return 0

@@ -8,10 +8,15 @@ Resampled every frame (``hold=1``, the thesis code) the damped reacher
 jitters near its start pose and the "random" targets barely differ; held for
 10 frames (0.165 s) the visited poses cover the workspace.
 
-Pose pools are made on demand and cached per process: the ``train`` pool
-(seed 0) serves training, the ``test`` pool (seed 1) serves pose evaluation,
-so evaluation poses are never training targets. A pool can be saved as
-``.npz`` (arrays ``q`` and ``features``, plus metadata) and loaded back.
+Two named pools per agent: the ``train`` pool (seed 0) serves training, the
+``test`` pool (seed 1) serves pose evaluation, so evaluation poses are never
+training targets. They ship in ``data/poses/<agent>-<pool>.npz``, because
+making one costs 20,000 frames of physics (about 30 s for Pepper) in every
+process that trains or evaluates; ``python -m mirrorlab poses --pool test
+--env pepper`` remakes one, and a test checks that the shipped files are what
+random movement makes today. Without the file a pool is made on demand; either
+way it is cached per process. A pool can be saved as ``.npz`` (arrays ``q``
+and ``features``, plus metadata) and loaded back.
 """
 from __future__ import annotations
 
@@ -136,11 +141,36 @@ def random_movement(agent: AgentSpec, n: int, seed: int, hold: int = 10, every: 
     return PoseSet(agent.name, np.array(qs), np.array(fs), meta)
 
 
+def pool_meta(split: str) -> dict:
+    """The metadata a named pool's file must carry (what :func:`random_movement` records)."""
+    return {"seed": POOL_SEEDS[split], "hold": 10, "every": 10, "source": "random movement"}
+
+
+def pool_path(agent_name: str, split: str) -> Path:
+    """Where the named pool ``split`` of ``agent_name`` ships: ``data/poses/<agent>-<split>.npz``."""
+    from mirrorlab.paths import DATA
+
+    return DATA / "poses" / f"{agent_name}-{split}.npz"
+
+
+def make_named_pool(agent: AgentSpec, split: str) -> PoseSet:
+    """The named pool made afresh by random movement (what the shipped file holds)."""
+    return random_movement(agent, POOL_SIZE, POOL_SEEDS[split])
+
+
 @functools.lru_cache(maxsize=8)
 def _named_pool(agent_name: str, split: str) -> PoseSet:
     from mirrorlab.envs import get_agent
 
-    return random_movement(get_agent(agent_name), POOL_SIZE, POOL_SEEDS[split])
+    agent, path = get_agent(agent_name), pool_path(agent_name, split)
+    if not path.is_file():
+        return make_named_pool(agent, split)
+    pool = PoseSet.load(path, agent)
+    if len(pool) != POOL_SIZE or pool.meta != pool_meta(split):
+        # a pool made with other settings would silently change every target: refuse it
+        raise MirrorlabError(f"pose pool {path} was made with other settings ({len(pool)} poses, {pool.meta}): "
+                             f"remake it with `python -m mirrorlab poses --pool {split} --env {agent_name}`")
+    return pool
 
 
 def pose_pool(agent: AgentSpec, poses: str | Path) -> PoseSet:

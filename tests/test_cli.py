@@ -18,6 +18,7 @@ SHIPPED = ROOT / "data" / "reacher-modular" / "best.pt"
     (["train", "--preset", "fast", "--out", "x"], "unknown preset 'fast'"),
     (["train", "--set", "lr=fast", "--out", "x"], "'fast' is not a valid float"),
     (["evaluate", "no/such.pt"], "checkpoint no/such.pt does not exist"),
+    (["poses", "--env", "reacher"], "poses needs --out FILE.npz (or --pool train|test for a named pool)"),
 ])
 def test_bad_input_gives_one_line(cli, args, message):
     p = cli(*args)
@@ -58,3 +59,13 @@ def test_evaluate_json_on_the_shipped_checkpoint(cli, tmp_path):
     assert (tmp_path / "t.csv").read_text().startswith("pose,frame,potential,reached")
     table = cli("evaluate", SHIPPED, "--poses", "3", check=True).stdout
     assert "reached" in table and "{" not in table
+
+
+def test_poses_pool_remakes_the_shipped_pool(cli, tmp_path):
+    import numpy as np
+
+    from mirrorlab.poses import PoseSet
+
+    cli("poses", "--pool", "test", "--env", "reacher", "--out", tmp_path / "p.npz", check=True)
+    made, shipped = PoseSet.load(tmp_path / "p.npz"), PoseSet.load(ROOT / "data" / "poses" / "reacher-test.npz")
+    assert np.array_equal(made.q, shipped.q) and made.meta == shipped.meta

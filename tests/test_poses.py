@@ -3,7 +3,8 @@ import pytest
 
 from mirrorlab.envs import get_agent
 from mirrorlab.errors import MirrorlabError
-from mirrorlab.poses import PoseSet, balanced_weights, pose_pool, random_movement
+from mirrorlab.poses import (POOL_SEEDS, POOL_SIZE, PoseSet, _named_pool, balanced_weights, pool_meta, pool_path,
+                             pose_pool, random_movement)
 
 
 def test_random_movement_is_deterministic_by_seed():
@@ -17,6 +18,32 @@ def test_train_and_test_pools_differ():
     agent = get_agent("reacher")
     train, test = pose_pool(agent, "train"), pose_pool(agent, "test")
     assert not np.array_equal(train.q[:10], test.q[:10])
+
+
+@pytest.mark.parametrize("split", ["train", "test"])
+@pytest.mark.parametrize("name", ["reacher", "humanoid", "pepper"])
+def test_the_shipped_pose_pools_are_what_random_movement_makes_today(name, split):
+    # the shipped file spares every process 20,000 frames of physics; if a body or its physics changed,
+    # its poses would be stale: the first 40 poses made afresh (400 frames) must be the file's
+    agent = get_agent(name)
+    shipped = PoseSet.load(pool_path(name, split), agent)
+    assert len(shipped) == POOL_SIZE and shipped.meta == pool_meta(split)
+    fresh = random_movement(agent, 40, POOL_SEEDS[split])
+    np.testing.assert_allclose(shipped.q[:40], fresh.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(shipped.features[:40], fresh.features, rtol=0, atol=1e-9)
+    assert np.array_equal(pose_pool(agent, split).q, shipped.q)  # and it is the pool training and evaluation use
+
+
+def test_a_pose_pool_file_made_with_other_settings_is_refused(tmp_path, monkeypatch):
+    agent = get_agent("reacher")
+    random_movement(agent, 30, POOL_SEEDS["test"]).save(tmp_path / "reacher-test.npz")  # 30 poses, not 2,000
+    monkeypatch.setattr("mirrorlab.poses.pool_path", lambda name, split: tmp_path / f"{name}-{split}.npz")
+    with pytest.raises(MirrorlabError, match=r"reacher-test.npz was made with other settings .*"
+                                             r"python -m mirrorlab poses --pool test --env reacher"):
+        _named_pool.__wrapped__("reacher", "test")  # past the per-process cache
+    # without a file, the pool is made afresh: the same poses as the shipped one
+    made = _named_pool.__wrapped__("reacher", "train")
+    assert len(made) == POOL_SIZE and np.array_equal(made.q, pose_pool(agent, "train").q)
 
 
 def test_save_load_roundtrip_and_errors(tmp_path):
