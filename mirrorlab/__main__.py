@@ -102,6 +102,7 @@ def _add_reproduce(sub):
     p.add_argument("--figures", default=None, help="folder for the results table and figures (default: figures/)")
     p.add_argument("--poses", type=int, default=100)
     p.add_argument("--seed", type=int, default=2026, help="evaluation seed (not used in training)")
+    p.add_argument("--hurray-tries", type=int, default=10, help="tries at Pepper's hurray pose per Table 6 run (10)")
 
 
 def _add_student_copy(sub):
@@ -213,7 +214,7 @@ def cmd_understand(a) -> int:
 def cmd_reproduce(a) -> int:
     from mirrorlab.reproduce import reproduce
 
-    reproduce(data=a.data, figures=a.figures, poses=a.poses, seed=a.seed)
+    reproduce(data=a.data, figures=a.figures, poses=a.poses, seed=a.seed, hurray_tries=a.hurray_tries)
     return 0
 
 

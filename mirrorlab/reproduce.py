@@ -60,7 +60,9 @@ def episode_gif(policy, ckpt: dict, path: Path, seed: int, targets: str = "groun
         obs, _ = env.reset(seed=seed)
         for t in range(frames + 1):
             if t % every == 0:
-                pictures.append(Image.fromarray(env.render()))
+                # a palette per picture by fast octree: Pillow's default (median cut) took 26 ms a picture,
+                # most of a Pepper GIF's time; this one 6 ms, at about 1/255 mean colour error
+                pictures.append(Image.fromarray(env.render()).quantize(256, method=Image.Quantize.FASTOCTREE))
             obs, *_ = env.step(act_on(policy, obs))
     finally:
         env.close()
@@ -210,8 +212,8 @@ def understanding_errors(data: Path) -> list[dict]:
     return out
 
 
-def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int) -> dict:
-    """A Table 6 run: its training cost, the hurray pose held (10 tries), and random poses reached."""
+def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int, hurray_tries: int = 10) -> dict:
+    """A Table 6 run: its training cost, the hurray pose held (``hurray_tries`` tries), and random poses reached."""
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.plots import potential_plot, training_curve
     from mirrorlab.training import load_policy, read_log
@@ -220,7 +222,7 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int) -
     policy, ckpt = load_policy(folder / run.checkpoint, expect={"env": "pepper"})
     rows = read_log(folder / "log.csv")
     training_curve(rows, figures / f"{run.name}_training.png", title=f"Pepper {run.title}: training")
-    hurray = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=10, seed=seed, pose_set="hurray")
+    hurray = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=hurray_tries, seed=seed, pose_set="hurray")
     potential_plot(hurray, figures / f"{run.name}_hurray_potential.png",
                    title=f"Pepper {run.title}: potential on the hurray pose (Figure 29)")
     random = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=poses, seed=seed, progress=True)
@@ -288,9 +290,10 @@ def _hours(seconds) -> str:
 
 
 def pepper_markdown(pepper: list[dict]) -> list[str]:
+    tries = pepper[0]["mirrorlab"]["hurray"]["attempted"] if pepper else 10
     lines = ["", "## Table 6: Pepper", "",
              "| run | thesis frames | thesis time | thesis outcome | mirrorlab frames | mirrorlab wall / CPU time "
-             "| hurray held (10 tries) | random poses reached |", "|---|---|---|---|---|---|---|---|"]
+             f"| hurray held ({tries} tries) | random poses reached |", "|---|---|---|---|---|---|---|---|"]
     for p in pepper:
         t, m = p["thesis"], p["mirrorlab"]
         h, r = m["hurray"], m["random"]
@@ -361,7 +364,7 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
 
 
 def reproduce(data: str | Path | None = None, figures: str | Path | None = None, poses: int = 100,
-              seed: int = 2026) -> list[dict]:
+              seed: int = 2026, hurray_tries: int = 10) -> list[dict]:
     from mirrorlab.paths import DATA, FIGURES
 
     data, figures = Path(data or DATA), Path(figures or FIGURES)
@@ -378,7 +381,7 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     for run in TABLE_6:
         if (data / run.name / run.checkpoint).exists():
             print(f"== Pepper {run.title}")
-            pepper.append(evaluate_pepper_run(run, data, figures, poses, seed))
+            pepper.append(evaluate_pepper_run(run, data, figures, poses, seed, hurray_tries))
     rewards = []
     for run in TABLE_7:
         if (data / run.name / "best.pt").exists():

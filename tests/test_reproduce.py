@@ -40,7 +40,9 @@ def test_frames_to_reach_reads_the_first_row_over_the_rate():
 def test_reproduce_writes_every_row_and_table_5(tmp_path):
     from mirrorlab.reproduce import reproduce
 
-    results = reproduce(figures=tmp_path, poses=2, seed=2026)
+    # 2 poses and 2 hurray tries: every row, table and figure, not the numbers (ten Pepper runs' hurray
+    # evaluations at 10 tries were most of this test's ~200 s)
+    results = reproduce(figures=tmp_path, poses=2, seed=2026, hurray_tries=2)
     assert [r["name"] for r in results] == [e.name for e in TABLE_8]
     md = (tmp_path / "results.md").read_text()
     assert "Table 5" in md and "265,507" in md and "Understanding networks" in md
@@ -56,7 +58,8 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
             total += gif.info["duration"]
         assert gif.n_frames > 10 and total == 51 * 50 and gif.size[0] > gif.size[1]
     assert "Table 7: the reward functions" in md and (tmp_path / "reward-absolute_potential.png").exists()
-    assert "Table 6: Pepper" in md and (tmp_path / "pepper-velocity-random_hurray_potential.png").exists()
+    assert "Table 6: Pepper" in md and "hurray held (2 tries)" in md
+    assert (tmp_path / "pepper-velocity-random_hurray_potential.png").exists()
 
 
 def test_table_7_has_the_three_rewards_and_each_checkpoint_was_trained_with_its_own():
