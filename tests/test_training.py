@@ -41,7 +41,10 @@ def test_a_short_training_run_raises_the_mean_reward(tmp_path):
     # one torch thread, seeds 1 and 2: from 0.025 to 0.115 and from 0.034 to 0.129). One thread
     # makes the run bit-for-bit the measured one: other thread counts sum in another order.
     torch.set_num_threads(1)
-    out = train(frames=40_960, out=tmp_path / "run", overrides={"vector": "sync", "test_every": 10**9},
+    # test_poses 0, test_episodes 1: the end-of-run test (40 poses of up to 300 frames) reads nothing this
+    # test asserts, and comes after the last update: the weights are the same without it
+    out = train(frames=40_960, out=tmp_path / "run", overrides={"vector": "sync", "test_every": 10**9,
+                                                                 "test_poses": 0, "test_episodes": 1},
                 progress=False, seed=1)
     rows = [r for r in read_log(out / "log.csv") if not np.isnan(r["episode_reward_mean"])]
     first = np.mean([r["episode_reward_mean"] for r in rows[:3]])
@@ -254,7 +257,8 @@ def test_zero_at_target_lets_a_short_pepper_run_reach_poses_the_plain_one_does_n
     outcome = {}
     for zero in (False, True):
         out = train(env="pepper", frames=16_384, out=tmp_path / str(zero), seed=1, reward="velocity",
-                    targets="visited", overrides={"vector": "sync", "test_every": 10**9, "zero_at_target": zero},
+                    targets="visited", overrides={"vector": "sync", "test_every": 10**9, "zero_at_target": zero,
+                                                     "test_poses": 0, "test_episodes": 1},
                     progress=False)
         policy, ckpt = load_policy(out / "last.pt")
         assert policy.zero_at_target is zero  # the setting travels in the checkpoint
