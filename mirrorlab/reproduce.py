@@ -367,6 +367,9 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
               seed: int = 2026, hurray_tries: int = 10) -> list[dict]:
     from mirrorlab.paths import DATA, FIGURES
 
+    if poses < 1 or hurray_tries < 1:
+        raise MirrorlabError(f"reproduce needs at least one pose and one hurray try (got --poses {poses}, "
+                             f"--hurray-tries {hurray_tries})")
     data, figures = Path(data or DATA), Path(figures or FIGURES)
     shipped = [e for e in TABLE_8 if (data / e.folder / e.checkpoint).exists()
                and (e.targets != "understand" or (data / f"{e.env}-understanding" / "best.pt").exists())]

@@ -19,6 +19,7 @@ SHIPPED = ROOT / "data" / "reacher-modular" / "best.pt"
     (["train", "--set", "lr=fast", "--out", "x"], "'fast' is not a valid float"),
     (["evaluate", "no/such.pt"], "checkpoint no/such.pt does not exist"),
     (["poses", "--env", "reacher"], "poses needs --out FILE.npz (or --pool train|test for a named pool)"),
+    (["reproduce", "--hurray-tries", "0"], "reproduce needs at least one pose and one hurray try"),
 ])
 def test_bad_input_gives_one_line(cli, args, message):
     p = cli(*args)
