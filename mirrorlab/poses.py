@@ -36,6 +36,8 @@ POOL_SEEDS = {"train": 0, "test": 1}
 """the random-movement seed behind each named pool"""
 POOL_SIZE = 2000
 """poses per named pool"""
+POOL_HOLD = POOL_EVERY = 10
+"""a named pool's random actions are held 10 frames, and a pose is recorded every 10 frames"""
 
 
 @dataclass
@@ -143,7 +145,7 @@ def random_movement(agent: AgentSpec, n: int, seed: int, hold: int = 10, every: 
 
 def pool_meta(split: str) -> dict:
     """The metadata a named pool's file must carry (what :func:`random_movement` records)."""
-    return {"seed": POOL_SEEDS[split], "hold": 10, "every": 10, "source": "random movement"}
+    return {"seed": POOL_SEEDS[split], "hold": POOL_HOLD, "every": POOL_EVERY, "source": "random movement"}
 
 
 def pool_path(agent_name: str, split: str) -> Path:
@@ -155,7 +157,7 @@ def pool_path(agent_name: str, split: str) -> Path:
 
 def make_named_pool(agent: AgentSpec, split: str) -> PoseSet:
     """The named pool made afresh by random movement (what the shipped file holds)."""
-    return random_movement(agent, POOL_SIZE, POOL_SEEDS[split])
+    return random_movement(agent, POOL_SIZE, POOL_SEEDS[split], hold=POOL_HOLD, every=POOL_EVERY)
 
 
 @functools.lru_cache(maxsize=8)

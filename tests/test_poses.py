@@ -3,8 +3,8 @@ import pytest
 
 from mirrorlab.envs import get_agent
 from mirrorlab.errors import MirrorlabError
-from mirrorlab.poses import (POOL_SEEDS, POOL_SIZE, PoseSet, _named_pool, balanced_weights, pool_meta, pool_path,
-                             pose_pool, random_movement)
+from mirrorlab.poses import (POOL_EVERY, POOL_HOLD, POOL_SEEDS, POOL_SIZE, PoseSet, _named_pool, balanced_weights,
+                             pool_meta, pool_path, pose_pool, random_movement)
 
 
 def test_random_movement_is_deterministic_by_seed():
@@ -28,7 +28,7 @@ def test_the_shipped_pose_pools_are_what_random_movement_makes_today(name, split
     agent = get_agent(name)
     shipped = PoseSet.load(pool_path(name, split), agent)
     assert len(shipped) == POOL_SIZE and shipped.meta == pool_meta(split)
-    fresh = random_movement(agent, 40, POOL_SEEDS[split])
+    fresh = random_movement(agent, 40, POOL_SEEDS[split], hold=POOL_HOLD, every=POOL_EVERY)
     np.testing.assert_allclose(shipped.q[:40], fresh.q, rtol=0, atol=1e-9)
     np.testing.assert_allclose(shipped.features[:40], fresh.features, rtol=0, atol=1e-9)
     assert np.array_equal(pose_pool(agent, split).q, shipped.q)  # and it is the pool training and evaluation use
