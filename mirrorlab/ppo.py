@@ -86,7 +86,8 @@ class PPOConfig:
     init_policy: str = ""
     """a ``train`` checkpoint (same env and approach) to start from instead of random weights:
     fine-tuning, e.g. with another reward. The new run keeps its own schedule (lr, std);
-    "" starts from scratch"""
+    "" starts from scratch. A semi-modular run may start from a modular checkpoint: its
+    network then starts as that policy, the pixel inputs' weights zero (``mirrorlab.graft``)"""
     init_pixels: str = ""
     """a pixel reader's best.pt (``understand --network pixels``) to start a pixel
     network's convolutions from, and the combined network's auxiliary read-out from
@@ -199,14 +200,16 @@ def compute_gae(rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor
         delta_t = r_t + gamma * V_{t+1} * (1 - done_t) - V_t
         A_t     = delta_t + gamma * lam * (1 - done_t) * A_{t+1}
     """
-    T = rewards.shape[0]
+    # the deltas and the decay factors need no loop (the same float operations, in the same order,
+    # as computing them step by step); only the backward recursion of A_t does
+    live = 1.0 - dones
+    v_next = torch.cat([values[1:], next_value.unsqueeze(0)])
+    deltas = rewards + gamma * v_next * live - values
+    decay = gamma * lam * live
     advantages = torch.zeros_like(rewards)
     last = torch.zeros_like(next_value)
-    for t in reversed(range(T)):
-        v_next = next_value if t == T - 1 else values[t + 1]
-        live = 1.0 - dones[t]
-        delta = rewards[t] + gamma * v_next * live - values[t]
-        last = delta + gamma * lam * live * last
+    for t in reversed(range(rewards.shape[0])):
+        last = deltas[t] + decay[t] * last
         advantages[t] = last
     return advantages, advantages + values
 

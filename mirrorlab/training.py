@@ -166,6 +166,22 @@ def load_weights(policy: Policy, ckpt: dict, path) -> None:
                              f"({str(e).splitlines()[0][:100]}): use one trained with the same network settings") from None
 
 
+def start_from(policy: Policy, path: str | Path, env: str, approach: str) -> None:
+    """Put ``init_policy``'s weights into a new run's ``policy``: a checkpoint of the same
+    env and approach (a fine-tune), or, for a semi-modular run, a modular one, grafted in
+    (:mod:`mirrorlab.graft`: the semi-modular network starts as the modular policy)."""
+    start = load_checkpoint(path, {"env": env})
+    if start["approach"] == approach:
+        load_weights(policy, start, path)
+    elif start["approach"] == "modular" and approach == "semi-modular":
+        from mirrorlab.graft import graft_coordination
+
+        graft_coordination(policy, start, path)
+    else:
+        raise MirrorlabError(f"init_policy {path} is a {start['approach']} run: a {approach} run starts from one "
+                             f"of its own approach (a semi-modular run also from a modular one)")
+
+
 def load_policy(path, expect: dict | None = None) -> tuple[Policy, dict]:
     """(policy, checkpoint) from a checkpoint file, ready to act on the CPU."""
     ckpt = load_checkpoint(path, expect)
@@ -330,8 +346,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     if ckpt is None and config.init_pixels:
         init_pixels(policy, config.init_pixels, env, envs.single_observation_space["image"].shape[-1])
     if ckpt is None and config.init_policy:
-        load_weights(policy, load_checkpoint(config.init_policy, {"env": env, "approach": approach}),
-                     config.init_policy)
+        start_from(policy, config.init_policy, env, approach)
     ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev, teacher=teacher)
     best = [-math.inf]  # the key of best.pt: [score] or [poses reached, score]
     elapsed0, cpu0 = 0.0, 0.0
