@@ -1,0 +1,98 @@
+"""A semi-modular network started as a trained modular one (mirrorlab.graft)."""
+import pytest
+import torch
+
+from mirrorlab import envs as mirror_envs
+from mirrorlab.errors import MirrorlabError
+from mirrorlab.networks import APPROACHES
+from mirrorlab.paths import DATA
+from mirrorlab.ppo import PPOConfig, obs_to_tensors
+from mirrorlab.training import build_policy, load_policy, start_from
+
+MODULAR = DATA / "reacher-modular-retry" / "last.pt"
+
+
+def semi_modular(**settings):
+    """A fresh semi-modular policy with the shipped modular run's settings (but for ``settings``)."""
+    _, ckpt = load_policy(MODULAR)
+    env = mirror_envs.make("reacher", obs_keys=APPROACHES["semi-modular"].obs_keys, **ckpt["env_kwargs"])
+    policy = build_policy("semi-modular", env.observation_space, env.action_space,
+                          PPOConfig(**{**ckpt["ppo"], **settings}))
+    return policy, env
+
+
+def test_a_grafted_semi_modular_policy_acts_exactly_as_its_modular_start():
+    torch.manual_seed(0)
+    modular, _ = load_policy(MODULAR)
+    semi, env = semi_modular()
+    fresh = [v.clone() for v in semi.state_dict().values()]
+    start_from(semi, MODULAR, "reacher", "semi-modular")
+    semi.eval()
+    assert any(not torch.equal(a, b) for a, b in zip(fresh, semi.state_dict().values()))
+    obs, _ = env.reset(seed=3)
+    for _ in range(100):  # a closed loop: the pictures change every frame, the actions must not differ
+        x = obs_to_tensors({k: v[None] for k, v in obs.items()}, semi.obs_keys, "cpu")
+        action, value = semi.act(x, True), semi.net(semi.normalise(x))[1]
+        mx = {k: x[k] for k in modular.obs_keys}
+        assert torch.equal(action, modular.act(mx, True))
+        assert torch.equal(value, modular.net(modular.normalise(mx))[1])
+        obs, *_ = env.step(action[0].numpy())
+    env.close()
+    pixel_dim = semi.net.pixel_dim
+    assert torch.count_nonzero(semi.net.trunk[0].weight[:, :pixel_dim]) == 0
+    assert torch.equal(semi.log_std, modular.log_std)
+
+
+def test_the_gradient_reaches_a_grafted_networks_pixel_columns():
+    semi, env = semi_modular()
+    start_from(semi, MODULAR, "reacher", "semi-modular")
+    obs, _ = env.reset(seed=1)
+    env.close()
+    x = obs_to_tensors({k: v[None] for k, v in obs.items()}, semi.obs_keys, "cpu")
+    mean, value = semi.net(semi.normalise(x))
+    (mean.square().sum() + value.square().sum()).backward()
+    pixel_columns = semi.net.trunk[0].weight.grad[:, :semi.net.pixel_dim]
+    assert pixel_columns.abs().sum() > 0  # so training can make the pictures count
+    assert semi.net.pixels[0].weight.grad.abs().sum() == 0  # the convolutions only once those columns do
+
+
+def test_a_modular_start_with_other_network_settings_is_a_one_line_error():
+    semi, env = semi_modular(hidden=64)
+    env.close()
+    with pytest.raises(MirrorlabError, match="start from a modular run of the same agent and hidden") as e:
+        start_from(semi, MODULAR, "reacher", "semi-modular")
+    assert "\n" not in str(e.value)
+    semi, env = semi_modular(separate_critic=False)
+    env.close()
+    with pytest.raises(MirrorlabError, match="other network settings .*critic_trunk"):
+        start_from(semi, MODULAR, "reacher", "semi-modular")
+
+
+def test_only_a_semi_modular_run_starts_from_another_approach():
+    semi, env = semi_modular()
+    env.close()
+    with pytest.raises(MirrorlabError, match="is a combined run: a semi-modular run starts from one of its own"):
+        start_from(semi, DATA / "reacher-combined" / "best.pt", "reacher", "semi-modular")
+    combined, _ = load_policy(DATA / "reacher-combined" / "best.pt")
+    with pytest.raises(MirrorlabError, match="is a modular run: a combined run starts from one of its own"):
+        start_from(combined, MODULAR, "reacher", "combined")
+    semi_ckpt = DATA / "reacher-semi-modular-retry" / "last.pt"
+    loaded, _ = load_policy(semi_ckpt)
+    start_from(semi, semi_ckpt, "reacher", "semi-modular")  # its own approach: a plain fine-tune's start
+    for (k, a), b in zip(semi.state_dict().items(), loaded.state_dict().values()):
+        assert torch.equal(a, b), k
+
+
+def test_train_starts_a_semi_modular_run_from_a_modular_checkpoint(tmp_path):
+    from mirrorlab.training import train
+
+    from test_training import SMALL
+
+    # lr 0: what the run saves is what it started from: the modular weights, grown
+    run = train(approach="semi-modular", frames=512, out=tmp_path / "run", progress=False,
+                overrides={**SMALL, "lr": 0.0, "epochs": 1, "init_policy": str(MODULAR)})
+    saved = torch.load(run / "last.pt", weights_only=True)
+    modular = torch.load(MODULAR, weights_only=True)["policy"]
+    assert saved["ppo"]["init_policy"] == str(MODULAR)
+    assert torch.equal(saved["policy"]["net.trunk.0.weight"][:, -10:], modular["net.trunk.0.weight"])
+    assert torch.equal(saved["policy"]["net.mean.weight"], modular["net.mean.weight"])
