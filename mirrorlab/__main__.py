@@ -90,9 +90,10 @@ def _add_understand(sub):
     p.add_argument("--out", required=True, help="run folder (log.csv, last.pt, best.pt)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     p.add_argument("--network", default="understanding",
-                   help="understanding (default: picture -> pose) or pixels (the pixel approaches' embedding, "
+                   help="understanding (default: picture -> pose), pixels (the pixel approaches' embedding, "
                         "pretrained to read both poses of an (image, target image) pair; use it with "
-                        "train --set init_pixels=OUT/best.pt)")
+                        "train --set init_pixels=OUT/best.pt) or target-pixels (the same embedding reading "
+                        "the target pose alone: a combined run grafts a modular policy onto it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 

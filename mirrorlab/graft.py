@@ -1,27 +1,64 @@
-"""Start a semi-modular policy as a trained modular one (``train --set init_policy=MODULAR.pt``).
+"""Start a pixel policy as a trained modular one (``train --set init_policy=MODULAR.pt``).
 
-The semi-modular network (Figure 15) reads everything the modular one
-(Figure 14) reads, the state and the target state, and the two pictures
-besides. Its first layer is ``Linear(pixel_dim + state_dim + target_dim, hidden)``
-on ``cat(pixel features, state, target state)``; the modular network's is
-``Linear(state_dim + target_dim, hidden)`` on ``cat(state, target state)``.
-Copy the modular layer into the state and target-state columns, set the pixel
-columns to zero, copy every later layer, the action spread and the observation
-statistics, and the semi-modular network computes exactly the modular one's
-function, whatever its convolutions compute: a function-preserving growth of
-the network (Net2Net, Chen et al. 2016). Training then starts from the
-modular policy's skill, and PPO decides how much the pictures add; the
-gradient reaches the pixel columns at once (it is the hidden layer's error
-times the pixel features, not zero), and the convolutions as soon as those
-columns are.
+Semi-modular (:func:`graft_coordination`). The semi-modular network (Figure 15)
+reads everything the modular one (Figure 14) reads, the state and the target
+state, and the two pictures besides. Its first layer is
+``Linear(pixel_dim + state_dim + target_dim, hidden)`` on ``cat(pixel features,
+state, target state)``; the modular network's is ``Linear(state_dim + target_dim,
+hidden)`` on ``cat(state, target state)``. Copy the modular layer into the state
+and target-state columns, set the pixel columns to zero, copy every later layer,
+the action spread and the observation statistics, and the semi-modular network
+computes exactly the modular one's function, whatever its convolutions compute: a
+function-preserving growth of the network (Net2Net, Chen et al. 2016). Training
+then starts from the modular policy's skill, and PPO decides how much the
+pictures add; the gradient reaches the pixel columns at once (it is the hidden
+layer's error times the pixel features, not zero), and the convolutions as soon
+as those columns are.
 
-No parameter is added or removed: the network is Table 5's semi-modular one.
+Combined (:func:`graft_readout`). The combined network (Figure 16) is not told
+the target state: it must see it. A pixel reader (``understand --network
+target-pixels``: the same convolutions, then a linear read-out
+``target_state ~ R @ features + r``) is loaded into its convolutions first
+(``init_pixels``). The modular first layer's target-state columns act on the
+normalised target ``(t - mu) / sigma``; put the reader's guess in its place and
+the product is again linear in the pixel features:
+
+    W_t (R f + r - mu) / sigma = (W_t / sigma) R f + (W_t / sigma)(r - mu),
+
+so the pixel columns become ``(W_t / sigma) @ R`` and the bias takes the
+constant. The combined network then computes the modular policy acting on the
+reader's guess, the modular row's "understanding" set-up inside one network of
+Table 5's combined shape, and PPO trains it end to end from there. (Exact up to
+the running normalisation's clip at 10 standard deviations, far outside any
+target the modular policy was trained on.)
+
+No parameter is added or removed: the networks are Table 5's.
 """
 from __future__ import annotations
 
 import torch
 
 from mirrorlab.errors import MirrorlabError
+
+
+def _check_keys(ours: dict, theirs: dict, path, ours_only=("net.pixels.", "aux_head."), theirs_only=()) -> None:
+    """One-line error when the modular run was trained with other network settings."""
+    missing = sorted(k for k in set(ours) - set(theirs) if not k.startswith(ours_only))
+    extra = sorted(k for k in set(theirs) - set(ours) if not (theirs_only and k.startswith(theirs_only)))
+    if missing or extra:
+        names = ", ".join((missing + extra)[:3])
+        raise MirrorlabError(f"init_policy {path} is a modular policy with other network settings ({names}): "
+                             f"start from one trained with this run's hidden, separate_critic, learned_std and "
+                             f"obs_norm")
+
+
+def _shape_error(path, key, theirs, ours) -> MirrorlabError:
+    return MirrorlabError(f"init_policy {path}: its {key} is {tuple(theirs.shape)}, this network's "
+                          f"{tuple(ours.shape)}: start from a modular run of the same agent and hidden")
+
+
+def _is_first_layer(key: str) -> bool:
+    return key.endswith("trunk.0.weight") or key.endswith("trunk.0.bias")
 
 
 def graft_coordination(policy, ckpt: dict, path) -> None:
@@ -37,24 +74,69 @@ def graft_coordination(policy, ckpt: dict, path) -> None:
     theirs = ckpt["policy"]
     ours = policy.state_dict()
     pixel_dim = policy.net.pixel_dim
-    ours_only = {k for k in ours if k.startswith("net.pixels.") or k.startswith("aux_head.")}
-    missing = sorted(set(ours) - ours_only - set(theirs))
-    extra = sorted(set(theirs) - set(ours))
-    if missing or extra:
-        names = ", ".join((missing + extra)[:3])
-        raise MirrorlabError(f"init_policy {path} is a modular policy with other network settings ({names}): "
-                             f"start from one trained with this run's hidden, separate_critic, learned_std and "
-                             f"obs_norm")
+    _check_keys(ours, theirs, path)
     grown = {}
     for key, value in theirs.items():
         target = ours[key]
         if key.endswith(".0.weight") and target.shape != value.shape:  # a trunk's first layer
             if target.shape != (value.shape[0], pixel_dim + value.shape[1]):
-                raise MirrorlabError(f"init_policy {path}: its {key} is {tuple(value.shape)}, this network's "
-                                     f"{tuple(target.shape)}: start from a modular run of the same agent and hidden")
+                raise _shape_error(path, key, value, target)
             value = torch.cat([torch.zeros(value.shape[0], pixel_dim, dtype=value.dtype), value], dim=1)
         elif target.shape != value.shape:
-            raise MirrorlabError(f"init_policy {path}: its {key} is {tuple(value.shape)}, this network's "
-                                 f"{tuple(target.shape)}: start from a modular run of the same agent and hidden")
+            raise _shape_error(path, key, value, target)
         grown[key] = value
+    policy.load_state_dict({**ours, **grown})
+
+
+def compose_readout(w_target: torch.Tensor, mu: torch.Tensor, sigma: torch.Tensor, read_w: torch.Tensor,
+                    read_b: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The first layer's pixel columns and bias shift that read the target through a linear read-out.
+
+    ``w_target`` (hidden, target_dim): the modular layer's target-state columns, which act
+    on the normalised target ``(t - mu) / sigma`` (``mu``, ``sigma``: (target_dim,), metres);
+    ``read_w`` (target_dim, pixel_dim), ``read_b`` (target_dim,): the read-out
+    ``t ~ read_w @ f + read_b`` of pixel features ``f``. Returns (pixel columns
+    (hidden, pixel_dim), bias shift (hidden,)), so that
+    ``w_target @ ((read_w @ f + read_b - mu) / sigma) == columns @ f + shift``.
+    """
+    scaled = w_target / sigma  # (hidden, target_dim): the columns on the unnormalised target
+    return scaled @ read_w, scaled @ (read_b - mu)
+
+
+def graft_readout(policy, ckpt: dict, path) -> None:
+    """Make ``policy`` (a combined :class:`mirrorlab.ppo.Policy` whose convolutions and
+    ``aux_head`` hold a pixel reader) act as the modular checkpoint ``ckpt`` would on
+    the reader's guess of the target state; see the module docstring.
+
+    Shapes: the modular first layers are (hidden, state_dim + target_dim) on
+    cat(state, target state); the combined ones (hidden, pixel_dim + state_dim) on
+    cat(pixel features, state); the read-out ``aux_head`` is (target_dim, pixel_dim).
+    """
+    theirs = ckpt["policy"]
+    ours = policy.state_dict()
+    read_w = policy.aux_head.weight.detach()  # (target_dim, pixel_dim)
+    read_b = policy.aux_head.bias.detach()  # (target_dim,)
+    pixel_dim, target_dim = policy.net.pixel_dim, read_w.shape[0]
+    _check_keys(ours, theirs, path, theirs_only=("norms.target_state.",))
+    if "norms.target_state.mean" in theirs:
+        mu = theirs["norms.target_state.mean"]
+        sigma = torch.sqrt(theirs["norms.target_state.var"] + 1e-8)  # as RunningNorm divides
+    else:
+        mu, sigma = torch.zeros(target_dim), torch.ones(target_dim)
+    grown = {}
+    for key, value in theirs.items():
+        if key.startswith("norms.target_state."):
+            continue  # the combined network observes no target state
+        target = ours[key]
+        if _is_first_layer(key):
+            layer = key.rsplit(".", 1)[0]
+            weight, bias = theirs[layer + ".weight"], theirs[layer + ".bias"]
+            state_dim = weight.shape[1] - target_dim
+            if ours[layer + ".weight"].shape != (weight.shape[0], pixel_dim + state_dim):
+                raise _shape_error(path, layer + ".weight", weight, ours[layer + ".weight"])
+            columns, shift = compose_readout(weight[:, state_dim:], mu, sigma, read_w, read_b)
+            value = torch.cat([columns, weight[:, :state_dim]], dim=1) if key.endswith(".weight") else bias + shift
+        elif target.shape != value.shape:
+            raise _shape_error(path, key, value, target)
+        grown[key] = value.to(target.dtype)
     policy.load_state_dict({**ours, **grown})

@@ -87,11 +87,13 @@ class PPOConfig:
     """a ``train`` checkpoint (same env and approach) to start from instead of random weights:
     fine-tuning, e.g. with another reward. The new run keeps its own schedule (lr, std);
     "" starts from scratch. A semi-modular run may start from a modular checkpoint: its
-    network then starts as that policy, the pixel inputs' weights zero (``mirrorlab.graft``)"""
+    network then starts as that policy, the pixel inputs' weights zero; so may a combined
+    run with ``init_pixels``: it starts as the modular policy acting on the reader's guess
+    of the target state (``mirrorlab.graft``)"""
     init_pixels: str = ""
-    """a pixel reader's best.pt (``understand --network pixels``) to start a pixel
-    network's convolutions from, and the combined network's auxiliary read-out from
-    its target half; "" trains them from scratch"""
+    """a pixel reader's best.pt (``understand --network pixels`` or ``target-pixels``) to
+    start a pixel network's convolutions from, and the combined network's auxiliary
+    read-out from its target read-out; "" trains them from scratch"""
     hidden: int = 256
     """width of the two hidden layers"""
     separate_critic: bool = False

@@ -79,29 +79,39 @@ def under_data(path: str, data: Path) -> Path:
     return data.joinpath(*parts[1:]) if parts and parts[0] == "data" else Path(path)
 
 
+def runs_behind(ckpt: dict, run: Path, data: Path):
+    """Yield (checkpoint, run folder, its path or None) for ``ckpt`` and then each run it went on
+    from (``init_policy``), last to first. ``init_policy`` paths are as the command gave them,
+    relative to the repository root (``data/RUN/best.pt``) and looked up under ``data``; the walk
+    stops at a start that did not ship."""
+    import torch
+
+    seen, path = set(), None
+    while True:
+        yield ckpt, run, path
+        start = ckpt.get("ppo", {}).get("init_policy", "")
+        if not start:
+            return
+        path = under_data(start, data)
+        if path in seen or not path.exists():  # a start that did not ship: count what is here
+            return
+        seen.add(path)
+        ckpt, run = torch.load(path, weights_only=True, map_location="cpu"), path.parent
+
+
 def training_chain(ckpt: dict, run: Path, data: Path) -> list[tuple[int, list[dict]]]:
     """The runs behind a checkpoint, first to last: (frames trained, log rows up to them) per run.
 
     A fine-tune (``init_policy``) starts from another run's checkpoint, which may itself be a
-    fine-tune; its frames add to theirs. ``init_policy`` paths are as the command gave them,
-    relative to the repository root (``data/RUN/best.pt``) and looked up under ``data``.
+    fine-tune; its frames add to theirs (see :func:`runs_behind`).
     """
-    import torch
-
     from mirrorlab.training import read_log
 
-    chain, seen = [], set()
-    while True:
-        rows = read_log(run / "log.csv") if (run / "log.csv").exists() else []
-        chain.append((int(ckpt["frames"]), [r for r in rows if r["frames"] <= ckpt["frames"]]))
-        start = ckpt.get("ppo", {}).get("init_policy", "")
-        if not start:
-            return chain[::-1]
-        path = under_data(start, data)
-        if path in seen or not path.exists():  # a start that did not ship: count what is here
-            return chain[::-1]
-        seen.add(path)
-        ckpt, run = torch.load(path, weights_only=True, map_location="cpu"), path.parent
+    chain = []
+    for c, folder, _ in runs_behind(ckpt, run, data):
+        rows = read_log(folder / "log.csv") if (folder / "log.csv").exists() else []
+        chain.append((int(c["frames"]), [r for r in rows if r["frames"] <= c["frames"]]))
+    return chain[::-1]
 
 
 def chained_rows(chain: list[tuple[int, list[dict]]]) -> list[dict]:
@@ -165,19 +175,22 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
 
 
 def teacher_of(ckpt: dict, data: Path) -> dict:
-    """The teacher a checkpoint's run learned from (``PPOConfig.teacher``) and the frames behind
-    it (through its own ``init_policy`` chain), which a row's frame count leaves out: {} for an
-    untaught run."""
+    """The teacher a checkpoint's run learned from (``PPOConfig.teacher``), the frames behind it
+    (through its own ``init_policy`` chain) and whether the row's frame count already holds them
+    (``teacher_in_chain``: the run, or one it went on from, started from the teacher itself, as a
+    grafted pixel run does); {} for an untaught run."""
     import torch
 
     path = ckpt.get("ppo", {}).get("teacher", "")
     if not path:
         return {}
     local = under_data(path, data)
+    starts = {p.resolve() for _, _, p in runs_behind(ckpt, Path(), data) if p is not None}
     if not local.exists():
-        return {"teacher": path, "teacher_frames": None}
+        return {"teacher": path, "teacher_frames": None, "teacher_in_chain": False}
     teacher = torch.load(local, weights_only=True, map_location="cpu")
-    return {"teacher": path, "teacher_frames": sum(f for f, _ in training_chain(teacher, local.parent, data))}
+    return {"teacher": path, "teacher_frames": sum(f for f, _ in training_chain(teacher, local.parent, data)),
+            "teacher_in_chain": local.resolve() in starts}
 
 
 def table_5() -> list[dict]:
@@ -331,9 +344,11 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
               "reached, counted the same way."]
     taught = [r for r in results if r["mirrorlab"].get("teacher")]
     if taught:
-        lines += ["", "Taught rows (kickstarted by `teacher`; the frames behind the teacher, which the count above leaves out): " + "; ".join(
-            f"{r['title']}: {r['mirrorlab']['teacher']} ({_teacher_frames(r['mirrorlab']['teacher_frames'])})"
-            for r in taught) + "."]
+        lines += ["", "Taught rows (kickstarted by `teacher`; the frames behind the teacher, which the count above "
+                  "leaves out unless the row's chain started from the teacher itself): " + "; ".join(
+                      f"{r['title']}: {r['mirrorlab']['teacher']} ({_teacher_frames(r['mirrorlab']['teacher_frames'])}"
+                      f"{', counted above: the chain started from it' if r['mirrorlab'].get('teacher_in_chain') else ''})"
+                      for r in taught) + "."]
     lines += ["",
               "## Table 5: parameters", "", "| network | thesis | mirrorlab |", "|---|---|---|"]
     for c in counts:

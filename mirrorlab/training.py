@@ -86,11 +86,11 @@ def init_pixels(policy: Policy, path: str | Path, env: str, image_size: int) -> 
     maps = tuple(m.out_channels for m in net.pixels if isinstance(m, torch.nn.Conv2d))
     reader, _ = load_pixel_reader(path, env, image_size, maps)
     net.pixels.load_state_dict(reader.pixels.state_dict())
-    if policy.aux_head is not None:  # the reader's second half reads the target pose
+    if policy.aux_head is not None:  # the reader's last feature_dim outputs read the target pose
         f = policy.aux_head.out_features
         with torch.no_grad():
-            policy.aux_head.weight.copy_(reader.readout.weight[f:])
-            policy.aux_head.bias.copy_(reader.readout.bias[f:])
+            policy.aux_head.weight.copy_(reader.readout.weight[-f:])
+            policy.aux_head.bias.copy_(reader.readout.bias[-f:])
 
 
 def train_obs_keys(approach: str, config: PPOConfig, teacher_keys: tuple[str, ...] | None = None) -> tuple[str, ...]:
@@ -166,10 +166,12 @@ def load_weights(policy: Policy, ckpt: dict, path) -> None:
                              f"({str(e).splitlines()[0][:100]}): use one trained with the same network settings") from None
 
 
-def start_from(policy: Policy, path: str | Path, env: str, approach: str) -> None:
+def start_from(policy: Policy, path: str | Path, env: str, approach: str, init_pixels: str = "") -> None:
     """Put ``init_policy``'s weights into a new run's ``policy``: a checkpoint of the same
-    env and approach (a fine-tune), or, for a semi-modular run, a modular one, grafted in
-    (:mod:`mirrorlab.graft`: the semi-modular network starts as the modular policy)."""
+    env and approach (a fine-tune), or a modular one grafted in (:mod:`mirrorlab.graft`):
+    a semi-modular run starts as the modular policy; a combined run, which is not told
+    the target state, starts as the modular policy acting on what its pixel reader
+    (``init_pixels``, already loaded into ``policy``) reads from the target image."""
     start = load_checkpoint(path, {"env": env})
     if start["approach"] == approach:
         load_weights(policy, start, path)
@@ -177,9 +179,17 @@ def start_from(policy: Policy, path: str | Path, env: str, approach: str) -> Non
         from mirrorlab.graft import graft_coordination
 
         graft_coordination(policy, start, path)
+    elif start["approach"] == "modular" and approach == "combined":
+        from mirrorlab.graft import graft_readout
+
+        if not init_pixels or policy.aux_head is None:
+            raise MirrorlabError(f"init_policy {path} is a modular run: a combined run starts from one only through "
+                                 f"a pixel reader that sees the target (add --set init_pixels=READER/best.pt, made "
+                                 f"by `understand --network target-pixels`, and keep aux_target_coef above 0)")
+        graft_readout(policy, start, path)
     else:
         raise MirrorlabError(f"init_policy {path} is a {start['approach']} run: a {approach} run starts from one "
-                             f"of its own approach (a semi-modular run also from a modular one)")
+                             f"of its own approach (or, semi-modular and combined, from a modular one)")
 
 
 def load_policy(path, expect: dict | None = None) -> tuple[Policy, dict]:
@@ -346,7 +356,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     if ckpt is None and config.init_pixels:
         init_pixels(policy, config.init_pixels, env, envs.single_observation_space["image"].shape[-1])
     if ckpt is None and config.init_policy:
-        start_from(policy, config.init_policy, env, approach)
+        start_from(policy, config.init_policy, env, approach, config.init_pixels)
     ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev, teacher=teacher)
     best = [-math.inf]  # the key of best.pt: [score] or [poses reached, score]
     elapsed0, cpu0 = 0.0, 0.0

@@ -14,7 +14,9 @@ A run folder holds ``log.csv`` (one row per epoch), ``best.pt``, ``last.pt``
 the semi-modular and combined networks' pixel embedding, reading pairs (image i,
 target image j) of the same dataset (j a fresh random partner each epoch) into both
 poses. Its logged errors are those of reading the *target* pose; a pixel policy
-starts from it with ``train --set init_pixels=PATH/best.pt``.
+starts from it with ``train --set init_pixels=PATH/best.pt``. ``network="target-pixels"``
+trains a reader of the target pose alone (``PixelReader(reads="target")``): the one a
+combined policy is grafted from (:func:`mirrorlab.graft.graft_readout`).
 """
 from __future__ import annotations
 
@@ -33,8 +35,10 @@ from mirrorlab.errors import MirrorlabError
 from mirrorlab.understanding import PixelReader, UnderstandingNet
 
 KIND = "understanding"
-KINDS = {"understanding": KIND, "pixels": "pixel-reader"}
-"""``--network`` -> the checkpoint's kind"""
+KINDS = {"understanding": KIND, "pixels": "pixel-reader", "target-pixels": "pixel-reader"}
+"""``--network`` -> the checkpoint's kind (both readers are pixel readers; ``reads`` tells them apart)"""
+READS = {"pixels": "both", "target-pixels": "target"}
+"""``--network`` -> :class:`PixelReader`'s ``reads``"""
 
 
 def point_errors(pred: np.ndarray, true: np.ndarray, agent) -> dict[str, float]:
@@ -98,7 +102,8 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
         raise MirrorlabError(f"--epochs {epochs} --batch {batch} --lr {lr}: all must be positive")
     if network not in KINDS:
         raise MirrorlabError(f"unknown --network {network!r}: choose one of {', '.join(KINDS)}")
-    kind, pairs = KINDS[network], network == "pixels"
+    kind, pairs = KINDS[network], network in READS
+    target_only = network == "target-pixels"
     train_split, meta = load_split(dataset, "train")
     val_split, _ = load_split(dataset, "val")
     agent = get_agent(meta["env"])
@@ -121,7 +126,8 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     torch.manual_seed(seed)
     dev = device()
     f = agent.feature_dim
-    net = (PixelReader(f, meta["image_size"]) if pairs else UnderstandingNet(f, meta["image_size"])).to(dev)
+    net = (PixelReader(f, meta["image_size"], reads=READS[network]) if pairs
+           else UnderstandingNet(f, meta["image_size"])).to(dev)
     # a reader's validation pairs are fixed, so its epochs are compared on the same pairs
     val_partners = np.random.default_rng(seed).permutation(len(val_split.states)) if pairs else None
     opt = torch.optim.Adam(net.parameters(), lr=lr)
@@ -144,13 +150,13 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
         return {"format": FORMAT, "version": VERSION, "kind": kind, "env": meta["env"],
                 "image_size": meta["image_size"], "feature_dim": agent.feature_dim, "dataset": str(dataset),
                 "dataset_seed": meta["seed"], "epoch": epoch, "settings": settings,
-                **({"maps": list(net.maps)} if pairs else {}),
+                **({"maps": list(net.maps), "reads": net.reads} if pairs else {}),
                 "time_s": elapsed0 + time.perf_counter() - start,
                 "network": {k: v.detach().cpu() for k, v in net.state_dict().items()},
                 "command": command, "git_commit": commit, **extra}
 
     bar = tqdm(total=epochs * n, initial=epoch * n, unit="img", unit_scale=True, disable=not progress,
-               dynamic_ncols=True, desc=f"{'pixel reader' if pairs else 'understand'} {meta['env']}")
+               dynamic_ncols=True, desc=f"{network.replace('-', ' ') + ' reader' if pairs else 'understand'} {meta['env']}")
     try:
         while epoch < epochs:
             net.train()
@@ -162,7 +168,7 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
                 if pairs:
                     jdx = partner[i:i + batch]
                     pred = net(images[idx].to(dev), images[jdx].to(dev))
-                    want = torch.cat([states[idx], states[jdx]], dim=1)
+                    want = states[jdx] if target_only else torch.cat([states[idx], states[jdx]], dim=1)
                 else:
                     pred, want = net(images[idx].to(dev)), states[idx]
                 loss = torch.nn.functional.mse_loss(pred, want.to(dev))
@@ -175,9 +181,11 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
             epoch += 1
             val_pred = predict(net.cpu(), val_split.images, partners=val_partners)
             net.to(dev)
+            val_own = None
             if pairs:  # (own pose, target pose): the target's is what a pixel policy must read
-                val_own = point_errors(val_pred[:, :f], val_split.states, agent)
-                val_pred = val_pred[:, f:]
+                if not target_only:
+                    val_own = point_errors(val_pred[:, :f], val_split.states, agent)
+                val_pred = val_pred[:, -f:]
                 val_true = val_split.states[val_partners]
             else:
                 val_true = val_split.states
@@ -190,7 +198,7 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
             if val_mse < best_val:
                 best_val = val_mse
                 atomic_save(checkpoint({"val_mse": val_mse, "val_errors": errors, "unit": unit,
-                                        **({"val_errors_own": val_own} if pairs else {})}), best_path)
+                                        **({"val_errors_own": val_own} if val_own is not None else {})}), best_path)
             atomic_save(checkpoint({"optimizer": opt.state_dict(), "rng": generator.get_state(),
                                     "best_val_mse": best_val}), last_path)
             log.write(row)
@@ -232,6 +240,6 @@ def load_pixel_reader(path: str | Path, env: str, image_size: int, maps) -> tupl
     if ckpt["env"] != env or ckpt["image_size"] != image_size or tuple(ckpt["maps"]) != tuple(maps):
         raise MirrorlabError(f"init_pixels {path} reads {ckpt['env']} at {ckpt['image_size']} pixels with maps "
                              f"{tuple(ckpt['maps'])}; this policy needs {env} at {image_size} with {tuple(maps)}")
-    net = PixelReader(ckpt["feature_dim"], ckpt["image_size"], ckpt["maps"])
+    net = PixelReader(ckpt["feature_dim"], ckpt["image_size"], ckpt["maps"], reads=ckpt.get("reads", "both"))
     net.load_state_dict(ckpt["network"])
     return net.eval(), ckpt

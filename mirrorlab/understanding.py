@@ -102,27 +102,49 @@ class UnderstandingNet(nn.Module):
 
 
 class PixelReader(nn.Module):
-    """The pixel approaches' embedding with a linear read-out of both poses, for pretraining.
+    """The pixel approaches' embedding with a linear read-out, for pretraining.
 
     cat(image, target image) (B, 6, H, W) uint8 -> ``conv_stack(6, maps)`` (the same
     layers as :class:`mirrorlab.networks.PixelPolicyNet`'s ``pixels``, so its weights
-    load into a semi-modular or combined network) -> Linear -> (own pose features,
-    target pose features) (B, 2 * feature_dim), metres for key points.
+    load into a semi-modular or combined network) -> Linear -> pose features, metres
+    for key points:
 
-    Trained by ``understand --network pixels`` on the understanding dataset, whose
-    pictures and states come from the agent's own movement: self-supervised, no label
-    a human made. ``train --set init_pixels=PATH`` starts a pixel policy from it.
+    - ``reads="both"``: (own pose, target pose) (B, 2 * feature_dim);
+    - ``reads="target"``: the target pose only (B, feature_dim). The first
+      convolution's weights on the own image are zero and stay zero (the forward
+      pass convolves the target alone), so all features describe the target: what
+      a combined network, which is told its own state, cannot be told. Such a
+      reader is what :func:`mirrorlab.graft.graft_readout` composes with a modular
+      policy.
+
+    Trained by ``understand --network pixels`` (or ``target-pixels``) on the
+    understanding dataset, whose pictures and states come from the agent's own
+    movement: self-supervised, no label a human made. ``train --set init_pixels=PATH``
+    starts a pixel policy from it.
     """
 
-    def __init__(self, feature_dim: int, image_size: int = 40, maps=(64, 64, 32)):
+    READS = ("both", "target")
+
+    def __init__(self, feature_dim: int, image_size: int = 40, maps=(64, 64, 32), reads: str = "both"):
         super().__init__()
-        self.image_size, self.maps = image_size, tuple(maps)
+        if reads not in self.READS:
+            raise ValueError(f"reads must be one of {self.READS}, not {reads!r}")
+        self.image_size, self.maps, self.reads = image_size, tuple(maps), reads
         self.pixels = conv_stack(6, maps)
-        self.readout = nn.Linear(flat_size(self.pixels, 6, image_size), 2 * feature_dim)
+        out = feature_dim * (2 if reads == "both" else 1)
+        self.readout = nn.Linear(flat_size(self.pixels, 6, image_size), out)
+        if reads == "target":
+            with torch.no_grad():
+                self.pixels[0].weight[:, :3] = 0.0
 
     def forward(self, image: torch.Tensor, target_image: torch.Tensor) -> torch.Tensor:
         with conv_precision(image.device):
-            f = self.pixels(torch.cat([to_float_image(image), to_float_image(target_image)], dim=1))
+            if self.reads == "both":
+                f = self.pixels(torch.cat([to_float_image(image), to_float_image(target_image)], dim=1))
+            else:  # the same as the 6-channel convolution with the own image's weights at zero
+                first = self.pixels[0]
+                h = nn.functional.conv2d(to_float_image(target_image), first.weight[:, 3:], first.bias, first.stride)
+                f = self.pixels[1:](h)
         return self.readout(f.float())
 
 

@@ -108,3 +108,9 @@ def test_three_approaches_exercise_mistakes():
     with pytest.raises(ExerciseFailed, match="own weights"):
         ch10.check_split_first_conv(lambda a, b, w, bias: F.conv2d(a, w[:, :3], bias, stride=2)
                                     + F.conv2d(b, w[:, :3], None, stride=2))
+    with pytest.raises(ExerciseFailed, match="divide its columns by sigma"):
+        ch10.check_read_through(lambda w, mu, sigma, rw, rb: (w @ rw, w @ (rb - mu)))
+    with pytest.raises(ExerciseFailed, match="takes off mu"):
+        ch10.check_read_through(lambda w, mu, sigma, rw, rb: ((w / sigma) @ rw, (w / sigma) @ rb))
+    with pytest.raises(ExerciseFailed, match="two tensors"):
+        ch10.check_read_through(lambda w, mu, sigma, rw, rb: (w / sigma) @ rw)

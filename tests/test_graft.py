@@ -1,4 +1,4 @@
-"""A semi-modular network started as a trained modular one (mirrorlab.graft)."""
+"""Pixel networks started as a trained modular one (mirrorlab.graft)."""
 import pytest
 import torch
 
@@ -34,8 +34,10 @@ def test_a_grafted_semi_modular_policy_acts_exactly_as_its_modular_start():
         x = obs_to_tensors({k: v[None] for k, v in obs.items()}, semi.obs_keys, "cpu")
         action, value = semi.act(x, True), semi.net(semi.normalise(x))[1]
         mx = {k: x[k] for k in modular.obs_keys}
-        assert torch.equal(action, modular.act(mx, True))
-        assert torch.equal(value, modular.net(modular.normalise(mx))[1])
+        # the same function; only float rounding may differ (a matrix product over 134 inputs, 128 of them
+        # times zero, need not sum in the same order as one over 6 on every CPU)
+        torch.testing.assert_close(action, modular.act(mx, True), rtol=0, atol=1e-5)
+        torch.testing.assert_close(value, modular.net(modular.normalise(mx))[1], rtol=0, atol=1e-5)
         obs, *_ = env.step(action[0].numpy())
     env.close()
     pixel_dim = semi.net.pixel_dim
@@ -68,14 +70,41 @@ def test_a_modular_start_with_other_network_settings_is_a_one_line_error():
         start_from(semi, MODULAR, "reacher", "semi-modular")
 
 
-def test_only_a_semi_modular_run_starts_from_another_approach():
+def test_a_grafted_combined_policy_acts_as_the_modular_one_on_its_readers_guess():
+    torch.manual_seed(0)
+    modular, ckpt = load_policy(MODULAR)
+    env = mirror_envs.make("reacher", obs_keys=APPROACHES["combined"].obs_keys, **ckpt["env_kwargs"])
+    combined = build_policy("combined", env.observation_space, env.action_space, PPOConfig(**ckpt["ppo"]))
+    with torch.no_grad():  # a reader of the target alone (random weights will do: the graft is exact for any)
+        combined.net.pixels[0].weight[:, :3] = 0.0
+        combined.aux_head.weight.mul_(0.1)  # keep its guesses within the modular policy's normalised range
+    start_from(combined, MODULAR, "reacher", "combined", init_pixels="a reader")
+    combined.eval()
+    obs, _ = env.reset(seed=3)
+    for _ in range(50):
+        x = obs_to_tensors({k: v[None] for k, v in obs.items()}, combined.obs_keys, "cpu")
+        with torch.no_grad():
+            guess = combined.aux_head(combined.net.pixel_features(x))  # (1, 4) metres
+        mx = {"state": x["state"], "target_state": guess}
+        action = combined.act(x, True)
+        torch.testing.assert_close(action, modular.act(mx, True), rtol=0, atol=1e-4)
+        torch.testing.assert_close(combined.net(combined.normalise(x))[1],
+                                   modular.net(modular.normalise(mx))[1], rtol=0, atol=1e-4)
+        obs, *_ = env.step(action[0].numpy())
+    env.close()
+    assert "norms.target_state.mean" not in combined.state_dict()  # it observes no target state
+    assert torch.equal(combined.net.trunk[0].weight[:, -6:], modular.net.trunk[0].weight[:, :6])
+
+
+def test_a_pixel_run_starts_from_its_own_approach_or_a_modular_one():
     semi, env = semi_modular()
     env.close()
     with pytest.raises(MirrorlabError, match="is a combined run: a semi-modular run starts from one of its own"):
         start_from(semi, DATA / "reacher-combined" / "best.pt", "reacher", "semi-modular")
     combined, _ = load_policy(DATA / "reacher-combined" / "best.pt")
-    with pytest.raises(MirrorlabError, match="is a modular run: a combined run starts from one of its own"):
-        start_from(combined, MODULAR, "reacher", "combined")
+    with pytest.raises(MirrorlabError, match="a combined run starts from one only through a pixel reader .*"
+                                             "target-pixels"):
+        start_from(combined, MODULAR, "reacher", "combined")  # no init_pixels: nothing would read the target
     semi_ckpt = DATA / "reacher-semi-modular-retry" / "last.pt"
     loaded, _ = load_policy(semi_ckpt)
     start_from(semi, semi_ckpt, "reacher", "semi-modular")  # its own approach: a plain fine-tune's start

@@ -156,7 +156,7 @@ def test_a_taught_rows_teacher_and_its_frames_are_reported():
     taught = torch.load(DATA / "humanoid-teacher-scratch" / "best.pt", weights_only=True)
     teacher = torch.load(DATA / "humanoid-joints-teacher" / "best.pt", weights_only=True)
     assert teacher_of(taught, DATA) == {"teacher": "data/humanoid-joints-teacher/best.pt",
-                                        "teacher_frames": teacher["frames"]}
+                                        "teacher_frames": teacher["frames"], "teacher_in_chain": False}
     assert teacher_of(teacher, DATA) == {}  # the teacher itself learned alone
 
 

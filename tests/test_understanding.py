@@ -8,6 +8,7 @@ import torch
 from conftest import error_line
 from mirrorlab.dataset import load_split, make_dataset
 from mirrorlab.errors import MirrorlabError
+from mirrorlab.paths import DATA
 
 
 @pytest.fixture(scope="module")
@@ -256,3 +257,32 @@ def test_bf16_convolutions_only_where_the_cpu_has_the_instructions(monkeypatch, 
         assert understanding.bf16_convolutions("cpu") is bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
     finally:
         understanding.bf16_convolutions.cache_clear()  # the real machine's answer for the other tests
+
+
+def test_a_target_reader_reads_the_target_alone_and_grafts_a_combined_run(small_dataset, tmp_path):
+    from mirrorlab.training import read_log, train
+    from mirrorlab.understand import load_pixel_reader, train_understanding
+
+    from test_training import SMALL
+
+    out = train_understanding(small_dataset, tmp_path / "tpx", epochs=3, batch=64, lr=1e-3, progress=False,
+                              network="target-pixels")
+    rows = read_log(out / "log.csv")
+    assert rows[-1]["train_mse"] < 0.95 * rows[0]["train_mse"]
+    reader, ckpt = load_pixel_reader(out / "best.pt", "reacher", 40, (64, 64, 32))
+    assert ckpt["reads"] == "target" and reader.readout.out_features == 4 and "val_errors_own" not in ckpt
+    assert torch.count_nonzero(reader.pixels[0].weight[:, :3]) == 0  # trained, and still blind to its own image
+    split, _ = load_split(small_dataset, "val")
+    images, targets = torch.from_numpy(split.images[:8]), torch.from_numpy(split.images[8:16])
+    with torch.no_grad():
+        torch.testing.assert_close(reader(images, targets), reader(images.flip(0), targets))
+
+    modular = DATA / "reacher-modular-retry" / "last.pt"
+    run = train(approach="combined", frames=512, out=tmp_path / "run", progress=False,
+                overrides={**SMALL, "lr": 0.0, "epochs": 1, "init_policy": str(modular),
+                           "init_pixels": str(out / "best.pt")})
+    saved = torch.load(run / "last.pt", weights_only=True)["policy"]
+    theirs = torch.load(modular, weights_only=True)["policy"]
+    assert torch.equal(saved["net.trunk.0.weight"][:, -6:], theirs["net.trunk.0.weight"][:, :6])  # state columns
+    assert torch.equal(saved["aux_head.weight"], reader.readout.weight)
+    assert torch.count_nonzero(saved["net.trunk.0.weight"][:, :-6]) > 0  # the pixels now carry the target

@@ -4,9 +4,11 @@
 |---|---|
 | ``mlp_inputs(image_size, state_dim, target_dim, use_target_state)`` | the number of inputs of a pixel network's MLP (138 semi-modular, 134 combined) |
 | ``split_first_conv(image, target, weight, bias)`` | conv(cat(image, target)) computed as conv(image) + conv(target), with the weights split |
+| ``read_through(w_target, mu, sigma, read_w, read_b)`` | a combined network's first-layer pixel columns and bias shift that put a linear read-out of the target where the modular layer reads the target state (``mirrorlab.graft``) |
 
 The references are mirrorlab's networks (:class:`mirrorlab.networks.SemiModularNet`,
-:class:`~mirrorlab.networks.CombinedNet`) and torch's ``conv2d`` on the stacked picture.
+:class:`~mirrorlab.networks.CombinedNet`), torch's ``conv2d`` on the stacked picture and
+:func:`mirrorlab.graft.compose_readout`.
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
@@ -73,5 +75,44 @@ def check_split_first_conv(fn) -> None:
     passed("split_first_conv", "the target's half can be computed once per target")
 
 
-REFERENCE = {"mlp_inputs": reference_mlp_inputs, "split_first_conv": reference_split_first_conv}
-CHECKS = {"mlp_inputs": check_mlp_inputs, "split_first_conv": check_split_first_conv}
+def reference_read_through(w_target, mu, sigma, read_w, read_b):
+    from mirrorlab.graft import compose_readout
+
+    return compose_readout(w_target, mu, sigma, read_w, read_b)
+
+
+def check_read_through(fn) -> None:
+    gen = torch.Generator().manual_seed(11)
+    w_target, read_w = torch.randn(256, 4, generator=gen), torch.randn(4, 128, generator=gen) * 0.01
+    mu, sigma, read_b = torch.randn(4, generator=gen) * 0.05, torch.rand(4, generator=gen) * 0.2 + 0.1, torch.randn(4, generator=gen) * 0.1
+    got = call(fn, w_target, mu, sigma, read_w, read_b, name="read_through")
+    if not (isinstance(got, (tuple, list)) and len(got) == 2 and all(isinstance(g, torch.Tensor) for g in got)):
+        fail("read_through should return two tensors: (pixel columns (256, 128), bias shift (256,))")
+    columns, shift = got
+    if tuple(columns.shape) != (256, 128) or tuple(shift.shape) != (256,):
+        fail(f"read_through returned shapes {tuple(columns.shape)} and {tuple(shift.shape)}, expected (256, 128) "
+             f"and (256,): the columns are (hidden, pixel_dim), one per pixel feature")
+    # compare what the grafted layer computes on some pixel features: that is what must be right
+    features = torch.rand(5, 128, generator=gen)
+    scaled = w_target / sigma
+
+    def out(cols, b):
+        return features @ cols.T + b
+
+    wrong = [
+        (out(w_target @ read_w, w_target @ (read_b - mu)),
+         "the modular layer reads the normalised target (t - mu) / sigma: divide its columns by sigma"),
+        (out(scaled @ read_w, scaled @ read_b), "the normalisation takes off mu: the bias shift is (w / sigma) @ (read_b - mu)"),
+        (out(scaled @ read_w, torch.zeros(256)),
+         "the read-out's bias and the normalisation's mean make a constant: it goes into the bias shift"),
+    ]
+    want = out(*reference_read_through(w_target, mu, sigma, read_w, read_b))
+    expect_answer(out(columns, shift), want, "the grafted layer's output on pixel features", wrong,
+                  rtol=1e-4, atol=1e-4)
+    passed("read_through", "the combined network now acts on what its reader sees, as the modular one on the state")
+
+
+REFERENCE = {"mlp_inputs": reference_mlp_inputs, "split_first_conv": reference_split_first_conv,
+             "read_through": reference_read_through}
+CHECKS = {"mlp_inputs": check_mlp_inputs, "split_first_conv": check_split_first_conv,
+          "read_through": check_read_through}
