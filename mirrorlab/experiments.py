@@ -66,7 +66,7 @@ MODULAR_RETRY = ("python -m mirrorlab train --env reacher --approach modular --p
 
 # the pixel approaches train with 5 epochs per update instead of the preset's 10 (--set epochs=5): each
 # epoch over 2,048 pictures costs 2-3 s on one core, and 10 would not have finished here.
-# the semi-modular rows: reacher-semi-modular (1M frames) fine-tuned 300k frames
+# the semi-modular rows until grafting (below), and still shipped: reacher-semi-modular (1M frames) fine-tuned 300k frames
 # with the modular rows' policy as its teacher (kickstarting, PPOConfig.teacher); validation (300 poses,
 # seed 10001), ground truth / understanding: reacher-semi-modular 289 / 290, this run's best.pt 299 / 297
 # (its last.pt the same); the same fine-tune with retried targets and no teacher: 288
@@ -88,7 +88,23 @@ SEMI_MODULAR_RETRY = (
     "modular-retry/last.pt --set teacher_coef=1 --set retry_missed=0.5 --set lr=5e-5 --set best_by=poses "
     "--set test_poses=100 --set vector=sync --out data/reacher-semi-modular-retry --no-progress")
 
-# the combined row: reacher-combined (1M frames) kickstarted twice by the modular policy: 500k frames at
+# the semi-modular rows since: grafted (mirrorlab.graft). The network starts as the modular rows' policy
+# (init_policy a modular checkpoint: its layer copied into the state and target-state columns, the pixel
+# columns zero), then 200k frames of PPO at lr 5e-5 with missed targets retried and that policy as teacher
+# (teacher_coef 1). Validation (seed 10001, 300 poses, ground truth): 300 for best.pt and last.pt (the same
+# weights: the last periodic test was the best). On 1,000 poses of seed 10011, ground truth / understanding:
+# 997 / 993, against 985 / 985 for the chain above and 994 / 994 for the modular rows; the same run without
+# the teacher 300 and 996 / 988 (not shipped: it leans more on the pictures, norm 0.17 against 0.065 for
+# this run's pixel columns, and loses more with predicted targets). 200k frames moved the pixel columns
+# little (the state and target columns' norm is 6.6; the chain above's pixel columns 16): this policy is the
+# modular one, adjusted by what the pictures add
+SEMI_MODULAR_GRAFTED = (
+    "python -m mirrorlab train --env reacher --approach semi-modular --preset tuned --frames 200000 --seed 0 "
+    "--set epochs=5 --set init_policy=data/reacher-modular-retry/last.pt --set retry_missed=0.5 --set lr=5e-5 "
+    "--set best_by=poses --set test_poses=100 --set vector=sync --no-progress --set teacher=data/reacher-"
+    "modular-retry/last.pt --set teacher_coef=1 --out data/reacher-semi-modular-grafted")
+
+# the combined row until grafting (below), and still shipped: reacher-combined (1M frames) kickstarted twice by the modular policy: 500k frames at
 # lr 3e-4, teacher_coef 1, teacher reacher-modular/best.pt (reacher-combined-teacher), then this run: 400k
 # frames at lr 1e-4, teacher_coef 10, teacher reacher-modular-retry/last.pt; validation (300 poses, seed
 # 10001): reacher-combined 202, reacher-combined-teacher 259, this run 285 (best.pt and last.pt alike; the
@@ -112,6 +128,27 @@ COMBINED_RETRY = (
     "--set best_by=poses --set test_poses=100 --set vector=sync --out data/reacher-combined-retry-aux100 "
     "--no-progress")
 
+# the combined row since: grafted through a reader of the target (mirrorlab.graft.graft_readout). The reader:
+# the combined network's three convolutions and a linear read-out, trained to read the target's key points
+# from the target image alone on the understanding dataset (runs/reacher-dataset, remade by the dataset
+# command in the README); its best.pt is epoch 3 (7.4 mm elbow, 15.0 mm hand; epoch 4 diverged)
+TARGET_READER = (
+    "python -m mirrorlab understand --dataset runs/reacher-dataset --network target-pixels --epochs 4 --batch 256 "
+    "--lr 5e-4 --seed 0 --out data/reacher-target-reader --no-progress")
+# The combined network starts as the modular rows' policy acting on the reader's guess (before any PPO: 994 of
+# 1,000 poses of seed 10010, the modular rows 993 there, the chain above 937), then 200k frames of PPO at lr
+# 5e-5, missed targets retried, the modular policy as teacher (teacher_coef 1), the read-out kept by the
+# auxiliary loss (the preset's weight 10). Validation (seed 10001, 300 poses): 300 (best.pt and last.pt the
+# same weights); without the teacher 297 (not shipped). On 1,000 poses: 995 (seed 10011; without the teacher
+# 983; the modular rows 994) and 990 (seed 10012; the graft before any PPO 993): PPO kept it where the graft
+# put it
+COMBINED_GRAFTED = (
+    "python -m mirrorlab train --env reacher --approach combined --preset tuned --frames 200000 --seed 0 "
+    "--set epochs=5 --set init_policy=data/reacher-modular-retry/last.pt --set init_pixels=data/reacher-target-"
+    "reader/best.pt --set retry_missed=0.5 --set lr=5e-5 --set best_by=poses --set test_poses=100 --set "
+    "vector=sync --set teacher=data/reacher-modular-retry/last.pt --set teacher_coef=1 --out "
+    "data/reacher-combined-grafted --no-progress")
+
 TABLE_8 = [
     Experiment(
         name="reacher-modular", title="Reacher, modular, ground-truth target states",
@@ -125,18 +162,18 @@ TABLE_8 = [
     ),
     Experiment(
         name="reacher-semi-modular", title="Reacher, semi-modular, ground truth",
-        env="reacher", approach="semi-modular", targets="ground-truth", run="reacher-semi-modular-retry",
-        checkpoint="last.pt", thesis_reached=94, thesis_attempted=98, thesis_percent=95.9, train=SEMI_MODULAR_RETRY,
+        env="reacher", approach="semi-modular", targets="ground-truth", run="reacher-semi-modular-grafted",
+        thesis_reached=94, thesis_attempted=98, thesis_percent=95.9, train=SEMI_MODULAR_GRAFTED,
     ),
     Experiment(
         name="reacher-semi-modular-understand", title="Reacher, semi-modular, understanding",
-        env="reacher", approach="semi-modular", targets="understand", run="reacher-semi-modular-retry",
-        checkpoint="last.pt", thesis_reached=86, thesis_attempted=91, thesis_percent=94.5, train=SEMI_MODULAR_RETRY,
+        env="reacher", approach="semi-modular", targets="understand", run="reacher-semi-modular-grafted",
+        thesis_reached=86, thesis_attempted=91, thesis_percent=94.5, train=SEMI_MODULAR_GRAFTED,
     ),
     Experiment(
         name="reacher-combined", title="Reacher, combined",
-        env="reacher", approach="combined", targets="ground-truth", run="reacher-combined-retry-aux100",
-        checkpoint="last.pt", thesis_reached=85, thesis_attempted=95, thesis_percent=89.5, train=COMBINED_RETRY,
+        env="reacher", approach="combined", targets="ground-truth", run="reacher-combined-grafted",
+        thesis_reached=85, thesis_attempted=95, thesis_percent=89.5, train=COMBINED_GRAFTED,
     ),
 ]
 """Table 8's rows"""

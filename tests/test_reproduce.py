@@ -3,7 +3,8 @@ import math
 
 import pytest
 
-from mirrorlab.experiments import COMBINED_TEACHER, SEMI_MODULAR_TEACHER, TABLE_5, TABLE_7, TABLE_8
+from mirrorlab.experiments import (COMBINED_RETRY, COMBINED_TEACHER, MODULAR_RETRY, SEMI_MODULAR_RETRY,
+                                   SEMI_MODULAR_TEACHER, TABLE_5, TABLE_7, TABLE_8)
 
 
 def test_table_5_counts_match_the_thesis():
@@ -160,18 +161,70 @@ def test_a_taught_rows_teacher_and_its_frames_are_reported():
     assert teacher_of(teacher, DATA) == {}  # the teacher itself learned alone
 
 
-@pytest.mark.parametrize("row_name, start, command", [
-    ("reacher-semi-modular", "reacher-semi-modular-teacher/best.pt", SEMI_MODULAR_TEACHER),
-    ("reacher-combined", "reacher-combined-teacher3/best.pt", COMBINED_TEACHER),
+@pytest.mark.parametrize("checkpoint, command, start, start_command", [
+    ("reacher-semi-modular-retry/last.pt", SEMI_MODULAR_RETRY, "reacher-semi-modular-teacher/best.pt",
+     SEMI_MODULAR_TEACHER),
+    ("reacher-combined-retry-aux100/last.pt", COMBINED_RETRY, "reacher-combined-teacher3/best.pt", COMBINED_TEACHER),
 ], ids=["semi-modular", "combined"])
-def test_a_fine_tuned_rows_start_ships_with_its_command(row_name, start, command):
-    """The pixel rows go on from a run that is no row itself: its checkpoint ships, made by the
-    command the experiments record."""
+def test_the_earlier_pixel_chains_ship_with_their_commands(checkpoint, command, start, start_command):
+    """The pixel rows before grafting, still shipped (the README and chapter 10 compare with them): each
+    checkpoint and the one it went on from, made by the commands the experiments record."""
     import torch
 
     from mirrorlab.paths import DATA
 
-    row = next(e for e in TABLE_8 if e.name == row_name)
-    ckpt = torch.load(DATA / row.folder / row.checkpoint, weights_only=True)
+    ckpt = torch.load(DATA / checkpoint, weights_only=True)
+    assert ckpt["command"] == command
     assert ckpt["ppo"]["init_policy"] == f"data/{start}"
-    assert torch.load(DATA / start, weights_only=True)["command"] == command
+    assert torch.load(DATA / start, weights_only=True)["command"] == start_command
+
+
+def test_the_grafted_rows_start_from_the_modular_rows_checkpoint():
+    """A grafted pixel row's chain goes on from the modular rows' own checkpoint, and when that is
+    also its teacher, the results say its frames are counted already."""
+    import torch
+
+    from mirrorlab.paths import DATA
+    from mirrorlab.reproduce import teacher_of
+
+    modular = next(e for e in TABLE_8 if e.name == "reacher-modular")
+    for row in [e for e in TABLE_8 if e.env == "reacher" and e.approach != "modular"]:
+        ckpt = torch.load(DATA / row.folder / row.checkpoint, weights_only=True)
+        assert ckpt["ppo"]["init_policy"] == f"data/{modular.folder}/{modular.checkpoint}", row.name
+        taught = teacher_of(ckpt, DATA)
+        assert not taught or taught["teacher_in_chain"], row.name
+    assert torch.load(DATA / modular.folder / modular.checkpoint, weights_only=True)["command"] == MODULAR_RETRY
+
+
+def test_a_teacher_the_chain_started_from_is_counted_once(tmp_path):
+    import torch
+
+    from mirrorlab.reproduce import teacher_of, training_chain
+
+    def save(run, frames, **ppo):
+        (tmp_path / run).mkdir()
+        ckpt = {"frames": frames, "ppo": ppo}
+        torch.save(ckpt, tmp_path / run / "best.pt")
+        return ckpt
+
+    save("teacher", 1000)
+    save("other", 500)
+    grafted = save("grafted", 200, init_policy="data/teacher/best.pt", teacher="data/teacher/best.pt")
+    taught = save("taught", 200, init_policy="data/other/best.pt", teacher="data/teacher/best.pt")
+    assert teacher_of(grafted, tmp_path) == {"teacher": "data/teacher/best.pt", "teacher_frames": 1000,
+                                             "teacher_in_chain": True}
+    assert sum(f for f, _ in training_chain(grafted, tmp_path / "grafted", tmp_path)) == 1200
+    assert teacher_of(taught, tmp_path)["teacher_in_chain"] is False
+
+
+def test_the_combined_rows_target_reader_ships_with_its_command():
+    import torch
+
+    from mirrorlab.experiments import TARGET_READER
+    from mirrorlab.paths import DATA
+
+    row = next(e for e in TABLE_8 if e.name == "reacher-combined")
+    ckpt = torch.load(DATA / row.folder / row.checkpoint, weights_only=True)
+    assert ckpt["ppo"]["init_pixels"] == "data/reacher-target-reader/best.pt"
+    reader = torch.load(DATA / "reacher-target-reader" / "best.pt", weights_only=True)
+    assert reader["command"] == TARGET_READER and reader["reads"] == "target"
