@@ -92,10 +92,11 @@ SEMI_MODULAR_RETRY = (
 # (init_policy a modular checkpoint: its layer copied into the state and target-state columns, the pixel
 # columns zero), then 200k frames of PPO at lr 5e-5 with missed targets retried and that policy as teacher
 # (teacher_coef 1). Validation (seed 10001, 300 poses, ground truth): 300 for best.pt and last.pt (the same
-# weights: the last periodic test was the best). On 1,000 poses of seed 10011, ground truth / understanding:
-# 997 / 993, against 985 / 985 for the chain above and 994 / 994 for the modular rows; the same run without
-# the teacher 300 and 996 / 988 (not shipped: it leans more on the pictures, norm 0.17 against 0.065 for
-# this run's pixel columns, and loses more with predicted targets). 200k frames moved the pixel columns
+# weights: the last periodic test was the best); the same run without the teacher also 300. Chosen between
+# the two on 1,000 poses of seed 10011, ground truth / understanding: 997 / 993 against 996 / 988 without the
+# teacher (which leans more on the pictures, pixel-column norm 0.17 against 0.065, and loses more with
+# predicted targets), 985 / 985 for the chain above and 994 / 994 for the modular rows. On 1,000 poses of
+# seed 10012, where nothing was chosen: 997 / 994 (the modular rows 993 / 987). 200k frames moved the pixel columns
 # little (the state and target columns' norm is 6.6; the chain above's pixel columns 16): this policy is the
 # modular one, adjusted by what the pictures add
 SEMI_MODULAR_GRAFTED = (
