@@ -103,7 +103,7 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     if network not in KINDS:
         raise MirrorlabError(f"unknown --network {network!r}: choose one of {', '.join(KINDS)}")
     kind, pairs = KINDS[network], network in READS
-    target_only = network == "target-pixels"
+    target_only = READS.get(network) == "target"
     train_split, meta = load_split(dataset, "train")
     val_split, _ = load_split(dataset, "val")
     agent = get_agent(meta["env"])
