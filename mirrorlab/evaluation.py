@@ -32,6 +32,7 @@ import torch
 
 from mirrorlab import envs as mirror_envs
 from mirrorlab.errors import MirrorlabError, unknown_name
+from mirrorlab.paths import in_repo
 from mirrorlab.ppo import Policy, obs_to_tensors
 from mirrorlab.understanding import UnderstoodTargets
 
@@ -167,7 +168,7 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     settings = {"threshold": threshold, "hold_frames": hold, "max_frames": max_frames, "potential": potential,
                 "pose_set": pose_set, "seed": seed, "targets": targets, "deterministic": deterministic}
     if targets == "understand":
-        settings["understanding"] = str(understanding or default_understanding(env_name))
+        settings["understanding"] = in_repo(understanding or default_understanding(env_name))
     reached = sum(f is not None for f in frames_to_reach)
     return PoseEvaluation(reached, poses, frames_to_reach, traces, settings)
 

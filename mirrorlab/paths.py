@@ -16,3 +16,13 @@ FIGURES = REPO / "figures"
 def shipped(run: str, name: str = "best.pt") -> Path:
     """A file of a shipped run, e.g. ``shipped("reacher-modular")`` -> data/reacher-modular/best.pt."""
     return DATA / run / name
+
+
+def in_repo(path: str | Path) -> str:
+    """``path`` as results files record it: relative to the checkout when inside it
+    (data/reacher-modular/best.pt, the same on every clone), else as given."""
+    p = Path(path)
+    try:
+        return p.resolve().relative_to(REPO).as_posix()
+    except ValueError:
+        return str(path)

@@ -18,6 +18,7 @@ import numpy as np
 
 from mirrorlab.errors import MirrorlabError
 from mirrorlab.experiments import CHECKPOINT_NOTE, TABLE_6, TABLE_7, TABLE_8, Experiment, RewardRun
+from mirrorlab.paths import in_repo
 
 
 def pose_frames(policy, ckpt: dict, path: Path, seed: int, targets: str = "ground-truth", poses: int = 3) -> None:
@@ -169,7 +170,7 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
         "mirrorlab": {**result.summary(), "trained_frames": sum(f for f, _ in chain), "own_frames": ckpt["frames"],
                       "eval_seconds": round(seconds, 1), "frames_to_95_percent": chain_frames_to_reach(chain),
                       "runs": len(chain), **teacher_of(ckpt, data),
-                      "checkpoint": str(run / exp.checkpoint), "command": ckpt["command"],
+                      "checkpoint": in_repo(run / exp.checkpoint), "command": ckpt["command"],
                       "git_commit": ckpt["git_commit"]},
     }
 
@@ -221,7 +222,7 @@ def understanding_errors(data: Path) -> list[dict]:
         _, ckpt = load_understanding(path)
         out.append({"env": ckpt["env"], "epoch": ckpt["epoch"], "val_mse": ckpt["val_mse"],
                     "val_errors": ckpt["val_errors"], "unit": ckpt["unit"], "command": ckpt["command"],
-                    "git_commit": ckpt["git_commit"], "checkpoint": str(path)})
+                    "git_commit": ckpt["git_commit"], "checkpoint": in_repo(path)})
     return out
 
 
@@ -246,7 +247,7 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int, h
             "thesis": {"frames": run.thesis_frames, "hours": run.thesis_hours, "outcome": run.thesis_outcome},
             "mirrorlab": {"trained_frames": ckpt["frames"], "wall_s": ckpt.get("time_s"),
                           "cpu_s": at_ckpt.get("cpu_s"), "hurray": hurray.summary(), "random": random.summary(),
-                          "checkpoint": str(folder / run.checkpoint),
+                          "checkpoint": in_repo(folder / run.checkpoint),
                           "command": ckpt["command"], "git_commit": ckpt["git_commit"]}}
 
 

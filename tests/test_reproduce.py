@@ -61,6 +61,13 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
     assert "Table 7: the reward functions" in md and (tmp_path / "reward-absolute_potential.png").exists()
     assert "Table 6: Pepper" in md and "hurray held (2 tries)" in md
     assert (tmp_path / "pepper-velocity-random_hurray_potential.png").exists()
+    # results.json names the shipped files as every clone has them, not by this machine's folders
+    import json
+
+    saved = json.loads((tmp_path / "results.json").read_text())
+    paths = [r["mirrorlab"]["checkpoint"] for r in saved["table_8"]]
+    paths += [r["mirrorlab"]["understanding"] for r in saved["table_8"] if "understanding" in r["mirrorlab"]]
+    assert paths and all(p.startswith("data/") for p in paths), paths
 
 
 def test_table_7_has_the_three_rewards_and_each_checkpoint_was_trained_with_its_own():
