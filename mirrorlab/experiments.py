@@ -64,6 +64,22 @@ MODULAR_RETRY = ("python -m mirrorlab train --env reacher --approach modular --p
                  "--seed 0 --set init_policy=data/reacher-modular/best.pt --set lr=1e-4 --set retry_missed=0.5 "
                  "--set best_by=poses --set test_poses=100 --out data/reacher-modular-retry --no-progress")
 
+# the modular rows since: reacher-modular-retry/last.pt fine-tuned 1M frames with a longer horizon (gamma 0.99,
+# the preset's 0.95), 200-frame training episodes, missed targets retried (retry_missed 0.8), lr 5e-5. What the
+# rows above missed were nearly all targets behind the agent (shoulder near +-pi), reached too late to hold 50
+# frames: the potential fell to about 0.5, rose again to 0.85 and only then fell (a greedy detour; a 0.95
+# discount looks about 20 frames ahead). After this round the same poses' potential falls without rising
+# (seed 10013: the 99th percentile of frames to reach 262 -> 244 with understanding-predicted targets). The rows
+# evaluate last.pt (the end of training; best.pt is the periodic test's first 100/100, after 51k frames). Chosen on 1,000 poses each of seeds 10013 and 10014,
+# ground truth / understanding: 997 / 998 and 998 / 996, against 997 / 993 and 994 / 992 for
+# reacher-modular-retry/last.pt; the same round at gamma 0.95 (not shipped) 997 / 998 and 996 / 991; at gamma
+# 0.95 with full episodes, or 150-frame ones from that round (not shipped), 995 / 995 each on seed 10013
+MODULAR_GAMMA99 = (
+    "python -m mirrorlab train --env reacher --approach modular --preset tuned --frames 1000000 --seed 0 "
+    "--set init_policy=data/reacher-modular-retry/last.pt --set lr=5e-5 --set gamma=0.99 --set retry_missed=0.8 "
+    "--set train_episode_frames=200 --set best_by=poses --set test_poses=100 --out data/reacher-modular-gamma99 "
+    "--no-progress")
+
 # the pixel approaches train with 5 epochs per update instead of the preset's 10 (--set epochs=5): each
 # epoch over 2,048 pictures costs 2-3 s on one core, and 10 would not have finished here.
 # the semi-modular rows until grafting (below), and still shipped: reacher-semi-modular (1M frames) fine-tuned 300k frames
@@ -88,7 +104,7 @@ SEMI_MODULAR_RETRY = (
     "modular-retry/last.pt --set teacher_coef=1 --set retry_missed=0.5 --set lr=5e-5 --set best_by=poses "
     "--set test_poses=100 --set vector=sync --out data/reacher-semi-modular-retry --no-progress")
 
-# the semi-modular rows since: grafted (mirrorlab.graft). The network starts as the modular rows' policy
+# the semi-modular rows from grafting until the longer horizon (below), still shipped: grafted (mirrorlab.graft). The network starts as the modular rows' policy
 # (init_policy a modular checkpoint: its layer copied into the state and target-state columns, the pixel
 # columns zero), then 200k frames of PPO at lr 5e-5 with missed targets retried and that policy as teacher
 # (teacher_coef 1). Validation (seed 10001, 300 poses, ground truth): 300 for best.pt and last.pt (the same
@@ -136,7 +152,7 @@ COMBINED_RETRY = (
 TARGET_READER = (
     "python -m mirrorlab understand --dataset runs/reacher-dataset --network target-pixels --epochs 4 --batch 256 "
     "--lr 5e-4 --seed 0 --out data/reacher-target-reader --no-progress")
-# The combined network starts as the modular rows' policy acting on the reader's guess (before any PPO: 994 of
+# The combined row from grafting until the longer horizon (below), still shipped. It starts as the modular rows' policy acting on the reader's guess (before any PPO: 994 of
 # 1,000 poses of seed 10010, the modular rows 993 there, the chain above 937), then 200k frames of PPO at lr
 # 5e-5, missed targets retried, the modular policy as teacher (teacher_coef 1), the read-out kept by the
 # auxiliary loss (the preset's weight 10). Validation (seed 10001, 300 poses): 300 (best.pt and last.pt the
@@ -150,31 +166,49 @@ COMBINED_GRAFTED = (
     "vector=sync --set teacher=data/reacher-modular-retry/last.pt --set teacher_coef=1 --out "
     "data/reacher-combined-grafted --no-progress")
 
+# the pixel rows since: the same two grafts, from the modular rows' longer-horizon policy (MODULAR_GAMMA99) and
+# with it as teacher, trained at its gamma 0.99 (the grafted critic learned that discount); otherwise the
+# commands above. Each row evaluates its best.pt. On 1,000 poses each of seeds 10013 and 10014 (chosen there;
+# seed 2026 never looked at), semi-modular, ground truth / understanding: 998 / 999 and 997 / 995, against
+# 998 / 995 and 996 / 991 for reacher-semi-modular-grafted; combined: 997 and 998 against 990 and 991 for
+# reacher-combined-grafted
+SEMI_MODULAR_GAMMA99 = (
+    "python -m mirrorlab train --env reacher --approach semi-modular --preset tuned --frames 200000 --seed 0 "
+    "--set epochs=5 --set init_policy=data/reacher-modular-gamma99/last.pt --set gamma=0.99 --set retry_missed=0.5 "
+    "--set lr=5e-5 --set best_by=poses --set test_poses=100 --set vector=sync --no-progress --set "
+    "teacher=data/reacher-modular-gamma99/last.pt --set teacher_coef=1 --out data/reacher-semi-modular-gamma99")
+COMBINED_GAMMA99 = (
+    "python -m mirrorlab train --env reacher --approach combined --preset tuned --frames 200000 --seed 0 "
+    "--set epochs=5 --set init_policy=data/reacher-modular-gamma99/last.pt --set init_pixels=data/reacher-target-"
+    "reader/best.pt --set gamma=0.99 --set retry_missed=0.5 --set lr=5e-5 --set best_by=poses --set test_poses=100 "
+    "--set vector=sync --set teacher=data/reacher-modular-gamma99/last.pt --set teacher_coef=1 --out "
+    "data/reacher-combined-gamma99 --no-progress")
+
 TABLE_8 = [
     Experiment(
         name="reacher-modular", title="Reacher, modular, ground-truth target states",
-        env="reacher", approach="modular", targets="ground-truth", run="reacher-modular-retry",
-        checkpoint="last.pt", thesis_reached=119, thesis_attempted=123, thesis_percent=96.7, train=MODULAR_RETRY,
+        env="reacher", approach="modular", targets="ground-truth", run="reacher-modular-gamma99",
+        checkpoint="last.pt", thesis_reached=119, thesis_attempted=123, thesis_percent=96.7, train=MODULAR_GAMMA99,
     ),
     Experiment(
         name="reacher-modular-understand", title="Reacher, modular, understanding-predicted targets",
-        env="reacher", approach="modular", targets="understand", run="reacher-modular-retry",
-        checkpoint="last.pt", thesis_reached=115, thesis_attempted=121, thesis_percent=95.0, train=MODULAR_RETRY,
+        env="reacher", approach="modular", targets="understand", run="reacher-modular-gamma99",
+        checkpoint="last.pt", thesis_reached=115, thesis_attempted=121, thesis_percent=95.0, train=MODULAR_GAMMA99,
     ),
     Experiment(
         name="reacher-semi-modular", title="Reacher, semi-modular, ground truth",
-        env="reacher", approach="semi-modular", targets="ground-truth", run="reacher-semi-modular-grafted",
-        thesis_reached=94, thesis_attempted=98, thesis_percent=95.9, train=SEMI_MODULAR_GRAFTED,
+        env="reacher", approach="semi-modular", targets="ground-truth", run="reacher-semi-modular-gamma99",
+        thesis_reached=94, thesis_attempted=98, thesis_percent=95.9, train=SEMI_MODULAR_GAMMA99,
     ),
     Experiment(
         name="reacher-semi-modular-understand", title="Reacher, semi-modular, understanding",
-        env="reacher", approach="semi-modular", targets="understand", run="reacher-semi-modular-grafted",
-        thesis_reached=86, thesis_attempted=91, thesis_percent=94.5, train=SEMI_MODULAR_GRAFTED,
+        env="reacher", approach="semi-modular", targets="understand", run="reacher-semi-modular-gamma99",
+        thesis_reached=86, thesis_attempted=91, thesis_percent=94.5, train=SEMI_MODULAR_GAMMA99,
     ),
     Experiment(
         name="reacher-combined", title="Reacher, combined",
-        env="reacher", approach="combined", targets="ground-truth", run="reacher-combined-grafted",
-        thesis_reached=85, thesis_attempted=95, thesis_percent=89.5, train=COMBINED_GRAFTED,
+        env="reacher", approach="combined", targets="ground-truth", run="reacher-combined-gamma99",
+        thesis_reached=85, thesis_attempted=95, thesis_percent=89.5, train=COMBINED_GAMMA99,
     ),
 ]
 """Table 8's rows"""

@@ -3,8 +3,9 @@ import math
 
 import pytest
 
-from mirrorlab.experiments import (COMBINED_RETRY, COMBINED_TEACHER, MODULAR_RETRY, SEMI_MODULAR_RETRY,
-                                   SEMI_MODULAR_TEACHER, TABLE_5, TABLE_7, TABLE_8)
+from mirrorlab.experiments import (COMBINED_GRAFTED, COMBINED_RETRY, COMBINED_TEACHER, MODULAR_GAMMA99, MODULAR_RETRY,
+                                   SEMI_MODULAR_GRAFTED, SEMI_MODULAR_RETRY, SEMI_MODULAR_TEACHER, TABLE_5, TABLE_7,
+                                   TABLE_8)
 
 
 def test_table_5_counts_match_the_thesis():
@@ -172,9 +173,11 @@ def test_a_taught_rows_teacher_and_its_frames_are_reported():
     ("reacher-semi-modular-retry/last.pt", SEMI_MODULAR_RETRY, "reacher-semi-modular-teacher/best.pt",
      SEMI_MODULAR_TEACHER),
     ("reacher-combined-retry-aux100/last.pt", COMBINED_RETRY, "reacher-combined-teacher3/best.pt", COMBINED_TEACHER),
-], ids=["semi-modular", "combined"])
+    ("reacher-semi-modular-grafted/best.pt", SEMI_MODULAR_GRAFTED, "reacher-modular-retry/last.pt", MODULAR_RETRY),
+    ("reacher-combined-grafted/best.pt", COMBINED_GRAFTED, "reacher-modular-retry/last.pt", MODULAR_RETRY),
+], ids=["semi-modular", "combined", "semi-modular-grafted", "combined-grafted"])
 def test_the_earlier_pixel_chains_ship_with_their_commands(checkpoint, command, start, start_command):
-    """The pixel rows before grafting, still shipped (the README and chapter 10 compare with them): each
+    """The pixel rows before the current ones, still shipped (the README and chapter 10 compare with them): each
     checkpoint and the one it went on from, made by the commands the experiments record."""
     import torch
 
@@ -200,7 +203,12 @@ def test_the_grafted_rows_start_from_the_modular_rows_checkpoint():
         assert ckpt["ppo"]["init_policy"] == f"data/{modular.folder}/{modular.checkpoint}", row.name
         taught = teacher_of(ckpt, DATA)
         assert not taught or taught["teacher_in_chain"], row.name
-    assert torch.load(DATA / modular.folder / modular.checkpoint, weights_only=True)["command"] == MODULAR_RETRY
+    own = torch.load(DATA / modular.folder / modular.checkpoint, weights_only=True)
+    assert own["command"] == MODULAR_GAMMA99
+    # ...which went on from the modular rows before it
+    assert own["ppo"]["init_policy"] == "data/reacher-modular-retry/last.pt" and own["ppo"]["gamma"] == 0.99
+    before = torch.load(DATA / "reacher-modular-retry" / "last.pt", weights_only=True)
+    assert before["command"] == MODULAR_RETRY
 
 
 def test_a_teacher_the_chain_started_from_is_counted_once(tmp_path):
