@@ -69,11 +69,12 @@ MODULAR_RETRY = ("python -m mirrorlab train --env reacher --approach modular --p
 # rows above missed were nearly all targets behind the agent (shoulder near +-pi), reached too late to hold 50
 # frames: the potential fell to about 0.5, rose again to 0.85 and only then fell (a greedy detour; a 0.95
 # discount looks about 20 frames ahead). After this round the same poses' potential falls without rising
-# (seed 10013: the 99th percentile of frames to reach 262 -> 244 with understanding-predicted targets). The rows
-# evaluate last.pt (the end of training; best.pt is the periodic test's first 100/100, after 51k frames). Chosen on 1,000 poses each of seeds 10013 and 10014,
-# ground truth / understanding: 997 / 998 and 998 / 996, against 997 / 993 and 994 / 992 for
-# reacher-modular-retry/last.pt; the same round at gamma 0.95 (not shipped) 997 / 998 and 996 / 991; at gamma
-# 0.95 with full episodes, or 150-frame ones from that round (not shipped), 995 / 995 each on seed 10013
+# (seed 10013: the 99th percentile of frames to reach 262 -> 244 with understanding-predicted targets). The
+# rows evaluate last.pt (the end of training; best.pt is the periodic test's first 100/100, after 51k frames).
+# Chosen on 1,000 poses each of seeds 10013 and 10014, ground truth / understanding: 997 / 998 and 998 / 996,
+# against 997 / 993 and 994 / 992 for reacher-modular-retry/last.pt; the same round at gamma 0.95 (not
+# shipped) 997 / 998 and 996 / 991; at gamma 0.95 with full episodes, or 150-frame ones from that round (not
+# shipped), 995 / 995 each on seed 10013. On seed 10015, where nothing was chosen: 998 / 999 against 993 / 992
 MODULAR_GAMMA99 = (
     "python -m mirrorlab train --env reacher --approach modular --preset tuned --frames 1000000 --seed 0 "
     "--set init_policy=data/reacher-modular-retry/last.pt --set lr=5e-5 --set gamma=0.99 --set retry_missed=0.8 "
@@ -104,7 +105,8 @@ SEMI_MODULAR_RETRY = (
     "modular-retry/last.pt --set teacher_coef=1 --set retry_missed=0.5 --set lr=5e-5 --set best_by=poses "
     "--set test_poses=100 --set vector=sync --out data/reacher-semi-modular-retry --no-progress")
 
-# the semi-modular rows from grafting until the longer horizon (below), still shipped: grafted (mirrorlab.graft). The network starts as the modular rows' policy
+# the semi-modular rows from grafting until the longer horizon (below), still shipped: grafted (mirrorlab.graft).
+# The network starts as the modular rows' policy
 # (init_policy a modular checkpoint: its layer copied into the state and target-state columns, the pixel
 # columns zero), then 200k frames of PPO at lr 5e-5 with missed targets retried and that policy as teacher
 # (teacher_coef 1). Validation (seed 10001, 300 poses, ground truth): 300 for best.pt and last.pt (the same
@@ -152,7 +154,8 @@ COMBINED_RETRY = (
 TARGET_READER = (
     "python -m mirrorlab understand --dataset runs/reacher-dataset --network target-pixels --epochs 4 --batch 256 "
     "--lr 5e-4 --seed 0 --out data/reacher-target-reader --no-progress")
-# The combined row from grafting until the longer horizon (below), still shipped. It starts as the modular rows' policy acting on the reader's guess (before any PPO: 994 of
+# The combined row from grafting until the longer horizon (below), still shipped. It starts as the modular
+# rows' policy acting on the reader's guess (before any PPO: 994 of
 # 1,000 poses of seed 10010, the modular rows 993 there, the chain above 937), then 200k frames of PPO at lr
 # 5e-5, missed targets retried, the modular policy as teacher (teacher_coef 1), the read-out kept by the
 # auxiliary loss (the preset's weight 10). Validation (seed 10001, 300 poses): 300 (best.pt and last.pt the
@@ -171,7 +174,8 @@ COMBINED_GRAFTED = (
 # commands above. Each row evaluates its best.pt. On 1,000 poses each of seeds 10013 and 10014 (chosen there;
 # seed 2026 never looked at), semi-modular, ground truth / understanding: 998 / 999 and 997 / 995, against
 # 998 / 995 and 996 / 991 for reacher-semi-modular-grafted; combined: 997 and 998 against 990 and 991 for
-# reacher-combined-grafted
+# reacher-combined-grafted. On seed 10015, where nothing was chosen: semi-modular 998 / 997 against 997 / 994,
+# combined 992 against 993 (its gain on the choosing seeds did not carry over)
 SEMI_MODULAR_GAMMA99 = (
     "python -m mirrorlab train --env reacher --approach semi-modular --preset tuned --frames 200000 --seed 0 "
     "--set epochs=5 --set init_policy=data/reacher-modular-gamma99/last.pt --set gamma=0.99 --set retry_missed=0.5 "
