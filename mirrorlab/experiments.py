@@ -74,7 +74,9 @@ MODULAR_RETRY = ("python -m mirrorlab train --env reacher --approach modular --p
 # Chosen on 1,000 poses each of seeds 10013 and 10014, ground truth / understanding: 997 / 998 and 998 / 996,
 # against 997 / 993 and 994 / 992 for reacher-modular-retry/last.pt; the same round at gamma 0.95 (not
 # shipped) 997 / 998 and 996 / 991; at gamma 0.95 with full episodes, or 150-frame ones from that round (not
-# shipped), 995 / 995 each on seed 10013. On seed 10015, where nothing was chosen: 998 / 999 against 993 / 992
+# shipped), 995 / 995 each on seed 10013. On seed 10015, where nothing was chosen: 998 / 999 against 993 / 992.
+# Measured afterwards (seeds 10013 / 10014, not shipped): gamma 0.99 with full episodes 989 / 979 and 992 / 986,
+# with 200-frame episodes and retry 0.5 992 / 997 and 997 / 998: the 200-frame episodes carry most of the gain
 MODULAR_GAMMA99 = (
     "python -m mirrorlab train --env reacher --approach modular --preset tuned --frames 1000000 --seed 0 "
     "--set init_policy=data/reacher-modular-retry/last.pt --set lr=5e-5 --set gamma=0.99 --set retry_missed=0.8 "
