@@ -7,6 +7,8 @@ Commands:
   understand train the understanding network on a dataset (progress bar, log.csv, best.pt, --resume)
   poses      write a pose set (poses visited under random movement) to a .npz file
   reproduce  evaluate the shipped checkpoints and write the results table and figures
+             (--retrain: remake every result from its recipe, locally or on Ray)
+  recipes    list the recipes: every result, the stages that make it, its seeds
   student-copy  write the notebooks with their solutions replaced by `raise NotImplementedError()`
 
 A mistake in the input ends with one line on stderr naming the problem and the fix.
@@ -104,6 +106,29 @@ def _add_reproduce(sub):
     p.add_argument("--poses", type=int, default=100)
     p.add_argument("--seed", type=int, default=2026, help="evaluation seed (not used in training)")
     p.add_argument("--hurray-tries", type=int, default=10, help="tries at Pepper's hurray pose per Table 6 run (10)")
+    p.add_argument("--retrain", action="store_true",
+                   help="retrain the recipes from scratch under --runs (finished stages are skipped, a partly "
+                        "trained one resumes), then evaluate them on every seed")
+    p.add_argument("--only", nargs="+", metavar="NAME", default=None,
+                   help="with --retrain: only these recipes (python -m mirrorlab recipes lists them)")
+    p.add_argument("--seeds", type=int, default=None,
+                   help="with --retrain: the first N training seeds of each recipe (default: each recipe's own, "
+                        "3 for the headline rows)")
+    p.add_argument("--jobs", type=int, default=1, help="with --retrain: stages run at once, one core each (1)")
+    p.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                   help="with --retrain: run each stage as a Ray task, on a local Ray instance or on the cluster "
+                        "at ADDRESS (auto, ray://HOST:10001); the runs folder must be shared by every node")
+    p.add_argument("--runs", default="runs", help="with --retrain: the folder of the retrained runs (runs/)")
+    p.add_argument("--no-progress", action="store_true", help="with --retrain: no progress bars")
+
+
+def _add_recipes(sub):
+    sub.add_parser("recipes", help="list the recipes that --retrain makes")
+
+
+def _add_run_stage(sub):
+    p = sub.add_parser("run-stage", help="(used by reproduce --retrain) run one recipe stage in FOLDER")
+    p.add_argument("folder", metavar="FOLDER", help="a stage folder holding task.json")
 
 
 def _add_student_copy(sub):
@@ -213,9 +238,39 @@ def cmd_understand(a) -> int:
 
 
 def cmd_reproduce(a) -> int:
-    from mirrorlab.reproduce import reproduce
+    from mirrorlab.errors import MirrorlabError
 
-    reproduce(data=a.data, figures=a.figures, poses=a.poses, seed=a.seed, hurray_tries=a.hurray_tries)
+    if not a.retrain:
+        given = [f for f, v in (("--only", a.only), ("--seeds", a.seeds), ("--ray", a.ray)) if v is not None]
+        if given or a.jobs != 1:
+            raise MirrorlabError(f"{(given or ['--jobs'])[0]} is for retraining: add --retrain")
+        from mirrorlab.reproduce import reproduce
+
+        reproduce(data=a.data, figures=a.figures, poses=a.poses, seed=a.seed, hurray_tries=a.hurray_tries)
+        return 0
+    from mirrorlab.recipes import plan
+    from mirrorlab.retrain import retrain
+
+    tasks = plan(only=a.only, seeds=a.seeds, runs=a.runs)
+    retrain(tasks, jobs=a.jobs, ray=a.ray, progress=not a.no_progress)
+    print(f"all {len(tasks)} stages finished under {a.runs}/")
+    return 0
+
+
+def cmd_recipes(a) -> int:
+    from mirrorlab.recipes import RECIPES
+
+    width = max(map(len, RECIPES))
+    for r in RECIPES.values():
+        stages = " -> ".join(f"{s.name} ({s.command})" for s in r.stages)
+        print(f"{r.name:<{width}}  seeds {','.join(map(str, r.seeds))}  {stages}\n{'':<{width}}  {r.about}")
+    return 0
+
+
+def cmd_run_stage(a) -> int:
+    from mirrorlab.retrain import run_stage
+
+    run_stage(a.folder)
     return 0
 
 
@@ -233,13 +288,14 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m mirrorlab", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_train, _add_evaluate, _add_dataset, _add_understand, _add_poses, _add_reproduce, _add_student_copy):
+    for add in (_add_train, _add_evaluate, _add_dataset, _add_understand, _add_poses, _add_reproduce, _add_recipes,
+                _add_run_stage, _add_student_copy):
         add(sub)
     a = parser.parse_args(argv)
     try:
         return {"train": cmd_train, "evaluate": cmd_evaluate, "poses": cmd_poses,
                 "dataset": cmd_dataset, "understand": cmd_understand, "reproduce": cmd_reproduce,
-                "student-copy": cmd_student_copy}[a.command](a)
+                "recipes": cmd_recipes, "run-stage": cmd_run_stage, "student-copy": cmd_student_copy}[a.command](a)
     except MirrorlabError as e:
         print(f"mirrorlab: error: {e}", file=sys.stderr)
         return 2

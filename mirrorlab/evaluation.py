@@ -16,6 +16,17 @@ absolute values is never smaller than the Euclidean norm).
 Targets come from the ``test`` pose pool by default, which training never
 samples, drawn with the evaluation seed.
 
+The evaluation is exact by default: the policy (and an understanding
+network) act in float64 on a copy of their weights, and each action is
+rounded to float32 before the physics gets it. In float32 the matrix
+products sum in an order that depends on the CPU's vector unit, the thread
+count and the batch, so actions on two machines differ by ~1e-7; over 300
+frames a pose that hovers at the threshold can then flip (measured: Table
+6's run 1 held the hurray pose 0/10 on one x86 CPU and 10/10 on another).
+In float64 those differences are ~1e-16 and vanish in the rounding, so the
+same checkpoint and seed give the same count on any x86 machine and thread
+count (tested). ``exact=False`` acts in float32, as training does.
+
 ``targets="understand"`` is Table 8's "understanding" rows: the policy's
 target state is what the understanding network sees in the target image
 (:class:`mirrorlab.understanding.UnderstoodTargets`), never the true one;
@@ -87,7 +98,8 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
                    seed: int = 1, threshold: float = 0.1, hold: int = 50, max_frames: int = 300,
                    potential: str = "euclidean", pose_set: str = "test", targets: str = "ground-truth",
                    deterministic: bool = True, progress: bool = False,
-                   understanding: str | Path | None = None, lanes: int | None = None) -> PoseEvaluation:
+                   understanding: str | Path | None = None, lanes: int | None = None,
+                   exact: bool = True) -> PoseEvaluation:
     """Run the pose-evaluation protocol on ``poses`` targets; see the module docstring.
 
     ``understanding``: the understanding network's checkpoint for
@@ -112,6 +124,8 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
         lanes = PIXEL_LANES if {"image", "target_image"} & set(policy.obs_keys) else 1
     if lanes < 1:
         raise MirrorlabError(f"lanes {lanes} must be at least 1 (poses run side by side)")
+    dtype = torch.float64 if exact else torch.float32
+    policy = as_exact(policy) if exact else policy
     kwargs = dict(env_kwargs or {})
     if pose_set in mirror_envs.get_agent(env).named_poses:
         # a named static pose (Pepper's "hurray"): the same target every time
@@ -125,7 +139,7 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     frames_to_reach: list = [None] * poses
     try:
         for _ in range(max(1, min(lanes, poses))):
-            envs.append(make_test_env(policy, env_name, kwargs, targets, understanding))
+            envs.append(make_test_env(policy, env_name, kwargs, targets, understanding, exact=exact))
         schedule = pose_schedule(envs[0], poses, seed)
         waiting = iter(range(poses))
         running: dict[int, _Attempt] = {}  # lane -> the pose it is on
@@ -145,7 +159,8 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
             while running:
                 order = list(running)
                 batch = {k: np.stack([running[lane].obs[k] for lane in order]) for k in policy.obs_keys}
-                actions = policy.act(obs_to_tensors(batch, policy.obs_keys, "cpu"), deterministic).numpy()
+                # float64 actions rounded to float32 (exact) or float32 ones: the same numbers the env gets
+                actions = policy.act(obs_to_tensors(batch, policy.obs_keys, "cpu", dtype), deterministic).float().numpy()
                 for lane, action in zip(order, actions):
                     attempt = running[lane]
                     attempt.obs, _, _, _, info = envs[lane].step(action)
@@ -166,7 +181,8 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
         for e in envs:
             e.close()
     settings = {"threshold": threshold, "hold_frames": hold, "max_frames": max_frames, "potential": potential,
-                "pose_set": pose_set, "seed": seed, "targets": targets, "deterministic": deterministic}
+                "pose_set": pose_set, "seed": seed, "targets": targets, "deterministic": deterministic,
+                "precision": "float64" if exact else "float32"}
     if targets == "understand":
         settings["understanding"] = in_repo(understanding or default_understanding(env_name))
     reached = sum(f is not None for f in frames_to_reach)
@@ -198,10 +214,18 @@ def pose_schedule(env, poses: int, seed: int) -> list[tuple[np.ndarray, np.ndarr
     return schedule
 
 
+def as_exact(module: torch.nn.Module) -> torch.nn.Module:
+    """A float64 copy of ``module`` in eval mode (the caller's network is left as it was)."""
+    import copy
+
+    return copy.deepcopy(module).double().eval()
+
+
 def make_test_env(policy: Policy, env: str, env_kwargs: dict, targets: str = "ground-truth",
-                  understanding: str | Path | None = None, **extra):
+                  understanding: str | Path | None = None, exact: bool = False, **extra):
     """The env a policy is tested in: it observes what the policy reads, with the
-    target state coming from ``targets`` ("understand": the understanding network's guess)."""
+    target state coming from ``targets`` ("understand": the understanding network's guess,
+    in float64 with ``exact``)."""
     if targets not in TARGET_SOURCES:
         raise unknown_name("target source", targets, TARGET_SOURCES)
     obs_keys = policy.obs_keys
@@ -211,6 +235,7 @@ def make_test_env(policy: Policy, env: str, env_kwargs: dict, targets: str = "gr
             raise MirrorlabError("this policy reads no target state (combined approach): evaluate it with "
                                  "--targets ground-truth, it already sees only the target image")
         net = _understanding_net(understanding, env, kwargs.get("image_size", 40))
+        net = as_exact(net) if exact else net
         obs_keys = tuple(k for k in obs_keys if k != "target_state") + ("target_image",)
         return UnderstoodTargets(mirror_envs.make(env, obs_keys=obs_keys, **kwargs), net)
     return mirror_envs.make(env, obs_keys=obs_keys, **kwargs)

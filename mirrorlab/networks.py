@@ -121,23 +121,24 @@ class PixelPolicyNet(nn.Module):
             orthogonal_init(self.value, 1.0)
 
     def pixel_features(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """The pixel embedding (B, pixel_dim) of cat(image, target image), float32."""
+        """The pixel embedding (B, pixel_dim) of cat(image, target image), in the weights' dtype."""
         image, target = obs["image"], obs["target_image"]
         first, rest = self.pixels[0], self.pixels[1:]
         w_image, w_target = first.weight[:, :3], first.weight[:, 3:]
-        with conv_precision(image.device):
-            h = F.conv2d(to_float_image(image), w_image, first.bias, first.stride)
+        dtype = first.weight.dtype  # float32, or float64 for the exact evaluation
+        with conv_precision(image.device, dtype):
+            h = F.conv2d(to_float_image(image, dtype), w_image, first.bias, first.stride)
             ids = obs.get("target_id")
             if ids is None:
-                h = h + F.conv2d(to_float_image(target), w_target, None, first.stride)
+                h = h + F.conv2d(to_float_image(target, dtype), w_target, None, first.stride)
             else:
                 unique, inverse = torch.unique(ids, return_inverse=True)
                 # the first sample of each distinct target stands for all of them
                 firsts = torch.full((len(unique),), len(ids), device=ids.device).scatter_reduce(
                     0, inverse, torch.arange(len(ids), device=ids.device), "amin")
-                h = h + F.conv2d(to_float_image(target[firsts]), w_target, None, first.stride)[inverse]
+                h = h + F.conv2d(to_float_image(target[firsts], dtype), w_target, None, first.stride)[inverse]
             features = rest(h)
-        return features.float()
+        return features.to(dtype)
 
     def forward(self, obs: dict[str, torch.Tensor], with_features: bool = False):
         pixels = self.pixel_features(obs)

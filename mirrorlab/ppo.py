@@ -348,12 +348,12 @@ class Policy(nn.Module):
         return mean + torch.randn_like(mean) * self.log_std.exp()
 
 
-def obs_to_tensors(obs: dict[str, np.ndarray], keys, device) -> dict[str, torch.Tensor]:
-    """numpy observations -> tensors. Images stay uint8 and are scaled by /255 in the network."""
+def obs_to_tensors(obs: dict[str, np.ndarray], keys, device, dtype: torch.dtype = torch.float32) -> dict[str, torch.Tensor]:
+    """numpy observations -> tensors of ``dtype``. Images stay uint8 and are scaled by /255 in the network."""
     out = {}
     for k in keys:
         t = torch.from_numpy(np.asarray(obs[k]))
-        out[k] = t.to(device) if t.dtype == torch.uint8 else t.to(device, torch.float32)
+        out[k] = t.to(device) if t.dtype == torch.uint8 else t.to(device, dtype)
     return out
 
 

@@ -280,13 +280,15 @@ class RunLog:
 def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned", frames: int = 1_000_000,
           seed: int = 0, out: str | Path = "runs/reacher", resume: bool = False, reward: str = "velocity",
           targets: str = "visited", overrides: dict | None = None, progress: bool = True,
-          command: str | None = None, features: str | None = None) -> Path:
+          command: str | None = None, features: str | None = None, recipe: dict | None = None) -> Path:
     """Train ``approach`` on ``env`` with PPO; returns the run folder.
 
     ``overrides`` replaces fields of the preset (``{"lr": 1e-4}``). ``features``
     ("key_points" or "joint_angles") overrides what the agent's state and target
     are made of (see :class:`mirrorlab.envs.mirror.MirrorEnv`). With
     ``resume=True`` an interrupted run in ``out`` continues from ``last.pt``.
+    ``recipe``: the task of :mod:`mirrorlab.recipes` that runs this training, recorded in
+    run.json and in every checkpoint.
     """
     from tqdm import tqdm
 
@@ -337,6 +339,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         atomic_write_text(out / "run.json", json.dumps({
             "env": env, "approach": approach, "preset": preset, "frames": frames, "seed": seed,
             "env_kwargs": env_kwargs, "ppo": asdict(config), "command": command, "git_commit": git_commit(),
+            **({"recipe": recipe} if recipe else {}),
         }, indent=2) + "\n")
 
     torch.manual_seed(seed)
@@ -384,7 +387,8 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
             "frames": ppo.frames, "updates": ppo.updates, "time_s": elapsed0 + time.perf_counter() - start,
             "cpu_s": cpu0 + cpu_seconds() - cpu_start,
             "policy": {k: v.detach().cpu() for k, v in policy.state_dict().items()},
-            "command": command, "git_commit": git_commit_at_start, **(extra or {}),
+            "command": command, "git_commit": git_commit_at_start, **({"recipe": recipe} if recipe else {}),
+            **(extra or {}),
         }
 
     bar = tqdm(total=frames, initial=min(ppo.frames, frames), unit="frame", unit_scale=True,

@@ -90,9 +90,10 @@ def log_columns(agent) -> list[str]:
 
 def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, batch: int = 1024,
                         lr: float = 3e-4, seed: int = 0, resume: bool = False, progress: bool = True,
-                        command: str | None = None, network: str = "understanding") -> Path:
+                        command: str | None = None, network: str = "understanding", recipe: dict | None = None) -> Path:
     """Train the understanding network (or, ``network="pixels"``, the pixel reader) on
-    ``dataset``; returns the run folder ``out``."""
+    ``dataset``; returns the run folder ``out``. ``recipe``: the task of :mod:`mirrorlab.recipes`
+    that runs this training, recorded in run.json and the checkpoints."""
     from tqdm import tqdm
 
     from mirrorlab.envs import get_agent
@@ -121,7 +122,8 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     settings = {"dataset": str(dataset), "epochs": epochs, "batch": batch, "lr": lr, "seed": seed, "network": network}
     if ckpt is None:
         atomic_write_text(out / "run.json", json.dumps({**settings, "dataset_meta": meta, "command": command,
-                                                         "git_commit": git_commit()}, indent=2) + "\n")
+                                                         "git_commit": git_commit(),
+                                                         **({"recipe": recipe} if recipe else {})}, indent=2) + "\n")
 
     torch.manual_seed(seed)
     dev = device()
@@ -153,7 +155,7 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
                 **({"maps": list(net.maps), "reads": net.reads} if pairs else {}),
                 "time_s": elapsed0 + time.perf_counter() - start,
                 "network": {k: v.detach().cpu() for k, v in net.state_dict().items()},
-                "command": command, "git_commit": commit, **extra}
+                "command": command, "git_commit": commit, **({"recipe": recipe} if recipe else {}), **extra}
 
     bar = tqdm(total=epochs * n, initial=epoch * n, unit="img", unit_scale=True, disable=not progress,
                dynamic_ncols=True, desc=f"{network.replace('-', ' ') + ' reader' if pairs else 'understand'} {meta['env']}")

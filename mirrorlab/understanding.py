@@ -56,9 +56,10 @@ def _cpu_has_bf16_instructions() -> bool:
     return bool(capability.get("avx512_bf16") or capability.get("amx_bf16"))
 
 
-def conv_precision(device: torch.device):
-    """Context for running convolutions: bfloat16 autocast where it pays (see :func:`bf16_convolutions`)."""
-    if bf16_convolutions(device.type):
+def conv_precision(device: torch.device, dtype: torch.dtype = torch.float32):
+    """Context for running convolutions: bfloat16 autocast where it pays (see :func:`bf16_convolutions`);
+    never for a network in float64 (the exact evaluation, :func:`mirrorlab.evaluation.evaluate_poses`)."""
+    if dtype == torch.float32 and bf16_convolutions(device.type):
         return torch.autocast(device.type, dtype=torch.bfloat16)
     return contextlib.nullcontext()
 
@@ -78,9 +79,9 @@ def flat_size(stack: nn.Module, channels: int, image_size: int) -> int:
         return stack(torch.zeros(1, channels, image_size, image_size)).shape[1]
 
 
-def to_float_image(x: torch.Tensor) -> torch.Tensor:
-    """uint8 pictures (B, 3, H, W) -> floats in [0, 1]; images stay uint8 until here."""
-    return x.float() / 255.0 if x.dtype == torch.uint8 else x
+def to_float_image(x: torch.Tensor, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+    """uint8 pictures (B, 3, H, W) -> floats in [0, 1] of ``dtype``; images stay uint8 until here."""
+    return x.to(dtype) / 255.0 if x.dtype == torch.uint8 else x
 
 
 class UnderstandingNet(nn.Module):
@@ -96,9 +97,10 @@ class UnderstandingNet(nn.Module):
                                   nn.Linear(hidden, target_dim))
 
     def forward(self, image: torch.Tensor) -> torch.Tensor:
-        with conv_precision(image.device):
-            f = self.features(to_float_image(image))
-        return self.head(f.float())
+        dtype = self.head[0].weight.dtype  # float32, or float64 for the exact evaluation
+        with conv_precision(image.device, dtype):
+            f = self.features(to_float_image(image, dtype))
+        return self.head(f.to(dtype))
 
 
 class PixelReader(nn.Module):
@@ -138,14 +140,16 @@ class PixelReader(nn.Module):
                 self.pixels[0].weight[:, :3] = 0.0
 
     def forward(self, image: torch.Tensor, target_image: torch.Tensor) -> torch.Tensor:
-        with conv_precision(image.device):
+        dtype = self.readout.weight.dtype
+        with conv_precision(image.device, dtype):
             if self.reads == "both":
-                f = self.pixels(torch.cat([to_float_image(image), to_float_image(target_image)], dim=1))
+                f = self.pixels(torch.cat([to_float_image(image, dtype), to_float_image(target_image, dtype)], dim=1))
             else:  # the same as the 6-channel convolution with the own image's weights at zero
                 first = self.pixels[0]
-                h = nn.functional.conv2d(to_float_image(target_image), first.weight[:, 3:], first.bias, first.stride)
+                h = nn.functional.conv2d(to_float_image(target_image, dtype), first.weight[:, 3:], first.bias,
+                                         first.stride)
                 f = self.pixels[1:](h)
-        return self.readout(f.float())
+        return self.readout(f.to(dtype))
 
 
 class UnderstoodTargets(gym.ObservationWrapper):

@@ -1,0 +1,296 @@
+"""Recipes: how every result is made, from scratch, as plain data.
+
+A :class:`Recipe` is one result (a policy, an understanding network) and the
+stages that make it. A :class:`Stage` is one call of a mirrorlab command
+(``train``, ``dataset`` or ``understand``) with its settings. A stage may use
+what another stage made, of its own recipe or of another: a dataset, a
+teacher, a policy to graft from. Those uses are written as references,
+
+- ``"dataset"``: the folder of this recipe's stage ``dataset``;
+- ``"policy/last.pt"``: a file in it;
+- ``"reacher-modular/policy/last.pt"``: a file of another recipe's stage,
+
+and :func:`plan` resolves them to the run folders of one training seed:
+``RUNS/<recipe>/seed<k>/<stage>/``. Every stage starts from nothing but its
+settings and its inputs; no stage and no checkpoint is chosen by looking at a
+result. A recipe's result is one fixed file of its last stage
+(:attr:`Recipe.checkpoint`): ``best.pt`` is picked during training by the
+periodic pose test (seed 10000 of the test pool, never a reported seed), and
+``last.pt`` is the end of training.
+
+``python -m mirrorlab reproduce --retrain`` runs the stages in dependency
+order (:mod:`mirrorlab.retrain`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mirrorlab.errors import MirrorlabError, unknown_name
+
+COMMANDS = ("train", "dataset", "understand")
+"""what a stage can run (the functions behind the CLI commands of the same names)"""
+SEEDS = (0, 1, 2)
+"""the training seeds of the headline recipes"""
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One command of a recipe, with its settings and the outputs of other stages it uses."""
+
+    name: str
+    """its folder in the recipe's run (``policy``, ``teacher``, ``dataset``...)"""
+    command: str
+    """one of :data:`COMMANDS`"""
+    settings: dict
+    """keyword arguments of the command's function; ``train``'s PPO settings go in ``overrides``.
+    The seed is not here: it is the plan's"""
+    inputs: dict = field(default_factory=dict)
+    """setting name -> reference (see the module docstring); ``train``'s ``init_policy``,
+    ``init_pixels`` and ``teacher`` go into its ``overrides``"""
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """One result and the stages that make it, in order (a stage may use only those before it)."""
+
+    name: str
+    """the result's name: its folder under runs/ and, shipped, under data/"""
+    stages: tuple[Stage, ...]
+    checkpoint: str = "best.pt"
+    """the result: this file of the last stage"""
+    seeds: tuple[int, ...] = SEEDS
+    """the training seeds it is made on"""
+    about: str = ""
+    """one line: what it is and why it is made this way"""
+
+    @property
+    def result(self) -> Stage:
+        return self.stages[-1]
+
+
+# --- the recipes --------------------------------------------------------------------------------------------
+
+def _train(env: str, frames: int, approach: str = "modular", reward: str = "velocity", targets: str = "visited",
+           features: str | None = None, **overrides) -> dict:
+    """``train``'s settings: the tuned preset, one process (``vector=sync``: stepping the envs in the
+    training process keeps a stage on the one core its job was given)."""
+    settings = {"env": env, "approach": approach, "preset": "tuned", "frames": frames, "reward": reward,
+                "targets": targets, "overrides": {"vector": "sync", **overrides}}
+    if features:
+        settings["features"] = features
+    return settings
+
+
+# what the fine-tune chains found for the reacher, in one run: 200-frame training episodes (a target not
+# reached in time counts as missed) with missed targets retried, and a longer horizon (gamma 0.99)
+REACHER_POLICY = dict(gamma=0.99, train_episode_frames=200, retry_missed=0.8, best_by="poses", test_poses=100)
+# the pixel networks grow from the modular policy (mirrorlab.graft) and are kickstarted by it
+PIXEL_FINETUNE = dict(epochs=5, gamma=0.99, retry_missed=0.5, lr=5e-5, teacher_coef=1.0, best_by="poses",
+                      test_poses=100)
+
+REACHER_UNDERSTANDING = Recipe(
+    "reacher-understanding",
+    (Stage("dataset", "dataset", {"env": "reacher", "train": 200_000, "val": 100_000, "workers": 1}),
+     Stage("network", "understand", {"epochs": 12}, {"dataset": "dataset"})),
+    about="the understanding network: the agent's own pictures and poses, 12 epochs (thesis 3.7)")
+REACHER_TARGET_READER = Recipe(
+    "reacher-target-reader",
+    (Stage("reader", "understand", {"network": "target-pixels", "epochs": 3, "batch": 256, "lr": 5e-4},
+           {"dataset": "reacher-understanding/dataset"}),),
+    about="the combined network's convolutions and a read-out of the target pose, for its graft")
+REACHER_MODULAR = Recipe(
+    "reacher-modular",
+    (Stage("policy", "train", _train("reacher", 2_000_000, **REACHER_POLICY)),),
+    checkpoint="last.pt",
+    about="Table 8's modular rows (ground truth and understanding)")
+REACHER_SEMI_MODULAR = Recipe(
+    "reacher-semi-modular",
+    (Stage("policy", "train", _train("reacher", 200_000, "semi-modular", **PIXEL_FINETUNE),
+           {"init_policy": "reacher-modular/policy/last.pt", "teacher": "reacher-modular/policy/last.pt"}),),
+    about="Table 8's semi-modular rows: the modular policy grafted in, its pixel columns zero, then PPO")
+REACHER_COMBINED = Recipe(
+    "reacher-combined",
+    (Stage("policy", "train", _train("reacher", 200_000, "combined", **PIXEL_FINETUNE),
+           {"init_policy": "reacher-modular/policy/last.pt", "init_pixels": "reacher-target-reader/reader/best.pt",
+            "teacher": "reacher-modular/policy/last.pt"}),),
+    about="Table 8's combined row: the modular policy acting on the target reader's guess, then PPO")
+HUMANOID_TAUGHT = Recipe(
+    "humanoid-modular",
+    (Stage("teacher", "train", _train("humanoid", 1_000_000, features="joint_angles", best_by="poses",
+                                      test_poses=100)),
+     Stage("policy", "train", _train("humanoid", 1_000_000, teacher_coef=10.0, best_by="poses", test_poses=100),
+           {"teacher": "teacher/best.pt"})),
+    about="Table 8's humanoid row: a joint-space teacher kickstarts the key-point policy (learning by cheating)")
+PEPPER_RANDOM = Recipe(
+    "pepper-random",
+    (Stage("policy", "train", _train("pepper", 500_000, zero_at_target=True, best_by="poses", test_poses=100)),),
+    about="Pepper on random poses: the action mean made zero at the target")
+
+
+def _reward(name: str, env: str, reward: str, frames: int, about: str, **overrides) -> Recipe:
+    return Recipe(name, (Stage("policy", "train", _train(env, frames, reward=reward, **overrides)),), seeds=(0,),
+                  about=about)
+
+
+HUMANOID_REWARDS = tuple(
+    _reward(f"humanoid-{reward}", "humanoid", reward, 1_000_000, f"the humanoid's reward comparison: {reward}")
+    for reward in ("velocity", "velocity-costs", "absolute"))
+REACHER_REWARDS = tuple(
+    _reward(f"reacher-{reward}", "reacher", reward, 2_000_000, f"Table 7: the modular recipe with the {reward} "
+            f"reward", **REACHER_POLICY) for reward in ("absolute", "velocity-costs"))
+"""Table 7's other rows (its velocity row is :data:`REACHER_MODULAR`)"""
+PEPPER_THESIS = (
+    Recipe("pepper-run0", (Stage("policy", "train", _train("pepper", 300_000, reward="absolute", targets="hurray")),),
+           seeds=(0,), about="Table 6, run 0: the static hurray target, absolute reward, the thesis's frames"),
+    Recipe("pepper-run1", (Stage("policy", "train", _train("pepper", 550_000, targets="hurray")),), seeds=(0,),
+           about="Table 6, run 1: the static hurray target, velocity reward, the thesis's frames"),
+    Recipe("pepper-run2", (Stage("policy", "train", _train("pepper", 800_000)),), seeds=(0,),
+           about="Table 6, run 2: random targets, velocity reward, the thesis's frames"),
+)
+
+RECIPES: dict[str, Recipe] = {r.name: r for r in (
+    REACHER_UNDERSTANDING, REACHER_TARGET_READER, REACHER_MODULAR, REACHER_SEMI_MODULAR, REACHER_COMBINED,
+    HUMANOID_TAUGHT, PEPPER_RANDOM, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS)}
+"""every recipe, by name"""
+
+
+# --- plans: recipes resolved for seeds ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Task:
+    """One stage of one recipe at one seed, with its inputs resolved to paths."""
+
+    recipe: str
+    stage: str
+    seed: int
+    command: str
+    settings: dict
+    """the command's keyword arguments, seed and resolved inputs included (``out`` is :attr:`folder`)"""
+    needs: tuple[str, ...]
+    """the ids of the tasks whose outputs it uses"""
+    folder: Path
+
+    @property
+    def id(self) -> str:
+        return f"{self.recipe}/seed{self.seed}/{self.stage}"
+
+    def spec(self) -> dict:
+        """What the task is, as its ``stage.json`` records it (a finished stage with another spec is stale)."""
+        return {"recipe": self.recipe, "stage": self.stage, "seed": self.seed, "command": self.command,
+                "settings": self.settings}
+
+
+def parse_ref(ref: str, recipe: str) -> tuple[str, str, str]:
+    """(recipe, stage, file) of a reference; the file is "" for the stage's folder."""
+    parts = ref.split("/")
+    if len(parts) == 1:
+        return recipe, parts[0], ""
+    if len(parts) == 2:
+        # "stage/file" inside this recipe, or "recipe/stage" (a folder of another)
+        return (recipe, parts[0], parts[1]) if "." in parts[1] else (parts[0], parts[1], "")
+    if len(parts) == 3:
+        return parts[0], parts[1], parts[2]
+    raise MirrorlabError(f"recipe {recipe}: reference {ref!r} must be STAGE, STAGE/FILE or RECIPE/STAGE/FILE")
+
+
+def check_recipes(recipes: dict[str, Recipe] = RECIPES) -> None:
+    """Every reference names a known recipe and an earlier stage, every command is known, and a
+    recipe's seeds are ones its dependencies are made on; a mistake is a one-line error."""
+    for r in recipes.values():
+        names = [s.name for s in r.stages]
+        if len(set(names)) != len(names):
+            raise MirrorlabError(f"recipe {r.name}: two stages share a name ({', '.join(names)})")
+        for i, s in enumerate(r.stages):
+            if s.command not in COMMANDS:
+                raise unknown_name(f"command of {r.name}/{s.name}", s.command, COMMANDS)
+            for key, ref in s.inputs.items():
+                dep, stage, _ = parse_ref(ref, r.name)
+                if dep not in recipes:
+                    raise MirrorlabError(f"recipe {r.name}, stage {s.name}: {key} uses unknown recipe {dep!r}")
+                if dep == r.name and stage not in names[:i]:
+                    raise MirrorlabError(f"recipe {r.name}, stage {s.name}: {key} uses stage {stage!r}, which is "
+                                         f"not an earlier stage of the recipe")
+                if dep != r.name and stage not in [t.name for t in recipes[dep].stages]:
+                    raise MirrorlabError(f"recipe {r.name}, stage {s.name}: {key} uses {dep}/{stage}, which "
+                                         f"recipe {dep} does not have")
+                missing = set(r.seeds) - set(recipes[dep].seeds)
+                if missing:
+                    raise MirrorlabError(f"recipe {r.name} is made on seed {min(missing)}, which its dependency "
+                                         f"{dep} is not: give them the same seeds")
+
+
+def dependencies(recipe: Recipe) -> set[str]:
+    """The other recipes whose stages ``recipe`` uses."""
+    return {parse_ref(ref, recipe.name)[0] for s in recipe.stages for ref in s.inputs.values()} - {recipe.name}
+
+
+def stage_folder(runs: Path, recipe: str, seed: int, stage: str) -> Path:
+    return Path(runs) / recipe / f"seed{seed}" / stage
+
+
+def seeds_of(recipe: Recipe, seeds: int | None) -> tuple[int, ...]:
+    """The seeds ``recipe`` is made on when a plan asks for ``seeds`` (None: the recipe's own; N: the
+    first N of them, at least seed 0)."""
+    if seeds is None:
+        return recipe.seeds
+    if seeds < 1:
+        raise MirrorlabError(f"--seeds {seeds}: give at least 1 (the number of training seeds per recipe)")
+    return recipe.seeds[:seeds]
+
+
+def plan(only: list[str] | None = None, seeds: int | None = None, runs: str | Path = "runs",
+         recipes: dict[str, Recipe] = RECIPES) -> list[Task]:
+    """The tasks that make the recipes ``only`` (default: all) on their seeds, in dependency order.
+
+    A stage of a recipe outside ``only`` that a chosen one uses is not added: it must be
+    finished under ``runs`` already, or the plan is a one-line error (add that recipe to ``only``).
+    """
+    check_recipes(recipes)
+    for name in only or []:
+        if name not in recipes:
+            raise unknown_name("recipe", name, recipes)
+    chosen = [r for r in recipes.values() if only is None or r.name in only]
+    order, seen = [], set()
+
+    def visit(r: Recipe) -> None:  # dependencies first (depth first), each once
+        if r.name in seen:
+            return
+        seen.add(r.name)
+        for dep in sorted(dependencies(r)):
+            if only is None or dep in only:
+                visit(recipes[dep])
+        order.append(r)
+
+    for r in chosen:
+        visit(r)
+    runs = Path(runs)
+    tasks: list[Task] = []
+    planned = set()
+    for r in order:
+        for seed in seeds_of(r, seeds):
+            for s in r.stages:
+                settings, needs = {**s.settings, "seed": seed}, []
+                overrides = dict(settings.pop("overrides", {}))
+                for key, ref in s.inputs.items():
+                    dep, stage, file = parse_ref(ref, r.name)
+                    folder = stage_folder(runs, dep, seed, stage)
+                    dep_id = f"{dep}/seed{seed}/{stage}"
+                    if dep_id not in planned and not (folder / "stage.json").exists():
+                        raise MirrorlabError(f"recipe {r.name} (seed {seed}) needs {dep_id}, which is neither "
+                                             f"finished under {runs}/ nor in the plan: add --only {dep}")
+                    if dep_id in planned:
+                        needs.append(dep_id)
+                    path = str(folder / file) if file else str(folder)
+                    if s.command == "train":
+                        overrides[key] = path
+                    else:
+                        settings[key] = path
+                if s.command == "train":
+                    settings["overrides"] = overrides
+                task = Task(r.name, s.name, seed, s.command, settings, tuple(dict.fromkeys(needs)),
+                            stage_folder(runs, r.name, seed, s.name))
+                tasks.append(task)
+                planned.add(task.id)
+    # seed by seed (stable, so each seed's tasks keep their dependency order): seed 0's results come first
+    return sorted(tasks, key=lambda t: t.seed)

@@ -1,0 +1,147 @@
+"""reproduce --retrain: recipes as data, a plan run locally and on Ray, killed and resumed."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from conftest import ROOT, error_line
+from mirrorlab.errors import MirrorlabError
+from mirrorlab.recipes import RECIPES, Recipe, Stage, check_recipes, plan
+from mirrorlab.retrain import DONE_FILE, connect_ray, retrain
+
+TINY = {"vector": "sync", "num_envs": 2, "rollout_steps": 256, "minibatch_size": 128, "epochs": 2,
+        "test_every": 10**9, "test_episodes": 1, "test_poses": 0}
+
+
+def tiny_recipes(frames_b: int = 2048) -> dict:
+    """Two stages of two recipes: b fine-tunes a's policy (a graft's kind of dependency)."""
+    def settings(frames):
+        return {"env": "reacher", "approach": "modular", "preset": "tuned", "frames": frames, "overrides": TINY}
+
+    a = Recipe("tiny-a", (Stage("policy", "train", settings(1024)),), checkpoint="last.pt", seeds=(0,))
+    b = Recipe("tiny-b", (Stage("policy", "train", settings(frames_b), {"init_policy": "tiny-a/policy/last.pt"}),),
+               seeds=(0,))
+    return {"tiny-a": a, "tiny-b": b}
+
+
+def test_shipped_recipes_are_consistent_and_plan_in_dependency_order():
+    check_recipes(RECIPES)
+    tasks = plan(runs="runs")
+    seen = set()
+    for t in tasks:
+        assert set(t.needs) <= seen, f"{t.id} planned before what it needs"
+        seen.add(t.id)
+    semi = next(t for t in tasks if t.id == "reacher-semi-modular/seed1/policy")
+    assert semi.settings["overrides"]["init_policy"] == "runs/reacher-modular/seed1/policy/last.pt"
+    assert semi.needs == ("reacher-modular/seed1/policy",)
+    # the headline recipes on three seeds, the thesis replications on one
+    assert RECIPES["reacher-combined"].seeds == (0, 1, 2) and RECIPES["pepper-run1"].seeds == (0,)
+    assert [t.seed for t in tasks] == sorted(t.seed for t in tasks)  # seed 0's results first
+
+
+def test_plan_refuses_bad_input_in_one_line(tmp_path):
+    with pytest.raises(MirrorlabError, match="unknown recipe 'nope'"):
+        plan(only=["nope"], runs=tmp_path)
+    with pytest.raises(MirrorlabError, match="needs tiny-a/seed0/policy.*add --only tiny-a"):
+        plan(only=["tiny-b"], runs=tmp_path, recipes=tiny_recipes())
+    with pytest.raises(MirrorlabError, match="--seeds 0"):
+        plan(seeds=0, runs=tmp_path, recipes=tiny_recipes())
+    broken = {"x": Recipe("x", (Stage("p", "train", {}, {"teacher": "ghost/policy/best.pt"}),))}
+    with pytest.raises(MirrorlabError, match="unknown recipe 'ghost'"):
+        plan(runs=tmp_path, recipes=broken)
+    with pytest.raises(MirrorlabError, match="--jobs 0"):
+        retrain([], jobs=0)
+
+
+def test_unreachable_ray_address_is_one_line():
+    with pytest.raises(MirrorlabError, match=r"--ray ray://127.0.0.1:9: cannot reach a Ray cluster"):
+        connect_ray("ray://127.0.0.1:9")
+
+
+def test_cli_errors_are_one_line(cli):
+    p = cli("reproduce", "--retrain", "--only", "nope")
+    assert p.returncode == 2 and "unknown recipe 'nope'" in error_line(p.stderr)
+    assert len(error_line(p.stderr).splitlines()) == 1
+    p = cli("reproduce", "--seeds", "2")
+    assert p.returncode == 2 and error_line(p.stderr) == "mirrorlab: error: --seeds is for retraining: add --retrain"
+
+
+def _check_finished(runs: Path):
+    a, b = runs / "tiny-a/seed0/policy", runs / "tiny-b/seed0/policy"
+    for folder in (a, b):
+        done = json.loads((folder / DONE_FILE).read_text())
+        assert done["spec"]["recipe"] in ("tiny-a", "tiny-b") and done["git_commit"] and done["cpu_s_total"] > 0
+    ckpt = torch.load(b / "last.pt", weights_only=True)
+    assert ckpt["ppo"]["init_policy"] == str(a / "last.pt")  # b started from what a made
+    assert ckpt["recipe"]["recipe"] == "tiny-b" and ckpt["recipe"]["seed"] == 0
+    assert ckpt["frames"] == 2048
+    return ckpt
+
+
+def test_tiny_plan_runs_locally_in_order(tmp_path):
+    tasks = plan(runs=tmp_path, recipes=tiny_recipes())
+    retrain(tasks, jobs=2, progress=False, poll_s=0.2)
+    _check_finished(tmp_path)
+    before = (tmp_path / "tiny-b/seed0/policy" / DONE_FILE).stat().st_mtime_ns
+    retrain(plan(runs=tmp_path, recipes=tiny_recipes()), jobs=2, progress=False, poll_s=0.2)  # all skipped
+    assert (tmp_path / "tiny-b/seed0/policy" / DONE_FILE).stat().st_mtime_ns == before
+    # a recipe changed since: its finished stage is stale, and the plan says so rather than mixing them
+    with pytest.raises(MirrorlabError, match="made by another version of recipe tiny-b"):
+        retrain(plan(runs=tmp_path, recipes=tiny_recipes(frames_b=4096)), progress=False)
+
+
+def test_tiny_plan_runs_on_a_local_ray_instance(tmp_path):
+    ray = pytest.importorskip("ray")
+    try:
+        retrain(plan(runs=tmp_path, recipes=tiny_recipes()), jobs=2, ray="local", progress=False, poll_s=0.2)
+    finally:
+        ray.shutdown()
+    _check_finished(tmp_path)
+
+
+SCRIPT = """
+import sys
+sys.path.insert(0, {tests!r})
+from test_retrain import tiny_recipes
+from mirrorlab.recipes import plan
+from mirrorlab.retrain import retrain
+retrain(plan(runs={runs!r}, recipes=tiny_recipes({frames})), jobs=1, progress=False, poll_s=0.2)
+"""
+
+
+def test_killed_plan_resumes_and_skips_the_finished_stage(tmp_path):
+    frames = 40_960
+    script = tmp_path / "plan.py"
+    script.write_text(SCRIPT.format(tests=str(ROOT / "tests"), runs=str(tmp_path / "runs"), frames=frames))
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen([sys.executable, str(script)], cwd=ROOT, env=env, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    b = tmp_path / "runs/tiny-b/seed0/policy"
+    deadline = time.time() + 120
+    while time.time() < deadline:  # kill it once b has trained a few updates
+        if (b / "log.csv").exists() and len((b / "log.csv").read_text().splitlines()) >= 4:
+            break
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(30)
+    a_done = tmp_path / "runs/tiny-a/seed0/policy" / DONE_FILE
+    assert a_done.exists() and not (b / DONE_FILE).exists()
+    a_time = a_done.stat().st_mtime_ns
+    killed_at = torch.load(b / "last.pt", weights_only=True)["frames"]
+    assert 0 < killed_at < frames
+
+    out = subprocess.run([sys.executable, str(script)], cwd=ROOT, env=env, capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "finished before, skipped: tiny-a/seed0/policy" in out.stdout
+    assert a_done.stat().st_mtime_ns == a_time
+    done = json.loads((b / DONE_FILE).read_text())
+    assert done["resumed"] is True
+    rows = [int(line.split(",")[0]) for line in (b / "log.csv").read_text().splitlines()[1:]]
+    assert rows == list(range(512, frames + 1, 512))  # each update once: resumed, not restarted
