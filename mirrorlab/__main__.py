@@ -15,7 +15,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
+
+from mirrorlab.errors import MirrorlabError, unknown_name
+from mirrorlab.validate import SEED, choose, existing, flag, parse_overrides, real, whole, writable
+
+POSES = whole(1, "poses")
+FRAMES = whole(1, "frames")
 
 
 def _add_train(sub):
@@ -23,8 +30,8 @@ def _add_train(sub):
     p.add_argument("--env", default="reacher", help="agent: reacher (default), humanoid or pepper")
     p.add_argument("--approach", default="modular", help="network approach: modular (default), semi-modular or combined")
     p.add_argument("--preset", default="tuned", help="PPO preset: tuned (default) or thesis")
-    p.add_argument("--frames", type=int, default=1_000_000, help="total environment frames (all envs together)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--frames", type=FRAMES, default=1_000_000, help="total environment frames (all envs together)")
+    p.add_argument("--seed", type=SEED, default=0)
     p.add_argument("--reward", default="velocity", help="absolute, velocity (default), velocity-costs, or velocity-hold (mirrorlab's: a bonus for frames within the threshold)")
     p.add_argument("--targets", default="visited", help="visited (default), balanced (visited poses, rare ones drawn more often) or uniform target sampling")
     p.add_argument("--features", default=None,
@@ -40,11 +47,11 @@ def _add_train(sub):
 def _add_evaluate(sub):
     p = sub.add_parser("evaluate", help="pose evaluation of a checkpoint")
     p.add_argument("checkpoint")
-    p.add_argument("--poses", type=int, default=100, help="number of target poses (100)")
-    p.add_argument("--seed", type=int, default=1, help="evaluation seed (targets and start poses)")
-    p.add_argument("--threshold", type=float, default=0.1, help="potential under which a frame counts (0.1)")
-    p.add_argument("--hold", type=int, default=50, help="consecutive frames under the threshold to reach a pose (50)")
-    p.add_argument("--max-frames", type=int, default=300, help="frames per pose before moving on (300)")
+    p.add_argument("--poses", type=POSES, default=100, help="number of target poses (100)")
+    p.add_argument("--seed", type=SEED, default=1, help="evaluation seed (targets and start poses)")
+    p.add_argument("--threshold", type=real(above=0), default=0.1, help="potential under which a frame counts (0.1)")
+    p.add_argument("--hold", type=FRAMES, default=50, help="consecutive frames under the threshold to reach a pose (50)")
+    p.add_argument("--max-frames", type=FRAMES, default=300, help="frames per pose before moving on (300)")
     p.add_argument("--potential", default="euclidean", help="euclidean (thesis code, default) or sum-abs (thesis text)")
     p.add_argument("--pose-set", default="test", help="test (default), train, a .npz pose file, or a named pose of the agent (pepper: hurray)")
     p.add_argument("--targets", default="ground-truth",
@@ -60,9 +67,9 @@ def _add_evaluate(sub):
 def _add_poses(sub):
     p = sub.add_parser("poses", help="write a pose set made by random movement")
     p.add_argument("--env", default="reacher")
-    p.add_argument("--n", type=int, default=1000, help="number of poses")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--hold", type=int, default=10, help="frames each random action is held")
+    p.add_argument("--n", type=POSES, default=1000, help="number of poses")
+    p.add_argument("--seed", type=SEED, default=1)
+    p.add_argument("--hold", type=FRAMES, default=10, help="frames each random action is held")
     p.add_argument("--pool", choices=("train", "test"),
                    help="write the named pool instead (its own size, seed and hold; --out defaults to "
                         "data/poses/<env>-<pool>.npz, the file training and evaluation read)")
@@ -72,21 +79,21 @@ def _add_poses(sub):
 def _add_dataset(sub):
     p = sub.add_parser("dataset", help="make the understanding dataset by random movement")
     p.add_argument("--env", default="reacher")
-    p.add_argument("--train", type=int, default=200_000, help="training pictures (200000)")
-    p.add_argument("--val", type=int, default=100_000, help="validation pictures (100000)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--image-size", type=int, default=40, help="picture side in pixels (40)")
-    p.add_argument("--workers", type=int, default=None, help="parallel processes (default: one per core)")
+    p.add_argument("--train", type=whole(1, "pictures"), default=200_000, help="training pictures (200000)")
+    p.add_argument("--val", type=whole(1, "pictures"), default=100_000, help="validation pictures (100000)")
+    p.add_argument("--seed", type=SEED, default=0)
+    p.add_argument("--image-size", type=whole(8, "pixels"), default=40, help="picture side in pixels (40)")
+    p.add_argument("--workers", type=whole(1, "processes"), default=None, help="parallel processes (default: one per core)")
     p.add_argument("--out", required=True, help="dataset folder")
 
 
 def _add_understand(sub):
     p = sub.add_parser("understand", help="train the understanding network")
     p.add_argument("--dataset", required=True, help="dataset folder made by `dataset`")
-    p.add_argument("--epochs", type=int, default=20)
-    p.add_argument("--batch", type=int, default=1024, help="minibatch size (1024, the thesis)")
-    p.add_argument("--lr", type=float, default=3e-4, help="Adam learning rate (3e-4, the thesis)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--epochs", type=whole(1, "epochs"), default=20)
+    p.add_argument("--batch", type=whole(1, "pictures"), default=1024, help="minibatch size (1024, the thesis)")
+    p.add_argument("--lr", type=real(above=0), default=3e-4, help="Adam learning rate (3e-4, the thesis)")
+    p.add_argument("--seed", type=SEED, default=0)
     p.add_argument("--out", required=True, help="run folder (log.csv, last.pt, best.pt)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     p.add_argument("--network", default="understanding",
@@ -101,9 +108,9 @@ def _add_reproduce(sub):
     p = sub.add_parser("reproduce", help="evaluate shipped checkpoints, write results and figures")
     p.add_argument("--data", default=None, help="folder of shipped runs (default: the checkout's data/)")
     p.add_argument("--figures", default=None, help="folder for the results table and figures (default: figures/)")
-    p.add_argument("--poses", type=int, default=100)
-    p.add_argument("--seed", type=int, default=2026, help="evaluation seed (not used in training)")
-    p.add_argument("--hurray-tries", type=int, default=10, help="tries at Pepper's hurray pose per Table 6 run (10)")
+    p.add_argument("--poses", type=POSES, default=100)
+    p.add_argument("--seed", type=SEED, default=2026, help="evaluation seed (not used in training)")
+    p.add_argument("--hurray-tries", type=whole(1, "tries"), default=10, help="tries at Pepper's hurray pose per Table 6 run (10)")
 
 
 def _add_student_copy(sub):
@@ -112,49 +119,72 @@ def _add_student_copy(sub):
     p.add_argument("--notebooks", default=None, help="folder of the course notebooks (default: the checkout's notebooks/)")
 
 
-def _parse_overrides(items: list[str]) -> dict:
-    from dataclasses import fields
-
-    from mirrorlab.errors import MirrorlabError
-    from mirrorlab.ppo import PPOConfig
-
-    types = {f.name: f.type for f in fields(PPOConfig)}
-    out = {}
-    for item in items:
-        key, eq, value = item.partition("=")
-        if not eq or key not in types:
-            raise MirrorlabError(f"--set {item!r}: expected FIELD=VALUE with FIELD one of {', '.join(types)}")
-        kind = types[key]
-        try:
-            if kind in ("bool", bool):
-                if value.lower() not in ("true", "false", "1", "0"):
-                    raise ValueError(value)
-                out[key] = value.lower() in ("true", "1")
-            elif kind in ("int", int):
-                out[key] = int(value)
-            elif kind in ("float", float):
-                out[key] = float(value)
-            else:
-                out[key] = value
-        except ValueError:
-            raise MirrorlabError(f"--set {item!r}: {value!r} is not a valid {kind}") from None
-    return out
-
-
 def cmd_train(a) -> int:
-    from mirrorlab.training import train
+    from mirrorlab.envs import get_agent
+    from mirrorlab.envs.mirror import FEATURES, TARGET_SAMPLING
+    from mirrorlab.ppo import PRESETS
+    from mirrorlab.rewards import BEYOND_THESIS, REWARDS
+    from mirrorlab.training import APPROACHES, train
 
+    with flag("--env"):
+        agent = get_agent(a.env)
+    choose("--approach", a.approach, APPROACHES)
+    choose("--preset", a.preset, PRESETS)
+    choose("--reward", a.reward, {**REWARDS, **BEYOND_THESIS})
+    choose("--targets", a.targets, (*TARGET_SAMPLING, *agent.named_poses), "target sampling")
+    if a.features is not None:
+        choose("--features", a.features, FEATURES)
+        if a.features == "key_points" and not agent.key_points:
+            raise MirrorlabError(f"--features: {a.env} has no key points: use --features joint_angles (or leave it out)")
+    writable("--out", a.out, "folder")
     out = train(env=a.env, approach=a.approach, preset=a.preset, frames=a.frames, seed=a.seed, out=a.out,
-                resume=a.resume, reward=a.reward, targets=a.targets, overrides=_parse_overrides(a.set),
+                resume=a.resume, reward=a.reward, targets=a.targets, overrides=parse_overrides(a.set),
                 progress=not a.no_progress, features=a.features)
     print(f"done: {out}/best.pt (best test), {out}/last.pt, {out}/log.csv")
     return 0
+
+
+def _check_evaluate(a) -> None:
+    """The evaluate flags, checked on the checkpoint's metadata before its policy (and any env) is made."""
+    from mirrorlab.checkpoint import load_checkpoint
+    from mirrorlab.envs import get_agent
+    from mirrorlab.evaluation import POTENTIALS, TARGET_SOURCES, understanding_checkpoint
+    from mirrorlab.poses import POOL_SEEDS, PoseSet
+
+    if a.hold > a.max_frames:
+        raise MirrorlabError(f"--hold: {a.hold} frames can never fit in --max-frames {a.max_frames}: "
+                             f"give --hold at most --max-frames")
+    choose("--potential", a.potential, POTENTIALS)
+    choose("--targets", a.targets, TARGET_SOURCES, "target source")
+    if a.understanding is not None and a.targets != "understand":
+        raise MirrorlabError("--understanding: read only with --targets understand: add that, or leave it out")
+    if a.trace:
+        writable("--trace", a.trace)
+    if a.plot:
+        from matplotlib.figure import Figure
+
+        writable("--plot", a.plot, suffixes=tuple(f".{s}" for s in Figure().canvas.get_supported_filetypes()))
+    ckpt = load_checkpoint(a.checkpoint)
+    agent = get_agent(ckpt["env"])
+    if a.pose_set.endswith(".npz"):
+        with flag("--pose-set"):
+            PoseSet.load(a.pose_set, agent)
+    else:  # FILE.npz only names the choice: a path ending in .npz is read above
+        choose("--pose-set", a.pose_set, (*POOL_SEEDS, *agent.named_poses, "FILE.npz"), "pose set")
+    if a.targets == "understand":
+        from mirrorlab.understand import load_understanding
+
+        with flag("--targets"):
+            path = understanding_checkpoint(ckpt["env"], a.understanding)
+        with flag("--understanding"):
+            load_understanding(path, env=ckpt["env"], image_size=ckpt["env_kwargs"].get("image_size", 40))
 
 
 def cmd_evaluate(a) -> int:
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.training import load_policy
 
+    _check_evaluate(a)
     policy, ckpt = load_policy(a.checkpoint)
     result = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=a.poses, seed=a.seed,
                             threshold=a.threshold, hold=a.hold, max_frames=a.max_frames, potential=a.potential,
@@ -179,10 +209,12 @@ def cmd_evaluate(a) -> int:
 
 def cmd_poses(a) -> int:
     from mirrorlab.envs import get_agent
-    from mirrorlab.errors import MirrorlabError
     from mirrorlab.poses import make_named_pool, pool_path, random_movement
 
-    agent = get_agent(a.env)
+    with flag("--env"):
+        agent = get_agent(a.env)
+    if a.out:
+        writable("--out", a.out, suffixes=(".npz",))  # what --pose-set reads
     if a.pool:
         poses, a.out = make_named_pool(agent, a.pool), a.out or pool_path(a.env, a.pool)
     elif not a.out:
@@ -196,7 +228,11 @@ def cmd_poses(a) -> int:
 
 def cmd_dataset(a) -> int:
     from mirrorlab.dataset import make_dataset
+    from mirrorlab.envs import get_agent
 
+    with flag("--env"):
+        get_agent(a.env)
+    writable("--out", a.out, "folder")
     out = make_dataset(a.env, a.out, train=a.train, val=a.val, seed=a.seed, image_size=a.image_size,
                        workers=a.workers)
     print(f"wrote {a.train} training and {a.val} validation pictures of {a.env} to {out}")
@@ -204,8 +240,13 @@ def cmd_dataset(a) -> int:
 
 
 def cmd_understand(a) -> int:
-    from mirrorlab.understand import train_understanding
+    from mirrorlab.dataset import read_meta
+    from mirrorlab.understand import KINDS, train_understanding
 
+    choose("--network", a.network, KINDS)
+    with flag("--dataset"):
+        read_meta(a.dataset)
+    writable("--out", a.out, "folder")
     out = train_understanding(a.dataset, a.out, epochs=a.epochs, batch=a.batch, lr=a.lr, seed=a.seed,
                               resume=a.resume, progress=not a.no_progress, network=a.network)
     print(f"done: {out}/best.pt (lowest validation error), {out}/last.pt, {out}/log.csv")
@@ -215,6 +256,10 @@ def cmd_understand(a) -> int:
 def cmd_reproduce(a) -> int:
     from mirrorlab.reproduce import reproduce
 
+    if a.data:
+        existing("--data", a.data, "folder", "give the folder of shipped runs (default: the checkout's data/)")
+    if a.figures:
+        writable("--figures", a.figures, "folder")
     reproduce(data=a.data, figures=a.figures, poses=a.poses, seed=a.seed, hurray_tries=a.hurray_tries)
     return 0
 
@@ -223,23 +268,67 @@ def cmd_student_copy(a) -> int:
     from mirrorlab.paths import REPO
     from mirrorlab.student import make_student_copy
 
+    if a.notebooks:
+        existing("--notebooks", a.notebooks, "folder", "give the folder of the course's .ipynb notebooks")
     written = make_student_copy(a.notebooks or REPO / "notebooks", a.out)
     print(f"wrote {len(written)} student notebooks to {a.out} ({sum(n for _, n in written)} solutions taken out)")
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    from mirrorlab.errors import MirrorlabError
+COMMANDS = {"train": (_add_train, cmd_train), "evaluate": (_add_evaluate, cmd_evaluate),
+            "dataset": (_add_dataset, cmd_dataset), "understand": (_add_understand, cmd_understand),
+            "poses": (_add_poses, cmd_poses), "reproduce": (_add_reproduce, cmd_reproduce),
+            "student-copy": (_add_student_copy, cmd_student_copy)}
+"""command name -> (the function adding its flags, the function running it)"""
 
-    parser = argparse.ArgumentParser(prog="python -m mirrorlab", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_train, _add_evaluate, _add_dataset, _add_understand, _add_poses, _add_reproduce, _add_student_copy):
+
+class Parser(argparse.ArgumentParser):
+    """argparse whose own errors (a missing value, an unknown choice...) are one-line
+    :class:`MirrorlabError`s naming the flag and the fix, without the usage dump."""
+
+    def error(self, message: str):
+        raise MirrorlabError(_one_line(message, self.prog))
+
+
+def _one_line(message: str, prog: str) -> str:
+    """argparse's error ``message`` as ``--flag: what is wrong: the fix``."""
+    see = f"see `{prog} --help`"
+    if m := re.fullmatch(r"argument (\S+): (.*)", message):
+        name, problem = m[1].split("/")[-1], m[2]
+        if c := re.fullmatch(r"invalid choice: '(.*)' \(choose from (.*)\)", problem):
+            choices = [s.strip("'") for s in c[2].split(", ")]
+            error = str(unknown_name(name.lstrip("-"), c[1], choices))
+            return f"{name}: {error}" if name.startswith("-") else error  # the command itself has no flag
+        if problem.startswith("expected"):
+            return f"{name}: no value given: put one after {name} ({see})"
+        if problem.startswith("ignored explicit argument"):
+            return f"{name}: takes no value: give {name} alone"
+        return f"{name}: {problem}"
+    if m := re.fullmatch(r"the following arguments are required: (.*)", message):
+        return f"{m[1]}: missing: give {m[1]} ({see})"
+    if m := re.fullmatch(r"ambiguous option: (\S+) could match (.*)", message):
+        return f"{m[1]}: ambiguous: use one of {m[2]}"
+    return f"{message}: {see}"
+
+
+def build_parser() -> Parser:
+    parser = Parser(prog="python -m mirrorlab", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command")
+    for add, _ in COMMANDS.values():
         add(sub)
-    a = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
     try:
-        return {"train": cmd_train, "evaluate": cmd_evaluate, "poses": cmd_poses,
-                "dataset": cmd_dataset, "understand": cmd_understand, "reproduce": cmd_reproduce,
-                "student-copy": cmd_student_copy}[a.command](a)
+        a, extra = parser.parse_known_args(argv)
+        if a.command is None:
+            raise MirrorlabError(f"no command given: choose one of {', '.join(COMMANDS)} (see `{parser.prog} --help`)")
+        if extra:
+            raise MirrorlabError(f"{extra[0]}: {a.command} takes no such argument: use "
+                                 f"`{parser.prog} {a.command} --help` to list what it takes")
+        return COMMANDS[a.command][1](a)
     except MirrorlabError as e:
         print(f"mirrorlab: error: {e}", file=sys.stderr)
         return 2

@@ -90,18 +90,22 @@ def load_checkpoint(path: str | Path, expect: dict | None = None) -> dict:
     if not path.exists():
         raise MirrorlabError(f"checkpoint {path} does not exist: check the path (shipped ones are in data/)")
     if path.is_dir():
-        hint = " (did you mean best.pt inside it?)" if (path / "best.pt").exists() else ""
-        raise MirrorlabError(f"checkpoint {path} is a folder, not a file{hint}")
+        inside = path / "best.pt"
+        raise MirrorlabError(f"checkpoint {path} is a folder, not a file: give "
+                             f"{inside if inside.exists() else 'a checkpoint file (a run folder holds best.pt)'}")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except (pickle.UnpicklingError, RuntimeError, EOFError, zipfile.BadZipFile, OSError, ValueError) as e:
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise MirrorlabError(f"checkpoint {path} is corrupt or not a torch file ({first[:120]}): retrain or re-download it") from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
-        raise MirrorlabError(f"checkpoint {path} is not a mirrorlab checkpoint (no 'format: {FORMAT}' entry)")
+        raise MirrorlabError(f"checkpoint {path} is not a mirrorlab checkpoint (no 'format: {FORMAT}' entry): "
+                             f"give one that `python -m mirrorlab train` or `understand` wrote")
     if ckpt.get("version") != VERSION:
-        raise MirrorlabError(f"checkpoint {path} has format version {ckpt.get('version')}, this mirrorlab reads {VERSION}")
+        raise MirrorlabError(f"checkpoint {path} has format version {ckpt.get('version')}, this mirrorlab reads "
+                             f"{VERSION}: use the mirrorlab that wrote it, or make it again with this one")
     for key, value in (expect or {}).items():
         if ckpt.get(key) != value:
-            raise MirrorlabError(f"checkpoint {path} is for {key} {ckpt.get(key)!r}, not {value!r}")
+            raise MirrorlabError(f"checkpoint {path} is for {key} {ckpt.get(key)!r}, not {value!r}: give one made "
+                                 f"for {key} {value!r}")
     return ckpt

@@ -108,6 +108,9 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
 
     if potential not in POTENTIALS:
         raise unknown_name("potential", potential, POTENTIALS)
+    if poses < 1 or seed < 0:
+        # 0 poses would report a success rate of 0/0; gymnasium refuses a negative seed only deep in a reset
+        raise MirrorlabError(f"poses {poses}, seed {seed}: give at least 1 pose and a seed of 0 or more")
     if lanes is None:
         lanes = PIXEL_LANES if {"image", "target_image"} & set(policy.obs_keys) else 1
     if lanes < 1:
@@ -168,7 +171,7 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     settings = {"threshold": threshold, "hold_frames": hold, "max_frames": max_frames, "potential": potential,
                 "pose_set": pose_set, "seed": seed, "targets": targets, "deterministic": deterministic}
     if targets == "understand":
-        settings["understanding"] = in_repo(understanding or default_understanding(env_name))
+        settings["understanding"] = in_repo(understanding_checkpoint(env_name, understanding))
     reached = sum(f is not None for f in frames_to_reach)
     return PoseEvaluation(reached, poses, frames_to_reach, traces, settings)
 
@@ -223,8 +226,25 @@ def default_understanding(env: str) -> Path:
     return DATA / f"{env}-understanding" / "best.pt"
 
 
+def understanding_checkpoint(env: str, path: str | Path | None = None) -> Path:
+    """The understanding network ``targets="understand"`` reads: ``path``, else ``env``'s
+    shipped one; an agent without one (Pepper, the humanoid) gets an error saying so."""
+    if path is not None:
+        return Path(path)
+    from mirrorlab.paths import DATA
+
+    shipped = default_understanding(env)
+    if not shipped.is_file():
+        have = sorted(p.parent.name.removesuffix("-understanding") for p in DATA.glob("*-understanding/best.pt"))
+        raise MirrorlabError(f"{env} has no understanding network (shipped for: {', '.join(have) or 'none'}): "
+                             f"make one with `python -m mirrorlab dataset --env {env} --out DIR` and "
+                             f"`python -m mirrorlab understand --dataset DIR --out RUN`, then use --understanding "
+                             f"RUN/best.pt")
+    return shipped
+
+
 def _understanding_net(path, env: str, image_size: int):
     from mirrorlab.understand import load_understanding
 
-    net, _ = load_understanding(path or default_understanding(env), env=env, image_size=image_size)
+    net, _ = load_understanding(understanding_checkpoint(env, path), env=env, image_size=image_size)
     return net

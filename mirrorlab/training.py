@@ -45,6 +45,8 @@ LOG_COLUMNS = [
 ]
 BEST_BY = ("score", "poses")
 """what can pick best.pt (``PPOConfig.best_by``)"""
+VECTOR_MODES = ("async", "sync")
+"""how the training envs run (``PPOConfig.vector``): one process each, or all in this one"""
 TEST_SEED = 10_000
 """seed of the periodic test's episodes and poses (fixed, so scores compare across the run;
 never an evaluation seed of the results)"""
@@ -57,8 +59,8 @@ def device() -> torch.device:
 
 def make_envs(env: str, num_envs: int, vector: str = "sync", **env_kwargs):
     """``num_envs`` copies of ``env`` in a gymnasium vector env (autoreset SAME_STEP); seeded at reset."""
-    if vector not in ("sync", "async"):
-        raise MirrorlabError(f"unknown vector mode {vector!r}: choose async or sync")
+    if vector not in VECTOR_MODES:
+        raise unknown_name("vector mode", vector, VECTOR_MODES)
     return gym.make_vec(mirror_envs.env_id(env), num_envs=num_envs, vectorization_mode=vector,
                         vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP}, **env_kwargs)
 

@@ -16,10 +16,10 @@ SHIPPED = ROOT / "data" / "reacher-modular" / "best.pt"
     (["understand", "--dataset", "no/such", "--out", "x"], "dataset no/such: it does not exist"),
     (["train", "--reward", "speed", "--out", "x"], "unknown reward 'speed': choose one of absolute, velocity, velocity-costs, velocity-hold"),
     (["train", "--preset", "fast", "--out", "x"], "unknown preset 'fast'"),
-    (["train", "--set", "lr=fast", "--out", "x"], "'fast' is not a valid float"),
+    (["train", "--set", "lr=fast", "--out", "x"], "--set lr=fast: 'fast' is not a number"),
     (["evaluate", "no/such.pt"], "checkpoint no/such.pt does not exist"),
     (["poses", "--env", "reacher"], "poses needs --out FILE.npz (or --pool train|test for a named pool)"),
-    (["reproduce", "--hurray-tries", "0"], "reproduce needs at least one pose and one hurray try"),
+    (["reproduce", "--hurray-tries", "0"], "--hurray-tries: 0 is too small: give 1 or more tries"),
 ])
 def test_bad_input_gives_one_line(cli, args, message):
     p = cli(*args)

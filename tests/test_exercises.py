@@ -289,7 +289,7 @@ def test_cli_student_copy(cli, tmp_path):
 
 @pytest.mark.parametrize("args, message", [
     (["student-copy", "notebooks"], "is the notebooks folder"),
-    (["student-copy", "out", "--notebooks", "no/such"], "notebooks folder no/such does not exist"),
+    (["student-copy", "out", "--notebooks", "no/such"], "--notebooks: no/such does not exist"),
 ])
 def test_cli_student_copy_errors_are_one_line(cli, args, message):
     p = cli(*args)
