@@ -163,7 +163,8 @@ def _check_evaluate(a) -> None:
     if a.plot:
         from matplotlib.figure import Figure
 
-        writable("--plot", a.plot, suffixes=tuple(f".{s}" for s in Figure().canvas.get_supported_filetypes()))
+        writable("--plot", a.plot, suffixes=tuple(f".{s}" for s in Figure().canvas.get_supported_filetypes()),
+                 fix="give an image file name, e.g. potential.png (.pdf, .svg: any type matplotlib writes)")
     ckpt = load_checkpoint(a.checkpoint)
     agent = get_agent(ckpt["env"])
     if a.pose_set.endswith(".npz"):

@@ -143,7 +143,8 @@ def read_meta(folder: str | Path) -> dict:
     folder = Path(folder)
     path = folder / "dataset.json"
     if not path.is_file():
-        hint = "it is incomplete (generation was interrupted)" if folder.is_dir() else "it does not exist"
+        hint = ("it is incomplete (generation was interrupted)" if folder.is_dir() else
+                "it is a file, not a dataset folder" if folder.exists() else "it does not exist")
         raise MirrorlabError(f"dataset {folder}: {hint}; make it with `python -m mirrorlab dataset --out {folder}`")
     try:
         meta = json.loads(path.read_text())

@@ -122,9 +122,10 @@ def existing(name: str, path, kind: str = "file", fix: str = "") -> Path:
     return p
 
 
-def writable(name: str, path, kind: str = "file", suffixes: tuple[str, ...] = ()) -> Path:
+def writable(name: str, path, kind: str = "file", suffixes: tuple[str, ...] = (), fix: str = "") -> Path:
     """The path given to flag ``name``, where a ``kind`` ("file" or "folder") is to be written:
-    not an existing thing of the other kind, nor inside a file, and ending in one of ``suffixes``."""
+    not an existing thing of the other kind, nor inside a file, and ending in one of ``suffixes``
+    (``fix`` says which, when they are too many to list)."""
     p = Path(path)
     if p.exists() and p.is_dir() != (kind == "folder"):
         raise MirrorlabError(f"{name}: {path} is a {'folder' if p.is_dir() else 'file'}: give a {kind} to write")
@@ -132,7 +133,8 @@ def writable(name: str, path, kind: str = "file", suffixes: tuple[str, ...] = ()
     if inside is not None and not inside.is_dir():
         raise MirrorlabError(f"{name}: {path} is inside the file {inside}: give a {kind} in a folder")
     if suffixes and p.suffix.lower() not in suffixes:
-        raise MirrorlabError(f"{name}: {path}: give a file name ending in {' or '.join(suffixes)}")
+        fix = fix or f"give a file name ending in {' or '.join(suffixes)}"
+        raise MirrorlabError(f"{name}: {path}: {fix}")
     return p
 
 
@@ -165,8 +167,10 @@ def parse_overrides(items: list[str]) -> dict:
     checks, out = ppo_settings(), {}
     for item in items:
         key, eq, text = item.partition("=")
-        if not eq or key not in checks:
-            raise MirrorlabError(f"--set {item}: give FIELD=VALUE with FIELD one of {', '.join(checks)}")
+        if not eq:
+            raise MirrorlabError(f"--set {item}: give FIELD=VALUE, e.g. --set lr=1e-4")
+        if key not in checks:
+            raise MirrorlabError(f"--set {item}: {unknown_name('PPO setting', key, checks)}")
         with flag(f"--set {item}"):
             out[key] = checks[key](text)
     return out
