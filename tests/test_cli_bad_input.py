@@ -5,7 +5,7 @@ world or a folder.
 
 The commands run in this process (``main([...])``), under a guard that turns the first
 physics world or folder into :class:`WorkStarted`: a value refused only after work
-started fails its test. ``test_each_commands_needs_reach_the_work`` shows that each
+started fails its test. ``test_what_each_command_needs_alone_starts_work`` shows that each
 command's needed arguments alone do start work, so each refusal comes from its bad value.
 """
 import argparse
@@ -205,7 +205,7 @@ def test_a_bad_value_gives_one_line_naming_the_flag_and_the_fix(run, command, na
 
 
 @pytest.mark.parametrize("command", NEEDS)
-def test_each_commands_needs_reach_the_work(run, command):
+def test_what_each_command_needs_alone_starts_work(run, command):
     with pytest.raises(WorkStarted):
         run([command, *NEEDS[command]])
 
@@ -257,7 +257,7 @@ def test_commands_and_flags_argparse_refuses_give_one_line(run, argv, message):
     assert message in err
 
 
-def test_python_m_mirrorlab_without_or_with_an_unknown_command(tmp_path):
+def test_python_m_mirrorlab_without_or_with_an_unknown_command():
     for argv in ([], ["nope"]):
         p = subprocess.run([sys.executable, "-m", "mirrorlab", *argv], capture_output=True, text=True, cwd=ROOT,
                            timeout=120)
