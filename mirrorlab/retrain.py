@@ -1,7 +1,7 @@
 """``reproduce --retrain``: run a plan of recipe stages (:mod:`mirrorlab.recipes`) from scratch.
 
 Each task (a stage of a recipe at a seed) runs in a process of its own,
-``python -m mirrorlab run-stage FOLDER``, which reads ``FOLDER/task.json`` and
+``python -m mirrorlab.retrain FOLDER``, which reads ``FOLDER/task.json`` and
 calls the stage's command with one thread. When the command returns, the
 process writes ``FOLDER/stage.json`` (the task's spec, its CPU and wall time,
 the git commit), atomically and last: a folder with ``stage.json`` is
@@ -52,14 +52,15 @@ def _jsonable(obj):
 # --- one task, in its own process ------------------------------------------------------------------------------
 
 def run_stage(folder: str | Path) -> Path:
-    """Run the task described by ``folder/task.json`` (the ``run-stage`` command), resuming it
+    """Run the task described by ``folder/task.json`` (``python -m mirrorlab.retrain FOLDER``), resuming it
     when it was interrupted; write ``stage.json`` when it is done."""
     import fcntl
     import resource
 
     folder = Path(folder)
     if not (folder / TASK_FILE).exists():
-        raise MirrorlabError(f"{folder} holds no {TASK_FILE}: run-stage runs a folder that reproduce --retrain prepared")
+        raise MirrorlabError(f"FOLDER {folder} holds no {TASK_FILE}: give a stage folder that reproduce --retrain "
+                             f"prepared")
     spec = json.loads((folder / TASK_FILE).read_text())
     lock = open(folder / "stage.lock", "w")  # held until this process ends: one process per stage folder
     try:
@@ -114,8 +115,8 @@ def _total_cpu(folder: Path, command: str, this_process: float) -> float:
     return round(this_process, 1)
 
 
-def stage_command(task: Task) -> list[str]:
-    return [sys.executable, "-m", "mirrorlab", "run-stage", str(task.folder)]
+def stage_command(folder: str | Path) -> list[str]:
+    return [sys.executable, "-m", "mirrorlab.retrain", str(folder)]
 
 
 def stage_env() -> dict:
@@ -245,7 +246,7 @@ def _local(todo: list[Task], bar: Progress, jobs: int, poll_s: float, **_) -> No
                     prepare(task)
                     log = open(task.folder / LOG_FILE, "ab")
                     # in this process's group: Ctrl-C or a kill of the group stops the stages too
-                    proc = subprocess.Popen(stage_command(task), cwd=REPO, env=stage_env(), stdout=log,
+                    proc = subprocess.Popen(stage_command(task.folder), cwd=REPO, env=stage_env(), stdout=log,
                                             stderr=subprocess.STDOUT)
                     running[task.id] = (task, proc, log)
                     waiting.remove(task)
@@ -280,7 +281,7 @@ def connect_ray(address: str, cpus: int | None = None):
         raise MirrorlabError("--ray needs Ray: pip install -r environment.txt (it pins ray)") from None
     if ray.is_initialized():
         return ray
-    _check_reachable(address)
+    check_ray_address(address)
     try:
         if address == "local":  # on the loopback address only: nothing of it listens outside this machine
             ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1")
@@ -294,7 +295,7 @@ def connect_ray(address: str, cpus: int | None = None):
     return ray
 
 
-def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+def check_ray_address(address: str, timeout_s: float = 5.0) -> None:
     """A HOST:PORT (or ray://HOST:PORT) that no one answers on is a one-line error at once: Ray itself
     retries such an address for a minute or more before it gives up."""
     import socket
@@ -317,8 +318,8 @@ def _ray_stage(folder: str, *needs: int) -> int:
     if any(code != 0 for code in needs):
         return -1  # a stage it needs failed: do not run on its partial outputs
     with open(Path(folder) / LOG_FILE, "ab") as log:
-        return subprocess.call([sys.executable, "-m", "mirrorlab", "run-stage", folder], cwd=REPO,
-                               env=stage_env(), stdout=log, stderr=subprocess.STDOUT)
+        return subprocess.call(stage_command(folder), cwd=REPO, env=stage_env(), stdout=log,
+                               stderr=subprocess.STDOUT)
 
 
 def _on_ray(todo: list[Task], bar: Progress, jobs: int, address: str, poll_s: float) -> None:
@@ -345,3 +346,36 @@ def _on_ray(todo: list[Task], bar: Progress, jobs: int, address: str, poll_s: fl
     finally:
         for ref in pending:
             ray.cancel(ref, force=True)
+
+
+def describe(tasks: list[Task]) -> str:
+    """The plan as text: each recipe, then each task, finished or not."""
+    from mirrorlab.recipes import RECIPES
+
+    lines, width = [], max((len(t.id) for t in tasks), default=0)
+    for name in dict.fromkeys(t.recipe for t in tasks):
+        r = RECIPES.get(name)
+        if r is not None:
+            stages = " -> ".join(f"{s.name} ({s.command})" for s in r.stages)
+            lines.append(f"{name}: {stages}; seeds {', '.join(map(str, r.seeds))}; result {r.result.name}/"
+                         f"{r.checkpoint}. {r.about}")
+    lines.append("")
+    for t in tasks:
+        state = "finished" if is_done(t) else "partly trained" if (t.folder / "last.pt").exists() else "to do"
+        needs = f" (after {', '.join(t.needs)})" if t.needs else ""
+        lines.append(f"{t.id:<{width}}  {state}{needs}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # a stage process: python -m mirrorlab.retrain FOLDER
+    if len(sys.argv) != 2:
+        print("mirrorlab: error: usage: python -m mirrorlab.retrain FOLDER (a stage folder holding task.json)",
+              file=sys.stderr)
+        sys.exit(2)
+    try:
+        run_stage(sys.argv[1])
+    except MirrorlabError as e:
+        print(f"mirrorlab: error: {e}", file=sys.stderr)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        sys.exit(130)
