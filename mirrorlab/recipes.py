@@ -84,7 +84,7 @@ def _train(env: str, frames: int, approach: str = "modular", reward: str = "velo
 
 # what the fine-tune chains found for the reacher, in one run: 200-frame training episodes (a target not
 # reached in time counts as missed) with missed targets retried, and a longer horizon (gamma 0.99)
-REACHER_POLICY = dict(gamma=0.99, train_episode_frames=200, retry_missed=0.8, best_by="poses", test_poses=100)
+REACHER_POLICY = dict(gamma=0.99, train_episode_frames=200, retry_missed=0.8)
 # the pixel networks grow from the modular policy (mirrorlab.graft) and are kickstarted by it
 PIXEL_FINETUNE = dict(epochs=5, gamma=0.99, retry_missed=0.5, lr=5e-5, teacher_coef=1.0, best_by="poses",
                       test_poses=100)
