@@ -11,12 +11,23 @@ In the student copy (``python -m mirrorlab student-copy OUT``) every solution
 is replaced by ``raise NotImplementedError()``; the checks then fail with
 "... is not written yet" rather than a traceback.
 
+A check enforces what its exercise's text asks beyond the values, through
+:class:`Rules` given to :func:`call`: the inputs are left unchanged (no
+in-place changes), the functions the text forbids are not used (looked for in
+the learner's code and in the torch operations the call runs), and the ones it
+asks for are; :func:`expect_dtype` checks the dtype asked for.
+
 One module per chapter (``ch02``, ``ch03``, ...); the helpers below are shared.
 """
 from __future__ import annotations
 
+import copy
+import dis
+import inspect
 import math
-from typing import Any, Callable
+import types
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -38,19 +49,229 @@ def passed(name: str, detail: str = "") -> None:
     print(f"correct: {name}" + (f" ({detail})" if detail else ""))
 
 
-def call(fn: Callable, *args, name: str | None = None, **kwargs) -> Any:
-    """Call the learner's ``fn``; a stub or a crash becomes a one-sentence failure."""
+@dataclass(frozen=True)
+class Rules:
+    """What an exercise's text asks of the learner's function beyond its values.
+
+    ``forbidden``: name -> what to do instead, for functions the text rules out.
+    A name is matched against the torch operations the call runs (``"sigmoid"``
+    catches ``torch.sigmoid``, ``x.sigmoid()``, ``F.sigmoid`` and any alias) and
+    against the names the learner's code uses (``"exp"`` catches ``np.exp`` and
+    ``math.exp``). ``forbidden_objects``: (object, what to do instead) pairs,
+    matched by identity among what the code's global names lead to (for
+    mirrorlab's own functions, whose names the learner's function may share).
+    ``required``: torch operations the answer must run, with the sentence
+    if it does not. ``keep``: the arguments that must be left unchanged (True:
+    every tensor, array, list or dict argument). ``watch(op_name, args, kwargs)``
+    sees every torch operation the call runs and returns a sentence for one the
+    exercise rules out (e.g. a convolution of the stacked picture), or None.
+    """
+
+    forbidden: Mapping[str, str] = field(default_factory=dict)
+    forbidden_objects: tuple = ()
+    required: Mapping[str, str] = field(default_factory=dict)
+    keep: bool | tuple[str, ...] = True
+    watch: Callable | None = None
+
+
+NO_RULES = Rules(keep=())
+KEEP_INPUTS = Rules()
+"""only: leave every input unchanged"""
+
+
+def _torch_recorder(watch=None):
+    """A torch function mode that records the name of every torch operation run under it
+    (and the first sentence ``watch`` returns)."""
+    from torch.overrides import TorchFunctionMode
+
+    class Recorder(TorchFunctionMode):
+        def __init__(self):
+            super().__init__()
+            self.names: set[str] = set()
+            self.complaint: str | None = None
+
+        def __torch_function__(self, func, types_, args=(), kwargs=None):
+            name = getattr(func, "__name__", "")
+            if name.endswith("_") and not name.startswith("__"):
+                name = name[:-1]  # x.sigmoid_() is sigmoid too
+            self.names.add(name)
+            if watch is not None and self.complaint is None:
+                self.complaint = watch(name, args, kwargs or {})
+            return func(*args, **(kwargs or {}))
+
+    return Recorder()
+
+
+def _codes(code: types.CodeType):
+    """``code`` and every code object nested in it (lambdas, inner functions, comprehensions)."""
+    yield code
+    for const in code.co_consts:
+        if isinstance(const, types.CodeType):
+            yield from _codes(const)
+
+
+def code_names(fn: Callable) -> tuple[set[str], list[Any]]:
+    """The names ``fn``'s code uses (globals, attributes, imports), and the objects they lead to.
+
+    Follows the learner's own helper functions (globals and closure cells that are
+    plain functions of the same module) and nested code. The objects are the
+    globals' values and their attributes two levels deep (``ppo.compute_gae``,
+    ``mirrorlab.ppo.compute_gae``) for the names used.
+    """
+    names: set[str] = set()
+    objects: list[Any] = []
+    seen: set[int] = set()
+    todo = [fn]
+    while todo:
+        f = todo.pop()
+        code = getattr(f, "__code__", None)
+        if code is None or id(code) in seen:
+            continue
+        seen.add(id(code))
+        glob = getattr(f, "__globals__", {})
+        used: set[str] = set()
+        for c in _codes(code):
+            used.update(c.co_names)
+            for ins in dis.get_instructions(c):
+                if ins.opname in ("IMPORT_NAME", "IMPORT_FROM") and isinstance(ins.argval, str):
+                    used.update(ins.argval.split("."))
+        names |= used
+        cells = [cell.cell_contents for cell in (getattr(f, "__closure__", None) or ()) if _filled(cell)]
+        roots = [glob[n] for n in used if n in glob] + cells
+        for obj in roots:
+            objects.append(obj)
+            if isinstance(obj, types.FunctionType) and obj.__module__ == getattr(fn, "__module__", None):
+                todo.append(obj)
+            for a in used:
+                sub = _attr(obj, a)
+                if sub is not None:
+                    objects.append(sub)
+                    objects.extend(x for x in (_attr(sub, b) for b in used) if x is not None)
+    return names, objects
+
+
+def _filled(cell) -> bool:
+    try:
+        cell.cell_contents
+    except ValueError:
+        return False
+    return True
+
+
+def _attr(obj, name: str):
+    if not isinstance(obj, (types.ModuleType, type)):
+        return None
+    try:
+        return getattr(obj, name, None)
+    except Exception:  # noqa: BLE001 - a lazy module's attribute may fail to import; it is then not used
+        return None
+
+
+def _snapshot(value):
+    """A copy of an argument to compare with after the call, or None for what is not data."""
+    import torch
+
+    if isinstance(value, torch.Tensor):
+        return value.detach().clone()
+    if isinstance(value, np.ndarray):
+        return value.copy()
+    if isinstance(value, (list, dict)):
+        try:
+            return copy.deepcopy(value)
+        except Exception:  # noqa: BLE001 - not data we can copy: not checked
+            return None
+    return None
+
+
+def _same(before, after) -> bool:
+    import torch
+
+    if isinstance(before, torch.Tensor):
+        return isinstance(after, torch.Tensor) and before.shape == after.shape and bool(
+            torch.equal(before, after.detach()))
+    if isinstance(before, np.ndarray):
+        return isinstance(after, np.ndarray) and before.shape == after.shape and bool(
+            np.array_equal(before, after, equal_nan=True))
+    if isinstance(before, dict):
+        return isinstance(after, dict) and before.keys() == after.keys() and all(
+            _same(before[k], after[k]) for k in before)
+    if isinstance(before, list):
+        return isinstance(after, list) and len(before) == len(after) and all(
+            _same(a, b) if isinstance(a, (torch.Tensor, np.ndarray, list, dict)) else a == b
+            for a, b in zip(before, after))
+    return True
+
+
+def _argument_names(fn: Callable, args: tuple) -> list[str]:
+    try:
+        params = list(inspect.signature(fn).parameters)
+    except (TypeError, ValueError):
+        params = []
+    return [params[i] if i < len(params) else f"argument {i + 1}" for i in range(len(args))]
+
+
+def check_code(fn: Callable, rules: Rules, label: str) -> None:
+    """Fail if ``fn``'s code uses a name or object ``rules`` forbids (before running it)."""
+    if not (rules.forbidden or rules.forbidden_objects):
+        return
+    names, objects = code_names(fn)
+    for name, instead in rules.forbidden.items():
+        if name in names:
+            fail(f"{label} uses `{name}`, which this exercise rules out: {instead}")
+    for obj, instead in rules.forbidden_objects:
+        if any(o is obj for o in objects):
+            fail(f"{label} calls {getattr(obj, '__module__', '')}.{getattr(obj, '__qualname__', obj)}, which this "
+                 f"exercise asks you to write yourself: {instead}")
+
+
+def call(fn: Callable, *args, name: str | None = None, rules: Rules = NO_RULES, **kwargs) -> Any:
+    """Call the learner's ``fn``; a stub or a crash becomes a one-sentence failure.
+
+    With ``rules``, also fail (one sentence) when ``fn`` uses a forbidden
+    function, skips a required one, or changes an argument in place.
+    """
     label = name or getattr(fn, "__name__", "your function")
     if not callable(fn):
         fail(f"{label} should be a function, but it is a {type(fn).__name__}")
+    arg_names = _argument_names(fn, args)
+    keep = [i for i, n in enumerate(arg_names) if rules.keep is True or n in (rules.keep or ())]
+    before = {i: _snapshot(args[i]) for i in keep}
+    recorder = _torch_recorder(rules.watch) if (rules.forbidden or rules.required or rules.watch) else None
     try:
-        return fn(*args, **kwargs)
+        if recorder is None:
+            result = fn(*args, **kwargs)
+        else:
+            with recorder:
+                result = fn(*args, **kwargs)
     except NotImplementedError:
         fail(f"{label} is not written yet: replace `raise NotImplementedError()` with your solution")
     except ExerciseFailed:
         raise
     except Exception as e:  # noqa: BLE001 - any crash of the learner's code is a wrong answer
         fail(f"{label} raised {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}".rstrip(": "))
+    check_code(fn, rules, label)
+    if recorder is not None:
+        for op, instead in rules.forbidden.items():
+            if op in recorder.names:
+                shown = {"__rpow__": "number ** tensor (e ** -x is exp)", "__pow__": "tensor ** power"}.get(op, f"`{op}`")
+                fail(f"{label} runs torch's {shown}, which this exercise rules out: {instead}")
+        if recorder.complaint:
+            fail(recorder.complaint)
+        for op, sentence in rules.required.items():
+            if op not in recorder.names:
+                fail(sentence)
+    for i, snap in before.items():
+        if snap is not None and not _same(snap, args[i]):
+            fail(f"{label} changed its argument `{arg_names[i]}` in place: leave the inputs as they are and "
+                 f"compute new values (x = x - y rather than x -= y, or start from a copy)")
+    return result
+
+
+def expect_dtype(got, want, what: str, hint: str = "") -> None:
+    """Fail unless ``got`` (a tensor or array) has dtype ``want`` (a torch or numpy dtype)."""
+    dtype = getattr(got, "dtype", None)
+    if dtype != want:
+        fail(f"{what} has dtype {dtype}, where the exercise asks for {want}" + (f": {hint}" if hint else ""))
 
 
 def to_numpy(x) -> np.ndarray:

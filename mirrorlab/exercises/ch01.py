@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mirrorlab.exercises import call, expect_answer, expect_equal, fail, passed
+from mirrorlab.exercises import KEEP_INPUTS, call, expect_answer, expect_equal, fail, passed
 from mirrorlab.rewards import velocity
 
 
@@ -32,7 +32,7 @@ def _potential_cases():
 def check_episode_reward(fn) -> None:
     for d in _potential_cases():
         want = reference_episode_reward(d)
-        got = call(fn, list(d), name="episode_reward")
+        got = call(fn, list(d), name="episode_reward", rules=KEEP_INPUTS)
         wrong = [
             (d[-1] - d[0], "the velocity reward is D_{t-1} - D_t: getting closer must pay, so the sum is D_0 - D_T"),
             (-float(np.sum(d[1:])), "this is the absolute reward's sum (-D_t); the velocity reward is D_{t-1} - D_t"),
@@ -57,7 +57,7 @@ def check_reached_at(fn) -> None:
              ([0.3] * 20 + [0.01] * 60, 0.1, 50)]
     for d, threshold, hold in cases:
         want = reference_reached_at(d, threshold, hold)
-        got = call(fn, list(d), threshold, hold, name="reached_at")
+        got = call(fn, list(d), threshold, hold, name="reached_at", rules=KEEP_INPUTS)
         if want is None and got is not None:
             if list(d) == [0.1] * 80:
                 fail("a potential equal to the threshold is not under it: use d < threshold")

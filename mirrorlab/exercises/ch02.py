@@ -2,15 +2,16 @@
 
 Each ``check_NAME(fn)`` calls the learner's ``fn`` on a few inputs, compares it
 with torch (``nn.functional.linear``, ``torch.sigmoid``, autograd for the
-derivatives), recognises the usual mistakes, and prints "correct: ..." or
+derivatives), recognises the usual mistakes, enforces what the text
+forbids (F.linear, autograd, sigmoid and exp), and prints "correct: ..." or
 raises :class:`~mirrorlab.exercises.ExerciseFailed`.
 
 | exercise | the learner writes |
 |---|---|
 | ``dense_layer(x, W, b, phi)`` | one layer, ``phi(x @ W.T + b)`` (equation 2) |
 | ``tanh_derivative(x)`` | ``1 - tanh(x)**2`` |
-| ``relu_derivative(x)`` | 1 where x > 0, else 0 |
-| ``sigmoid_from_tanh(x)`` | the logistic function written with tanh |
+| ``relu_derivative(x)`` | 1 where x > 0, else 0, in x's float dtype |
+| ``sigmoid_from_tanh(x)`` | the logistic function written with tanh (no sigmoid, no exp) |
 
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
@@ -19,7 +20,18 @@ from __future__ import annotations
 import torch
 from torch.nn import functional as F
 
-from mirrorlab.exercises import ExerciseFailed, call, expect_answer, fail, passed
+from mirrorlab.exercises import ExerciseFailed, Rules, call, expect_answer, expect_dtype, fail, passed
+
+_BY_HAND = "write the formula with tensor operations, autograd is the reference the check compares with"
+DENSE_RULES = Rules(forbidden={"linear": "write phi(x @ W.T + b) with a matrix product, nn.functional.linear is "
+                                         "the reference the check compares with",
+                               "Linear": "write phi(x @ W.T + b) with a matrix product"})
+DERIVATIVE_RULES = Rules(forbidden={"backward": _BY_HAND, "grad": _BY_HAND, "autograd": _BY_HAND})
+SIGMOID_RULES = Rules(
+    forbidden={name: "write sigmoid with torch.tanh alone, stretched and shifted"
+               for name in ("sigmoid", "exp", "expm1", "exp2", "expit", "logistic", "softmax", "logsigmoid",
+                            "__rpow__", "float_power")},
+    required={"tanh": "sigmoid_from_tanh does not call torch.tanh: the exercise asks for sigmoid written with tanh"})
 
 
 def _inputs() -> torch.Tensor:
@@ -42,7 +54,7 @@ def check_dense_layer(dense_layer) -> None:
         W = torch.randn(n_out, n_in, generator=g, dtype=torch.float64)
         b = torch.randn(n_out, generator=g, dtype=torch.float64)
         try:
-            got = call(dense_layer, x, W, b, phi, name="dense_layer")
+            got = call(dense_layer, x, W, b, phi, name="dense_layer", rules=DENSE_RULES)
         except ExerciseFailed as e:
             if "cannot be multiplied" in str(e) or "size of tensor" in str(e):
                 fail("dense_layer's matrix product has the wrong shapes: W is (out, in) as in torch's nn.Linear, "
@@ -61,7 +73,7 @@ def check_dense_layer(dense_layer) -> None:
 def check_tanh_derivative(tanh_derivative) -> None:
     """``tanh_derivative(x)`` -> d tanh / dx, elementwise, same shape as ``x``."""
     x = _inputs()
-    got = call(tanh_derivative, x, name="tanh_derivative")
+    got = call(tanh_derivative, x, name="tanh_derivative", rules=DERIVATIVE_RULES)
     t, s = torch.tanh(x), torch.sigmoid(x)
     expect_answer(got, _autograd_derivative(torch.tanh, x), "tanh_derivative(x)", [
         (s * (1 - s), "this is the derivative of sigmoid, not tanh: tanh'(x) = 1 - tanh(x)^2"),
@@ -76,7 +88,11 @@ def check_tanh_derivative(tanh_derivative) -> None:
 def check_relu_derivative(relu_derivative) -> None:
     """``relu_derivative(x)`` -> 1.0 where x > 0, 0.0 where x <= 0 (torch's choice at 0)."""
     x = _inputs()
-    got = call(relu_derivative, x, name="relu_derivative")
+    got = call(relu_derivative, x, name="relu_derivative", rules=DERIVATIVE_RULES)
+    if getattr(got, "dtype", None) == torch.bool:
+        fail("relu_derivative returns a tensor of booleans (x > 0): return a float tensor of x's dtype, "
+             "e.g. with .to(x.dtype)")
+    expect_dtype(got, x.dtype, "relu_derivative(x)", "return a float tensor of x's dtype")
     expect_answer(got, _autograd_derivative(torch.relu, x), "relu_derivative(x)", [
         (torch.relu(x), "this is ReLU(x) itself, not its slope: the slope is 1 for x > 0 and 0 for x < 0"),
         (torch.ones_like(x), "the slope is 0, not 1, for negative inputs: ReLU is flat there"),
@@ -84,7 +100,7 @@ def check_relu_derivative(relu_derivative) -> None:
         (x, "this is the identity x, not ReLU's slope (1 for x > 0, 0 for x < 0)"),
     ])
     zero = torch.zeros(3, dtype=torch.float64)
-    at_zero = call(relu_derivative, zero, name="relu_derivative")
+    at_zero = call(relu_derivative, zero, name="relu_derivative", rules=DERIVATIVE_RULES)
     expect_answer(at_zero, _autograd_derivative(torch.relu, zero), "relu_derivative(0)", [
         (torch.ones_like(zero), "at exactly x = 0 use slope 0, as torch's autograd does (x > 0, not x >= 0)"),
     ])
@@ -94,7 +110,7 @@ def check_relu_derivative(relu_derivative) -> None:
 def check_sigmoid_from_tanh(sigmoid_from_tanh) -> None:
     """``sigmoid_from_tanh(x)`` -> the logistic function 1 / (1 + e^-x), written with tanh."""
     x = _inputs()
-    got = call(sigmoid_from_tanh, x, name="sigmoid_from_tanh")
+    got = call(sigmoid_from_tanh, x, name="sigmoid_from_tanh", rules=SIGMOID_RULES)
     expect_answer(got, torch.sigmoid(x), "sigmoid_from_tanh(x)", [
         ((1 + torch.tanh(x)) / 2, "tanh's argument must be halved: sigmoid(x) = (1 + tanh(x / 2)) / 2"),
         (torch.tanh(x / 2) / 2, "the shift is missing: (1 + tanh(x / 2)) / 2, so that the output lies in (0, 1)"),

@@ -8,14 +8,21 @@
 
 The references are torch's own: autograd for the gradients, and
 ``torch.optim.SGD`` / ``torch.optim.Adam`` run side by side with the learner's
-step on the same gradients, compared after every step. ``REFERENCE`` holds
+step on the same gradients, compared after every step. Each check also
+rejects what the text rules out: autograd in the backward pass, torch.optim in
+the steps, and changing the given tensors in place. ``REFERENCE`` holds
 correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
 
 import torch
 
-from mirrorlab.exercises import call, expect_answer, fail, is_close, passed
+from mirrorlab.exercises import Rules, call, expect_answer, fail, is_close, passed
+
+BACKWARD_RULES = Rules(forbidden={n: "apply the chain rule with tensor arithmetic, autograd is what the check "
+                                     "compares with" for n in ("backward", "grad", "autograd", "vjp", "jacobian")})
+OPTIM_RULES = Rules(forbidden={n: "write the step with tensor arithmetic, torch.optim is what the check compares "
+                                  "with" for n in ("optim", "SGD", "Adam")})
 
 
 # ---------------------------------------------------------------- backpropagation
@@ -49,7 +56,7 @@ def check_manual_backward(manual_backward) -> None:
     names = ("dW1", "db1", "dW2", "db2")
     for batch, n_in, hidden, n_out in [(8, 3, 5, 2), (6, 1, 4, 1)]:
         x, y, W1, b1, W2, b2 = _net(g, batch, n_in, hidden, n_out)
-        got = call(manual_backward, x, y, W1, b1, W2, b2, name="manual_backward")
+        got = call(manual_backward, x, y, W1, b1, W2, b2, name="manual_backward", rules=BACKWARD_RULES)
         if not isinstance(got, (tuple, list)) or len(got) != 4:
             fail("manual_backward should return four gradients, the tuple (dW1, db1, dW2, db2)")
         params = [p.clone().requires_grad_(True) for p in (W1, b1, W2, b2)]
@@ -116,7 +123,7 @@ def check_sgd_momentum_step(sgd_momentum_step) -> None:
         param, buf = p.detach().clone(), torch.zeros(6, dtype=torch.float64)
         for step, grad in enumerate(grads, 1):
             got_param, got_buf = _two(call(sgd_momentum_step, param.clone(), grad.clone(), buf.clone(), lr, momentum,
-                                           name="sgd_momentum_step"), "sgd_momentum_step", "new param, new buf")
+                                           name="sgd_momentum_step", rules=OPTIM_RULES), "sgd_momentum_step", "new param, new buf")
             p.grad = grad.clone()
             opt.step()
             want_buf, want_param = opt.state[p]["momentum_buffer"], p.detach()
@@ -163,7 +170,7 @@ def check_adam_step(adam_step) -> None:
         b1, b2 = betas
         for t, grad in enumerate(grads, 1):
             got = call(adam_step, param.clone(), grad.clone(), m.clone(), v.clone(), t, lr, betas, eps,
-                       name="adam_step")
+                       name="adam_step", rules=OPTIM_RULES)
             if not isinstance(got, (tuple, list)) or len(got) != 3:
                 fail("adam_step should return the triple (new param, new m, new v)")
             p.grad = grad.clone()

@@ -2,14 +2,16 @@
 
 | exercise | the learner writes |
 |---|---|
+| ``conv2d_forward(x, weight, bias, stride)`` | a convolution written with slices and sums, no ``F.conv2d`` |
 | ``conv_output_size(n, kernel, stride, padding)`` | a convolution's output side, e.g. 40 -> 18 for 5x5, stride 2 |
-| ``mlp_parameter_count(sizes)`` | parameters of Linear layers sizes[0] -> sizes[1] -> ... |
 | ``rnn_parameter_count(input_size, hidden_size)`` | parameters of one ``nn.RNN`` layer |
 | ``understanding_parameter_count(image_size, target_dim)`` | the understanding CNN's parameters, by formula |
 
-The references are torch's and mirrorlab's own: the shape a real
-``nn.functional.conv2d`` makes, ``count_parameters`` of real ``nn.Linear``,
-``nn.RNN`` and :class:`mirrorlab.understanding.UnderstandingNet` modules.
+The references are torch's and mirrorlab's own: what a real
+``nn.functional.conv2d`` makes (values and shape), ``count_parameters`` of real
+``nn.RNN`` and :class:`mirrorlab.understanding.UnderstandingNet` modules. The
+checks rule out using those references in the answer (a count "by formula"
+that builds the network and counts it is not one).
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
@@ -21,7 +23,17 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from mirrorlab.exercises import call, expect_answer, fail, passed
+from mirrorlab.exercises import Rules, call, expect_answer, expect_dtype, fail, passed
+
+_CONV = "slide the kernel yourself with slices of x and sums (F.conv2d is what the check compares with)"
+CONV_RULES = Rules(forbidden={n: _CONV for n in ("conv2d", "Conv2d", "convolution", "_convolution", "unfold",
+                                                 "conv_stack")})
+SIZE_RULES = Rules(forbidden={n: "compute the side from n, kernel, stride and padding with the formula, not from "
+                                 "a real convolution" for n in ("conv2d", "Conv2d", "convolution")})
+COUNT_RULES = Rules(forbidden={n: "count by formula, from the layers' shapes; building the network and counting "
+                                  "its parameters is the reference the check compares with"
+                               for n in ("RNN", "UnderstandingNet", "count_parameters", "parameters", "numel",
+                                         "Conv2d", "Linear")})
 from mirrorlab.networks import count_parameters
 from mirrorlab.understanding import UnderstandingNet
 
@@ -53,7 +65,7 @@ def check_conv_output_size(conv_output_size) -> None:
     # the thesis's chain first (its mistakes are the common ones), then padding and uneven fits
     for n, k, s, p in [(40, 5, 2, 0), (18, 5, 2, 0), (7, 5, 2, 0), (32, 3, 1, 1), (28, 5, 1, 2), (11, 3, 2, 1),
                        (10, 4, 3, 0), (64, 5, 2, 2)]:
-        got = _whole_number(call(conv_output_size, n, k, s, p, name="conv_output_size"),
+        got = _whole_number(call(conv_output_size, n, k, s, p, name="conv_output_size", rules=SIZE_RULES),
                             f"conv_output_size({n}, {k}, {s}, {p})")
         _expect_count(got, _conv_size(n, k, s, p), f"conv_output_size({n}, kernel={k}, stride={s}, padding={p})", [
             (n + 2 * p - k + 1, "the output size formula forgets the stride: (n + 2 padding - kernel) // stride + 1"),
@@ -68,28 +80,53 @@ def check_conv_output_size(conv_output_size) -> None:
     passed("conv_output_size", "agrees with the shape of torch's conv2d in 8 cases, 40 -> 18 -> 7 -> 2 among them")
 
 
-def check_mlp_parameter_count(mlp_parameter_count) -> None:
-    """``mlp_parameter_count(sizes)`` -> parameters of Linear(sizes[0], sizes[1]), Linear(sizes[1], sizes[2]), ..."""
-    for sizes in ([10, 256, 256, 2], [3, 4], [5, 8, 7, 1]):
-        got = _whole_number(call(mlp_parameter_count, list(sizes), name="mlp_parameter_count"),
-                            f"mlp_parameter_count({sizes})")
-        layers = list(zip(sizes[:-1], sizes[1:]))
-        want = count_parameters(nn.Sequential(*[nn.Linear(a, b) for a, b in layers]))
-        _expect_count(got, want, f"mlp_parameter_count({sizes})", [
-            (sum(a * b for a, b in layers), "the count forgets the biases: each Linear(a, b) has a * b weights and "
-                                            "b biases"),
-            (sum(a * b + a for a, b in layers), "a Linear(a, b) has one bias per output, b, not one per input"),
-            (sum(a * b for a, b in layers) + sum(sizes), "the input has no bias: only the layers' outputs, "
-                                                         "sizes[1:], get one"),
-            (sum(a * b + b for a, b in layers[:-1]), "the count leaves out the last layer"),
+def _conv_by_slices(x, weight, bias, stride, flip=False, with_bias=True):
+    """A convolution as a sum over kernel positions (with the ways to get it wrong as options)."""
+    if flip:
+        weight = weight.flip(-1, -2)
+    k = weight.shape[-1]
+    h, w = (x.shape[-2] - k) // stride + 1, (x.shape[-1] - k) // stride + 1
+    out = torch.zeros(x.shape[0], weight.shape[0], h, w, dtype=x.dtype)
+    for i in range(k):
+        for j in range(k):
+            patch = x[:, :, i:i + stride * (h - 1) + 1:stride, j:j + stride * (w - 1) + 1:stride]
+            out = out + torch.einsum("bchw,mc->bmhw", patch, weight[:, :, i, j])
+    return out + bias[None, :, None, None] if with_bias else out
+
+
+def check_conv2d_forward(conv2d_forward) -> None:
+    """``conv2d_forward(x, weight, bias, stride)``: x (B, C, H, W), weight (M, C, k, k), bias (M,) -> (B, M, H', W')."""
+    g = torch.Generator().manual_seed(4)
+    for B, C, n, M, k, stride in [(2, 3, 9, 4, 3, 1), (1, 2, 11, 3, 5, 2), (2, 3, 40, 5, 5, 2)]:
+        x = torch.randn(B, C, n, n, generator=g, dtype=torch.float64)
+        weight = torch.randn(M, C, k, k, generator=g, dtype=torch.float64)
+        bias = torch.randn(M, generator=g, dtype=torch.float64)
+        got = call(conv2d_forward, x, weight, bias, stride, name="conv2d_forward", rules=CONV_RULES)
+        want = F.conv2d(x, weight, bias, stride=stride)
+        what = f"conv2d_forward on ({B}, {C}, {n}, {n}) with {k}x{k} kernels, stride {stride}"
+        if not isinstance(got, torch.Tensor):
+            fail(f"conv2d_forward should return a torch tensor, not a {type(got).__name__}")
+        if tuple(got.shape) != tuple(want.shape):
+            if got.shape[-1] == n - k + 1 and stride > 1:
+                fail(f"{what} has side {got.shape[-1]}, the side at stride 1: step the kernel by `stride` pixels, "
+                     f"so that the side is (n - k) // stride + 1 = {want.shape[-1]}")
+            fail(f"{what} has shape {tuple(got.shape)}, expected (B, M, side, side) = {tuple(want.shape)}")
+        expect_dtype(got, x.dtype, what, "compute in x's dtype (no .float())")
+        expect_answer(got, want, what, [
+            (_conv_by_slices(x, weight, bias, stride, flip=True), "conv2d_forward flips the kernel: torch's conv2d "
+             "(like the thesis's networks) is a cross-correlation, weight[:, :, i, j] meets x at offset (i, j)"),
+            (_conv_by_slices(x, weight, bias, stride, with_bias=False), "conv2d_forward forgets the bias, one per "
+             "output map"),
+            (_conv_by_slices(x, weight, bias, stride, with_bias=False) + bias.sum(),
+             "each output map gets its own bias: add bias[m] to map m, broadcast as bias[None, :, None, None]"),
         ])
-    passed("mlp_parameter_count", "agrees with nn.Linear stacks, 10 -> 256 -> 256 -> 2 among them")
+    passed("conv2d_forward", "agrees with torch's F.conv2d, the reacher's 40x40 picture at stride 2 among them")
 
 
 def check_rnn_parameter_count(rnn_parameter_count) -> None:
     """``rnn_parameter_count(input_size, hidden_size)`` -> parameters of ``nn.RNN(input_size, hidden_size)``."""
     for i, h in [(4, 8), (1, 16), (10, 3)]:
-        got = _whole_number(call(rnn_parameter_count, i, h, name="rnn_parameter_count"),
+        got = _whole_number(call(rnn_parameter_count, i, h, name="rnn_parameter_count", rules=COUNT_RULES),
                             f"rnn_parameter_count({i}, {h})")
         _expect_count(got, count_parameters(nn.RNN(i, h)), f"rnn_parameter_count({i}, {h})", [
             (h * (i + h) + h, "torch's RNN has two bias vectors, b_ih and b_hh, of hidden_size each"),
@@ -116,7 +153,8 @@ def _understanding_count(n: int, target_dim: int, stride: int = 2, biases: bool 
 def check_understanding_parameter_count(understanding_parameter_count) -> None:
     """``understanding_parameter_count(image_size, target_dim)`` -> parameters of ``UnderstandingNet``."""
     for n, d in [(40, 4), (64, 4), (29, 12), (84, 6)]:
-        got = _whole_number(call(understanding_parameter_count, n, d, name="understanding_parameter_count"),
+        got = _whole_number(call(understanding_parameter_count, n, d, name="understanding_parameter_count",
+                                 rules=COUNT_RULES),
                             f"understanding_parameter_count({n}, {d})")
         want = count_parameters(UnderstandingNet(d, image_size=n))
         _expect_count(got, want, f"understanding_parameter_count({n}, {d})", [
@@ -134,13 +172,13 @@ def check_understanding_parameter_count(understanding_parameter_count) -> None:
 
 REFERENCE = {
     "conv_output_size": lambda n, kernel, stride, padding: (n + 2 * padding - kernel) // stride + 1,
-    "mlp_parameter_count": lambda sizes: sum(a * b + b for a, b in zip(sizes[:-1], sizes[1:])),
+    "conv2d_forward": lambda x, weight, bias, stride: _conv_by_slices(x, weight, bias, stride),
     "rnn_parameter_count": lambda input_size, hidden_size: hidden_size * (input_size + hidden_size) + 2 * hidden_size,
     "understanding_parameter_count": lambda image_size, target_dim: _understanding_count(image_size, target_dim),
 }
 """exercise name -> a correct answer"""
 
-CHECKS = {"conv_output_size": check_conv_output_size, "mlp_parameter_count": check_mlp_parameter_count,
+CHECKS = {"conv_output_size": check_conv_output_size, "conv2d_forward": check_conv2d_forward,
           "rnn_parameter_count": check_rnn_parameter_count,
           "understanding_parameter_count": check_understanding_parameter_count}
 """exercise name -> its check"""

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from mirrorlab.exercises import call, expect_answer, fail, passed, to_numpy
+from mirrorlab.exercises import KEEP_INPUTS, call, expect_answer, fail, passed, to_numpy
 from mirrorlab.ppo import compute_gae
 
 
@@ -55,7 +55,7 @@ def check_discounted_returns(discounted_returns) -> None:
     rng = np.random.default_rng(5)
     cases = [(np.array([1.0, 0.0, 0.0, 2.0]), 0.5), (rng.normal(size=7), 0.9), (rng.uniform(-1, 0, size=5), 0.99)]
     for rewards, gamma in cases:
-        got = call(discounted_returns, rewards.copy(), gamma, name="discounted_returns")
+        got = call(discounted_returns, rewards.copy(), gamma, name="discounted_returns", rules=KEEP_INPUTS)
         T = len(rewards)
         want = reference_returns(rewards, gamma)
         M = _discount_matrix(T, gamma)
@@ -97,7 +97,7 @@ def check_reinforce_loss(reinforce_loss) -> None:
         baseline = torch.randn(B, generator=g, dtype=torch.float64)
         if critic:
             baseline.requires_grad_(True)
-        got = call(reinforce_loss, log_probs, returns, baseline, name="reinforce_loss")
+        got = call(reinforce_loss, log_probs, returns, baseline, name="reinforce_loss", rules=KEEP_INPUTS)
         if not isinstance(got, torch.Tensor):
             fail(f"reinforce_loss returns a {type(got).__name__}: return a torch tensor computed from log_probs, "
                  f"so that autograd can take its gradient")
@@ -143,7 +143,8 @@ def check_td_errors(td_errors) -> None:
         (rng.normal(size=5), rng.normal(size=5), np.array([0, 0, 0, 0, 1.0]), 2.0, 0.5),
     ]
     for rewards, values, dones, next_value, gamma in cases:
-        got = call(td_errors, rewards.copy(), values.copy(), dones.copy(), next_value, gamma, name="td_errors")
+        got = call(td_errors, rewards.copy(), values.copy(), dones.copy(), next_value, gamma, name="td_errors",
+                   rules=KEEP_INPUTS)
         v_next = np.append(values[1:], next_value)
         live = 1.0 - dones
         want = reference_td_errors(rewards, values, dones, next_value, gamma)

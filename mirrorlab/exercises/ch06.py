@@ -8,8 +8,11 @@ usual mistakes, and prints "correct: ..." or raises
 | exercise | the learner writes | reference |
 |---|---|---|
 | ``gaussian_log_prob(actions, mean, log_std)`` | log N(a; mean, exp(log_std)) summed over action dimensions | ``mirrorlab.ppo.gaussian_log_prob`` |
-| ``clipped_surrogate(ratio, advantages, clip)`` | -mean(min(r A, clip(r, 1 - eps, 1 + eps) A)) | ``mirrorlab.ppo.clipped_surrogate`` |
 | ``gae(rewards, values, dones, next_value, gamma, lam)`` | the advantages (T, N) of GAE(gamma, lambda) | ``mirrorlab.ppo.compute_gae`` |
+| ``ppo_update(policy, optimizer, batch, epochs, minibatch_size, clip, value_coef, max_grad_norm, generator)`` | the minibatch loop and the clipped loss of one update | ``PPO.update`` (the ``thesis`` preset's options) |
+
+The answers may not call the reference they are compared with (``mirrorlab.ppo``'s
+function, or ``clipped_surrogate`` inside the update), nor change their inputs in place.
 
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
@@ -19,8 +22,18 @@ import math
 
 import torch
 
+import copy
+
+from torch import nn
+
 from mirrorlab import ppo
-from mirrorlab.exercises import call, expect_answer, fail, passed
+from mirrorlab.exercises import Rules, call, expect_answer, fail, is_close, passed
+
+LOG_PROB_RULES = Rules(forbidden_objects=((ppo.gaussian_log_prob, "write the log-density with torch operations"),))
+GAE_RULES = Rules(forbidden_objects=((ppo.compute_gae, "write the backward recursion yourself"),))
+UPDATE_RULES = Rules(forbidden_objects=((ppo.clipped_surrogate, "write the clipped loss inside the update"),
+                                        (ppo.PPO.update, "write the minibatch loop yourself")),
+                     keep=("batch",))
 
 
 # --- the Gaussian policy's log-probability -------------------------------------
@@ -32,7 +45,7 @@ def check_gaussian_log_prob(gaussian_log_prob) -> None:
         actions = torch.randn(B, A, generator=g, dtype=torch.float64)
         mean = torch.randn(B, A, generator=g, dtype=torch.float64) * 0.5
         log_std = (torch.rand(A, generator=g, dtype=torch.float64) * 1.5 - 1.2).requires_grad_(True)
-        got = call(gaussian_log_prob, actions, mean, log_std, name="gaussian_log_prob")
+        got = call(gaussian_log_prob, actions, mean, log_std, name="gaussian_log_prob", rules=LOG_PROB_RULES)
         if isinstance(got, torch.Tensor) and tuple(got.shape) == (B, A):
             fail("gaussian_log_prob returns one log-probability per action dimension, shape (B, A): sum over the "
                  "last axis (the dimensions are independent, so their log-probabilities add)")
@@ -64,55 +77,6 @@ def check_gaussian_log_prob(gaussian_log_prob) -> None:
             fail("no gradient reaches log_std: compute with torch operations on the tensors you are given "
                  "(PPO learns log_std through this function)")
     passed("gaussian_log_prob", "agrees with mirrorlab.ppo.gaussian_log_prob")
-
-
-# --- the clipped surrogate ------------------------------------------------------
-
-def check_clipped_surrogate(clipped_surrogate) -> None:
-    """``clipped_surrogate(ratio, advantages, clip)``: (B,) tensors and a float -> the scalar loss."""
-    ratios = torch.tensor([0.5, 0.7, 0.85, 1.0, 1.1, 1.3, 1.6], dtype=torch.float64)
-    cases = [
-        (ratios, torch.tensor([1.0, -1.0, 2.0, 0.5, -0.5, 1.5, -2.0], dtype=torch.float64), 0.2),
-        (ratios, torch.tensor([-1.0, 1.0, -2.0, -0.5, 0.5, -1.5, 2.0], dtype=torch.float64), 0.1),
-        (ratios.flip(0), torch.tensor([0.3, 1.2, -0.7, 0.9, -1.1, 2.0, 0.4], dtype=torch.float64), 0.25),
-    ]
-    for ratio, adv, clip in cases:
-        got = call(clipped_surrogate, ratio.clone(), adv.clone(), clip, name="clipped_surrogate")
-        if isinstance(got, torch.Tensor) and got.numel() == len(ratio) and len(ratio) > 1:
-            fail("clipped_surrogate returns one value per sample: average them to one number (the loss)")
-        want = ppo.clipped_surrogate(ratio, adv, clip)
-        lo, hi = 1.0 - clip, 1.0 + clip
-        clipped = torch.clamp(ratio, lo, hi)
-        expect_answer(got, want, f"clipped_surrogate(clip={clip})", [
-            (-(ratio * adv).mean(), "clipped_surrogate never clips: the second term uses the ratio clamped to "
-                                    "[1 - clip, 1 + clip]"),
-            (-(clipped * adv).mean(), "clipped_surrogate takes only the clipped term: the min with the unclipped "
-                                      "r A is what keeps the objective pessimistic"),
-            (-torch.max(ratio * adv, clipped * adv).mean(), "clipped_surrogate takes the max of the two terms "
-                                                            "where PPO takes the min"),
-            (torch.min(ratio * adv, clipped * adv).mean(), "clipped_surrogate returns the objective, not the "
-                                                           "loss: put a minus sign in front, the optimiser "
-                                                           "minimises"),
-            (-torch.min(ratio * adv, torch.clamp(ratio, -clip, clip) * adv).mean(),
-             "clipped_surrogate clamps the ratio to [-clip, clip]: the range is [1 - clip, 1 + clip], around 1"),
-            (-torch.min(ratio * adv, ratio * torch.clamp(adv, lo, hi)).mean(),
-             "clipped_surrogate clips the advantages: it is the ratio that is clipped"),
-            (-(torch.min(ratio, clipped) * adv).mean(), "clipped_surrogate takes the min of the ratios before "
-                                                        "multiplying: take the min of the products r A and "
-                                                        "clip(r) A (for A < 0 the order flips)"),
-            (-torch.min(ratio * adv, clipped * adv).sum(), "clipped_surrogate sums over the samples: take the mean"),
-        ])
-    # the gradient: zero where the clipped term is the smaller one, so a ratio far outside stops moving
-    ratio = torch.tensor([0.5, 1.05, 1.5, 0.5, 0.95, 1.5], dtype=torch.float64, requires_grad=True)
-    adv = torch.tensor([1.0, 1.0, 1.0, -1.0, -1.0, -1.0], dtype=torch.float64)
-    got = call(clipped_surrogate, ratio, adv, 0.2, name="clipped_surrogate")
-    if not (isinstance(got, torch.Tensor) and got.requires_grad):
-        fail("no gradient reaches the ratio: compute the loss with torch operations on the ratio tensor "
-             "(no .item(), numpy or .detach())")
-    got.backward()
-    want = torch.tensor([-1.0, -1.0, 0.0, 0.0, 1.0, 1.0], dtype=torch.float64) / 6
-    expect_answer(ratio.grad, want, "the gradient of clipped_surrogate with respect to the ratio")
-    passed("clipped_surrogate", "agrees with mirrorlab.ppo.clipped_surrogate, value and gradient")
 
 
 # --- generalised advantage estimation ------------------------------------------------
@@ -148,7 +112,8 @@ def check_gae(gae) -> None:
         next_value = torch.randn(N, generator=g, dtype=torch.float64)
         cases.append((rewards, values, dones, next_value, gamma, lam))
     for rewards, values, dones, next_value, gamma, lam in cases:
-        got = call(gae, rewards.clone(), values.clone(), dones.clone(), next_value.clone(), gamma, lam, name="gae")
+        got = call(gae, rewards.clone(), values.clone(), dones.clone(), next_value.clone(), gamma, lam, name="gae",
+                   rules=GAE_RULES)
         if isinstance(got, tuple):
             fail("gae returns a tuple: return only the advantages, a (T, N) tensor (the returns are "
                  "advantages + values)")
@@ -186,6 +151,141 @@ def check_gae(gae) -> None:
     passed("gae", "agrees with mirrorlab.ppo.compute_gae")
 
 
+# --- one update: the minibatch loop and the clipped loss --------------------------------------
+
+def reference_update(policy, optimizer, batch, epochs, minibatch_size, clip, value_coef, max_grad_norm, generator,
+                     *, clipping="min", sign=-1.0, reduce="mean", norm_adv="minibatch", grad_clip=True,
+                     shuffle="epoch", zero_grad=True, use_value_coef=True, ratio_sign=1.0, report="policy"):
+    """``PPO.update`` with the ``thesis`` preset's options (no teacher, no value clipping, no
+    entropy), on a flat batch; the keyword options are the ways to get it wrong."""
+    B = batch["actions"].shape[0]
+    losses = []
+    all_adv = batch["advantages"]
+    if norm_adv == "batch":
+        all_adv = (all_adv - all_adv.mean()) / (all_adv.std() + 1e-8)
+    order = torch.randperm(B, generator=generator) if shuffle == "once" else None
+    for _ in range(epochs):
+        if shuffle == "epoch":
+            order = torch.randperm(B, generator=generator)
+        for start in range(0, B, minibatch_size):
+            mb = order[start:start + minibatch_size]
+            mean, value = policy({k: v[mb] for k, v in batch["obs"].items()})
+            log_prob = ppo.gaussian_log_prob(batch["actions"][mb], mean, policy.log_std)
+            ratio = torch.exp(ratio_sign * (log_prob - batch["log_probs"][mb]))
+            adv = all_adv[mb]
+            if norm_adv == "minibatch":
+                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            low, high = (1.0 - clip, 1.0 + clip) if clipping != "range" else (-clip, clip)
+            clipped = torch.clamp(ratio, low, high) * adv
+            per_sample = {"min": torch.min(ratio * adv, clipped), "range": torch.min(ratio * adv, clipped),
+                          "none": ratio * adv, "clipped": clipped, "max": torch.max(ratio * adv, clipped),
+                          "ratios": torch.min(ratio, torch.clamp(ratio, low, high)) * adv}[clipping]
+            policy_loss = sign * (per_sample.mean() if reduce == "mean" else per_sample.sum())
+            value_loss = ((value - batch["returns"][mb]) ** 2).mean()
+            loss = policy_loss + (value_coef if use_value_coef else 1.0) * value_loss
+            if zero_grad:
+                optimizer.zero_grad()
+            loss.backward()
+            if grad_clip:
+                nn.utils.clip_grad_norm_(policy.parameters(), max_grad_norm)
+            optimizer.step()
+            losses.append((policy_loss if report == "policy" else loss).item())
+    return losses
+
+
+_UPDATE_MISTAKES = [
+    (dict(clipping="none"), "the update never clips: the second term uses the ratio clamped to [1 - clip, 1 + clip]"),
+    (dict(clipping="clipped"), "the update takes only the clipped term: the min with the unclipped r A is what keeps "
+                               "the objective pessimistic"),
+    (dict(clipping="max"), "the update takes the max of the two terms where PPO takes the min"),
+    (dict(sign=1.0), "the policy loss is the objective, not the loss: put a minus sign in front, the optimiser "
+                     "minimises"),
+    (dict(clipping="range"), "the ratio is clamped to [-clip, clip]: the range is [1 - clip, 1 + clip], around 1"),
+    (dict(clipping="ratios"), "the update takes the min of the ratios before multiplying: take the min of the "
+                              "products r A and clip(r) A (for A < 0 the order flips)"),
+    (dict(reduce="sum"), "the policy loss sums over the minibatch: take the mean"),
+    (dict(ratio_sign=-1.0), "the ratio is inverted: r = pi_new / pi_old = exp(new log-prob - stored log-prob)"),
+    (dict(norm_adv="none"), "the advantages are not normalised: in each minibatch use (adv - adv.mean()) / "
+                            "(adv.std() + 1e-8), as PPO.update does (norm_adv)"),
+    (dict(norm_adv="batch"), "the advantages are normalised over the whole batch: normalise each minibatch's own, "
+                             "as PPO.update does (norm_adv)"),
+    (dict(grad_clip=False), "the gradient norm is not clipped: call nn.utils.clip_grad_norm_(policy.parameters(), "
+                            "max_grad_norm) between backward and step"),
+    (dict(shuffle="once"), "every epoch visits the minibatches in the same order: draw a new "
+                           "torch.randperm(B, generator=generator) at the start of each epoch"),
+    (dict(shuffle="once", norm_adv="batch"), "the advantages are normalised over the whole batch and every epoch "
+                                             "uses the same order: normalise per minibatch, and shuffle each epoch"),
+    (dict(zero_grad=False), "the gradients of earlier minibatches add up: call optimizer.zero_grad() before each "
+                            "backward"),
+    (dict(use_value_coef=False), "the value loss is not weighted: the loss is policy loss + value_coef * value loss"),
+    (dict(report="total"), "ppo_update returns the total loss of each minibatch: return the policy loss (the "
+                           "clipped surrogate) alone"),
+]
+
+
+def _update_case():
+    """A small modular policy and a fixed batch of 192 samples whose stored log-probs differ from
+    the policy's (so that ratios leave [0.8, 1.2] from the first minibatch on)."""
+    from mirrorlab.networks import CoordinationNet
+
+    torch.manual_seed(6)
+    policy = ppo.Policy(CoordinationNet(6, 4, 2, hidden=32), 2, std=math.exp(-0.6), learned_std=False)
+    g = torch.Generator().manual_seed(6)
+    B = 192
+    obs = {"state": torch.randn(B, 6, generator=g), "target_state": torch.randn(B, 4, generator=g) * 0.2}
+    with torch.no_grad():
+        mean, value = policy(obs)
+        actions = mean + policy.log_std.exp() * torch.randn(B, 2, generator=g)
+        log_probs = ppo.gaussian_log_prob(actions, mean, policy.log_std) + 0.3 * torch.randn(B, generator=g)
+    batch = {"obs": obs, "actions": actions, "log_probs": log_probs,
+             "advantages": torch.randn(B, generator=g) * 2 + 0.5, "returns": value + torch.randn(B, generator=g)}
+    settings = dict(epochs=3, minibatch_size=64, clip=0.2, value_coef=0.5, max_grad_norm=0.5)
+    return policy, batch, settings
+
+
+def _run_update(fn, policy, batch, settings, name=None, **options):
+    mine = copy.deepcopy(policy)
+    optimizer = torch.optim.Adam(mine.parameters(), lr=3e-3)
+    generator = torch.Generator().manual_seed(7)
+    args = (mine, optimizer, {**batch, "obs": dict(batch["obs"])}, settings["epochs"], settings["minibatch_size"],
+            settings["clip"], settings["value_coef"], settings["max_grad_norm"], generator)
+    if name is None:
+        losses = fn(*args, **options)
+    else:
+        losses = call(fn, *args, name=name, rules=UPDATE_RULES)
+    return losses, torch.cat([p.detach().reshape(-1) for p in mine.parameters()])
+
+
+def check_ppo_update(ppo_update) -> None:
+    """``ppo_update(policy, optimizer, batch, epochs, minibatch_size, clip, value_coef, max_grad_norm, generator)``
+    -> the policy loss of every minibatch (a list of floats), the policy trained in place."""
+    policy, batch, s = _update_case()
+    want, want_params = _run_update(reference_update, policy, batch, s)
+    got, got_params = _run_update(ppo_update, policy, batch, s, name="ppo_update")
+    n = len(want)
+    try:
+        got = [float(x) for x in got]
+    except (TypeError, ValueError):
+        fail(f"ppo_update should return a list of floats, the policy loss of each minibatch, not a "
+             f"{type(got).__name__}")
+    if len(got) != n:
+        fail(f"ppo_update returned {len(got)} losses: it makes one step per minibatch, epochs x ceil(B / "
+             f"minibatch_size) = {s['epochs']} x {n // s['epochs']} = {n}")
+    if is_close(got, want, rtol=1e-4, atol=1e-6) and is_close(got_params, want_params, rtol=1e-3, atol=1e-5):
+        passed("ppo_update", f"{n} minibatch steps agree with PPO.update's loop, losses and weights")
+        return
+    for options, sentence in _UPDATE_MISTAKES:
+        wrong, wrong_params = _run_update(reference_update, policy, batch, s, **options)
+        if is_close(got, wrong, rtol=1e-4, atol=1e-6):
+            fail(sentence)
+    if is_close(got, want, rtol=1e-4, atol=1e-6):
+        fail("ppo_update reports the right losses but leaves the policy's weights elsewhere than PPO.update: make "
+             "one optimizer step per minibatch on the policy you are given")
+    k = next(i for i, (a, b) in enumerate(zip(got, want)) if not is_close(a, b, rtol=1e-4, atol=1e-6))
+    fail(f"the policy loss of minibatch {k + 1} (epoch {k // (n // s['epochs']) + 1}) is {got[k]:.6g}, expected "
+         f"{want[k]:.6g}")
+
+
 def _reference_gae(rewards, values, dones, next_value, gamma, lam):
     T = rewards.shape[0]
     advantages = torch.zeros_like(rewards)
@@ -201,12 +301,10 @@ def _reference_gae(rewards, values, dones, next_value, gamma, lam):
 REFERENCE = {
     "gaussian_log_prob": lambda actions, mean, log_std: (
         -((actions - mean) ** 2) / (2 * torch.exp(2 * log_std)) - log_std - 0.5 * math.log(2 * math.pi)).sum(-1),
-    "clipped_surrogate": lambda ratio, advantages, clip: -torch.min(
-        ratio * advantages, torch.clamp(ratio, 1 - clip, 1 + clip) * advantages).mean(),
     "gae": _reference_gae,
+    "ppo_update": lambda *args: reference_update(*args),
 }
 """exercise name -> a correct answer"""
 
-CHECKS = {"gaussian_log_prob": check_gaussian_log_prob, "clipped_surrogate": check_clipped_surrogate,
-          "gae": check_gae}
+CHECKS = {"gaussian_log_prob": check_gaussian_log_prob, "gae": check_gae, "ppo_update": check_ppo_update}
 """exercise name -> its check"""

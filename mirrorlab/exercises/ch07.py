@@ -20,7 +20,12 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from mirrorlab.exercises import call, expect_answer, fail, passed, to_numpy
+from mirrorlab.exercises import KEEP_INPUTS, Rules, call, expect_answer, fail, passed, to_numpy
+
+KINEMATICS_RULES = Rules(forbidden={n: "compute the key points with cos and sin, pybullet is what the check "
+                                       "compares with" for n in ("pybullet", "PybulletWorld", "getLinkState")})
+ACTUATOR_RULES = Rules(forbidden={"ArmatureActuator": "write the exact solution yourself, the actuator is what "
+                                                      "the check compares with"})
 
 LINK = 0.2
 """metres: the reacher's upper arm and forearm (reacher.urdf)"""
@@ -44,7 +49,7 @@ def check_forward_kinematics(forward_kinematics) -> None:
     world = PybulletWorld(get_agent("reacher"))
     try:
         for q in [np.array([0.0, 0.0]), np.array([0.6, -1.1]), np.array([2.5, 1.9]), np.array([-2.0, 3.0])]:
-            got = call(forward_kinematics, q.copy(), name="forward_kinematics")
+            got = call(forward_kinematics, q.copy(), name="forward_kinematics", rules=KINEMATICS_RULES)
             world.set_pose(q)
             want = world.features()  # pybullet's forward kinematics of reacher.urdf
             q1, q2 = q
@@ -99,7 +104,8 @@ def check_armature_step(armature_step) -> None:
         (np.array([0.0, 1.0, -1.0]), np.array([0.0, 0.3, 4.0]), np.array([-1.0, 0.5, 0.0]), 4.0, 2.0, 0.5, 0.5),
     ]
     for q, dq, a, scale, b, A, T in cases:
-        got = call(armature_step, q.copy(), dq.copy(), a.copy(), scale, b, A, T, name="armature_step")
+        got = call(armature_step, q.copy(), dq.copy(), a.copy(), scale, b, A, T, name="armature_step",
+                   rules=ACTUATOR_RULES)
         if not (isinstance(got, (tuple, list)) and len(got) == 2):
             fail("armature_step should return two arrays, (q, dq): the angles and the speeds after the frame")
         q_want, dq_want = reference_armature_step(q, dq, a, scale, b, A, T)
@@ -156,7 +162,7 @@ def check_potential(potential) -> None:
     finally:
         env.close()
     for f, t, want in pairs:
-        got = call(potential, f.copy(), t.copy(), name="potential")
+        got = call(potential, f.copy(), t.copy(), name="potential", rules=KEEP_INPUTS)
         if np.ndim(to_numpy(got)) != 0:
             fail(f"potential returns an array of shape {np.shape(to_numpy(got))}: the potential is one number, "
                  f"the length of the difference vector")

@@ -13,8 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from mirrorlab.exercises import call, expect_answer, fail, passed
+from mirrorlab import rewards as _rewards
+from mirrorlab.exercises import Rules, call, expect_answer, fail, passed
 from mirrorlab.rewards import COST_WEIGHT, REWARDS, episode_rewards
+
+TRACE_RULES = Rules(forbidden_objects=tuple(
+    (f, "write the three rewards from the potentials and actions yourself")
+    for f in (_rewards.episode_rewards, *REWARDS.values())))
 
 
 def reference_rewards_from_trace(potentials, actions, kind):
@@ -38,7 +43,8 @@ def check_rewards_from_trace(fn) -> None:
         n = len(potentials) - 1
         for kind in REWARDS:
             want = reference_rewards_from_trace(potentials, actions, kind)
-            got = call(fn, potentials.copy(), actions.copy(), kind, name="rewards_from_trace")
+            got = call(fn, potentials.copy(), actions.copy(), kind, name="rewards_from_trace",
+                       rules=TRACE_RULES)
             got = np.asarray(got, dtype=np.float64)
             what = f"rewards_from_trace(..., kind={kind!r}) on a {n}-frame episode"
             if got.shape == (n + 1,):
@@ -82,5 +88,13 @@ def check_break_even_speed(fn) -> None:
                                f"two joints, 0.0165 s frames (the reacher)")
 
 
-REFERENCE = {"rewards_from_trace": reference_rewards_from_trace, "break_even_speed": reference_break_even_speed}
+def _written_rewards_from_trace(potentials, actions, kind):
+    d, a = np.asarray(potentials, dtype=float), np.asarray(actions, dtype=float)
+    if kind == "absolute":
+        return -d[1:]
+    r = d[:-1] - d[1:]
+    return r - COST_WEIGHT * np.linalg.norm(a, axis=1) if kind == "velocity-costs" else r
+
+
+REFERENCE = {"rewards_from_trace": _written_rewards_from_trace, "break_even_speed": reference_break_even_speed}
 CHECKS = {"rewards_from_trace": check_rewards_from_trace, "break_even_speed": check_break_even_speed}

@@ -14,8 +14,12 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from mirrorlab.exercises import call, expect_answer, fail, passed, to_numpy
+from mirrorlab import understand as _understand, understanding as _understanding
+from mirrorlab.exercises import Rules, call, expect_answer, expect_dtype, fail, passed, to_numpy
 from mirrorlab.understanding import to_float_image
+
+FLOAT_IMAGE_RULES = Rules(forbidden_objects=((_understanding.to_float_image, "write the conversion yourself"),))
+ERRORS_RULES = Rules(forbidden_objects=((_understand.point_errors, "write the distances yourself"),))
 
 
 def reference_to_float_image(images):
@@ -26,11 +30,13 @@ def check_to_float_image(fn) -> None:
     gen = torch.Generator().manual_seed(9)
     x = torch.randint(0, 256, (4, 3, 8, 8), dtype=torch.uint8, generator=gen)
     x[0, 0, 0, 0], x[0, 0, 0, 1] = 0, 255
-    got = call(fn, x.clone(), name="to_float_image")
+    got = call(fn, x.clone(), name="to_float_image", rules=FLOAT_IMAGE_RULES)
     if not isinstance(got, torch.Tensor):
         fail(f"to_float_image should return a torch tensor, not a {type(got).__name__}")
     if not got.is_floating_point():
         fail(f"to_float_image returned dtype {got.dtype}: convert with .float() before dividing")
+    expect_dtype(got, torch.float32, "to_float_image(images)", "the networks' weights are float32, so convert with "
+                 ".float(), not .double()")
     want = reference_to_float_image(x)
     wrong = [(x.double() / 256, "divide by 255, the largest uint8 value, so that white is exactly 1.0"),
              (x.double(), "scale the pixels to [0, 1]: divide by 255"),
@@ -55,7 +61,7 @@ def check_keypoint_errors(fn) -> None:
     want = reference_keypoint_errors(pred, true)
     library = point_errors(pred, true, get_agent("reacher"))
     assert np.allclose(want, [library["forearm"], library["hand"]])  # the reference is mirrorlab's
-    got = to_numpy(call(fn, pred.copy(), true.copy(), name="keypoint_errors"))
+    got = to_numpy(call(fn, pred.copy(), true.copy(), name="keypoint_errors", rules=ERRORS_RULES))
     d = pred - true
     wrong = [
         (np.abs(d).reshape(50, 2, 2).sum(-1).mean(0), "measure each key point's error as the Euclidean distance "
@@ -68,5 +74,5 @@ def check_keypoint_errors(fn) -> None:
     passed("keypoint_errors")
 
 
-REFERENCE = {"to_float_image": reference_to_float_image, "keypoint_errors": reference_keypoint_errors}
+REFERENCE = {"to_float_image": lambda images: images.float() / 255.0, "keypoint_errors": reference_keypoint_errors}
 CHECKS = {"to_float_image": check_to_float_image, "keypoint_errors": check_keypoint_errors}

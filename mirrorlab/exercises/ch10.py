@@ -2,13 +2,12 @@
 
 | exercise | the learner writes |
 |---|---|
-| ``mlp_inputs(image_size, state_dim, target_dim, use_target_state)`` | the number of inputs of a pixel network's MLP (138 semi-modular, 134 combined) |
-| ``split_first_conv(image, target, weight, bias)`` | conv(cat(image, target)) computed as conv(image) + conv(target), with the weights split |
+| ``split_first_conv(image, target, weight, bias)`` | conv(cat(image, target)) computed as conv(image) + conv(target), with the weights split (the stacked picture is never convolved) |
+| ``kickstart_loss(student_mean, teacher, obs)`` | kickstarting's loss: the mean squared gap between the student's action means and the teacher's, no gradient into the teacher |
 | ``read_through(w_target, mu, sigma, read_w, read_b)`` | a combined network's first-layer pixel columns and bias shift that put a linear read-out of the target where the modular layer reads the target state (``mirrorlab.graft``) |
 
-The references are mirrorlab's networks (:class:`mirrorlab.networks.SemiModularNet`,
-:class:`~mirrorlab.networks.CombinedNet`), torch's ``conv2d`` on the stacked picture and
-:func:`mirrorlab.graft.compose_readout`.
+The references are torch's ``conv2d`` on the stacked picture, the teacher loss of
+``PPO.update`` and :func:`mirrorlab.graft.compose_readout`; the answers may not use them.
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
@@ -16,34 +15,23 @@ from __future__ import annotations
 import torch
 from torch.nn import functional as F
 
-from mirrorlab.exercises import call, expect_answer, expect_equal, fail, passed
+from mirrorlab import graft as _graft
+from mirrorlab.exercises import KEEP_INPUTS, Rules, call, expect_answer, fail, passed
 
 
-def reference_mlp_inputs(image_size, state_dim, target_dim, use_target_state):
-    side = image_size
-    for _ in range(3):
-        side = (side - 5) // 2 + 1
-    return 32 * side * side + state_dim + (target_dim if use_target_state else 0)
+def _no_stacked_conv(op, args, kwargs):
+    weight = args[1] if len(args) > 1 else kwargs.get("weight")
+    if op == "conv2d" and getattr(weight, "ndim", 0) == 4 and weight.shape[1] == 6:
+        return ("split_first_conv convolves the stacked 6-channel picture, which is the computation to avoid: "
+                "convolve the image with weight[:, :3] and the target with weight[:, 3:], then add")
+    return None
 
 
-def check_mlp_inputs(fn) -> None:
-    from mirrorlab.networks import PixelPolicyNet
-
-    for size, s, t, use in [(40, 6, 4, True), (40, 6, 4, False), (64, 18, 12, True), (48, 24, 12, False)]:
-        want = PixelPolicyNet(s, t, 2, image_size=size, use_target_state=use).trunk[0].in_features
-        assert want == reference_mlp_inputs(size, s, t, use)
-        got = call(fn, size, s, t, use, name="mlp_inputs")
-        side = size
-        for _ in range(3):
-            side = (side - 5) // 2 + 1
-        if got == 64 * side * side + s + (t if use else 0):
-            fail("the pixel embedding's last convolution has 32 maps, not 64 (64, 64, 32)")
-        if got == 32 * side * side + s + t and not use:
-            fail("the combined network reads no target state: leave target_dim out")
-        if got == 32 * side * side + (t if use else 0):
-            fail("the MLP also reads the agent's own state: add state_dim")
-        expect_equal(got, want, f"mlp_inputs({size}, {s}, {t}, {use})")
-    passed("mlp_inputs", "138 semi-modular and 134 combined inputs for the reacher")
+SPLIT_RULES = Rules(forbidden={n: "convolve the image and the target separately, each with its own three channels of "
+                                  "the kernel" for n in ("cat", "concat", "concatenate", "stack", "hstack", "vstack")},
+                    required={"conv2d": "split_first_conv does not call F.conv2d: compute the two convolutions with it"},
+                    watch=_no_stacked_conv)
+READ_RULES = Rules(forbidden_objects=((_graft.compose_readout, "write the two products yourself"),))
 
 
 def reference_split_first_conv(image, target, weight, bias):
@@ -56,7 +44,7 @@ def check_split_first_conv(fn) -> None:
     image, target = torch.rand(3, 3, 40, 40, generator=gen), torch.rand(3, 3, 40, 40, generator=gen)
     weight, bias = torch.randn(64, 6, 5, 5, generator=gen), torch.randn(64, generator=gen)
     want = F.conv2d(torch.cat([image, target], dim=1), weight, bias, stride=2)
-    got = call(fn, image, target, weight, bias, name="split_first_conv")
+    got = call(fn, image, target, weight, bias, name="split_first_conv", rules=SPLIT_RULES)
     if not isinstance(got, torch.Tensor):
         fail(f"split_first_conv should return a tensor, not a {type(got).__name__}")
     wrong = [
@@ -75,17 +63,74 @@ def check_split_first_conv(fn) -> None:
     passed("split_first_conv", "the target's half can be computed once per target")
 
 
+def _teacher_and_batch(seed: int):
+    from mirrorlab.networks import CoordinationNet
+    from mirrorlab.ppo import Policy
+
+    torch.manual_seed(seed)
+    teacher = Policy(CoordinationNet(6, 4, 2, hidden=16), 2, std=0.5, learned_std=False)
+    g = torch.Generator().manual_seed(seed)
+    obs = {"state": torch.randn(12, 6, generator=g), "target_state": torch.randn(12, 4, generator=g)}
+    student_mean = (torch.randn(12, 2, generator=g) * 0.3).requires_grad_(True)
+    return teacher, obs, student_mean
+
+
+def check_kickstart_loss(fn) -> None:
+    """``fn(student_mean (B, A), teacher, obs)`` -> scalar: mean((student_mean - teacher's mean)^2), as PPO.update."""
+    for seed in (0, 1):
+        teacher, obs, student_mean = _teacher_and_batch(seed)
+        before = [p.detach().clone() for p in teacher.parameters()]
+        got = call(fn, student_mean, teacher, obs, name="kickstart_loss", rules=KEEP_INPUTS)
+        if not isinstance(got, torch.Tensor) or got.numel() != 1:
+            fail("kickstart_loss should return one number as a torch tensor (the mean over samples and action "
+                 "dimensions), so that autograd can take its gradient")
+        with torch.no_grad():
+            teacher_mean = teacher(obs)[0]
+        gap = student_mean.detach() - teacher_mean
+        expect_answer(got.reshape(()), (gap ** 2).mean(), "kickstart_loss", [
+            ((gap ** 2).sum(), "kickstart_loss sums the squared gaps: take the mean, as the PPO losses do"),
+            ((gap ** 2).sum(-1).mean(), "kickstart_loss sums over the action dimensions: PPO.update's teacher loss "
+                                        "averages over them too, ((student - teacher)^2).mean()"),
+            (gap.abs().mean(), "kickstart_loss takes absolute gaps: the teacher loss is the mean squared gap"),
+            (gap.mean() ** 2, "kickstart_loss squares the mean gap: square each gap first, then average"),
+        ])
+        if not got.requires_grad:
+            fail("no gradient reaches student_mean: compute the loss from the student_mean tensor itself "
+                 "(no .detach(), .item() or numpy)")
+        got.reshape(()).backward()
+        if any(p.grad is not None and p.grad.abs().max() > 0 for p in teacher.parameters()):
+            fail("gradient flows into the teacher: compute its action means under torch.no_grad(), the teacher is "
+                 "fixed and only the student learns")
+        if not all(torch.equal(a, b.detach()) for a, b in zip(before, teacher.parameters())):
+            fail("kickstart_loss changed the teacher's weights: it only reads them")
+        if student_mean.grad is None or not torch.allclose(student_mean.grad, 2 * gap / gap.numel(), atol=1e-7):
+            fail("the gradient of kickstart_loss with respect to student_mean is not 2 (student - teacher) / (B A): "
+                 "the teacher's means must enter as constants")
+    passed("kickstart_loss", "the teacher loss of PPO.update, its gradient reaching the student only")
+
+
+def _reference_kickstart_loss(student_mean, teacher, obs):
+    with torch.no_grad():
+        teacher_mean, _ = teacher(obs)
+    return ((student_mean - teacher_mean) ** 2).mean()
+
+
 def reference_read_through(w_target, mu, sigma, read_w, read_b):
     from mirrorlab.graft import compose_readout
 
     return compose_readout(w_target, mu, sigma, read_w, read_b)
 
 
+def _written_read_through(w_target, mu, sigma, read_w, read_b):
+    scaled = w_target / sigma
+    return scaled @ read_w, scaled @ (read_b - mu)
+
+
 def check_read_through(fn) -> None:
     gen = torch.Generator().manual_seed(11)
     w_target, read_w = torch.randn(256, 4, generator=gen), torch.randn(4, 128, generator=gen) * 0.01
     mu, sigma, read_b = torch.randn(4, generator=gen) * 0.05, torch.rand(4, generator=gen) * 0.2 + 0.1, torch.randn(4, generator=gen) * 0.1
-    got = call(fn, w_target, mu, sigma, read_w, read_b, name="read_through")
+    got = call(fn, w_target, mu, sigma, read_w, read_b, name="read_through", rules=READ_RULES)
     if not (isinstance(got, (tuple, list)) and len(got) == 2 and all(isinstance(g, torch.Tensor) for g in got)):
         fail("read_through should return two tensors: (pixel columns (256, 128), bias shift (256,))")
     columns, shift = got
@@ -112,7 +157,10 @@ def check_read_through(fn) -> None:
     passed("read_through", "the combined network now acts on what its reader sees, as the modular one on the state")
 
 
-REFERENCE = {"mlp_inputs": reference_mlp_inputs, "split_first_conv": reference_split_first_conv,
-             "read_through": reference_read_through}
-CHECKS = {"mlp_inputs": check_mlp_inputs, "split_first_conv": check_split_first_conv,
+REFERENCE = {"split_first_conv": reference_split_first_conv, "kickstart_loss": _reference_kickstart_loss,
+             "read_through": _written_read_through}
+"""exercise name -> a correct answer"""
+
+CHECKS = {"split_first_conv": check_split_first_conv, "kickstart_loss": check_kickstart_loss,
           "read_through": check_read_through}
+"""exercise name -> its check"""

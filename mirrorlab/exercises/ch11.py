@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from mirrorlab.exercises import call, expect_answer, passed
+from mirrorlab.exercises import KEEP_INPUTS, call, expect_answer, passed
 from mirrorlab.rewards import COST_WEIGHT, velocity_costs
 
 G = 9.81
@@ -33,7 +33,7 @@ def check_gravity_torque(fn) -> None:
              ((1.5, 1.0, 0.4), (0.14, 0.405, 0.575), 0.0), ((2.0, 1.0), (0.1, 0.3), 2.5)]
     for masses, centres, angle in cases:
         want = reference_gravity_torque(masses, centres, angle)
-        got = call(fn, masses, centres, angle, name="gravity_torque")
+        got = call(fn, masses, centres, angle, name="gravity_torque", rules=KEEP_INPUTS)
         what = f"gravity_torque({masses}, {centres}, {angle:.3g})"
         wrong = [
             (float(sum(m * G * r * math.cos(angle) for m, r in zip(masses, centres))),

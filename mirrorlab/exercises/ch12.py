@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from mirrorlab.exercises import call, expect_answer, passed
+from mirrorlab.exercises import Rules, call, expect_answer, passed
+
+COMMAND_RULES = Rules(forbidden={"IncrementalAngleActuator": "write the two clips yourself, the actuator is what "
+                                                             "the check compares with"})
 
 STEP_FRACTION = 0.05
 SPEED_FRACTION = 0.1
@@ -43,7 +46,8 @@ def _cases():
 def check_next_command(fn) -> None:
     for command, action, low, high, speeds, frame_s in _cases():
         want = reference_next_command(command, action, low, high, speeds, frame_s)
-        got = call(fn, command.copy(), action.copy(), low, high, speeds, frame_s, name="next_command")
+        got = call(fn, command.copy(), action.copy(), low, high, speeds, frame_s, name="next_command",
+                   rules=COMMAND_RULES)
         delta = STEP_FRACTION * (high - low) * action
         reach = SPEED_FRACTION * speeds * frame_s
         wrong = [
