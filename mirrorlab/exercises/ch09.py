@@ -3,10 +3,12 @@
 | exercise | the learner writes |
 |---|---|
 | ``to_float_image(images)`` | uint8 pictures (N, 3, H, W) -> float32 in [0, 1], as the networks read them |
+| ``fit_understanding(net, images, states, epochs, batch_size, lr, generator)`` | the training loop: shuffled minibatches, MSE, Adam; the mean training MSE of each epoch |
 | ``keypoint_errors(pred, true)`` | the mean distance per key point (metres) between predicted and true states (N, 2K) |
 
 The references are mirrorlab's: :func:`mirrorlab.understanding.to_float_image`
-and :func:`mirrorlab.understand.point_errors`.
+the loop of :func:`mirrorlab.understand.train_understanding` and
+:func:`mirrorlab.understand.point_errors`; the answers may not call them.
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
@@ -15,10 +17,12 @@ import numpy as np
 import torch
 
 from mirrorlab import understand as _understand, understanding as _understanding
-from mirrorlab.exercises import Rules, call, expect_answer, expect_dtype, fail, passed, to_numpy
+from mirrorlab.exercises import Rules, call, expect_answer, expect_dtype, fail, is_close, passed, to_numpy
 from mirrorlab.understanding import to_float_image
 
 FLOAT_IMAGE_RULES = Rules(forbidden_objects=((_understanding.to_float_image, "write the conversion yourself"),))
+FIT_RULES = Rules(forbidden_objects=((_understand.train_understanding, "write the loop yourself"),),
+                  keep=("images", "states"))
 ERRORS_RULES = Rules(forbidden_objects=((_understand.point_errors, "write the distances yourself"),))
 
 
@@ -43,6 +47,100 @@ def check_to_float_image(fn) -> None:
              (x.double() / 127.5 - 1, "the networks read pixels in [0, 1], not [-1, 1]")]
     expect_answer(got, want, "to_float_image(images)", wrong, rtol=1e-6)
     passed("to_float_image")
+
+
+def reference_fit(net, images, states, epochs, batch_size, lr, generator, *, scale=True, shuffle="epoch",
+                  zero_grad=True, report="weighted"):
+    """The loop of ``train_understanding`` (one network, no validation); the options are the ways to get it wrong."""
+    optimizer = torch.optim.Adam(net.parameters(), lr=lr)
+    n = len(images)
+    order = torch.randperm(n, generator=generator) if shuffle == "once" else torch.arange(n)
+    losses = []
+    for _ in range(epochs):
+        if shuffle == "epoch":
+            order = torch.randperm(n, generator=generator)
+        total, minibatch_losses = 0.0, []
+        for start in range(0, n, batch_size):
+            idx = order[start:start + batch_size]
+            x = images[idx].float() / 255.0 if scale else images[idx].float()
+            loss = torch.nn.functional.mse_loss(net(x), states[idx])
+            if zero_grad:
+                optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            total += loss.item() * len(idx)
+            minibatch_losses.append(loss.item())
+        losses.append({"weighted": total / n, "unweighted": float(np.mean(minibatch_losses)),
+                       "last": minibatch_losses[-1]}[report])
+    return losses
+
+
+_FIT_MISTAKES = [
+    (dict(scale=False), "the pictures go in as 0-255: turn each minibatch into floats in [0, 1] first (your "
+                        "to_float_image)"),
+    (dict(shuffle="once"), "every epoch visits the pictures in the same order: draw a new "
+                           "torch.randperm(N, generator=generator) at the start of each epoch"),
+    (dict(shuffle="none"), "the pictures are never shuffled: draw torch.randperm(N, generator=generator) at the "
+                           "start of each epoch and take the minibatches in that order"),
+    (dict(zero_grad=False), "the gradients of earlier minibatches add up: call optimizer.zero_grad() before each "
+                            "backward"),
+    (dict(report="unweighted"), "the epoch's loss averages the minibatch losses equally, but the last minibatch is "
+                                "smaller: weight each by its size (total += loss * len(idx), then / N)"),
+    (dict(report="last"), "fit_understanding reports the last minibatch's loss: report the mean over the epoch's "
+                          "pictures"),
+]
+
+
+def _fit_case():
+    """A tiny made-up dataset: 80 random 29x29 pictures, labelled with the brightness of their four quadrants."""
+    g = torch.Generator().manual_seed(9)
+    images = torch.randint(0, 256, (80, 3, 29, 29), dtype=torch.uint8, generator=g)
+    images[:40] //= 2  # darker half: something to learn beyond the average
+    x = images.float() / 255
+    states = torch.stack([x[:, :, :14, :14].mean((1, 2, 3)), x[:, :, :14, 14:].mean((1, 2, 3)),
+                          x[:, :, 14:, :14].mean((1, 2, 3)), x[:, :, 14:, 14:].mean((1, 2, 3))], 1)
+    return images, states
+
+
+def _run_fit(fn, images, states, name=None, **options):
+    from mirrorlab.understanding import UnderstandingNet
+
+    torch.manual_seed(9)
+    net = UnderstandingNet(4, image_size=29)
+    generator = torch.Generator().manual_seed(10)
+    args = (net, images, states, 4, 32, 1e-3, generator)
+    losses = fn(*args, **options) if name is None else call(fn, *args, name=name, rules=FIT_RULES)
+    return losses, torch.cat([p.detach().reshape(-1) for p in net.parameters()])
+
+
+def check_fit_understanding(fn) -> None:
+    """``fn(net, images uint8 (N, 3, H, W), states (N, F), epochs, batch_size, lr, generator)`` -> epoch losses."""
+    images, states = _fit_case()
+    want, want_params = _run_fit(reference_fit, images, states)
+    got, got_params = _run_fit(fn, images, states, name="fit_understanding")
+    try:
+        got = [float(v) for v in got]
+    except (TypeError, ValueError):
+        fail(f"fit_understanding should return a list of floats, one mean training MSE per epoch, not a "
+             f"{type(got).__name__}")
+    if len(got) != len(want):
+        fail(f"fit_understanding returned {len(got)} losses for {len(want)} epochs: one per epoch")
+    if is_close(got, want, rtol=1e-4, atol=1e-7) and is_close(got_params, want_params, rtol=1e-3, atol=1e-5):
+        if not got[-1] < got[0]:  # pragma: no cover - the reference itself learns on this data
+            fail("the loss does not fall")
+        passed("fit_understanding", f"the training MSE falls from {got[0]:.4f} to {got[-1]:.4f} in {len(got)} "
+                                    f"epochs, as train_understanding's loop")
+        return
+    for options, sentence in _FIT_MISTAKES:
+        wrong, _ = _run_fit(reference_fit, images, states, **options)
+        if is_close(got, wrong, rtol=1e-4, atol=1e-7):
+            fail(sentence)
+    if got[-1] >= got[0]:
+        fail(f"the loss does not fall ({got[0]:.4g} in the first epoch, {got[-1]:.4g} in the last): each minibatch "
+             f"needs zero_grad, backward and an optimizer step on the MSE between net(pictures) and their states")
+    k = next(i for i, (a, b) in enumerate(zip(got, want)) if not is_close(a, b, rtol=1e-4, atol=1e-7))
+    fail(f"the training MSE of epoch {k + 1} is {got[k]:.6g}, expected {want[k]:.6g} (the same seed, one Adam "
+         f"optimiser, one step per minibatch, F.mse_loss)")
 
 
 def reference_keypoint_errors(pred, true):
@@ -74,5 +172,10 @@ def check_keypoint_errors(fn) -> None:
     passed("keypoint_errors")
 
 
-REFERENCE = {"to_float_image": lambda images: images.float() / 255.0, "keypoint_errors": reference_keypoint_errors}
-CHECKS = {"to_float_image": check_to_float_image, "keypoint_errors": check_keypoint_errors}
+REFERENCE = {"to_float_image": lambda images: images.float() / 255.0, "fit_understanding": reference_fit,
+             "keypoint_errors": reference_keypoint_errors}
+"""exercise name -> a correct answer"""
+
+CHECKS = {"to_float_image": check_to_float_image, "fit_understanding": check_fit_understanding,
+          "keypoint_errors": check_keypoint_errors}
+"""exercise name -> its check"""

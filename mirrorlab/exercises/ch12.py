@@ -3,18 +3,25 @@
 | exercise | the learner writes |
 |---|---|
 | ``next_command(command, action, low, high, max_speeds, frame_s)`` | Pepper's incremental-angle command after one frame |
-| ``joint_distance(q, q_target)`` | the potential in joint space (radians) |
+| ``zero_at_target_mean(net, obs)`` | the action mean that is zero at the target, a(s, g) = mu(s, g) - mu(s, g := pose of s) |
 
 The references are mirrorlab's: :class:`mirrorlab.envs.actuators.IncrementalAngleActuator`
 (5 % of the range per unit action, at most 10 % of max speed per frame, clipped
-to the limits) and the Euclidean distance the environment uses for Pepper.
+to the limits) and :class:`mirrorlab.ppo.Policy` with ``zero_at_target``.
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from mirrorlab.exercises import Rules, call, expect_answer, passed
+import torch
+
+from mirrorlab import ppo
+from mirrorlab.exercises import KEEP_INPUTS, Rules, call, expect_answer, fail, passed
+
+ZERO_RULES = Rules(forbidden_objects=((ppo.Policy.at_target, "build the still observation yourself"),
+                                      (ppo.Policy.pose_part, "take the pose part of the state yourself")),
+                   keep=("obs",))
 
 COMMAND_RULES = Rules(forbidden={"IncrementalAngleActuator": "write the two clips yourself, the actuator is what "
                                                              "the check compares with"})
@@ -63,27 +70,54 @@ def check_next_command(fn) -> None:
     passed("next_command")
 
 
-def reference_joint_distance(q, q_target):
-    return float(np.linalg.norm(np.asarray(q, dtype=np.float64) - np.asarray(q_target, dtype=np.float64)))
+def reference_zero_at_target_mean(net, obs):
+    """mirrorlab's: a Policy with ``zero_at_target`` around ``net``, without normalisation."""
+    policy = ppo.Policy(net, 12, std=0.1, learned_std=False, zero_at_target=True)
+    with torch.no_grad():
+        return policy(obs)[0]
 
 
-def check_joint_distance(fn) -> None:
-    from mirrorlab.envs.pepper import HURRAY, STAND_INIT
+def _written_zero_at_target_mean(net, obs):
+    pose = obs["state"][:, : obs["target_state"].shape[1]]
+    still = {**obs, "target_state": pose}
+    return net(obs)[0] - net(still)[0]
 
-    rng = np.random.default_rng(3)
-    for q, t in [(STAND_INIT, HURRAY), (HURRAY, HURRAY), (rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12))]:
-        q, t = np.array(q), np.array(t)
-        want = reference_joint_distance(q, t)
-        got = call(fn, q.copy(), t.copy(), name="joint_distance")
+
+def check_zero_at_target_mean(fn) -> None:
+    """``fn(net, obs)``: obs "state" (B, 24), "target_state" (B, 12) -> action means (B, 12), zero at the target."""
+    from mirrorlab.networks import CoordinationNet
+
+    torch.manual_seed(12)
+    net = CoordinationNet(24, 12, 12, hidden=32)
+    g = torch.Generator().manual_seed(12)
+    state, target = torch.randn(6, 24, generator=g) * 0.5, torch.randn(6, 12, generator=g) * 0.5
+    state[0, :12] = target[0]  # the first sample is at its target already
+    obs = {"state": state, "target_state": target}
+    with torch.no_grad():
+        got = call(fn, net, obs, name="zero_at_target_mean", rules=ZERO_RULES)
+    if not isinstance(got, torch.Tensor):
+        fail(f"zero_at_target_mean should return the action means as a tensor (B, 12), not a {type(got).__name__}")
+    want = reference_zero_at_target_mean(net, obs)
+    with torch.no_grad():
+        mean = net(obs)[0]
+        at = lambda t: net({"state": state, "target_state": t})[0]  # noqa: E731
         wrong = [
-            (float(np.abs(q - t).sum()), "this is the sum of absolute differences (the thesis text); the code and "
-             "mirrorlab use the Euclidean norm"),
-            (float(((q - t) ** 2).sum()), "take the square root of the sum of squares"),
-            (float(np.abs(q - t).max()), "this is the largest single joint error; the potential is the Euclidean norm over all 12"),
+            (mean, "zero_at_target_mean returns the network's mean as it is: subtract the mean it gives when the "
+                   "target is where the agent already is"),
+            (mean - at(torch.zeros_like(target)), "the still target is the agent's own pose, the first 12 numbers "
+                                                  "of its state, not zero"),
+            (mean - at(state[:, -12:]), "the pose is the first 12 numbers of the state (the joint angles), "
+                                        "state[:, :12], not the last"),
+            (at(state[:, :12]) - mean, "the sign is flipped: mu(s, g) - mu(s, g := pose of s)"),
         ]
-        expect_answer(got, want, "joint_distance(q, q_target)", wrong)
-    passed("joint_distance", f"StandInit is {reference_joint_distance(STAND_INIT, HURRAY):.2f} rad from hurray")
+    expect_answer(got, want, "zero_at_target_mean(net, obs)", wrong, rtol=1e-5, atol=1e-6)
+    if got[0].abs().max() > 1e-6:
+        fail("at the target the action must be exactly zero: the first sample stands on its target")
+    passed("zero_at_target_mean", "agrees with mirrorlab's Policy(zero_at_target=True), exactly 0 at the target")
 
 
-REFERENCE = {"next_command": reference_next_command, "joint_distance": reference_joint_distance}
-CHECKS = {"next_command": check_next_command, "joint_distance": check_joint_distance}
+REFERENCE = {"next_command": reference_next_command, "zero_at_target_mean": _written_zero_at_target_mean}
+"""exercise name -> a correct answer"""
+
+CHECKS = {"next_command": check_next_command, "zero_at_target_mean": check_zero_at_target_mean}
+"""exercise name -> its check"""
