@@ -54,19 +54,25 @@ def training_curve(rows: list[dict], path=None, title: str = "training"):
     return _save(fig, path)
 
 
-def potential_plot(result, path=None, title: str = "potential", threshold: float | None = None, max_poses: int = 10):
-    """Potential per frame for the first ``max_poses`` poses of a pose evaluation (like Figure 25)."""
+def potential_plot(result, path=None, title: str = "potential", threshold: float | None = None, max_poses: int = 10,
+                   unit: str = "m"):
+    """Potential per frame for the first ``max_poses`` poses of a pose evaluation (like Figure 25).
+
+    ``unit``: the potential's, for the y axis: metres for key points (the reacher, the humanoid),
+    "rad" for joint angles (Pepper).
+    """
     threshold = result.settings.get("threshold", 0.1) if threshold is None else threshold
     fig, ax = plt.subplots(figsize=(7, 4))
     t0 = 0
     for i, trace in enumerate(result.traces[:max_poses]):
         color = "tab:green" if result.frames_to_reach[i] is not None else "tab:red"
         ax.plot(range(t0, t0 + len(trace)), trace, color=color, lw=1.2)
-        ax.axvline(t0, color="grey", lw=0.5, alpha=0.5)
+        if i:  # a new target; purple and dash-dotted, so that it stands out from the grid
+            ax.axvline(t0, color="tab:purple", ls="-.", lw=1, label="new target" if i == 1 else None)
         t0 += len(trace)
-    ax.axhline(threshold, color="black", ls="--", lw=1, label=f"threshold {threshold}")
-    ax.set_xlabel("frame (a new target at each grey line; green = reached)")
-    ax.set_ylabel("potential")
+    ax.axhline(threshold, color="black", ls="--", lw=1, label=f"threshold {threshold} {unit}")
+    ax.set_xlabel("frame (green: pose reached, red: missed)")
+    ax.set_ylabel(f"potential D ({unit})")
     ax.set_title(title)
     ax.legend()
     ax.grid(alpha=0.3)

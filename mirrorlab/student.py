@@ -16,7 +16,13 @@ The conventions the chapters follow, and the tests rely on:
 
 In the student copy each region, both marker lines included, becomes
 ``raise NotImplementedError()`` at the BEGIN line's indentation; every output
-and execution count is cleared. The check then fails with "... is not written
+and execution count is cleared.
+
+- A **bug-hunt exercise** gives the learner working code with a bug in it rather
+  than a stub. Its region holds the fixed lines, then a line ``### STUDENT VERSION``,
+  then the buggy lines, each commented out (``# `` after the indentation). In the
+  student copy the region becomes the buggy lines, uncommented, with no marker
+  left to point at them; the check then fails with what the bug does. The check then fails with "... is not written
 yet" until the learner writes the function. Everything else, markdown and the
 rest of the code, is kept as it is.
 """
@@ -32,6 +38,7 @@ from mirrorlab.errors import MirrorlabError
 BEGIN = "### BEGIN SOLUTION"
 END = "### END SOLUTION"
 STUB = "raise NotImplementedError()"
+STUDENT = "### STUDENT VERSION"
 
 
 def strip_solutions(source: str, where: str = "cell") -> tuple[str, int]:
@@ -40,10 +47,16 @@ def strip_solutions(source: str, where: str = "cell") -> tuple[str, int]:
     ``where`` names the cell in error messages. Raises :class:`MirrorlabError`
     for a BEGIN without END, an END without BEGIN, or a BEGIN inside a region.
     """
-    out, begun, regions = [], None, 0
+    out, begun, regions, student = [], None, 0, None
     for number, line in enumerate(source.splitlines(keepends=True), 1):
         marker = line.strip()
-        if marker == BEGIN:
+        if marker == STUDENT:
+            if begun is None:
+                raise MirrorlabError(f"{where}: `{STUDENT}` on line {number} is outside a solution: put it between "
+                                     f"`{BEGIN}` and `{END}`")
+            out.pop()  # the stub: the student gets the lines that follow instead
+            student = number
+        elif marker == BEGIN:
             if begun is not None:
                 raise MirrorlabError(f"{where}: `{BEGIN}` on line {number} comes before the END of the one on line "
                                      f"{begun}: solutions do not nest, add the missing `{END}`")
@@ -54,10 +67,20 @@ def strip_solutions(source: str, where: str = "cell") -> tuple[str, int]:
             if begun is None:
                 raise MirrorlabError(f"{where}: `{END}` on line {number} has no `{BEGIN}` before it: add one or "
                                      f"remove it")
-            begun = None
+            begun, student = None, None
             regions += 1
         elif begun is None:
             out.append(line)
+        elif student is not None:
+            indent = line[: len(line) - len(line.lstrip())]
+            body = line[len(indent):]
+            if not body.strip():
+                out.append(line)
+                continue
+            if not body.startswith("#"):
+                raise MirrorlabError(f"{where}: line {number}, in the student version of line {student}, is not "
+                                     f"commented out: write it as `# ` + code, so that the solution does not run it")
+            out.append(indent + (body[2:] if body.startswith("# ") else body[1:]))
     if begun is not None:
         raise MirrorlabError(f"{where}: `{BEGIN}` on line {begun} has no `{END}` after it: add one")
     text = "".join(out)

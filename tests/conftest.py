@@ -27,3 +27,17 @@ def error_line(stderr: str) -> str:
     """The stderr lines mirrorlab wrote, without pybullet's banner."""
     lines = [l for l in stderr.strip().splitlines() if l.strip() and not l.startswith("pybullet build time")]
     return "\n".join(lines)
+
+
+def rejects(check, wrong, words: str, name: str | None = None) -> str:
+    """Feed ``wrong`` to an exercise's ``check``; assert it fails with one sentence containing ``words``."""
+    from mirrorlab.exercises import ExerciseFailed
+
+    if name and callable(wrong):
+        wrong.__name__ = name  # as the learner's function would be called
+    with pytest.raises(ExerciseFailed) as e:
+        check(wrong)
+    message = str(e.value)
+    assert words in message, message
+    assert "\n" not in message and message.count(". ") == 0, f"not one sentence: {message}"
+    return message

@@ -3,7 +3,7 @@
 | exercise | the learner writes |
 |---|---|
 | ``gravity_torque(masses, centres, angle)`` | the torque gravity puts on a shoulder holding a straight arm ``angle`` rad from hanging |
-| ``train(seed, updates)`` | a short actor-critic script with one silent bug, found and fixed (the student copy holds the buggy script) |
+| ``train_reach(seed, updates)`` | a short actor-critic script with one silent bug, found and fixed (the student copy holds the buggy script) |
 
 The references are the lever-arm formula the humanoid's torque margin was
 designed with, and the fixed training script (:func:`reference_train`), run on
@@ -105,19 +105,19 @@ def _curves(seed: int, updates: int) -> tuple[tuple[float, ...], tuple[float, ..
     return tuple(reference_train(seed, updates)), tuple(reference_train(seed, updates, bug=True))
 
 
-def check_train(train) -> None:
+def check_train_reach(train_reach) -> None:
     """``train(seed, updates)`` -> the mean episode reward of each update: the fixed script's, on seed 0."""
     seed, updates = 0, 30
     fixed, buggy = _curves(seed, updates)
-    got = call(train, seed, updates, name="train")
+    got = call(train_reach, seed, updates, name="train_reach")
     try:
         got = [float(v) for v in got]
     except (TypeError, ValueError):
-        fail(f"train should return the list of mean episode rewards, one per update, not a {type(got).__name__}")
+        fail(f"train_reach should return the list of mean episode rewards, one per update, not a {type(got).__name__}")
     if len(got) != updates:
-        fail(f"train returned {len(got)} rewards for {updates} updates: keep the script's loop and its return value")
+        fail(f"train_reach returned {len(got)} rewards for {updates} updates: keep the script's loop and its return value")
     if is_close(got, fixed, rtol=1e-3, atol=1e-4):
-        passed("train", f"the fixed script earns {fixed[-1]:.2f} m an episode after {updates} updates; with the bug "
+        passed("train_reach", f"the fixed script earns {fixed[-1]:.2f} m an episode after {updates} updates; with the bug "
                         f"it earned {buggy[-1]:.2f} m")
         return
     if is_close(got, buggy, rtol=1e-3, atol=1e-4):
@@ -128,5 +128,5 @@ def check_train(train) -> None:
          f"bug and change nothing else (seed, sizes, the order of the random draws)")
 
 
-REFERENCE = {"gravity_torque": reference_gravity_torque, "train": reference_train}
-CHECKS = {"gravity_torque": check_gravity_torque, "train": check_train}
+REFERENCE = {"gravity_torque": reference_gravity_torque, "train_reach": reference_train}
+CHECKS = {"gravity_torque": check_gravity_torque, "train_reach": check_train_reach}
