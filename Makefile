@@ -8,7 +8,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.mirrorlab-installed
 NBVAL := --nbval --nbval-sanitize-with tests/nbval_sanitize.cfg --nbval-cell-timeout 600
 
-.PHONY: reproduce test test-fast bench notebooks student-copy clean-venv
+.PHONY: reproduce test test-fast bench notebooks student-copy course clean-venv
 
 $(STAMP): environment.txt pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "mirrorlab needs Python 3.11 (pybullet has wheels up to 3.11): install it, or run make PYTHON=/path/to/python3.11")'
@@ -44,6 +44,11 @@ notebooks: $(STAMP)
 ## student-copy: the notebooks with their solutions replaced by `raise NotImplementedError()`, in student/
 student-copy: $(STAMP)
 	$(BIN)/python -m mirrorlab student-copy student
+
+## course: the student copy (above), opened in JupyterLab: the notebooks a learner works in.
+# The solved notebooks in notebooks/ stay the reference that nbval tests.
+course: student-copy
+	$(BIN)/jupyter lab student/
 
 clean-venv:
 	rm -rf $(VENV)

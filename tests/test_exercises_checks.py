@@ -16,10 +16,10 @@ MODULES = {c: importlib.import_module(f"mirrorlab.exercises.{c}") for c in CHAPT
 EXERCISES = [(c, name) for c in CHAPTERS for name in MODULES[c].CHECKS]
 
 
-def test_every_exercise_has_a_reference_and_the_course_has_33():
+def test_every_exercise_has_a_reference_and_the_course_has_34():
     for c in CHAPTERS:
         assert set(MODULES[c].CHECKS) == set(MODULES[c].REFERENCE), c
-    assert len(EXERCISES) == 33
+    assert len(EXERCISES) == 34
 
 
 @pytest.mark.parametrize("chapter, name", EXERCISES, ids=[f"{c}.{n}" for c, n in EXERCISES])
@@ -62,8 +62,19 @@ def test_code_names_follow_aliases_helpers_and_nested_code():
         return squash(x) + helper(x)
 
     names, objects = code_names(answer)
-    assert "squash" in names and "exp" in names  # the helper's lambda, two levels down
-    assert any(o is torch.sigmoid for o in objects)
+    assert "exp" in names  # in the helper's lambda, two levels down
+    assert any(o is torch.sigmoid for o in objects)  # the alias's object, whatever its name
+
+
+def test_code_names_see_imports_inside_the_function():
+    from mirrorlab import ppo
+
+    def answer(x):
+        from mirrorlab.ppo import compute_gae as g
+
+        return g
+
+    assert any(o is ppo.compute_gae for o in code_names(answer)[1])
 
 
 def test_call_rejects_an_in_place_change_and_names_the_argument():

@@ -25,6 +25,7 @@ import copy
 import dis
 import inspect
 import math
+import sys
 import types
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
@@ -130,14 +131,17 @@ def code_names(fn: Callable) -> tuple[set[str], list[Any]]:
         seen.add(id(code))
         glob = getattr(f, "__globals__", {})
         used: set[str] = set()
+        imported: list[Any] = []
         for c in _codes(code):
             used.update(c.co_names)
             for ins in dis.get_instructions(c):
-                if ins.opname in ("IMPORT_NAME", "IMPORT_FROM") and isinstance(ins.argval, str):
+                if ins.opname == "IMPORT_NAME" and isinstance(ins.argval, str):
                     used.update(ins.argval.split("."))
+                    # an import inside the function: its module, whatever name it is bound to
+                    imported.extend(m for m in (sys.modules.get(ins.argval),) if m is not None)
         names |= used
         cells = [cell.cell_contents for cell in (getattr(f, "__closure__", None) or ()) if _filled(cell)]
-        roots = [glob[n] for n in used if n in glob] + cells
+        roots = [glob[n] for n in used if n in glob] + cells + imported
         for obj in roots:
             objects.append(obj)
             if isinstance(obj, types.FunctionType) and obj.__module__ == getattr(fn, "__module__", None):
@@ -233,6 +237,7 @@ def call(fn: Callable, *args, name: str | None = None, rules: Rules = NO_RULES, 
     label = name or getattr(fn, "__name__", "your function")
     if not callable(fn):
         fail(f"{label} should be a function, but it is a {type(fn).__name__}")
+    check_code(fn, rules, label)  # before running it: a forbidden call may also crash
     arg_names = _argument_names(fn, args)
     keep = [i for i, n in enumerate(arg_names) if rules.keep is True or n in (rules.keep or ())]
     before = {i: _snapshot(args[i]) for i in keep}
@@ -249,7 +254,6 @@ def call(fn: Callable, *args, name: str | None = None, rules: Rules = NO_RULES, 
         raise
     except Exception as e:  # noqa: BLE001 - any crash of the learner's code is a wrong answer
         fail(f"{label} raised {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}".rstrip(": "))
-    check_code(fn, rules, label)
     if recorder is not None:
         for op, instead in rules.forbidden.items():
             if op in recorder.names:

@@ -91,7 +91,7 @@ def check_relu_derivative(relu_derivative) -> None:
     got = call(relu_derivative, x, name="relu_derivative", rules=DERIVATIVE_RULES)
     if getattr(got, "dtype", None) == torch.bool:
         fail("relu_derivative returns a tensor of booleans (x > 0): return a float tensor of x's dtype, "
-             "e.g. with .to(x.dtype)")
+             "for example with .to(x.dtype)")
     expect_dtype(got, x.dtype, "relu_derivative(x)", "return a float tensor of x's dtype")
     expect_answer(got, _autograd_derivative(torch.relu, x), "relu_derivative(x)", [
         (torch.relu(x), "this is ReLU(x) itself, not its slope: the slope is 1 for x > 0 and 0 for x < 0"),

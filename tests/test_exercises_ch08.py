@@ -1,4 +1,5 @@
-"""Chapter 08's checks name the plausible mistakes (references and stubs: test_exercises_01_09_to_12.py)."""
+"""Chapter 08's checks name the plausible mistakes, and rule out mirrorlab's reward functions (references and
+stubs: test_exercises_checks.py)."""
 import numpy as np
 import pytest
 
@@ -46,3 +47,10 @@ def test_rewards_from_trace_mistakes(wrong, message):
 def test_break_even_speed_mistakes(wrong, message):
     with pytest.raises(ExerciseFailed, match=message):
         ch08.check_break_even_speed(wrong)
+
+
+def test_rewards_from_trace_may_not_call_mirrorlab():
+    from mirrorlab.rewards import episode_rewards
+
+    with pytest.raises(ExerciseFailed, match="calls mirrorlab.rewards.episode_rewards, which this exercise asks you"):
+        ch08.check_rewards_from_trace(lambda d, a, kind: episode_rewards(d, a, kind))

@@ -1,132 +1,22 @@
-"""The chapters' exercise checks and the student copy.
+"""The student copy: its tool, and what it makes of the course.
 
-(a) every check accepts the reference answer and names the usual mistakes;
-(b) the student copy has no solutions and no outputs, and on it every check
-    fails with "... is not written yet" (run in a real kernel, as a learner would);
-(c) the full notebooks' checks pass: nbval runs them, and here their stored
-    outputs are checked to say "correct";
-(d) ``python -m mirrorlab student-copy`` works and its errors are one line.
+(b) the student copy has no solutions and no outputs, and on it every check fails with
+    "... is not written yet" (a bug hunt's, with what the bug does), run in a real kernel as a learner would;
+(c) the full notebooks' checks pass: nbval runs them, and here their stored outputs are checked to say "correct";
+(d) ``python -m mirrorlab student-copy`` works and its errors are one line; ``make course`` makes it and
+    opens it in JupyterLab.
 """
 import json
 import re
+import subprocess
 
 import pytest
-import torch
 
 from conftest import ROOT, error_line
 from mirrorlab.errors import MirrorlabError
-from mirrorlab.exercises import ExerciseFailed, ch02, ch03, ch04
-from mirrorlab.student import BEGIN, END, make_student_copy, strip_solutions
+from mirrorlab.student import BEGIN, END, STUDENT, make_student_copy, strip_solutions
 
 NOTEBOOKS = ROOT / "notebooks"
-MODULES = {"ch02": ch02, "ch03": ch03, "ch04": ch04}
-
-
-# ---------------------------------------------------------------- (a) the checks
-
-@pytest.mark.parametrize("module, name", [(m, n) for m, mod in MODULES.items() for n in mod.CHECKS])
-def test_check_accepts_the_reference(module, name, capsys):
-    mod = MODULES[module]
-    mod.CHECKS[name](mod.REFERENCE[name])
-    assert capsys.readouterr().out.startswith(f"correct: {name}")
-
-
-def _sigmoid_slope(x):
-    s = torch.sigmoid(x)
-    return s * (1 - s)
-
-
-def _adam_without_bias_correction(param, grad, m, v, t, lr, betas, eps):
-    m = betas[0] * m + (1 - betas[0]) * grad
-    v = betas[1] * v + (1 - betas[1]) * grad ** 2
-    return param - lr * m / (v.sqrt() + eps), m, v
-
-
-def _adam_thesis_typo(param, grad, m, v, t, lr, betas, eps):
-    m2 = betas[0] * m + (1 - betas[0]) * grad
-    v = betas[0] * v + (1 - betas[0]) * grad ** 2  # equation 8 as printed: beta1
-    return param - lr * (m2 / (1 - betas[0] ** t)) / ((v / (1 - betas[1] ** t)).sqrt() + eps), m2, v
-
-
-def _adam_eps_inside(param, grad, m, v, t, lr, betas, eps):
-    m = betas[0] * m + (1 - betas[0]) * grad
-    v = betas[1] * v + (1 - betas[1]) * grad ** 2
-    return param - lr * (m / (1 - betas[0] ** t)) / (v / (1 - betas[1] ** t) + eps).sqrt(), m, v
-
-
-def _backward_without_tanh_slope(x, y, W1, b1, W2, b2):
-    h = torch.tanh(x @ W1.T + b1)
-    d = 2 * (h @ W2.T + b2 - y) / y.numel()
-    dz = d @ W2  # forgets * (1 - h ** 2)
-    return dz.T @ x, dz.sum(0), d.T @ h, d.sum(0)
-
-
-def _backward_summed(x, y, W1, b1, W2, b2):
-    grads = ch03.REFERENCE["manual_backward"](x, y, W1, b1, W2, b2)
-    return tuple(g * y.numel() for g in grads)
-
-
-def _backward_transposed(x, y, W1, b1, W2, b2):
-    dW1, db1, dW2, db2 = ch03.REFERENCE["manual_backward"](x, y, W1, b1, W2, b2)
-    return dW1.T, db1, dW2, db2
-
-
-def _understanding_without_stride(n, d):
-    side = n
-    for _ in range(3):
-        side = side - 5 + 1
-    return 3 * 25 * 64 + 64 + 2 * (64 * 25 * 64 + 64) + 64 * side * side * 128 + 128 + 128 * d + d
-
-
-def _not_written(*args):
-    raise NotImplementedError()
-
-
-WRONG = [
-    # (module, exercise, wrong answer, words its message must contain)
-    ("ch02", "dense_layer", lambda x, W, b, phi: phi(x @ W.T) + b, "the bias goes inside the activation"),
-    ("ch02", "dense_layer", lambda x, W, b, phi: phi(x @ W + b), "W is (out, in) as in torch's nn.Linear"),
-    ("ch02", "dense_layer", lambda x, W, b, phi: x @ W.T + b, "forgets the activation"),
-    ("ch02", "tanh_derivative", _sigmoid_slope, "this is the derivative of sigmoid, not tanh"),
-    ("ch02", "tanh_derivative", lambda x: 1 - torch.tanh(x), "forgets the square"),
-    ("ch02", "tanh_derivative", lambda x: 1 - x ** 2, "squares the input"),
-    ("ch02", "tanh_derivative", lambda x: torch.cos(x), "tanh_derivative(x) is"),  # unrecognised: the values
-    ("ch02", "relu_derivative", lambda x: torch.relu(x), "this is ReLU(x) itself"),
-    ("ch02", "relu_derivative", lambda x: (x >= 0).double(), "at exactly x = 0 use slope 0"),
-    ("ch02", "sigmoid_from_tanh", lambda x: (1 + torch.tanh(x)) / 2, "tanh's argument must be halved"),
-    ("ch02", "sigmoid_from_tanh", lambda x: torch.tanh(x / 2) / 2, "the shift is missing"),
-    ("ch03", "manual_backward", _backward_without_tanh_slope, "forgets its derivative: multiply by 1 - h^2"),
-    ("ch03", "manual_backward", _backward_summed, "yours are sums"),
-    ("ch03", "manual_backward", _backward_transposed, "transpose it"),
-    ("ch03", "manual_backward", lambda *a: ch03.REFERENCE["manual_backward"](*a)[:3], "should return four gradients"),
-    ("ch03", "sgd_momentum_step", lambda p, g, b, lr, mu: (p - lr * (mu * b + (1 - mu) * g), mu * b + (1 - mu) * g),
-     "not an average with weight (1 - momentum)"),
-    ("ch03", "sgd_momentum_step", lambda p, g, b, lr, mu: (p - lr * g, mu * b + g), "the step uses the gradient"),
-    ("ch03", "adam_step", _adam_without_bias_correction, "the bias correction of Adam is missing"),
-    ("ch03", "adam_step", _adam_thesis_typo, "v decays with beta2, not beta1"),
-    ("ch03", "adam_step", _adam_eps_inside, "eps goes outside the square root"),
-    ("ch04", "conv_output_size", lambda n, k, s, p: n + 2 * p - k + 1, "the output size formula forgets the stride"),
-    ("ch04", "conv_output_size", lambda n, k, s, p: (n - k) // s + 1, "forgets the padding"),
-    ("ch04", "conv_output_size", lambda n, k, s, p: (n + 2 * p - k) / s + 1, "not a whole number"),
-    ("ch04", "mlp_parameter_count", lambda sizes: sum(a * b for a, b in zip(sizes, sizes[1:])), "forgets the biases"),
-    ("ch04", "rnn_parameter_count", lambda i, h: h * (i + h) + h, "two bias vectors"),
-    ("ch04", "rnn_parameter_count", lambda i, h: h * i + 2 * h, "forgets the recurrent weights"),
-    ("ch04", "understanding_parameter_count", _understanding_without_stride, "forgets the stride"),
-    ("ch04", "understanding_parameter_count", lambda n, d: 243_204, "understanding_parameter_count(64, 4) is 243204"),
-    ("ch03", "adam_step", _not_written, "adam_step is not written yet"),
-    ("ch04", "conv_output_size", "18", "should be a function"),
-]
-
-
-@pytest.mark.parametrize("module, name, wrong, words", WRONG, ids=[f"{n}-{w[:30]}" for _, n, _, w in WRONG])
-def test_check_names_the_mistake(module, name, wrong, words):
-    if callable(wrong):
-        wrong.__name__ = name  # as the learner's function would be called
-    with pytest.raises(ExerciseFailed) as e:
-        MODULES[module].CHECKS[name](wrong)
-    message = str(e.value)
-    assert words in message
-    assert "\n" not in message and message.count(". ") == 0, f"not one sentence: {message}"
 
 
 # ---------------------------------------------------------------- the student-copy tool
@@ -233,12 +123,16 @@ def test_student_copy_has_no_solutions_and_no_outputs(student, path):
             assert b["outputs"] == [] and b["execution_count"] is None
             if not _has_marker(a):
                 assert _text(a) == _text(b), "code without solutions is copied as it is"
+            assert STUDENT not in _text(b), "no marker points the learner at a bug"
         else:
             assert a == b
     exercises = _exercises(full)
     assert len(exercises) >= 2, f"{path.name}: a chapter has at least two exercises"
-    stubs = _exercises_in_copy(copy, [name for name, _, _ in exercises])
+    hunts = [name for name, solution, _ in exercises if STUDENT in _text(solution)]
+    stubs = _exercises_in_copy(copy, [name for name, _, _ in exercises if name not in hunts])
     assert all("raise NotImplementedError()" in _text(cell) for cell in stubs)
+    for cell in _exercises_in_copy(copy, hunts):
+        assert "raise NotImplementedError()" not in _text(cell), "a bug hunt gives the learner the script to fix"
 
 
 def _exercises_in_copy(copy, names):
@@ -271,11 +165,14 @@ def test_student_checks_fail_with_not_written_yet(student, path):
     NotebookClient(copy, timeout=120, kernel_name="python3", allow_errors=True,
                    resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
     assert not [o for o in cells[0].outputs if o.output_type == "error"], "the imports cell runs"
+    hunts = {name for name, solution, _ in _exercises(full) if STUDENT in _text(solution)}
     for name, stub, check in zip(names, cells[1::2], cells[2::2]):
         assert not [o for o in stub.outputs if o.output_type == "error"], f"defining the stub {name} runs"
         errors = [o for o in check.outputs if o.output_type == "error"]
         assert errors and errors[0].ename == "ExerciseFailed", f"{name}: {check.outputs}"
-        assert errors[0].evalue.startswith(f"{name} is not written yet")
+        # a bug hunt's student copy is the buggy script, which runs and is caught by what it does
+        want = "the bug is still there" if name in hunts else f"{name} is not written yet"
+        assert errors[0].evalue.startswith(want), errors[0].evalue
 
 
 # ---------------------------------------------------------------- (d) the command line
@@ -305,3 +202,34 @@ def test_cli_unbalanced_markers_are_one_line(cli, tmp_path):
     line = error_line(p.stderr)
     assert p.returncode == 2 and "\n" not in line
     assert "x.ipynb cell 1: `### END SOLUTION` on line 1 has no `### BEGIN SOLUTION` before it" in line
+
+
+def test_a_bug_hunt_gives_the_buggy_lines_uncommented():
+    src = (f"def f(x):\n    y = 1\n    {BEGIN}\n    z = x + y\n    {STUDENT}\n    # z = x - y\n    #\n"
+           f"    #     # kept indented\n    {END}\n    return z\n")
+    out, n = strip_solutions(src)
+    assert n == 1
+    assert out == "def f(x):\n    y = 1\n    z = x - y\n\n        # kept indented\n    return z\n"
+    namespace = {}
+    exec(src, namespace)  # the solution runs the fixed line only
+    assert namespace["f"](2) == 3
+
+
+@pytest.mark.parametrize("src, words", [
+    (f"{STUDENT}\nx = 1\n", "is outside a solution"),
+    (f"{BEGIN}\nx = 1\n{STUDENT}\nx = 2\n{END}\n", "is not commented out"),
+])
+def test_bug_hunt_marker_mistakes_are_one_line_errors(src, words):
+    with pytest.raises(MirrorlabError) as e:
+        strip_solutions(src, "nb.ipynb cell 2")
+    assert words in str(e.value) and "nb.ipynb cell 2" in str(e.value) and "\n" not in str(e.value)
+
+
+def test_make_course_writes_the_student_copy_and_opens_jupyterlab():
+    """``make -n course``: the commands it would run, without running them."""
+    p = subprocess.run(["make", "-n", "course"], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    copy = next(i for i, l in enumerate(lines) if "-m mirrorlab student-copy student" in l)
+    lab = next(i for i, l in enumerate(lines) if "jupyter lab student/" in l)
+    assert copy < lab, "the copy is written before JupyterLab opens it"
