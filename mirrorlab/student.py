@@ -45,7 +45,8 @@ def strip_solutions(source: str, where: str = "cell") -> tuple[str, int]:
     """``source`` with each BEGIN..END region replaced by the stub; also the number of regions.
 
     ``where`` names the cell in error messages. Raises :class:`MirrorlabError`
-    for a BEGIN without END, an END without BEGIN, or a BEGIN inside a region.
+    for a BEGIN without END, an END without BEGIN, or a BEGIN inside a region,
+    and for a misplaced or uncommented ``### STUDENT VERSION`` (a bug hunt's buggy lines).
     """
     out, begun, regions, student = [], None, 0, None
     for number, line in enumerate(source.splitlines(keepends=True), 1):
@@ -54,6 +55,9 @@ def strip_solutions(source: str, where: str = "cell") -> tuple[str, int]:
             if begun is None:
                 raise MirrorlabError(f"{where}: `{STUDENT}` on line {number} is outside a solution: put it between "
                                      f"`{BEGIN}` and `{END}`")
+            if student is not None:
+                raise MirrorlabError(f"{where}: a second `{STUDENT}` on line {number} (the first is on line {student}): "
+                                     f"a solution has one student version")
             out.pop()  # the stub: the student gets the lines that follow instead
             student = number
         elif marker == BEGIN:
@@ -80,7 +84,8 @@ def strip_solutions(source: str, where: str = "cell") -> tuple[str, int]:
             if not body.startswith("#"):
                 raise MirrorlabError(f"{where}: line {number}, in the student version of line {student}, is not "
                                      f"commented out: write it as `# ` + code, so that the solution does not run it")
-            out.append(indent + (body[2:] if body.startswith("# ") else body[1:]))
+            text = body[2:] if body.startswith("# ") else body[1:]
+            out.append(indent + text if text.strip() else "\n")
     if begun is not None:
         raise MirrorlabError(f"{where}: `{BEGIN}` on line {begun} has no `{END}` after it: add one")
     text = "".join(out)

@@ -1,9 +1,6 @@
 """Chapter 05's checks name the mistakes and reject in-place changes of the inputs."""
-import math
-
 import numpy as np
 import pytest
-import torch
 
 from conftest import rejects
 from mirrorlab.exercises import ch05

@@ -1,9 +1,6 @@
 """Chapter 07's checks name the mistakes, rule out pybullet in the kinematics and reject in-place changes."""
-import math
-
 import numpy as np
 import pytest
-import torch
 
 from conftest import rejects
 from mirrorlab.exercises import ch07

@@ -16,7 +16,6 @@ import math
 
 from functools import lru_cache
 
-import numpy as np
 import torch
 from torch import nn
 

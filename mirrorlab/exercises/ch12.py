@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from mirrorlab import ppo
-from mirrorlab.exercises import KEEP_INPUTS, Rules, call, expect_answer, fail, passed
+from mirrorlab.exercises import Rules, call, expect_answer, fail, passed
 
 ZERO_RULES = Rules(forbidden_objects=((ppo.Policy.at_target, "build the still observation yourself"),
                                       (ppo.Policy.pose_part, "take the pose part of the state yourself")),
