@@ -1,4 +1,5 @@
 """Chapter 05's checks name the mistakes and reject in-place changes of the inputs."""
+
 import numpy as np
 import pytest
 

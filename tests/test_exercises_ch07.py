@@ -1,4 +1,5 @@
 """Chapter 07's checks name the mistakes, rule out pybullet in the kinematics and reject in-place changes."""
+
 import numpy as np
 import pytest
 
