@@ -302,7 +302,13 @@ def cmd_reproduce(a) -> int:
         print(describe(tasks))
         return 0
     retrain(tasks, jobs=a.jobs, ray=a.ray, progress=not a.no_progress)
-    print(f"all {len(tasks)} stages finished under {a.runs}/")
+    print(f"all {len(tasks)} stages finished under {a.runs}/; evaluating")
+    from mirrorlab.recipes import ROWS
+    from mirrorlab.reproduce import evaluate_runs
+
+    chosen = [r for r in ROWS if a.only is None or r.recipe in a.only]
+    evaluate_runs(a.runs, rows=chosen, seeds=a.seeds, seed=a.seed, out=a.figures or a.runs,
+                  progress=not a.no_progress)
     return 0
 
 

@@ -294,3 +294,54 @@ def plan(only: list[str] | None = None, seeds: int | None = None, runs: str | Pa
                 planned.add(task.id)
     # seed by seed (stable, so each seed's tasks keep their dependency order): seed 0's results come first
     return sorted(tasks, key=lambda t: t.seed)
+
+
+# --- the tables' rows: which recipe's result each evaluates, and how ------------------------------------------
+
+@dataclass(frozen=True)
+class Row:
+    """One row of a results table: a recipe's result, evaluated on every seed it was made on."""
+
+    table: str
+    """"8" (Table 8 and the humanoid's reward comparison), "7" (the rewards) or "6" (Pepper)"""
+    title: str
+    recipe: str
+    thesis: str
+    """the thesis's result, as text (Table 8: "119/123 (96.7 %)")"""
+    targets: str = "ground-truth"
+    """where the target state comes from at test time; "understand" reads it with the recipe's
+    seed of :data:`UNDERSTANDING`"""
+    poses: int = 1000
+    """test poses (1,000 for a headline row: a 1,000-pose rate spreads by about 0.3 points at 99 %)"""
+    hurray: int = 0
+    """tries at Pepper's hurray pose (Table 6), besides the random poses"""
+
+
+UNDERSTANDING = {"reacher": "reacher-understanding"}
+"""the recipe of each agent's understanding network"""
+
+ROWS = [
+    Row("8", "Reacher, modular, ground-truth target states", "reacher-modular", "119/123 (96.7 %)"),
+    Row("8", "Reacher, modular, understanding-predicted targets", "reacher-modular", "115/121 (95.0 %)",
+        targets="understand"),
+    Row("8", "Reacher, semi-modular, ground truth", "reacher-semi-modular", "94/98 (95.9 %)"),
+    Row("8", "Reacher, semi-modular, understanding", "reacher-semi-modular", "86/91 (94.5 %)", targets="understand"),
+    Row("8", "Reacher, combined", "reacher-combined", "85/95 (89.5 %)"),
+    Row("8", "Humanoid, modular, ground truth (velocity reward, joint-space teacher)", "humanoid-modular",
+        "0/34 (0.0 %)"),
+    Row("8", "Humanoid, velocity reward (the reward comparison)", "humanoid-velocity", "0/34 (0.0 %)", poses=100),
+    Row("8", "Humanoid, velocity reward with movement cost", "humanoid-velocity-costs", "0/34 (0.0 %)", poses=100),
+    Row("8", "Humanoid, absolute reward", "humanoid-absolute", "0/34 (0.0 %)", poses=100),
+    Row("7", "Reacher, absolute reward", "reacher-absolute", "video only", poses=100),
+    Row("7", "Reacher, velocity reward", "reacher-modular", "chosen: the most useful in the videos", poses=100),
+    Row("7", "Reacher, velocity reward with costs", "reacher-velocity-costs", "video only", poses=100),
+    Row("6", "run 0: absolute reward, static hurray target", "pepper-run0", "300,000 frames, 6.5 h: not reported as "
+        "reached", poses=100, hurray=10),
+    Row("6", "run 1: velocity reward, static hurray target", "pepper-run1", "550,000 frames, 11.5 h: reached "
+        "approximately, oscillating", poses=100, hurray=10),
+    Row("6", "run 2: velocity reward, random targets", "pepper-run2", "800,000 frames, 16.0 h: never reached; "
+        "hovered at a potential of about 1", poses=100, hurray=10),
+    Row("6", "random poses: the action mean zero at the target", "pepper-random", "(never reached random poses)",
+        hurray=10),
+]
+"""every row of the retrained tables, in the order they are written"""

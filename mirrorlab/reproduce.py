@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mirrorlab.checkpoint import atomic_write_text
 from mirrorlab.errors import MirrorlabError
 from mirrorlab.experiments import CHECKPOINT_NOTE, TABLE_6, TABLE_7, TABLE_8, Experiment, RewardRun
 from mirrorlab.paths import in_repo
@@ -416,3 +417,112 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     print(md)
     print(f"wrote {figures}/results.md, results.json and the figures")
     return results
+
+
+# --- the retrained recipes, on every seed (reproduce --retrain) ------------------------------------------------
+
+def recipe_cpu_s(runs: Path, recipe, seed: int) -> float | None:
+    """The CPU seconds of a recipe's own stages at ``seed`` (its dependencies' are theirs), or None
+    while a stage is unfinished."""
+    from mirrorlab.recipes import stage_folder
+
+    total = 0.0
+    for stage in recipe.stages:
+        done = stage_folder(runs, recipe.name, seed, stage.name) / "stage.json"
+        if not done.exists():
+            return None
+        total += json.loads(done.read_text())["cpu_s_total"]
+    return round(total, 1)
+
+
+def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int | None = None, seed: int = 2026,
+                  out: str | Path | None = None, progress: bool = True) -> list[dict]:
+    """Evaluate every row of ``rows`` (default :data:`mirrorlab.recipes.ROWS`) on each seed its recipe
+    was retrained on under ``runs``; write ``results.md`` and ``results.json`` to ``out`` (default:
+    ``runs``). A seed whose result is not finished yet is left out of its row, and said so."""
+    from statistics import mean
+
+    from mirrorlab.evaluation import evaluate_poses
+    from mirrorlab.recipes import RECIPES, ROWS, UNDERSTANDING, seeds_of, stage_folder
+    from mirrorlab.training import load_policy
+
+    rows, recipes, runs = rows or ROWS, recipes or RECIPES, Path(runs)
+    results = []
+    for row in rows:
+        recipe = recipes[row.recipe]
+        entries, missing = [], []
+        for s in seeds_of(recipe, seeds):
+            folder = stage_folder(runs, recipe.name, s, recipe.result.name)
+            if not (folder / "stage.json").exists():
+                missing.append(s)
+                continue
+            path = folder / recipe.checkpoint
+            policy, ckpt = load_policy(path)
+            understanding = None
+            if row.targets == "understand":
+                reader = recipes[UNDERSTANDING[ckpt["env"]]]
+                understanding = stage_folder(runs, reader.name, s, reader.result.name) / reader.checkpoint
+            if progress:
+                print(f"== {row.title}, seed {s}")
+            result = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=row.poses, seed=seed,
+                                    targets=row.targets, understanding=understanding, progress=progress)
+            entry = {"training_seed": s, **result.summary(), "checkpoint": in_repo(path), "trained_frames": ckpt["frames"],
+                     "cpu_s": recipe_cpu_s(runs, recipe, s), "git_commit": ckpt["git_commit"]}
+            if row.hurray:
+                entry["hurray"] = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=row.hurray, seed=seed,
+                                                 pose_set="hurray").summary()
+            entries.append(entry)
+        rates = [e["success_rate"] for e in entries]
+        results.append({"table": row.table, "title": row.title, "recipe": row.recipe, "thesis": row.thesis,
+                        "targets": row.targets, "poses": row.poses, "seeds": entries, "missing_seeds": missing,
+                        "mean": round(mean(rates), 4) if rates else None,
+                        "min": min(rates, default=None), "max": max(rates, default=None)})
+    out = Path(out or runs)
+    out.mkdir(parents=True, exist_ok=True)
+    md = seeds_markdown(results, seed)
+    atomic_write_text(out / "results.md", md)
+    atomic_write_text(out / "results.json", json.dumps({"eval_seed": seed, "rows": results}, indent=2) + "\n")
+    if progress:
+        print()
+        print(md)
+        print(f"wrote {out}/results.md and results.json")
+    return results
+
+
+TABLE_TITLES = {"8": "Table 8: poses reached", "7": "Table 7: the reward functions on the reacher",
+                "6": "Table 6: Pepper"}
+
+
+def _percent(rate) -> str:
+    return "-" if rate is None else f"{100 * rate:.1f} %"
+
+
+def seeds_markdown(results: list[dict], seed: int) -> str:
+    """The retrained tables: each seed's count, the mean and the min-max over seeds, and each recipe's CPU time."""
+    width = max((len(r["seeds"]) + len(r["missing_seeds"]) for r in results), default=1)
+    lines = ["# Results: every recipe retrained from scratch", "",
+             f"Written by `python -m mirrorlab reproduce --retrain`. Pose evaluation by the thesis code's protocol, "
+             f"exact (float64), test poses of evaluation seed {seed}; each training seed's count, then the mean "
+             f"and the range over seeds. CPU time: the recipe's own stages on that seed (its dependencies' are "
+             f"theirs), in hours."]
+    for table, title in TABLE_TITLES.items():
+        rows = [r for r in results if r["table"] == table]
+        if not rows:
+            continue
+        hurray = table == "6"
+        lines += ["", f"## {title}", "",
+                  "| row | recipe | thesis | " + " | ".join(f"seed {i}" for i in range(width))
+                  + " | mean | min-max | CPU h (seed 0) |" + (" hurray held |" if hurray else ""),
+                  "|" + "---|" * (6 + width + hurray)]
+        for r in rows:
+            by_seed = {e["training_seed"]: e for e in r["seeds"]}
+            cells = [f"{by_seed[i]['reached']}/{by_seed[i]['attempted']}" if i in by_seed
+                     else ("not yet" if i in r["missing_seeds"] else "") for i in range(width)]
+            span = "-" if r["min"] is None else f"{_percent(r['min'])} - {_percent(r['max'])}"
+            cpu = by_seed.get(0, {}).get("cpu_s")
+            line = (f"| {r['title']} | `{r['recipe']}` | {r['thesis']} | " + " | ".join(cells)
+                    + f" | {_percent(r['mean'])} | {span} | {'-' if cpu is None else f'{cpu / 3600:.2f}'} |")
+            if hurray:
+                line += " " + ", ".join(f"{e['hurray']['reached']}/{e['hurray']['attempted']}" for e in r["seeds"]) + " |"
+            lines.append(line)
+    return "\n".join(lines) + "\n"

@@ -145,3 +145,24 @@ def test_killed_plan_resumes_and_skips_the_finished_stage(tmp_path):
     assert done["resumed"] is True
     rows = [int(line.split(",")[0]) for line in (b / "log.csv").read_text().splitlines()[1:]]
     assert rows == list(range(512, frames + 1, 512))  # each update once: resumed, not restarted
+
+
+def test_written_tables_equal_what_evaluate_prints(tmp_path, cli):
+    from mirrorlab.recipes import Row
+    from mirrorlab.reproduce import evaluate_runs
+
+    recipes = tiny_recipes()
+    retrain(plan(runs=tmp_path, recipes=recipes), progress=False, poll_s=0.2)
+    rows = [Row("8", "tiny b", "tiny-b", "-", poses=4), Row("8", "tiny a", "tiny-a", "-", poses=4)]
+    results = evaluate_runs(tmp_path, rows=rows, recipes=recipes, seed=7, progress=False)
+    written = json.loads((tmp_path / "results.json").read_text())["rows"]
+    assert [r["title"] for r in written] == ["tiny b", "tiny a"] and written == json.loads(json.dumps(results))
+    for row, recipe in zip(written, ("tiny-b", "tiny-a")):
+        ckpt = tmp_path / recipe / "seed0/policy" / recipes[recipe].checkpoint
+        p = cli("evaluate", ckpt, "--poses", 4, "--seed", 7, "--json")
+        printed = json.loads(p.stdout)
+        seed0 = row["seeds"][0]
+        for key in ("reached", "attempted", "mean_frames_to_reach", "median_final_potential"):
+            assert seed0[key] == printed[key], key
+    md = (tmp_path / "results.md").read_text()
+    assert f"| tiny b | `tiny-b` | - | {written[0]['seeds'][0]['reached']}/4 |" in md
