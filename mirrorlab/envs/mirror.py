@@ -147,7 +147,7 @@ class MirrorEnv(gym.Env):
         }
         self.observation_space = gym.spaces.Dict({k: spaces[k] for k in self.obs_keys})
 
-        self.world = PybulletWorld(agent)
+        self.world = self._make_world(agent)
         self.mirror = PybulletWorld(agent)  # the passive copy that holds the target pose
         self.target_q = np.zeros(n)
         self.start_q = np.zeros(n)  # this episode's start pose (radians)
@@ -156,6 +156,10 @@ class MirrorEnv(gym.Env):
         self._frame = 0
         self._potential = 0.0
         self.features = np.zeros(f)  # the agent's pose features at this frame
+
+    def _make_world(self, agent: AgentSpec):
+        """The world the agent's body lives in (the backend seam): pybullet; Pepper's env can put NAOqi there."""
+        return PybulletWorld(agent)
 
     # --- targets ------------------------------------------------------------
     def sample_target(self) -> np.ndarray:

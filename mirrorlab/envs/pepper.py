@@ -13,6 +13,10 @@ import numpy as np
 from mirrorlab.envs.actuators import IncrementalAngleActuator
 from mirrorlab.envs.body import AgentSpec, Camera, Physics
 from mirrorlab.envs.mirror import OBS_KEYS, MirrorEnv
+from mirrorlab.errors import MirrorlabError, unknown_name
+
+BACKENDS = ("pybullet", "naoqi")
+"""where Pepper's body is: simulated here (pybullet), or whatever answers NAOqi at a URL"""
 
 # NAOqi's joint order (the chains "LArm" then "RArm"): the one order for the
 # state, the action and the target. (The thesis code listed its actions from
@@ -172,6 +176,12 @@ class PepperEnv(MirrorEnv):
     | obs_keys | all four | which observation keys to produce |
     | render_mode | None | "rgb_array": agent and target side by side |
     | render_size | 320 | pixels per side of each half of ``render()`` |
+    | backend | "pybullet" | "pybullet", or "naoqi": the body is the NAOqi robot at ``url`` |
+    | url | "tcp://127.0.0.1:9559" | naoqi: the robot's (or ``serve-pepper``'s) NAOqi URL |
+    | camera | None | naoqi: the picture of the robot from an opencv source (device index, stream URL, video file); None: the served simulator's mirror camera |
+    | crop | None | naoqi: (x, y, width, height) of the robot in the camera's picture (default: the centre square) |
+    | timeout | 5.0 | naoqi: seconds before a call that does not answer counts as hung |
+    | user, password | None | naoqi: NAOqi 2.9's login ("nao") |
 
     ``gymnasium.make("mirrorlab/Pepper-v0", targets="hurray")`` passes them on.
 
@@ -185,8 +195,30 @@ class PepperEnv(MirrorEnv):
     ``getAngles(names, True)`` (speeds by differencing them over a frame),
     ``set_pose`` as an interpolated ``setAngles`` (or
     ``ALRobotPosture.goToPosture("StandInit", speed)``) that waits until done,
-    and ``render`` as a camera picture of the robot.
+    and ``render`` as a camera picture of the robot. ``backend="naoqi"`` is
+    that backend (:class:`mirrorlab.naoqi.backend.NaoqiWorld`); the target,
+    mirrorlab's own pose, stays a simulated copy.
     """
 
-    def __init__(self, obs_keys: tuple[str, ...] = OBS_KEYS, **kwargs):
+    def __init__(self, obs_keys: tuple[str, ...] = OBS_KEYS, backend: str = "pybullet", url: str | None = None,
+                 camera=None, crop=None, timeout: float = 5.0, user: str | None = None, password: str | None = None,
+                 **kwargs):
+        if backend not in BACKENDS:
+            raise unknown_name("Pepper backend", str(backend), BACKENDS)
+        naoqi_args = {"url": url, "camera": camera, "crop": crop, "user": user, "password": password}
+        if backend == "pybullet" and any(v is not None for v in naoqi_args.values()):
+            given = ", ".join(k for k, v in naoqi_args.items() if v is not None)
+            raise MirrorlabError(f"{given} belong to the naoqi backend: add backend='naoqi'")
+        self.backend = backend
+        self._naoqi_args = {**naoqi_args, "timeout": timeout}
         super().__init__(PEPPER, obs_keys=obs_keys, **kwargs)
+
+    def _make_world(self, agent):
+        if self.backend == "pybullet":
+            return super()._make_world(agent)
+        from mirrorlab.naoqi import DEFAULT_URL
+        from mirrorlab.naoqi.backend import NaoqiWorld
+
+        args = dict(self._naoqi_args)
+        args["url"] = args["url"] or DEFAULT_URL
+        return NaoqiWorld(agent, **args)

@@ -41,13 +41,13 @@ pybullet = _import_pybullet_quietly()
 
 
 class PybulletWorld:
-    """A pybullet DIRECT-mode world holding one copy of the agent's body."""
+    """A pybullet DIRECT-mode world holding one copy of the agent's body (``gui=True``: a GUI window)."""
 
-    def __init__(self, agent: AgentSpec):
+    def __init__(self, agent: AgentSpec, gui: bool = False):
         self.agent = agent
         # raw pybullet calls with an explicit client id: BulletClient's wrapper
         # costs a few microseconds a call, which adds up in the step loop
-        self.cid = pybullet.connect(pybullet.DIRECT)
+        self.cid = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
         c = _Client(self.cid)
         c.setTimeStep(agent.physics.timestep)
         c.setGravity(0, 0, -agent.physics.gravity)
