@@ -8,6 +8,8 @@ Commands:
   poses      write a pose set (poses visited under random movement) to a .npz file
   reproduce  evaluate the shipped checkpoints and write the results table and figures
   student-copy  write the notebooks with their solutions replaced by `raise NotImplementedError()`
+  serve-pepper  serve the simulated Pepper as NAOqi services (ALMotion, ALRobotPosture, ALVideoDevice)
+  drive      run a trained Pepper policy on whatever answers NAOqi at a URL (serve-pepper or a robot)
 
 A mistake in the input ends with one line on stderr naming the problem and the fix.
 """
@@ -110,6 +112,33 @@ def _add_student_copy(sub):
     p = sub.add_parser("student-copy", help="write the student copy of the notebooks (solutions taken out)")
     p.add_argument("out", metavar="OUT_DIR", help="folder for the student notebooks (e.g. student/)")
     p.add_argument("--notebooks", default=None, help="folder of the course notebooks (default: the checkout's notebooks/)")
+
+
+def _add_serve_pepper(sub):
+    p = sub.add_parser("serve-pepper", help="serve the simulated Pepper as NAOqi services")
+    p.add_argument("--listen", default="tcp://127.0.0.1:9559",
+                   help="URL to listen at (default tcp://127.0.0.1:9559, loopback; port 0 picks a free one)")
+    p.add_argument("--gui", action="store_true", help="show the robot in pybullet's window")
+    p.add_argument("--lockstep", action="store_true",
+                   help="time moves only when a client waits (MirrorlabSimulation.sleepUntil, blocking motions): "
+                        "deterministic evaluations, as fast as the CPU allows")
+
+
+def _add_drive(sub):
+    p = sub.add_parser("drive", help="run a trained Pepper policy on a NAOqi robot or serve-pepper")
+    p.add_argument("checkpoint", nargs="?", help="a Pepper policy's best.pt (not needed with --rest)")
+    p.add_argument("--url", default="tcp://127.0.0.1:9559",
+                   help="the robot's NAOqi URL: tcp://IP:9559 (NAOqi 2.5), tcps://IP:9503 (2.9, with --user)")
+    what = p.add_mutually_exclusive_group()
+    what.add_argument("--pose", default="hurray", help="target pose: hurray (default)")
+    what.add_argument("--clip", help="a dance clip to follow (dance_a, ...)")
+    p.add_argument("--frames", type=int, default=300, help="frames of 0.05 s (300)")
+    p.add_argument("--camera", help="picture of the robot for pixel policies: a device index, a stream URL or a video file")
+    p.add_argument("--crop", type=int, nargs=4, metavar=("X", "Y", "W", "H"), help="the robot's box in the camera picture")
+    p.add_argument("--timeout", type=float, default=5.0, help="seconds before a silent robot counts as hung (5)")
+    p.add_argument("--user", help="NAOqi 2.9 login (nao); the password comes from $NAOQI_PASSWORD")
+    p.add_argument("--rest", action="store_true", help="only rest the robot at --url now (emergency rest)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
 def _parse_overrides(items: list[str]) -> dict:
@@ -228,18 +257,49 @@ def cmd_student_copy(a) -> int:
     return 0
 
 
+def cmd_serve_pepper(a) -> int:
+    from mirrorlab.naoqi.server import serve
+
+    serve(a.listen, gui=a.gui, lockstep=a.lockstep, announce=lambda line: print(line, flush=True))
+    return 0
+
+
+def cmd_drive(a) -> int:
+    import os
+
+    from mirrorlab.errors import MirrorlabError
+    from mirrorlab.naoqi.drive import drive, emergency_rest
+
+    password = os.environ.get("NAOQI_PASSWORD") if a.user else None
+    if a.rest:
+        emergency_rest(a.url, timeout=a.timeout, user=a.user, password=password)
+        print(f"rested the robot at {a.url}")
+        return 0
+    if not a.checkpoint:
+        raise MirrorlabError("drive needs a checkpoint (a Pepper policy's best.pt), or --rest")
+    summary = drive(a.checkpoint, a.url, pose=a.pose, clip=a.clip, frames=a.frames, camera=a.camera, crop=a.crop,
+                    timeout=a.timeout, user=a.user, password=password,
+                    report=(lambda line: None) if a.json else (lambda line: print(line, flush=True)))
+    if a.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(", ".join(f"{k} {v}" for k, v in summary.items()))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     from mirrorlab.errors import MirrorlabError
 
     parser = argparse.ArgumentParser(prog="python -m mirrorlab", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_train, _add_evaluate, _add_dataset, _add_understand, _add_poses, _add_reproduce, _add_student_copy):
+    for add in (_add_train, _add_evaluate, _add_dataset, _add_understand, _add_poses, _add_reproduce, _add_student_copy,
+                _add_serve_pepper, _add_drive):
         add(sub)
     a = parser.parse_args(argv)
     try:
         return {"train": cmd_train, "evaluate": cmd_evaluate, "poses": cmd_poses,
                 "dataset": cmd_dataset, "understand": cmd_understand, "reproduce": cmd_reproduce,
-                "student-copy": cmd_student_copy}[a.command](a)
+                "student-copy": cmd_student_copy, "serve-pepper": cmd_serve_pepper, "drive": cmd_drive}[a.command](a)
     except MirrorlabError as e:
         print(f"mirrorlab: error: {e}", file=sys.stderr)
         return 2
