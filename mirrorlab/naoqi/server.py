@@ -64,6 +64,8 @@ CONTROL_STEPS = 2
 """physics steps (0.01 s) per ALMotion control cycle: 50 Hz"""
 SETTLE_S = 0.1
 """a timed motion returns this long after its path ends, so the servos have arrived"""
+ARRIVED_RAD = 1e-4
+"""a joint this close to its timed motion's last key at the end is placed on it (see ``interpolate``)"""
 LIMP_FRICTION = 0.02
 """fraction of a joint's effort that holds it still at stiffness 0"""
 RESOLUTIONS = {0: (160, 120), 1: (320, 240), 2: (640, 480), 7: (80, 60), 8: (40, 30)}
@@ -213,7 +215,31 @@ class SimulatedPepper:
                 self.motions[j] = _Motion(t0, times, clip_to_limits([j] * len(angles), angles), self.command[j])
             end = max(float(times[-1]) for times, _ in keys)
         self.wait_until(t0 + end + SETTLE_S, method)
+        self._arrive(joints, [float(angles[-1]) for _, angles in keys])
         return end
+
+    def _arrive(self, joints: list[str], goals: list[float]) -> None:
+        """Place the joints that have all but reached their motion's last key exactly on it, at rest.
+
+        pybullet's servos close the last micro-radians only asymptotically
+        (about 1e-6 rad 0.1 s after the path ends, a third of that 0.05 s
+        later); a robot's encoders would not see them. Placing the joints makes
+        a reset by ``goToPosture("StandInit")`` start every episode from
+        StandInit itself, as the pybullet backend's teleport does, whatever
+        the robot did before (a policy can carry a micro-radian into a
+        thousandth of a radian over an episode). Joints that a newer command
+        took over, or that are far off (limp, or a path too fast to follow),
+        are left alone.
+        """
+        with self.lock:
+            q = self.world.joint_state()[0]
+            for j, goal in zip(joints, goals):
+                if j not in self._arm or j in self.motions or self.stiffness[j] <= 0:
+                    continue
+                goal = float(clip_to_limits([j], np.array([goal]))[0])
+                i = self._arm[j]
+                if self.command[j] == goal and abs(q[i] - goal) < ARRIVED_RAD:
+                    self.world.c.resetJointState(self.world.body, self.world.joint_ids[i], goal, 0.0)
 
     def _control_cycle(self) -> None:
         t = self.time
