@@ -40,8 +40,10 @@ speed for 0.05 s) ahead. ``close()`` rests the robot (``ALMotion.rest()``).
 """
 from __future__ import annotations
 
+import atexit
 import threading
 import time
+import weakref
 
 import numpy as np
 
@@ -54,6 +56,19 @@ POSTURE_SPEED = 0.5
 """fraction of max speed of the reset's move to StandInit"""
 LATE_RESTART_S = 0.25
 """on the wall clock, a schedule this far behind starts again from now (no burst of catch-up frames)"""
+
+
+_OPEN: "weakref.WeakSet[NaoqiWorld]" = weakref.WeakSet()
+"""worlds with a session: closed (the robot rested) at exit, since a qi session left open when the
+interpreter finalizes aborts the process"""
+
+
+@atexit.register
+def _close_open_worlds() -> None:
+    if _OPEN:
+        for world in list(_OPEN):
+            world.close()
+        time.sleep(0.2)  # qi's threads finish with the closed sessions while the interpreter still runs
 
 
 class NaoqiError(MirrorlabError):
@@ -177,15 +192,23 @@ class NaoqiWorld:
             raise NaoqiError(f"cannot reach a robot at {self.url} ({_first_line(e)}): check that it is on and that "
                              f"serve-pepper or NAOqi listens there") from None
         self._session = session
+        _OPEN.add(self)
         self.clock = _ServedClock(self, sim) if self.served else _WallClock()
         self._video_handle = None
         if not self._call(self.motion, "ALMotion.robotIsWakeUp"):
             self._call(self.motion, "ALMotion.wakeUp", extra=10.0)
         self._call(self.motion, "ALMotion.setStiffnesses", ["LArm", "RArm"], 1.0)
 
+    def _forget_proxies(self) -> None:
+        """Let go of the service objects: one destroyed while the interpreter finalizes aborts the process."""
+        self.motion = self.posture = self.video = None
+        if isinstance(getattr(self, "clock", None), _ServedClock):
+            self.clock.sim = None
+
     def _drop(self) -> None:
         """Forget the session (closing it off this thread: a hung peer must not hang the close)."""
         session, self._session = self._session, None
+        self._forget_proxies()
         if session is not None:
             threading.Thread(target=_close_quietly, args=(session,), daemon=True).start()
 
@@ -345,6 +368,8 @@ class NaoqiWorld:
             if self._session is not None:
                 session, self._session = self._session, None
                 _close_quietly(session)
+            self._forget_proxies()
+            _OPEN.discard(self)
             if self.camera is not None:
                 self.camera.close()
             if self._shadow is not None:

@@ -43,10 +43,12 @@ client), never with a crash of the server.
 """
 from __future__ import annotations
 
+import atexit
 import functools
 import math
 import threading
 import time
+import weakref
 
 import numpy as np
 
@@ -514,6 +516,17 @@ class MirrorlabSimulation:
 
 
 LOOPBACK = ("127.0.0.1", "localhost", "[::1]")
+_OPEN: "weakref.WeakSet[PepperServer]" = weakref.WeakSet()
+"""servers still listening: closed at exit (a qi session open when the interpreter finalizes aborts it)"""
+
+
+@atexit.register
+def _close_open_servers() -> None:
+    if _OPEN:
+        for server in list(_OPEN):
+            server.close()
+        time.sleep(0.2)  # qi's threads let go of the services' Python objects while the interpreter still runs
+
 
 
 class PepperServer:
@@ -541,11 +554,13 @@ class PepperServer:
         host = listen.split("://", 1)[1].rsplit(":", 1)[0]
         ends = [e for e in self.session.endpoints() if host in e] or self.session.endpoints()
         self.url = ends[0]
+        _OPEN.add(self)
 
     def close(self) -> None:
         if self.session is not None:
             self.session.close()
             self.session = None
+        _OPEN.discard(self)
         self.robot.close()
 
     def __enter__(self):
