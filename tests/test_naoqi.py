@@ -206,7 +206,7 @@ def test_served_picture_is_the_pybullet_picture(lockstep):
         diff = np.abs(a["image"].astype(int) - b["image"].astype(int))
         assert b["image"].shape == (3, 40, 40)
         # rendered at 80x60, centre-cropped and shrunk, against a direct 40x40 render
-        assert diff.mean() < 12, diff.mean()
+        assert diff.mean() < 6, diff.mean()  # measured 2.3 of 255
         assert (b["image"] < 200).mean() > 0.05  # the robot is in the picture (the backdrop is light)
     finally:
         direct.close()
