@@ -9,6 +9,8 @@ Commands:
   reproduce  evaluate the shipped checkpoints and write the results table and figures
              (--retrain: remake every result from its recipe, locally or on Ray)
   student-copy  write the notebooks with their solutions replaced by `raise NotImplementedError()`
+  serve-pepper  serve the simulated Pepper as NAOqi services (ALMotion, ALRobotPosture, ALVideoDevice)
+  drive      run a trained Pepper policy on whatever answers NAOqi at a URL (serve-pepper or a robot)
 
 A mistake in the input ends with one line on stderr naming the problem and the fix.
 """
@@ -134,6 +136,33 @@ def _add_student_copy(sub):
     p = sub.add_parser("student-copy", help="write the student copy of the notebooks (solutions taken out)")
     p.add_argument("out", metavar="OUT_DIR", help="folder for the student notebooks (e.g. student/)")
     p.add_argument("--notebooks", default=None, help="folder of the course notebooks (default: the checkout's notebooks/)")
+
+
+def _add_serve_pepper(sub):
+    p = sub.add_parser("serve-pepper", help="serve the simulated Pepper as NAOqi services")
+    p.add_argument("--listen", default="tcp://127.0.0.1:9559",
+                   help="URL to listen at (default tcp://127.0.0.1:9559, loopback; port 0 picks a free one)")
+    p.add_argument("--gui", action="store_true", help="show the robot in pybullet's window")
+    p.add_argument("--lockstep", action="store_true",
+                   help="time moves only when a client waits (MirrorlabSimulation.sleepUntil, blocking motions): "
+                        "deterministic evaluations, as fast as the CPU allows")
+
+
+def _add_drive(sub):
+    p = sub.add_parser("drive", help="run a trained Pepper policy on a NAOqi robot or serve-pepper")
+    p.add_argument("checkpoint", nargs="?", help="a Pepper policy's best.pt (not needed with --rest)")
+    p.add_argument("--url", default="tcp://127.0.0.1:9559",
+                   help="the robot's NAOqi URL: tcp://IP:9559 (NAOqi 2.5), tcps://IP:9503 (2.9, with --user)")
+    what = p.add_mutually_exclusive_group()
+    what.add_argument("--pose", default="hurray", help="target pose: hurray (default)")
+    what.add_argument("--clip", help="a dance clip to follow (dance_a, ...)")
+    p.add_argument("--frames", type=whole(1, "frames"), default=300, help="frames of 0.05 s (300)")
+    p.add_argument("--camera", help="picture of the robot for pixel policies: a device index, a stream URL or a video file")
+    p.add_argument("--crop", type=whole(0, "pixels"), nargs=4, metavar=("X", "Y", "W", "H"), help="the robot's box in the camera picture")
+    p.add_argument("--timeout", type=real(above=0), default=5.0, help="seconds before a silent robot counts as hung (5)")
+    p.add_argument("--user", help="NAOqi 2.9 login (nao); the password comes from $NAOQI_PASSWORD")
+    p.add_argument("--rest", action="store_true", help="only rest the robot at --url now (emergency rest)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
 def cmd_train(a) -> int:
@@ -323,10 +352,64 @@ def cmd_student_copy(a) -> int:
     return 0
 
 
+def cmd_serve_pepper(a) -> int:
+    from mirrorlab.naoqi.server import serve
+    from mirrorlab.validate import naoqi_url
+
+    naoqi_url("--listen", a.listen)
+
+    serve(a.listen, gui=a.gui, lockstep=a.lockstep, announce=lambda line: print(line, flush=True))
+    return 0
+
+
+def cmd_drive(a) -> int:
+    import os
+
+    from mirrorlab.errors import MirrorlabError
+    from mirrorlab.naoqi.drive import drive, emergency_rest
+
+    from mirrorlab.validate import naoqi_url
+
+    naoqi_url("--url", a.url)
+    if a.user is not None and not a.user.strip():
+        raise MirrorlabError("--user: an empty login: give the robot's login (nao on NAOqi 2.9), or leave it out")
+    if a.clip:
+        raise MirrorlabError(f"--clip {a.clip}: motion clips are not available yet: use --pose hurray")
+    if a.camera and not a.camera.isdigit() and "://" not in a.camera:
+        existing("--camera", a.camera, "file", "give a device index (0), a stream URL or an existing video file")
+    if a.checkpoint and not a.rest:
+        from mirrorlab.checkpoint import load_checkpoint
+        from mirrorlab.envs import get_agent
+
+        existing("checkpoint", a.checkpoint, "file", "give a Pepper policy's best.pt")
+        with flag("checkpoint"):
+            ckpt = load_checkpoint(a.checkpoint)
+        if ckpt.get("env") != "pepper" or ckpt.get("kind", "policy") != "policy":
+            raise MirrorlabError(f"checkpoint: {a.checkpoint} is not a Pepper policy ({ckpt.get('env')}): give a "
+                                 f"Pepper run's best.pt, e.g. data/pepper-zero-at-target-scratch/best.pt")
+        choose("--pose", a.pose, get_agent("pepper").named_poses, "pose")
+    password = os.environ.get("NAOQI_PASSWORD") if a.user else None
+    if a.rest:
+        emergency_rest(a.url, timeout=a.timeout, user=a.user, password=password)
+        print(f"rested the robot at {a.url}")
+        return 0
+    if not a.checkpoint:
+        raise MirrorlabError("drive needs a checkpoint (a Pepper policy's best.pt), or --rest")
+    summary = drive(a.checkpoint, a.url, pose=a.pose, clip=a.clip, frames=a.frames, camera=a.camera, crop=a.crop,
+                    timeout=a.timeout, user=a.user, password=password,
+                    report=(lambda line: None) if a.json else (lambda line: print(line, flush=True)))
+    if a.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(", ".join(f"{k} {v}" for k, v in summary.items()))
+    return 0
+
+
 COMMANDS = {"train": (_add_train, cmd_train), "evaluate": (_add_evaluate, cmd_evaluate),
             "dataset": (_add_dataset, cmd_dataset), "understand": (_add_understand, cmd_understand),
             "poses": (_add_poses, cmd_poses), "reproduce": (_add_reproduce, cmd_reproduce),
-            "student-copy": (_add_student_copy, cmd_student_copy)}
+            "student-copy": (_add_student_copy, cmd_student_copy),
+            "serve-pepper": (_add_serve_pepper, cmd_serve_pepper), "drive": (_add_drive, cmd_drive)}
 """command name -> (the function adding its flags, the function running it)"""
 
 

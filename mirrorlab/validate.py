@@ -174,3 +174,13 @@ def parse_overrides(items: list[str]) -> dict:
         with flag(f"--set {item}"):
             out[key] = checks[key](text)
     return out
+
+
+def naoqi_url(name: str, url: str) -> str:
+    """A NAOqi URL, ``tcp://HOST:PORT`` or ``tcps://HOST:PORT`` (port 0 to 65535)."""
+    scheme, sep, rest = url.partition("://")
+    host, _, port = rest.rpartition(":")
+    if not sep or scheme not in ("tcp", "tcps") or not host or not port.isdigit() or int(port) > 65535:
+        raise MirrorlabError(f"{name}: {url!r} is not a NAOqi URL: give tcp://HOST:PORT (e.g. tcp://127.0.0.1:9559; "
+                             f"tcps://IP:9503 for NAOqi 2.9)")
+    return url

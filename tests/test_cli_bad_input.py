@@ -44,6 +44,8 @@ NEEDS = {
     "poses": ["--out", "{tmp}/poses.npz"],
     "reproduce": [],
     "student-copy": ["{tmp}/student"],
+    "serve-pepper": ["--listen", "tcp://127.0.0.1:0"],
+    "drive": [PEPPER, "--url", "tcp://127.0.0.1:9"],
 }
 
 # (command, flag, bad values[, what it needs instead of NEEDS]); a value is given as `flag value`,
@@ -116,6 +118,20 @@ TABLE = [
     ("reproduce", "--runs", ["{file}"], ["--retrain"]),
     ("reproduce", "--no-progress", SWITCH),
     ("reproduce", "--plan", SWITCH + [("--plan",)]),  # a retraining flag without --retrain
+    ("serve-pepper", "--listen", ["nope", "tcp://127.0.0.1:abc", "tcp://127.0.0.1:-1"]),
+    ("serve-pepper", "--gui", SWITCH),
+    ("serve-pepper", "--lockstep", SWITCH),
+    ("drive", "checkpoint", ["no/such.pt", "{file}", REACHER], []),
+    ("drive", "--url", ["nope", "tcp://127.0.0.1:abc"]),
+    ("drive", "--pose", NAME),
+    ("drive", "--clip", ["nope"]),
+    ("drive", "--frames", COUNT),
+    ("drive", "--camera", ["no/such.mp4"]),
+    ("drive", "--crop", [("--crop", "-1", "0", "10", "10"), ("--crop", "0", "0", "abc", "10")]),
+    ("drive", "--timeout", POSITIVE),
+    ("drive", "--user", [("--user", "")]),
+    ("drive", "--rest", SWITCH),
+    ("drive", "--json", SWITCH),
     ("student-copy", "OUT_DIR", ["{file}", str(ROOT / "notebooks")], []),
     ("student-copy", "--notebooks", ["no/such", "{file}"]),
 ]
