@@ -130,6 +130,9 @@ def _add_reproduce(sub):
     p.add_argument("--no-progress", action="store_true", help="with --retrain: no progress bars")
     p.add_argument("--plan", action="store_true",
                    help="with --retrain: list the recipes and the plan's stages, finished or not, and stop")
+    p.add_argument("--ship", action="store_true",
+                   help="with --retrain: then copy seed 0's results (the checkpoints the tables evaluate, their "
+                        "logs and provenance) into --data (data/), which `make reproduce` evaluates")
 
 
 def _add_student_copy(sub):
@@ -306,7 +309,7 @@ def cmd_reproduce(a) -> int:
     if not a.retrain:
         given = [f for f, v in (("--only", a.only), ("--seeds", a.seeds), ("--ray", a.ray)) if v is not None]
         given += [f for f, v in (("--jobs", a.jobs != 1), ("--runs", a.runs != "runs"), ("--plan", a.plan),
-                                 ("--no-progress", a.no_progress)) if v]
+                                 ("--no-progress", a.no_progress), ("--ship", a.ship)) if v]
         if given:
             raise MirrorlabError(f"{given[0]} is for retraining: add --retrain")
         from mirrorlab.reproduce import reproduce
@@ -338,6 +341,12 @@ def cmd_reproduce(a) -> int:
     chosen = [r for r in ROWS if a.only is None or r.recipe in a.only]
     evaluate_runs(a.runs, rows=chosen, seeds=a.seeds, seed=a.seed, out=a.figures or a.runs,
                   progress=not a.no_progress)
+    if a.ship:
+        from mirrorlab.paths import DATA
+        from mirrorlab.retrain import ship
+
+        shipped = ship(a.runs, a.data or DATA, {n: r for n, r in RECIPES.items() if a.only is None or n in a.only})
+        print(f"shipped seed 0 of {len(shipped)} recipes into {a.data or DATA}/: {', '.join(p.name for p in shipped)}")
     return 0
 
 

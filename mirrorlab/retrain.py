@@ -379,3 +379,33 @@ if __name__ == "__main__":  # a stage process: python -m mirrorlab.retrain FOLDE
         sys.exit(2)
     except KeyboardInterrupt:
         sys.exit(130)
+
+
+SHIPPED_FILES = ("log.csv", "run.json", DONE_FILE)
+"""what a shipped result keeps besides its checkpoint: the log behind its curve and its provenance"""
+
+
+def ship(runs: str | Path, data: str | Path, recipes=None, seed: int = 0) -> list[Path]:
+    """Copy each finished recipe's result at ``seed`` from ``runs`` into ``data/<recipe>/``: the
+    checkpoint the tables evaluate, its log, run.json and stage.json (``reproduce --retrain --ship``).
+    Each file is written atomically; a recipe not finished at that seed is left as it is."""
+    import shutil
+
+    from mirrorlab.recipes import RECIPES, stage_folder
+
+    shipped = []
+    for r in (recipes or RECIPES).values():
+        if seed not in r.seeds:
+            continue
+        folder = stage_folder(runs, r.name, seed, r.result.name)
+        if not (folder / DONE_FILE).exists():
+            continue
+        target = Path(data) / r.name
+        target.mkdir(parents=True, exist_ok=True)
+        for name in (r.checkpoint, *SHIPPED_FILES):
+            if (folder / name).exists():
+                tmp = target / f"{name}.tmp"
+                shutil.copyfile(folder / name, tmp)
+                os.replace(tmp, target / name)
+        shipped.append(target)
+    return shipped

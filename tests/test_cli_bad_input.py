@@ -118,6 +118,7 @@ TABLE = [
     ("reproduce", "--runs", ["{file}"], ["--retrain"]),
     ("reproduce", "--no-progress", SWITCH),
     ("reproduce", "--plan", SWITCH + [("--plan",)]),  # a retraining flag without --retrain
+    ("reproduce", "--ship", SWITCH + [("--ship",)]),
     ("serve-pepper", "--listen", ["nope", "tcp://127.0.0.1:abc", "tcp://127.0.0.1:-1"]),
     ("serve-pepper", "--gui", SWITCH),
     ("serve-pepper", "--lockstep", SWITCH),

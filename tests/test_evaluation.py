@@ -79,3 +79,30 @@ def test_pixel_policies_run_in_lanes_by_default_and_state_policies_one_pose_at_a
     made.clear()
     r = evaluate_poses(StillPixelPolicy(), poses=evaluation.PIXEL_LANES + 2, max_frames=2)
     assert len(made) == evaluation.PIXEL_LANES and r.attempted == evaluation.PIXEL_LANES + 2
+
+
+@pytest.mark.parametrize("run, kwargs", [
+    ("pepper-velocity-hurray/best.pt", {"pose_set": "hurray", "poses": 2}),  # hovers at the threshold
+    ("reacher-semi-modular-gamma99/best.pt", {"poses": 3}),  # convolutions, 3 poses side by side
+])
+def test_an_evaluation_is_the_same_with_another_thread_count(run, kwargs):
+    """Exact (float64) evaluation: the count and every frame's potential do not depend on the threads."""
+    import torch
+
+    from mirrorlab.evaluation import evaluate_poses
+    from mirrorlab.paths import DATA
+    from mirrorlab.training import load_policy
+
+    policy, ckpt = load_policy(DATA / run)
+    threads = torch.get_num_threads()
+    results = []
+    try:
+        for n in (1, 2):
+            torch.set_num_threads(n)
+            results.append(evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], seed=2026, **kwargs))
+    finally:
+        torch.set_num_threads(threads)
+    one, two = results
+    assert one.reached == two.reached and one.frames_to_reach == two.frames_to_reach
+    assert one.traces == two.traces  # bit for bit
+    assert one.settings["precision"] == "float64"

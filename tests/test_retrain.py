@@ -166,3 +166,18 @@ def test_written_tables_equal_what_evaluate_prints(tmp_path, cli):
             assert seed0[key] == printed[key], key
     md = (tmp_path / "results.md").read_text()
     assert f"| tiny b | `tiny-b` | - | {written[0]['seeds'][0]['reached']}/4 |" in md
+
+
+def test_ship_copies_seed_0s_results_into_data(tmp_path):
+    from mirrorlab.retrain import ship
+
+    recipes = tiny_recipes()
+    retrain(plan(runs=tmp_path / "runs", recipes=recipes), progress=False, poll_s=0.2)
+    shipped = ship(tmp_path / "runs", tmp_path / "data", recipes)
+    assert [p.name for p in shipped] == ["tiny-a", "tiny-b"]
+    assert sorted(p.name for p in (tmp_path / "data/tiny-a").iterdir()) == ["last.pt", "log.csv", "run.json",
+                                                                           "stage.json"]
+    assert sorted(p.name for p in (tmp_path / "data/tiny-b").iterdir()) == ["best.pt", "log.csv", "run.json",
+                                                                           "stage.json"]
+    a = torch.load(tmp_path / "data/tiny-a/last.pt", weights_only=True)
+    assert a["recipe"]["recipe"] == "tiny-a" and a["git_commit"]
