@@ -127,6 +127,8 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
         lanes = PIXEL_LANES if {"image", "target_image"} & set(policy.obs_keys) else 1
     if lanes < 1:
         raise MirrorlabError(f"lanes {lanes} must be at least 1 (poses run side by side)")
+    # a stand-in that is not a torch module (it only has act()) is fed float32, as it always was
+    exact = exact and isinstance(policy, torch.nn.Module)
     dtype = torch.float64 if exact else torch.float32
     policy = as_exact(policy) if exact else policy
     kwargs = dict(env_kwargs or {})
@@ -218,8 +220,12 @@ def pose_schedule(env, poses: int, seed: int) -> list[tuple[np.ndarray, np.ndarr
 
 
 def as_exact(module: torch.nn.Module) -> torch.nn.Module:
-    """A float64 copy of ``module`` in eval mode (the caller's network is left as it was)."""
+    """A float64 copy of ``module`` in eval mode (the caller's network is left as it was); anything
+    that is not a torch module (a stand-in with an ``act`` method) acts as it is."""
     import copy
+
+    if not isinstance(module, torch.nn.Module):
+        return module
 
     return copy.deepcopy(module).double().eval()
 

@@ -158,7 +158,7 @@ def test_target_id_shortcut_computes_the_same_features(monkeypatch):
     from mirrorlab.networks import SemiModularNet
     from mirrorlab.understanding import to_float_image
 
-    monkeypatch.setattr(networks, "conv_precision", lambda device: contextlib.nullcontext())
+    monkeypatch.setattr(networks, "conv_precision", lambda device, dtype=None: contextlib.nullcontext())
     net = SemiModularNet(6, 4, 2)
     ids = torch.tensor([3, 3, 7, 3, 7, 9])
     targets = torch.randint(0, 256, (10, 3, 40, 40), dtype=torch.uint8)
