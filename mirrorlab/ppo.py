@@ -171,6 +171,10 @@ PRESETS: dict[str, PPOConfig] = {
         reward_scale=10.0, bootstrap_truncation=True, test_every=50_000, aux_target_coef=10.0,
     ),
 }
+# for wall-clock time on 2 cores (benchmarks/race.py measures it against the tuned preset and SB3): the same
+# rollout, 4 epochs of minibatches of 512 instead of 10 of 256, so an update does 2.5x fewer sample passes
+# and 5x fewer optimiser steps
+PRESETS["fast"] = replace(PRESETS["tuned"], epochs=4, minibatch_size=512)
 
 
 def get_preset(name: str, **overrides) -> PPOConfig:
