@@ -181,6 +181,6 @@ def naoqi_url(name: str, url: str) -> str:
     scheme, sep, rest = url.partition("://")
     host, _, port = rest.rpartition(":")
     if not sep or scheme not in ("tcp", "tcps") or not host or not port.isdigit() or int(port) > 65535:
-        raise MirrorlabError(f"{name}: {url!r} is not a NAOqi URL: give tcp://HOST:PORT (e.g. tcp://127.0.0.1:9559; "
+        raise MirrorlabError(f"{name}: {url!r} is not a NAOqi URL: give a URL like tcp://127.0.0.1:9559 (tcp://HOST:PORT; "
                              f"tcps://IP:9503 for NAOqi 2.9)")
     return url
