@@ -444,6 +444,12 @@ def humanoid_fk(q: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray]:
     return elbow, wrist
 
 
+TORSO_CONTINUITY = 0.002
+"""m^2 per rad^2: what a change of the torso's shoulder angles from the previous frame costs in
+:func:`retarget_humanoid`, against the squared elbow and wrist distances (m^2): a 1 rad jump is
+taken only where it brings them about 45 mm nearer"""
+
+
 def _torso_pointing(gamma: np.ndarray, target: np.ndarray, sign: float) -> list[np.ndarray]:
     """The two (pitch, roll) (T, 2) that turn the torso arm's vector ``(sin gamma, 0, -cos gamma)`` (its own
     frame: gamma forward of hanging) onto the unit ``target`` (T, 3); ``sign`` +1 left, -1 right.
@@ -472,11 +478,15 @@ def retarget_humanoid(upper: np.ndarray, forearm: np.ndarray, elbow: np.ndarray,
     upper arm along ``d``. Its upper arm points along
     ``(sin p cos r, s sin r, -cos p cos r)`` (``s`` = +1 left, -1 right), so
     ``r = asin(s d_y)`` and ``p = atan2(d_x, -d_z)``; ``(p + pi, pi - r)``
-    points it the same way with the elbow's hinge flipped. Of the two, after
-    clamping each to the limits, the one whose elbow and wrist together (sum of
-    squared distances) land nearer the human's (at the agent's lengths) is
-    taken, frame by frame; a tie keeps the first. At ``|r| = pi/2`` the pitch
-    is undefined (atan2(0, 0) = 0).
+    points it the same way with the elbow's hinge flipped. A third candidate
+    keeps the previous frame's pitch and takes the roll nearest ``d``: near
+    ``|r| = pi/2`` (the arm along the pitch axis) the pitch is undefined and
+    the roots' pitches swing by up to pi between frames, while hardly moving
+    the arm. Frame by frame, of the candidates clamped to the limits, the one
+    with the least cost is taken: the squared elbow and wrist distances to the
+    human's (at the agent's lengths, m^2) plus :data:`TORSO_CONTINUITY` times
+    the squared change of (pitch, roll) from the previous frame; a tie keeps
+    the earlier candidate.
 
     The torso's arm has no twist: where the human's elbow is bent, the
     forearm's plane is fixed by (p, r), and the wrist can land off the
@@ -487,21 +497,29 @@ def retarget_humanoid(upper: np.ndarray, forearm: np.ndarray, elbow: np.ndarray,
     g = GEOMETRY["humanoid"][side]
     want_elbow = np.asarray(g.shoulder) + g.upper * upper
     want_wrist = want_elbow + g.forearm * forearm
-    candidates = _torso_pointing(np.zeros(len(elbow)), upper, sign)
-    best_raw, best, best_err = None, None, None
-    for pr in candidates:
-        raw = np.concatenate([pr, elbow[:, None]], 1)
-        q = raw.clip(ranges[:, 0], ranges[:, 1])
-        e, w = humanoid_fk(q, side)
-        err = np.sum((e - want_elbow) ** 2, 1) + np.sum((w - want_wrist) ** 2, 1)
-        if best is None:
-            best_raw, best, best_err = raw, q, err
-        else:
-            take = err < best_err - 1e-12  # a tie keeps the asin root
-            best_raw = np.where(take[:, None], raw, best_raw)
-            best = np.where(take[:, None], q, best)
-            best_err = np.minimum(best_err, err)
-    return best_raw, best
+    roots = [np.concatenate([pr, elbow[:, None]], 1) for pr in _torso_pointing(np.zeros(len(elbow)), upper, sign)]
+    raw_out, out = np.empty((len(elbow), 3)), np.empty((len(elbow), 3))
+    previous = None
+    for t in range(len(elbow)):
+        candidates = [root[t] for root in roots]
+        if previous is not None:
+            # keep the pitch, roll as near d as it allows: near |r| = pi/2 the pitch hardly moves the
+            # arm, and the two roots' pitches swing by up to pi from one frame to the next
+            p = previous[0]
+            v = rot_y(np.array([-p]))[0].T @ upper[t]  # d in the pitched frame = Rx(sign r) (0, 0, -1)
+            candidates.append(np.array([p, sign * math.atan2(v[1], -v[2]), elbow[t]]))
+        best = None
+        for raw in candidates:
+            q = raw.clip(ranges[:, 0], ranges[:, 1])
+            e, w = humanoid_fk(q[None], side)
+            cost = float(np.sum((e[0] - want_elbow[t]) ** 2) + np.sum((w[0] - want_wrist[t]) ** 2))
+            if previous is not None:
+                cost += TORSO_CONTINUITY * float(np.sum(_wrap(q[:2] - previous[:2]) ** 2))
+            if best is None or cost < best[0] - 1e-15:  # a tie keeps the earlier candidate
+                best = (cost, raw, q)
+        _, raw_out[t], out[t] = best
+        previous = out[t]
+    return raw_out, out
 
 
 def pepper_fk(q: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray]:
