@@ -11,6 +11,8 @@ Commands:
   student-copy  write the notebooks with their solutions replaced by `raise NotImplementedError()`
   serve-pepper  serve the simulated Pepper as NAOqi services (ALMotion, ALRobotPosture, ALVideoDevice)
   drive      run a trained Pepper policy on whatever answers NAOqi at a URL (serve-pepper or a robot)
+  clip       a motion-capture clip's arms retargeted onto an agent: its demands and the one-frame-behind
+             baseline (--out: the target sequence as .npz)
 
 A mistake in the input ends with one line on stderr naming the problem and the fix.
 """
@@ -166,6 +168,55 @@ def _add_drive(sub):
     p.add_argument("--user", help="NAOqi 2.9 login (nao); the password comes from $NAOQI_PASSWORD")
     p.add_argument("--rest", action="store_true", help="only rest the robot at --url now (emergency rest)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def _add_clip(sub):
+    p = sub.add_parser("clip", help="retarget a motion-capture clip onto an agent; its baselines")
+    p.add_argument("clip", help="a clip's name (dance_a, dance_b, walk, ...) or a DeepMimic clip file")
+    p.add_argument("--env", default="humanoid", help="agent: humanoid (default) or pepper")
+    p.add_argument("--speed", type=real(above=0), default=1.0,
+                   help="speed factor (1: the clip's own; 0.5: half speed, twice as long)")
+    p.add_argument("--hz", type=real(above=0), default=None,
+                   help="frames per second of the sequence (default: the agent's own, 60.6 humanoid, 20 Pepper)")
+    p.add_argument("--out", help="write the target sequence to this .npz (q, raw, driven, key_points, body, times)")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+
+
+def cmd_clip(a) -> int:
+    from mirrorlab import dance, motion
+    from mirrorlab.envs import get_agent
+
+    with flag("clip"):
+        clip = motion.load_clip(a.clip)
+    with flag("--env"):
+        agent = get_agent(a.env)
+        if agent.name not in motion.GEOMETRY:
+            raise MirrorlabError(f"{a.env} has no arms to take a clip's: use humanoid or pepper")
+    if a.out:
+        writable("--out", a.out, suffixes=(".npz",))
+    dt = 1.0 / a.hz if a.hz else agent.physics.timestep * agent.physics.frame_skip
+    r = motion.retarget(motion.resample(clip, speed=a.speed, dt=dt), agent)
+    body = dance.body_key_points(agent.name, r.q)
+    summary = {"clip": clip.name, "env": agent.name, "speed": a.speed, "frame_s": round(dt, 6), "frames": len(r.q),
+               "seconds": round(float(r.times[-1]), 4), "clip_seconds": round(clip.duration, 4),
+               "frames_outside_limits": round(float(r.clamped[:, r.driven].any(1).mean()), 4),
+               "retarget_loss": dance.retarget_loss(r, body),
+               "one_frame_behind": dance.behind_baseline(r, 1, body),
+               "human_one_frame_behind_at_clip_scale": dance.human_behind_baseline(clip),
+               "joints": dance.demands(r, agent.joints)}
+    if a.out:
+        motion.save_sequence(a.out, r, body=body, meta=summary)
+        summary["out"] = a.out
+    if a.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        for k, v in summary.items():
+            if k != "joints":
+                print(f"{k:<38}  {v}")
+        for j, v in summary["joints"].items():
+            print(f"  {j:<22} outside limits {v['outside_limits']:.3f}, step p95 {v['step_p95_rad']:.3f} rad, "
+                  f"max {v['step_max_rad']:.3f} rad")
+    return 0
 
 
 def cmd_train(a) -> int:
@@ -418,7 +469,8 @@ COMMANDS = {"train": (_add_train, cmd_train), "evaluate": (_add_evaluate, cmd_ev
             "dataset": (_add_dataset, cmd_dataset), "understand": (_add_understand, cmd_understand),
             "poses": (_add_poses, cmd_poses), "reproduce": (_add_reproduce, cmd_reproduce),
             "student-copy": (_add_student_copy, cmd_student_copy),
-            "serve-pepper": (_add_serve_pepper, cmd_serve_pepper), "drive": (_add_drive, cmd_drive)}
+            "serve-pepper": (_add_serve_pepper, cmd_serve_pepper), "drive": (_add_drive, cmd_drive),
+            "clip": (_add_clip, cmd_clip)}
 """command name -> (the function adding its flags, the function running it)"""
 
 

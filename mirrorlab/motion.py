@@ -105,7 +105,8 @@ def clip_path(name: str) -> Path:
     p = Path(name)
     if p.suffix in (".txt", ".json") or "/" in name or p.is_file():
         if not p.is_file():
-            raise MirrorlabError(f"clip file {name} does not exist: give a clip name ({', '.join(clip_names())}) "
+            problem = "is a folder" if p.is_dir() else "does not exist"
+            raise MirrorlabError(f"clip file {name} {problem}: give a clip name ({', '.join(clip_names())}) "
                                  f"or a DeepMimic clip file")
         return p
     if name not in clip_names():
@@ -673,6 +674,23 @@ def retarget(arm: ArmPose, agent) -> Retargeted:
             r, c = retarget_pepper(d, f, side, ranges[cols], rest_yaw=spec.start_pose[cols[2]])
         raw[:, cols], q[:, cols], driven[cols] = r, c, True
     return Retargeted(spec.name, q, raw, driven, human_targets(arm, spec.name), arm.times.copy())
+
+
+def save_sequence(path, r: Retargeted, body: np.ndarray | None = None, meta: dict | None = None) -> None:
+    """Write ``r`` to ``path`` (.npz) atomically: arrays ``q``, ``raw``, ``driven``, ``key_points``,
+    ``times``, ``body`` (the agent's own key points at ``q``, if given) and ``meta`` (JSON text)."""
+    import os
+    import tempfile
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {"q": r.q, "raw": r.raw, "driven": r.driven, "key_points": r.key_points, "times": r.times}
+    if body is not None:
+        arrays["body"] = np.asarray(body)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
+    with os.fdopen(fd, "wb") as f:
+        np.savez(f, **arrays, meta=np.array(json.dumps({"agent": r.agent, **(meta or {})})))
+    os.replace(tmp, path)
 
 
 def clip_targets(name: str, agent: str, speed: float = 1.0, dt: float | None = None, cycles: int = 1) -> Retargeted:

@@ -46,6 +46,7 @@ NEEDS = {
     "student-copy": ["{tmp}/student"],
     "serve-pepper": ["--listen", "tcp://127.0.0.1:0"],
     "drive": [PEPPER, "--url", "tcp://127.0.0.1:9"],
+    "clip": ["dance_a"],
 }
 
 # (command, flag, bad values[, what it needs instead of NEEDS]); a value is given as `flag value`,
@@ -133,6 +134,12 @@ TABLE = [
     ("drive", "--user", [("--user", "")]),
     ("drive", "--rest", SWITCH),
     ("drive", "--json", SWITCH),
+    ("clip", "clip", ["nope", "{file}", "{tmp}", "no/such.txt"], []),  # {file}: not JSON
+    ("clip", "--env", NAME + ["reacher"]),  # the reacher has no arms
+    ("clip", "--speed", POSITIVE),
+    ("clip", "--hz", POSITIVE),
+    ("clip", "--out", ["{tmp}", "{tmp}/seq.txt", "{file}/seq.npz"]),
+    ("clip", "--json", SWITCH),
     ("student-copy", "OUT_DIR", ["{file}", str(ROOT / "notebooks")], []),
     ("student-copy", "--notebooks", ["no/such", "{file}"]),
 ]
