@@ -274,7 +274,7 @@ def test_every_ppo_setting_has_its_check():
 
 @pytest.mark.parametrize("argv, message", [
     ([], "no command given: choose one of train, evaluate"),
-    (["nope"], "unknown command 'nope': choose one of clip, dataset, evaluate"),
+    (["nope"], "unknown command 'nope': choose one of clip, dataset, drive"),
     (["evaluate", REACHER, "--nope"], "--nope: evaluate takes no such argument: use"),
     (["train"], "--out: missing: give --out"),
     (["evaluate", "--po", "3", REACHER], "--po: ambiguous: use one of --poses, --potential, --pose-set"),
