@@ -43,6 +43,7 @@ import torch
 
 from mirrorlab import envs as mirror_envs
 from mirrorlab.errors import MirrorlabError, unknown_name
+from mirrorlab.moving import TRACKING_KEYS
 from mirrorlab.paths import in_repo
 from mirrorlab.ppo import Policy, obs_to_tensors
 from mirrorlab.understanding import UnderstoodTargets
@@ -239,8 +240,10 @@ def make_test_env(policy: Policy, env: str, env_kwargs: dict, targets: str = "gr
                                  "--targets ground-truth, it already sees only the target image")
         net = _understanding_net(understanding, env, kwargs.get("image_size", 40))
         net = as_exact(net) if exact else net
-        obs_keys = tuple(k for k in obs_keys if k != "target_state") + ("target_image",)
-        return UnderstoodTargets(mirror_envs.make(env, obs_keys=obs_keys, **kwargs), net)
+        # the tracking inputs too come from what the network reads, never from the true target
+        tracking = tuple(k for k in obs_keys if k in TRACKING_KEYS)
+        obs_keys = tuple(k for k in obs_keys if k != "target_state" and k not in tracking) + ("target_image",)
+        return UnderstoodTargets(mirror_envs.make(env, obs_keys=obs_keys, **kwargs), net, tracking)
     return mirror_envs.make(env, obs_keys=obs_keys, **kwargs)
 
 

@@ -7,7 +7,9 @@ environment renders only what the network looks at.
 - modular: :class:`CoordinationNet` on (state, target state);
 - semi-modular: :class:`PixelPolicyNet` on (image, target image, state, target state);
 - combined: :class:`PixelPolicyNet` on (image, target image, state): only what
-  is known at test time.
+  is known at test time;
+- tracking (mirrorlab's, for moving targets): :class:`TrackingNet`, the modular
+  network that also reads the target's velocity.
 
 The understanding CNN is in ``understanding.py``.
 """
@@ -59,9 +61,9 @@ class CoordinationNet(nn.Module):
     obs_keys = ("state", "target_state")
 
     def __init__(self, state_dim: int, target_dim: int, action_dim: int, hidden: int = 256,
-                 separate_critic: bool = False, ortho_init: bool = False):
+                 separate_critic: bool = False, ortho_init: bool = False, extra_dim: int = 0):
         super().__init__()
-        in_dim = state_dim + target_dim
+        in_dim = state_dim + target_dim + extra_dim  # extra_dim: the inputs a subclass reads besides
         self.trunk = mlp(in_dim, hidden)
         self.critic_trunk = mlp(in_dim, hidden) if separate_critic else None
         self.mean = nn.Linear(hidden, action_dim)
@@ -72,10 +74,31 @@ class CoordinationNet(nn.Module):
             orthogonal_init(self.value, 1.0)
 
     def forward(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-        x = torch.cat([obs["state"], obs["target_state"]], dim=-1)
+        x = torch.cat([obs[k] for k in self.obs_keys], dim=-1)  # in obs_keys' order
         h = self.trunk(x)
         hv = h if self.critic_trunk is None else self.critic_trunk(x)
         return self.mean(h), self.value(hv).squeeze(-1)
+
+
+class TrackingNet(CoordinationNet):
+    """The tracking network: the coordination network reading the target's velocity too.
+
+    cat(state, target_state, target_velocity) -> the same two tanh layers and heads as
+    :class:`CoordinationNet`. ``target_velocity`` (B, target_dim) is the target's last
+    two distinct states differenced, per frame (:class:`mirrorlab.moving.TargetMotion`):
+    what the thesis's policy lacked to follow a moving target (section 5.1). On a still
+    target it is zero and the network is a coordination network with unused weights.
+
+    Input: ``state`` (B, state_dim), ``target_state`` (B, target_dim),
+    ``target_velocity`` (B, target_dim). Output: action mean (B, action_dim), value (B,).
+    With ``hidden=256`` it has target_dim * 256 parameters more than Table 5's modular
+    row: reacher 70,403; humanoid 78,599; Pepper 81,677.
+    """
+
+    obs_keys = ("state", "target_state", "target_velocity")
+
+    def __init__(self, state_dim: int, target_dim: int, action_dim: int, **kwargs):
+        super().__init__(state_dim, target_dim, action_dim, extra_dim=target_dim, **kwargs)
 
 
 class PixelPolicyNet(nn.Module):
@@ -169,22 +192,26 @@ class CombinedNet(PixelPolicyNet):
 
 
 APPROACHES = {"modular": CoordinationNet, "semi-modular": SemiModularNet, "combined": CombinedNet}
-"""approach name -> network class"""
+"""the thesis's three approaches (section 3.5, Table 5): approach name -> network class"""
+BEYOND_THESIS = {"tracking": TrackingNet}
+"""mirrorlab's approaches beyond the thesis's: the tracking network for moving targets"""
+NETWORKS = {**APPROACHES, **BEYOND_THESIS}
+"""every approach a policy can be built with: approach name -> network class"""
 
 
 def make_network(approach: str, obs_space: gym.spaces.Dict, action_space: gym.spaces.Box,
                  **kwargs) -> nn.Module:
     """Build the network of ``approach`` for an environment's spaces."""
-    if approach not in APPROACHES:
-        raise unknown_name("approach", approach, APPROACHES)
-    cls = APPROACHES[approach]
+    if approach not in NETWORKS:
+        raise unknown_name("approach", approach, NETWORKS)
+    cls = NETWORKS[approach]
     missing = [k for k in cls.obs_keys if k not in obs_space.spaces]
     if missing:
         raise MirrorlabError(f"approach {approach!r} needs observation keys {missing}: create the env with obs_keys={cls.obs_keys}")
     state_dim = obs_space["state"].shape[0]
     # the target state's size is the pose features' size, whether or not it is observed
     target_dim = state_dim - action_space.shape[0]
-    if approach != "modular":
+    if approach not in ("modular", "tracking"):
         kwargs["image_size"] = obs_space["image"].shape[-1]
     return cls(state_dim, target_dim, action_space.shape[0], **kwargs)
 

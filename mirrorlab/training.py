@@ -34,7 +34,10 @@ from mirrorlab.checkpoint import (FORMAT, VERSION, atomic_save, atomic_write_tex
 from mirrorlab.envs.mirror import FEATURES
 from mirrorlab.errors import MirrorlabError, unknown_name
 from mirrorlab.evaluation import evaluate_poses
-from mirrorlab.networks import APPROACHES, PixelPolicyNet, make_network
+from mirrorlab.networks import NETWORKS, PixelPolicyNet, make_network
+
+APPROACHES = NETWORKS
+"""every approach ``train`` builds (the thesis's three and mirrorlab's tracking network)"""
 from mirrorlab.ppo import PPO, Policy, PPOConfig, act_on, get_preset
 from mirrorlab.rewards import get_reward
 

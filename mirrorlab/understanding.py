@@ -160,19 +160,37 @@ class UnderstoodTargets(gym.ObservationWrapper):
     ground-truth target states acts on what it *sees* (Table 8's
     "understanding" rows). The true target state never reaches the policy.
     The guess is made once per target image and reused while the target stays.
+
+    ``tracking``: tracking keys (:data:`mirrorlab.moving.TRACKING_KEYS`) to add, computed
+    from the guesses by a :class:`mirrorlab.moving.TargetMotion` (a moving target's
+    velocity as the network sees it move); the env must not observe them itself.
     """
 
-    def __init__(self, env: gym.Env, net: UnderstandingNet):
+    def __init__(self, env: gym.Env, net: UnderstandingNet, tracking: tuple[str, ...] = ()):
+        from mirrorlab.moving import TargetMotion, tracking_dims
+
         super().__init__(env)
         if "target_image" not in env.observation_space.spaces:
             raise ValueError("UnderstoodTargets needs an env that observes target_image: add it to obs_keys")
+        if set(tracking) & set(env.observation_space.spaces):
+            raise ValueError("UnderstoodTargets computes the tracking keys from its guesses: the env must not observe them")
         f = env.unwrapped.agent.feature_dim
         spaces = dict(env.observation_space.spaces)
         spaces["target_state"] = gym.spaces.Box(-np.inf, np.inf, shape=(f,), dtype=np.float32)
+        for key in tracking:
+            spaces[key] = gym.spaces.Box(-np.inf, np.inf, shape=(tracking_dims(key, f),), dtype=np.float32)
         self.observation_space = gym.spaces.Dict(spaces)
         self.net = net.eval()
+        self.tracking = tuple(tracking)
+        self.motion = TargetMotion(f)
         self._last_image: np.ndarray | None = None
         self._guess: np.ndarray | None = None
+        self._first = True  # the next observation is an episode's first
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._first = True
+        return self.observation(obs), info
 
     def observation(self, obs: dict) -> dict:
         image = obs["target_image"]
@@ -180,4 +198,12 @@ class UnderstoodTargets(gym.ObservationWrapper):
             with torch.no_grad():
                 self._guess = self.net(torch.from_numpy(image[None].copy()))[0].numpy().astype(np.float32)
             self._last_image = image.copy()
-        return {**obs, "target_state": self._guess.copy()}
+        out = {**obs, "target_state": self._guess.copy()}
+        if self.tracking:
+            if self._first:
+                self.motion.reset(self._guess)
+            else:
+                self.motion.step(self._guess)
+            out.update(self.motion.observation(self.tracking))
+        self._first = False
+        return out

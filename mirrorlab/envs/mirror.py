@@ -18,11 +18,23 @@ joint space reads while a key-point student learns (``PPOConfig.teacher``):
 - ``joint_state``:   float32 (2 n_joints,) joint angles (rad), then joint speeds (rad/s)
 - ``target_joints``: float32 (n_joints,) the target pose's joint angles (rad)
 
+Two tracking keys, also only when asked for (:mod:`mirrorlab.moving`'s :class:`TargetMotion`;
+zero velocity for a still target):
+
+- ``target_velocity``: float32 (feature_dim,) the target's last two distinct states
+  differenced, per frame (m/frame for key points, rad/frame for joint angles)
+- ``target_history``:  float32 (HISTORY_FRAMES * feature_dim,) the target states of the last frames
+
+Moving targets (``moving=n``): the target is a sequence of connected poses of the agent's
+own movement (:mod:`mirrorlab.sequences`), advancing to the sequence's next pose every n
+frames, without a reset, for any agent.
+
 Images are rendered only when their key is asked for, and the target image
 only once per target.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -33,6 +45,7 @@ import numpy as np
 from mirrorlab.envs.body import AgentSpec
 from mirrorlab.envs.world import PybulletWorld
 from mirrorlab.errors import MirrorlabError, unknown_name
+from mirrorlab.moving import HISTORY_FRAMES, TRACKING_KEYS, TargetMotion, check_moving
 from mirrorlab.poses import balanced_weights, pose_pool
 from mirrorlab.rewards import REWARDS, get_reward
 
@@ -75,6 +88,21 @@ class MirrorEnv(gym.Env):
             and the humanoid, joint angles for Pepper), or "key_points" /
             "joint_angles" to override it. The humanoid in joint angles is a
             privileged task: a teacher for the key-point policy.
+        moving: None (default: still targets, drawn by ``targets``), or moving targets:
+            the frames n each pose of a sequence is shown (1: a new pose every frame;
+            ``math.inf``: a still target, one pose of a sequence), or a tuple of rates
+            from which each episode draws its own (training:
+            :data:`mirrorlab.moving.MOVING_SCHEDULE`). The episode starts with pose
+            ``sequence_start`` of a sequence and the target advances exactly every n
+            frames, never resetting the agent; after the sequence's last pose the target
+            stays. ``reset`` options ``sequence`` (index), ``moving`` (n) and
+            ``sequence_start`` fix what is otherwise drawn: the sequence uniformly, n from
+            the rates, the first pose uniformly among those that leave the episode a
+            moving target to its end (pose 0 at n = 1 with 300-frame sequences and
+            episodes). ``info["target_index"]`` is the pose that was the target during the
+            step. ``targets`` and ``retry_missed`` are for still targets only.
+        sequences: for ``moving``: "train" (default), "test" (the tracking evaluation's,
+            never trained on), or a ``.npz`` sequence file.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 60}
@@ -92,13 +120,15 @@ class MirrorEnv(gym.Env):
         render_size: int = 320,
         retry_missed: float = 0.0,
         features: str | None = None,
+        moving=None,
+        sequences: str | Path = "train",
     ):
         if targets not in TARGET_SAMPLING and targets not in agent.named_poses:
             raise unknown_name("target sampling", targets, (*TARGET_SAMPLING, *agent.named_poses))
-        bad = [k for k in obs_keys if k not in OBS_KEYS + PRIVILEGED_KEYS]
+        known = OBS_KEYS + PRIVILEGED_KEYS + TRACKING_KEYS
+        bad = [k for k in obs_keys if k not in known]
         if bad or not obs_keys:
-            raise MirrorlabError(f"unknown observation keys {bad or '(none)'}: choose from "
-                                 f"{', '.join(OBS_KEYS + PRIVILEGED_KEYS)}")
+            raise MirrorlabError(f"unknown observation keys {bad or '(none)'}: choose from {', '.join(known)}")
         if features is not None and features not in FEATURES:
             raise unknown_name("features", str(features), FEATURES)
         if features == "key_points" and not agent.key_points:
@@ -118,6 +148,9 @@ class MirrorEnv(gym.Env):
         if not 0.0 <= float(retry_missed) < 1.0:
             raise MirrorlabError(f"retry_missed {retry_missed} must be a probability in [0, 1): 1 would keep a "
                                  f"missed target forever")
+        self.moving = None if moving is None else check_moving(moving)
+        if self.moving is not None and retry_missed:
+            raise MirrorlabError("retry_missed is for still targets: leave it at 0 with moving targets")
         self.agent = agent
         self.retry_missed = float(retry_missed)
         self._missed = False  # did the last episode end with its target missed?
@@ -128,7 +161,7 @@ class MirrorEnv(gym.Env):
         self._pose_weights = balanced_weights(self.poses.q, agent.ranges) if targets == "balanced" else None
         self.episode_frames = int(episode_frames)
         self.image_size = int(image_size)
-        self.obs_keys = tuple(k for k in OBS_KEYS + PRIVILEGED_KEYS if k in obs_keys)  # canonical order
+        self.obs_keys = tuple(k for k in known if k in obs_keys)  # canonical order
         self.render_mode = render_mode
         self.render_size = int(render_size)
 
@@ -144,6 +177,8 @@ class MirrorEnv(gym.Env):
             "target_image": image,
             "joint_state": gym.spaces.Box(-joint_high, joint_high, dtype=np.float32),
             "target_joints": gym.spaces.Box(-joint_high[:n], joint_high[:n], dtype=np.float32),
+            "target_velocity": gym.spaces.Box(-np.inf, np.inf, shape=(f,), dtype=np.float32),
+            "target_history": gym.spaces.Box(-np.inf, np.inf, shape=(HISTORY_FRAMES * f,), dtype=np.float32),
         }
         self.observation_space = gym.spaces.Dict({k: spaces[k] for k in self.obs_keys})
 
@@ -156,6 +191,14 @@ class MirrorEnv(gym.Env):
         self._frame = 0
         self._potential = 0.0
         self.features = np.zeros(f)  # the agent's pose features at this frame
+        # moving targets: the sequences, this episode's sequence, its rate n and the pose shown
+        self.sequences = None
+        if self.moving is not None:
+            from mirrorlab.sequences import sequence_pool
+
+            self.sequences = sequence_pool(agent, sequences)
+        self.sequence, self.rate, self.target_index = 0, math.inf, 0
+        self.motion = TargetMotion(f)  # the tracking inputs, from the target states shown
 
     def _make_world(self, agent: AgentSpec):
         """The world the agent's body lives in (the backend seam): pybullet; Pepper's env can put NAOqi there."""
@@ -196,21 +239,51 @@ class MirrorEnv(gym.Env):
 
     # --- gymnasium API ------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """Start pose for the agent, then a new target (options: ``target_pose``, ``start_pose``)."""
+        """Start pose for the agent, then a new target (options: ``target_pose``, ``start_pose``;
+        with moving targets ``sequence``, ``moving`` and ``sequence_start``)."""
         super().reset(seed=seed)
         options = options or {}
+        self._missed_before = self._missed
         start = options.get("start_pose")
         self.start_q = self.agent.sample_start(self.np_random) if start is None else np.asarray(start, np.float64)
         self.world.set_pose(self.start_q)  # kept: pose evaluation replays it in another env (its lanes)
-        target = options.get("target_pose")
-        if target is None and self.retry_missed and self._missed and self.np_random.random() < self.retry_missed:
-            target = self.target_q  # retry the missed target (the same pose, from a new start)
         self._missed = False
+        if self.moving is not None:
+            target = self._start_sequence(options)
+        else:
+            target = options.get("target_pose")
+            if target is None and self.retry_missed and self._missed_before and self.np_random.random() < self.retry_missed:
+                target = self.target_q  # retry the missed target (the same pose, from a new start)
         # the target is set after the agent's start pose, so D_0 is measured
         # against this episode's target
         self.set_target(self.sample_target() if target is None else target)
+        self.motion.reset(self.target_features)
         self._frame = 0
-        return self._observation(), {"potential": self._potential}
+        info = {"potential": self._potential}
+        if self.moving is not None:
+            info["target_index"] = self.target_index
+        return self._observation(), info
+
+    def _start_sequence(self, options: dict) -> np.ndarray:
+        """This episode's sequence, rate and first pose (drawn unless ``options`` fix them); its first target."""
+        S, T = self.sequences.q.shape[:2]
+        n = options.get("moving")
+        if n is None:
+            n = self.moving[self.np_random.integers(len(self.moving))] if len(self.moving) > 1 else self.moving[0]
+        self.rate = check_moving(n)[0]
+        i = options.get("sequence")
+        self.sequence = int(self.np_random.integers(S)) if i is None else int(i)
+        start = options.get("sequence_start")
+        if start is None:
+            # the poses this episode can show from its first one at rate n; a first pose drawn among
+            # those that keep the target moving to the episode's end (any pose for a still target)
+            shown = 1 if self.rate == math.inf else math.ceil(self.episode_frames / self.rate)
+            start = int(self.np_random.integers(max(1, T - shown + 1)))
+        if not (0 <= self.sequence < S and 0 <= int(start) < T):
+            raise MirrorlabError(f"sequence {self.sequence}, pose {start}: the sequence set has {S} sequences of "
+                                 f"{T} poses; give indices within them")
+        self.target_index = int(start)
+        return self.sequences.q[self.sequence, self.target_index]
 
     def step(self, action):
         a = self._check_action(action)
@@ -220,7 +293,16 @@ class MirrorEnv(gym.Env):
         reward = float(self.reward_fn(previous, self._potential, a))
         truncated = self._frame >= self.episode_frames
         self._missed = truncated and self._potential >= MISSED_AT
-        return self._observation(), reward, False, truncated, {"potential": self._potential}
+        info = {"potential": self._potential}
+        if self.moving is not None:
+            info["target_index"] = self.target_index  # the pose the potential was measured against
+            if self._frame % self.rate == 0 and self.target_index + 1 < self.sequences.frames:
+                # the next pose, n frames after the last change (the agent is not touched); set_target
+                # re-measures the potential against it, so the next reward holds no jump
+                self.target_index += 1
+                self.set_target(self.sequences.q[self.sequence, self.target_index])
+        self.motion.step(self.target_features)
+        return self._observation(), reward, False, truncated, info
 
     def render(self):
         """Agent (left) and target (right) as one uint8 RGB picture (H, 2W + 4, 3)."""
@@ -266,6 +348,7 @@ class MirrorEnv(gym.Env):
             obs["joint_state"] = np.concatenate([q, qd]).astype(np.float32)
         if "target_joints" in self.obs_keys:
             obs["target_joints"] = self.target_q.astype(np.float32)
+        obs.update(self.motion.observation(self.obs_keys))
         return obs
 
 
