@@ -5,7 +5,7 @@ Commands:
   evaluate   pose evaluation of a checkpoint (JSON with --json, else a short table)
   dataset    make the understanding dataset (pictures of the agent's own poses and their states)
   understand train the understanding network on a dataset (progress bar, log.csv, best.pt, --resume)
-  poses      write a pose set (poses visited under random movement) to a .npz file
+  poses      write a pose set (poses visited under random movement) to a .npz file, or a sequence pool
   reproduce  evaluate the shipped checkpoints and write the results table and figures
              (--retrain: remake every result from its recipe, locally or on Ray)
   student-copy  write the notebooks with their solutions replaced by `raise NotImplementedError()`
@@ -65,6 +65,13 @@ def _add_evaluate(sub):
     p.add_argument("--trace", help="write the potential of every frame to this CSV")
     p.add_argument("--plot", help="write a potential plot (PNG) like the thesis's Figure 25")
     p.add_argument("--json", action="store_true", help="print a JSON object")
+    p.add_argument("--moving", type=whole(1, "frames per target pose"), default=None, metavar="N",
+                   help="moving targets instead of the pose protocol: follow sequences of connected poses, a new "
+                        "pose every N frames (1: every frame), and report the tracking metrics")
+    p.add_argument("--sequences", type=whole(1, "sequences"), default=None, metavar="K",
+                   help="with --moving: the first K sequences of the sequence set (100)")
+    p.add_argument("--sequence-set", default=None,
+                   help="with --moving: test (default, never trained on), train, or a .npz sequence file")
 
 
 def _add_poses(sub):
@@ -76,7 +83,10 @@ def _add_poses(sub):
     p.add_argument("--pool", choices=("train", "test"),
                    help="write the named pool instead (its own size, seed and hold; --out defaults to "
                         "data/poses/<env>-<pool>.npz, the file training and evaluation read)")
-    p.add_argument("--out", help=".npz file (required without --pool)")
+    p.add_argument("--sequences", choices=("train", "test"),
+                   help="write the named sequence pool instead (moving targets: 100 sequences of 300 connected "
+                        "poses; --out defaults to data/sequences/<env>-<pool>.npz)")
+    p.add_argument("--out", help=".npz file (required without --pool or --sequences)")
 
 
 def _add_dataset(sub):
@@ -216,6 +226,7 @@ def _check_evaluate(a) -> None:
                  fix="give an image file name, e.g. potential.png (.pdf, .svg: any type matplotlib writes)")
     ckpt = load_checkpoint(a.checkpoint)
     agent = get_agent(ckpt["env"])
+    _check_moving(a, agent)
     if a.pose_set.endswith(".npz"):
         with flag("--pose-set"):
             PoseSet.load(a.pose_set, agent)
@@ -230,12 +241,65 @@ def _check_evaluate(a) -> None:
             load_understanding(path, env=ckpt["env"], image_size=ckpt["env_kwargs"].get("image_size", 40))
 
 
+def _check_moving(a, agent) -> None:
+    """--moving's flags: the pose protocol's flags refused with it, its own refused without it."""
+    from mirrorlab.sequences import SEQUENCE_SEEDS, SequenceSet, sequence_pool
+
+    if a.moving is None:
+        for name, value in (("--sequences", a.sequences), ("--sequence-set", a.sequence_set)):
+            if value is not None:
+                raise MirrorlabError(f"{name}: read only with --moving N: add --moving, or leave {name} out")
+        return
+    static = {"--poses": a.poses != 100, "--hold": a.hold != 50, "--max-frames": a.max_frames != 300,
+              "--pose-set": a.pose_set != "test"}
+    for name, given in static.items():
+        if given:
+            raise MirrorlabError(f"{name}: the pose protocol's, not read with --moving (each sequence runs to its "
+                                 f"end): leave {name} out, or use --sequences K")
+    a.sequence_set = a.sequence_set or "test"
+    if not a.sequence_set.endswith(".npz"):  # FILE.npz only names the choice: a path ending in .npz is read below
+        choose("--sequence-set", a.sequence_set, (*SEQUENCE_SEEDS, "FILE.npz"), "sequence set")
+    with flag("--sequence-set"):
+        pool = SequenceSet.load(a.sequence_set, agent) if a.sequence_set.endswith(".npz") else sequence_pool(
+            agent, a.sequence_set)
+    a.sequences = a.sequences or min(100, len(pool))
+    if a.sequences > len(pool):
+        raise MirrorlabError(f"--sequences: {a.sequences} sequences, but {a.sequence_set} holds {len(pool)}: "
+                             f"give at most {len(pool)}")
+
+
+def _evaluate_moving(a, policy, ckpt) -> dict:
+    """``evaluate --moving N``: the tracking metrics (and --trace, --plot) of ``policy``."""
+    from mirrorlab.tracking import evaluate_moving
+
+    result = evaluate_moving(policy, ckpt["env"], ckpt["env_kwargs"], moving=a.moving, sequences=a.sequences,
+                             sequence_set=a.sequence_set, seed=a.seed, threshold=a.threshold, potential=a.potential,
+                             targets=a.targets, deterministic=not a.stochastic, understanding=a.understanding,
+                             progress=not a.json)
+    if a.trace:
+        result.save_trace(a.trace)
+    if a.plot:
+        from mirrorlab.plots import tracking_plot
+
+        from mirrorlab.training import env_features
+
+        unit = "rad" if env_features(ckpt["env"], ckpt["env_kwargs"]) == "joint_angles" else "m"
+        tracking_plot(result, a.plot, title=f"{ckpt['env']} {ckpt['approach']}: a new target every {a.moving} "
+                                            f"frames", unit=unit)
+    return result.summary()
+
+
 def cmd_evaluate(a) -> int:
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.training import load_policy
 
     _check_evaluate(a)
     policy, ckpt = load_policy(a.checkpoint)
+    if a.moving is not None:
+        summary = {"checkpoint": a.checkpoint, "env": ckpt["env"], "approach": ckpt["approach"],
+                   "trained_frames": ckpt["frames"], **_evaluate_moving(a, policy, ckpt)}
+        _print_summary(summary, a.json)
+        return 0
     result = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=a.poses, seed=a.seed,
                             threshold=a.threshold, hold=a.hold, max_frames=a.max_frames, potential=a.potential,
                             pose_set=a.pose_set, targets=a.targets, deterministic=not a.stochastic,
@@ -248,13 +312,17 @@ def cmd_evaluate(a) -> int:
         from mirrorlab.plots import potential_plot
 
         potential_plot(result, a.plot, title=f"{ckpt['env']} {ckpt['approach']}: potential per pose")
-    if a.json:
+    _print_summary(summary, a.json)
+    return 0
+
+
+def _print_summary(summary: dict, as_json: bool) -> None:
+    if as_json:
         print(json.dumps(summary, indent=2))
     else:
         width = max(len(k) for k in summary)
         for k, v in summary.items():
             print(f"{k:<{width}}  {v}")
-    return 0
 
 
 def cmd_poses(a) -> int:
@@ -265,6 +333,15 @@ def cmd_poses(a) -> int:
         agent = get_agent(a.env)
     if a.out:
         writable("--out", a.out, suffixes=(".npz",))  # what --pose-set reads
+    if a.sequences:
+        from mirrorlab.sequences import make_named_sequences, sequence_path
+
+        if a.pool:
+            raise MirrorlabError("--sequences: writes a sequence pool, --pool a pose pool: give one of them")
+        pool, out = make_named_sequences(agent, a.sequences), a.out or sequence_path(a.env, a.sequences)
+        pool.save(out)
+        print(f"wrote {len(pool)} {a.env} sequences of {pool.frames} poses to {out}")
+        return 0
     if a.pool:
         poses, a.out = make_named_pool(agent, a.pool), a.out or pool_path(a.env, a.pool)
     elif not a.out:

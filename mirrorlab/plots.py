@@ -77,3 +77,26 @@ def potential_plot(result, path=None, title: str = "potential", threshold: float
     ax.legend()
     ax.grid(alpha=0.3)
     return _save(fig, path)
+
+
+def tracking_plot(result, path=None, title: str = "tracking", sequence: int = 0, unit: str = "m"):
+    """Potential per frame of one sequence of a tracking evaluation (:class:`mirrorlab.tracking.TrackingEvaluation`),
+    like Figure 25: the threshold dashed, the first frames left out of the metrics shaded, and, for n >= 10,
+    a dash-dotted line at every new target."""
+    from mirrorlab.tracking import REACHED_FROM, SKIP_FRAMES
+
+    trace = result.potential[sequence]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    frames = range(1, len(trace) + 1)
+    ax.plot(frames, trace, color="tab:blue", lw=1.2, label=f"sequence {sequence}")
+    ax.axvspan(0, SKIP_FRAMES, color="0.85", label=f"first {SKIP_FRAMES} frames (not counted)")
+    if result.moving >= REACHED_FROM:
+        for t in range(result.moving, len(trace), result.moving):
+            ax.axvline(t + 0.5, color="tab:purple", ls="-.", lw=0.5)
+    ax.axhline(result.threshold, color="black", ls="--", lw=1, label=f"threshold {result.threshold} {unit}")
+    ax.set_xlabel(f"frame (a new target every {result.moving})")
+    ax.set_ylabel(f"potential D ({unit})")
+    ax.set_title(title)
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return _save(fig, path)

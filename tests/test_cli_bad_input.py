@@ -27,6 +27,8 @@ from mirrorlab.errors import MirrorlabError
 REACHER = str(ROOT / "data" / "reacher-modular" / "best.pt")
 PEPPER = str(ROOT / "data" / "pepper-zero-at-target-scratch" / "best.pt")
 UNDERSTANDING = str(ROOT / "data" / "reacher-understanding" / "best.pt")
+HUMANOID_SEQUENCES = str(ROOT / "data" / "sequences" / "humanoid-test.npz")
+POSES_FILE = str(ROOT / "data" / "poses" / "reacher-test.npz")
 
 # bad values by kind ({tmp}: a fresh folder, {file}: an existing file, {dataset}: a valid dataset)
 COUNT = ["-1", "0", "nan", "1.5", "abc"]  # for a whole number of 1 or more
@@ -82,6 +84,13 @@ TABLE = [
     ("evaluate", "--trace", ["{tmp}", "{file}/trace.csv"]),
     ("evaluate", "--plot", ["{tmp}", "{tmp}/plot.txt"]),
     ("evaluate", "--json", SWITCH),
+    ("evaluate", "--moving", COUNT + [("--moving", "1", "--poses", "5"), ("--moving", "1", "--hold", "10"),
+                                      ("--moving", "1", "--max-frames", "100"), ("--moving", "1", "--pose-set", "train")]),
+    ("evaluate", "--sequences", COUNT + ["101"], [REACHER, "--moving", "1"]),  # the pool holds 100
+    ("evaluate", "--sequences", ["5"]),  # read only with --moving
+    ("evaluate", "--sequence-set", NAME + ["no/such.npz", HUMANOID_SEQUENCES, POSES_FILE, "{file}"],
+     [REACHER, "--moving", "1"]),  # another agent's pool; a pose set; not a sequence file
+    ("evaluate", "--sequence-set", ["test"]),  # read only with --moving
     ("dataset", "--env", NAME),
     ("dataset", "--train", COUNT),
     ("dataset", "--val", COUNT),
@@ -103,6 +112,7 @@ TABLE = [
     ("poses", "--seed", SEED),
     ("poses", "--hold", COUNT),
     ("poses", "--pool", NAME),
+    ("poses", "--sequences", NAME + [("--sequences", "test", "--pool", "test")]),
     ("poses", "--out", ["{tmp}", "{tmp}/poses.txt", "{file}/poses.npz"]),
     ("reproduce", "--data", ["no/such", "{file}"]),
     ("reproduce", "--figures", ["{file}"]),
