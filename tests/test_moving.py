@@ -279,3 +279,33 @@ def test_bad_moving_input_is_one_line(argv, words, capsys):
     assert main(["evaluate", STATIC, *argv]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and words in err, err
+
+
+def test_a_short_tracking_training_run_lowers_the_mean_potential_at_n_1():
+    # PPO (the tuned preset, 4 sync envs of 256 frames) on targets moving every frame, 16k frames: the mean
+    # potential on 3 test sequences falls (measured with one torch thread, seed 1: 0.308 -> 0.184; seed 2:
+    # 0.309 -> 0.244). One thread makes the run bit for bit the measured one.
+    from mirrorlab.networks import TrackingNet
+    from mirrorlab.ppo import PPO, get_preset
+    from mirrorlab.tracking import evaluate_moving
+    from mirrorlab.training import build_policy, make_envs
+
+    torch.set_num_threads(1)
+    torch.manual_seed(1)
+    np.random.seed(1)
+    config = get_preset("tuned", num_envs=4, rollout_steps=256, vector="sync")
+    envs = make_envs("reacher", config.num_envs, "sync", obs_keys=TrackingNet.obs_keys, moving=1, sequences="train",
+                     reward="velocity")
+    policy = build_policy("tracking", envs.single_observation_space, envs.single_action_space, config)
+
+    def mean_potential_at_1():
+        return evaluate_moving(policy, "reacher", {"reward": "velocity"}, moving=1, sequences=3).summary()[
+            "mean_potential"]
+
+    before = mean_potential_at_1()
+    try:
+        PPO(envs, policy, config, total_frames=16_384, seed=1).learn()
+    finally:
+        envs.close()
+    after = mean_potential_at_1()
+    assert after < 0.75 * before, (before, after)
