@@ -2,7 +2,7 @@
 
 Commands:
   train      train an approach on an env with PPO (progress bar, CSV log, checkpoints, --resume)
-  evaluate   pose evaluation of a checkpoint (JSON with --json, else a short table)
+  evaluate   pose evaluation of a checkpoint (JSON with --json, else a short table); --moving N: tracking
   dataset    make the understanding dataset (pictures of the agent's own poses and their states)
   understand train the understanding network on a dataset (progress bar, log.csv, best.pt, --resume)
   poses      write a pose set (poses visited under random movement) to a .npz file, or a sequence pool
