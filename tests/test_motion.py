@@ -270,9 +270,9 @@ def test_lag_and_behind_by_hand():
     t = np.linspace(0, 4 * np.pi, 200)
     target = np.stack([np.sin(t), np.cos(t)], 1)
     late = np.roll(target, 3, axis=0)  # late[t] = target[t - 3]
-    assert tracking.lag(late, target) == 3
-    assert tracking.lag(np.roll(target, -2, axis=0), target) == -2
-    assert tracking.lag(target, target) == 0
+    assert tracking.signed_lag(late, target) == 3
+    assert tracking.signed_lag(np.roll(target, -2, axis=0), target) == -2
+    assert tracking.signed_lag(target, target) == 0
     seq = np.arange(5.0)[:, None]
     late, scored = tracking.behind(seq, 2)
     assert late.ravel().tolist() == [0, 1, 2] and scored.ravel().tolist() == [2, 3, 4]
