@@ -170,7 +170,8 @@ def _add_drive(sub):
                    help="the robot's NAOqi URL: tcp://IP:9559 (NAOqi 2.5), tcps://IP:9503 (2.9, with --user)")
     what = p.add_mutually_exclusive_group()
     what.add_argument("--pose", default="hurray", help="target pose: hurray (default)")
-    what.add_argument("--clip", help="a dance clip to follow (dance_a, ...)")
+    what.add_argument("--clip", help="a dance clip to follow, retargeted onto Pepper (dance_a, ...; see the clip command)")
+    p.add_argument("--speed", type=real(above=0), default=0.5, help="with --clip: the clip's speed (0.5: half speed)")
     p.add_argument("--frames", type=whole(1, "frames"), default=300, help="frames of 0.05 s (300)")
     p.add_argument("--camera", help="picture of the robot for pixel policies: a device index, a stream URL or a video file")
     p.add_argument("--crop", type=whole(0, "pixels"), nargs=4, metavar=("X", "Y", "W", "H"), help="the robot's box in the camera picture")
@@ -517,7 +518,10 @@ def cmd_drive(a) -> int:
     if a.user is not None and not a.user.strip():
         raise MirrorlabError("--user: an empty login: give the robot's login (nao on NAOqi 2.9), or leave it out")
     if a.clip:
-        raise MirrorlabError(f"--clip {a.clip}: motion clips are not available yet: use --pose hurray")
+        from mirrorlab.motion import load_clip
+
+        with flag("--clip"):
+            load_clip(a.clip)
     if a.camera and not a.camera.isdigit() and "://" not in a.camera:
         existing("--camera", a.camera, "file", "give a device index (0), a stream URL or an existing video file")
     if a.checkpoint and not a.rest:
@@ -538,7 +542,8 @@ def cmd_drive(a) -> int:
         return 0
     if not a.checkpoint:
         raise MirrorlabError("drive needs a checkpoint (a Pepper policy's best.pt), or --rest")
-    summary = drive(a.checkpoint, a.url, pose=a.pose, clip=a.clip, frames=a.frames, camera=a.camera, crop=a.crop,
+    summary = drive(a.checkpoint, a.url, pose=a.pose, clip=a.clip, speed=a.speed, frames=a.frames, camera=a.camera,
+                    crop=a.crop,
                     timeout=a.timeout, user=a.user, password=password,
                     report=(lambda line: None) if a.json else (lambda line: print(line, flush=True)))
     if a.json:

@@ -137,6 +137,7 @@ TABLE = [
     ("drive", "--url", ["nope", "tcp://127.0.0.1:abc"]),
     ("drive", "--pose", NAME),
     ("drive", "--clip", ["nope"]),
+    ("drive", "--speed", POSITIVE),
     ("drive", "--frames", COUNT),
     ("drive", "--camera", ["no/such.mp4"]),
     ("drive", "--crop", [("--crop", "-1", "0", "10", "10"), ("--crop", "0", "0", "abc", "10")]),

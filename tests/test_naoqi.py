@@ -316,15 +316,23 @@ def test_an_unchanged_qi_application_script_runs_against_the_simulator():
         _stop(server)
 
 
-def test_cli_drive_reaches_hurray_and_clip_is_not_available(cli, lockstep):
+def test_cli_drive_reaches_hurray_and_follows_a_clip(cli, lockstep):
     import json
 
     p = cli("drive", POLICY, "--url", lockstep.url, "--frames", "100", "--json", timeout=120)
     assert p.returncode == 0, p.stderr
     summary = json.loads(p.stdout)
     assert summary["final_potential"] < 0.1 and summary["frames"] == 100 and summary["pose"] == "hurray"
-    p = cli("drive", POLICY, "--url", lockstep.url, "--clip", "dance_a")
-    assert p.returncode == 2 and "motion clips are not available yet" in error_line(p.stderr)
+    p = cli("drive", POLICY, "--url", lockstep.url, "--clip", "dance_a", "--speed", "0.5", "--json", timeout=120)
+    assert p.returncode == 0, p.stderr
+    summary = json.loads(p.stdout)
+    # dance_a is 1.6 s: 3.2 s at half speed, a target every 0.05 s frame from the first key frame to the last
+    from mirrorlab.motion import clip_targets
+
+    assert summary["clip"] == "dance_a" and summary["frames"] == len(clip_targets("dance_a", "pepper", 0.5).q) == 65
+    assert summary["mean_potential"] > 0 and 0 <= summary["under_threshold"] <= 1
+    p = cli("drive", POLICY, "--url", lockstep.url, "--clip", "nope")
+    assert p.returncode == 2 and "unknown clip 'nope'" in error_line(p.stderr)
 
 
 @pytest.mark.parametrize("args, words", [

@@ -21,20 +21,33 @@ REPORT_EVERY = 20
 
 def drive(checkpoint, url: str = DEFAULT_URL, pose: str = "hurray", clip: str | None = None, frames: int = 300,
           camera=None, crop=None, timeout: float = 5.0, user: str | None = None, password: str | None = None,
-          threshold: float = 0.1, hold: int = 50, report=print) -> dict:
-    """Run the policy in ``checkpoint`` on the robot at ``url`` towards ``pose``; a summary dict.
+          threshold: float = 0.1, hold: int = 50, report=print, speed: float = 0.5) -> dict:
+    """Run the policy in ``checkpoint`` on the robot at ``url`` towards ``pose``, or along the dance
+    ``clip`` retargeted onto Pepper at ``speed`` (:mod:`mirrorlab.motion`: a new target every 0.05 s
+    frame, the clip played once); a summary dict.
 
     The summary: the final potential (rad), the frame at which the potential
     had stayed under ``threshold`` for ``hold`` frames (None if never: the pose
     evaluation's test), the seconds taken and the frame rate (Hz; 20 = the
-    thesis's 0.05 s frames).
+    thesis's 0.05 s frames); for a clip also the mean potential and the fraction
+    of frames under ``threshold``.
     """
     from mirrorlab.envs.pepper import PEPPER
 
+    moving = {}
     if clip is not None:
-        raise MirrorlabError(f"--clip {clip}: motion clips are not available yet (mirrorlab has no dance clips or "
-                             f"retargeting to Pepper); drive a pose instead, e.g. --pose hurray")
-    if pose not in PEPPER.named_poses:
+        import tempfile
+
+        from mirrorlab import motion
+        from mirrorlab.sequences import SequenceSet
+
+        targets = motion.clip_targets(clip, "pepper", speed=speed)
+        folder = tempfile.mkdtemp(prefix="mirrorlab-clip-")
+        path = f"{folder}/{clip}.npz"
+        SequenceSet("pepper", targets.q[None].astype(np.float32), {"clip": clip, "speed": speed}).save(path)
+        moving = {"moving": 1, "sequences": path}
+        frames = len(targets.q)
+    elif pose not in PEPPER.named_poses:
         raise unknown_name("Pepper pose", pose, PEPPER.named_poses)
     if int(frames) < 1:
         raise MirrorlabError(f"--frames {frames} must be a positive number of frames (0.05 s each)")
@@ -48,13 +61,14 @@ def drive(checkpoint, url: str = DEFAULT_URL, pose: str = "hurray", clip: str | 
     if ckpt["env"] != "pepper":
         raise MirrorlabError(f"{checkpoint} is a {ckpt['env']} policy: drive runs Pepper policies (train --env pepper)")
     kwargs = {k: v for k, v in ckpt["env_kwargs"].items() if k not in ("poses", "targets", "episode_frames")}
-    env = envs.make("pepper", obs_keys=policy.obs_keys, targets=pose, episode_frames=int(frames), backend="naoqi",
-                    url=url, camera=camera, crop=crop, timeout=timeout, user=user, password=password, **kwargs)
+    env = envs.make("pepper", obs_keys=policy.obs_keys, episode_frames=int(frames), backend="naoqi", url=url,
+                    camera=camera, crop=crop, timeout=timeout, user=user, password=password,
+                    **({} if moving else {"targets": pose}), **moving, **kwargs)
     potentials: list[float] = []
     reached_at, run = None, 0
     try:
-        obs, info = env.reset()
-        report(f"at StandInit on {url}; target {pose}: potential {info['potential']:.3f} rad")
+        obs, info = env.reset(options={"sequence": 0, "sequence_start": 0} if moving else None)
+        report(f"at StandInit on {url}; target {clip or pose}: potential {info['potential']:.3f} rad")
         start = time.perf_counter()
         for t in range(int(frames)):
             batch = {k: v[None] for k, v in obs.items()}
@@ -74,9 +88,14 @@ def drive(checkpoint, url: str = DEFAULT_URL, pose: str = "hurray", clip: str | 
         raise
     finally:
         env.close()  # rest(): an eased move, then stiffness off
-    return {"url": url, "pose": pose, "frames": len(potentials), "final_potential": round(potentials[-1], 4),
-            "reached_at": reached_at, "min_potential": round(float(np.min(potentials)), 4),
-            "seconds": round(seconds, 2), "frame_rate_hz": round(len(potentials) / seconds, 2)}
+    summary = {"url": url, "pose": pose, "frames": len(potentials), "final_potential": round(potentials[-1], 4),
+               "reached_at": reached_at, "min_potential": round(float(np.min(potentials)), 4),
+               "seconds": round(seconds, 2), "frame_rate_hz": round(len(potentials) / seconds, 2)}
+    if moving:  # a still pose's test means little on a target that moves every frame
+        summary.update(pose=None, clip=clip, speed=speed, reached_at=None,
+                       mean_potential=round(float(np.mean(potentials)), 4),
+                       under_threshold=round(float(np.mean(np.asarray(potentials) < threshold)), 4))
+    return summary
 
 
 def emergency_rest(url: str = DEFAULT_URL, timeout: float = 5.0, user: str | None = None,
