@@ -410,13 +410,41 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     counts, understanding = table_5(), understanding_errors(data)
     figures.mkdir(parents=True, exist_ok=True)
     md = results_markdown(results, seed, counts, understanding, pepper, rewards)
-    (figures / "results.md").write_text(md)
+    report = {"table_8": results, "table_7": rewards, "table_6": pepper, "table_5": counts}
+    before = figures / "results.json"
+    differences = compare_counts(json.loads(before.read_text()), report) if before.exists() else []
+    atomic_write_text(figures / "results.md", md)
     (figures / "results.json").write_text(json.dumps({"table_8": results, "table_7": rewards, "table_6": pepper, "table_5": counts,
                                                       "understanding": understanding}, indent=2) + "\n")
     print()
     print(md)
     print(f"wrote {figures}/results.md, results.json and the figures")
+    if before.exists():
+        print("every count as in the results this replaced" if not differences else
+              "counts that differ from the results this replaced:\n" + "\n".join(f"  {d}" for d in differences))
     return results
+
+
+def compare_counts(old: dict, new: dict) -> list[str]:
+    """The counts (poses reached, hurray held, parameters) of ``new`` results that differ from ``old``'s,
+    row by row, one line each ("row: 99/100 before, 98/100 now"); rows in only one of them are named too."""
+    def counts(report: dict) -> dict:
+        out = {}
+        for r in report.get("table_8", []) + report.get("table_7", []):
+            out[r["name"]] = f"{r['mirrorlab']['reached']}/{r['mirrorlab']['attempted']}"
+        for r in report.get("table_6", []):
+            m = r["mirrorlab"]
+            out[f"{r['name']} (random poses)"] = f"{m['random']['reached']}/{m['random']['attempted']}"
+            out[f"{r['name']} (hurray)"] = f"{m['hurray']['reached']}/{m['hurray']['attempted']}"
+        for r in report.get("table_5", []):
+            out[f"{r['network']} (parameters)"] = f"{r['mirrorlab']:,}"
+        return out
+
+    a, b = counts(old), counts(new)
+    lines = [f"{k}: {a[k]} before, {b[k]} now" for k in a if k in b and a[k] != b[k]]
+    lines += [f"{k}: only before ({a[k]})" for k in a if k not in b]
+    lines += [f"{k}: new ({b[k]})" for k in b if k not in a]
+    return lines
 
 
 # --- the retrained recipes, on every seed (reproduce --retrain) ------------------------------------------------

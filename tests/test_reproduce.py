@@ -243,3 +243,18 @@ def test_the_combined_rows_target_reader_ships_with_its_command():
     assert ckpt["ppo"]["init_pixels"] == "data/reacher-target-reader/best.pt"
     reader = torch.load(DATA / "reacher-target-reader" / "best.pt", weights_only=True)
     assert reader["command"] == TARGET_READER and reader["reads"] == "target"
+
+
+def test_compare_counts_names_every_row_that_moved():
+    from mirrorlab.reproduce import compare_counts
+
+    def report(reached, hurray=10, rows=("a",)):
+        return {"table_8": [{"name": n, "mirrorlab": {"reached": reached, "attempted": 100}} for n in rows],
+                "table_6": [{"name": "p", "mirrorlab": {"random": {"reached": 50, "attempted": 100},
+                                                        "hurray": {"reached": hurray, "attempted": 10}}}],
+                "table_5": [{"network": "n", "mirrorlab": 69379}]}
+
+    assert compare_counts(report(99), report(99)) == []
+    assert compare_counts(report(99, 10), report(98, 0)) == ["a: 99/100 before, 98/100 now",
+                                                             "p (hurray): 10/10 before, 0/10 now"]
+    assert compare_counts(report(99), report(99, rows=("b",))) == ["a: only before (99/100)", "b: new (99/100)"]
