@@ -328,7 +328,8 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
         "",
         f"Pose evaluation by the thesis code's protocol (Euclidean potential under 0.1 for 50 consecutive "
         f"frames, at most 300 frames per pose, agent reset at each target), on poses from the test pool, "
-        f"evaluation seed {seed} (never used in training). Written by `make reproduce`.",
+        f"evaluation seed {seed} (never used in training), exact (the policies act in float64: the same counts "
+        f"on any x86 CPU and thread count). Written by `make reproduce`.",
         "",
         "## Table 8: poses reached",
         "",
