@@ -109,8 +109,8 @@ def test_thesis_preset_values():
 
 
 def test_unknown_preset_and_setting():
-    with pytest.raises(MirrorlabError, match="unknown preset 'fast'"):
-        get_preset("fast")
+    with pytest.raises(MirrorlabError, match="unknown preset 'quick'"):
+        get_preset("quick")
     with pytest.raises(MirrorlabError, match="unknown PPO setting 'learning_rate'"):
         get_preset("tuned", learning_rate=1.0)
 
