@@ -1,4 +1,4 @@
-"""How long each chapter takes to run top to bottom (issue 5's bar: each under 3 minutes, all under 15).
+"""How long each chapter takes to run top to bottom (the course's bar: each under 3 minutes, all under 15).
 
 Executes every notebook in ``notebooks/`` in a fresh kernel (one OpenMP thread,
 as ``make test`` runs them), from the shipped data, without writing anything

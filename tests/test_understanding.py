@@ -1,4 +1,4 @@
-"""The understanding dataset, its training, and its use at test time (issue 3)."""
+"""The understanding dataset, its training, and its use at test time."""
 import contextlib
 
 import numpy as np
