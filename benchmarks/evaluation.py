@@ -21,7 +21,7 @@ import torch
 
 from mirrorlab.evaluation import PIXEL_LANES, evaluate_poses
 from mirrorlab.paths import DATA
-from mirrorlab.training import load_policy
+from mirrorlab.loaders import load_policy
 
 
 def main() -> None:

@@ -47,7 +47,7 @@ from mirrorlab.naoqi import import_qi
 from mirrorlab.naoqi.server import PepperServer
 from mirrorlab.paths import DATA
 from mirrorlab.ppo import obs_to_tensors
-from mirrorlab.training import load_policy
+from mirrorlab.loaders import load_policy
 
 ROOT = Path(__file__).resolve().parent.parent
 POLICY = DATA / "pepper-zero-at-target-scratch" / "best.pt"

@@ -85,14 +85,16 @@ def score(policy, poses: int, seed: int) -> float:
 
 def run_mirrorlab(preset: str, seed: int, frames: int, every: int, poses: int) -> tuple[list, object]:
     """Scores [(frames, training seconds, rate)] of mirrorlab's PPO with ``preset``, and the final policy."""
-    from mirrorlab.ppo import PPO, get_preset
-    from mirrorlab.training import build_policy, make_envs
+    from mirrorlab.ppo import PPO
+    from mirrorlab.settings import get_preset
+    from mirrorlab.policies import build_policy
+    from mirrorlab.training import make_envs
 
     torch.manual_seed(seed)
     config = get_preset(preset, vector="sync")
     envs = make_envs("reacher", config.num_envs, config.vector, obs_keys=OBS, reward="velocity", targets="visited")
     policy = build_policy("modular", envs.single_observation_space, envs.single_action_space, config)
-    ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=torch.device("cpu"))
+    ppo = PPO(envs, policy, config.ppo, total_frames=frames, seed=seed, device=torch.device("cpu"))
     ppo.reset_envs(seed)
     scores, clock, next_score = [], Clock(), every
 
@@ -145,7 +147,7 @@ def run_sb3(kind: str, seed: int, frames: int, every: int, poses: int) -> tuple[
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from mirrorlab.ppo import get_preset
+    from mirrorlab.settings import get_preset
 
     envs = make_vec_env(lambda: gym.make("mirrorlab/Reacher-v0", obs_keys=OBS), n_envs=8, seed=seed,
                         vec_env_cls=DummyVecEnv)

@@ -233,7 +233,7 @@ def cmd_clip(a) -> int:
 def cmd_train(a) -> int:
     from mirrorlab.envs import get_agent
     from mirrorlab.envs.mirror import FEATURES, TARGET_SAMPLING
-    from mirrorlab.ppo import PRESETS
+    from mirrorlab.settings import PRESETS
     from mirrorlab.rewards import BEYOND_THESIS, REWARDS
     from mirrorlab.training import APPROACHES, train
 
@@ -285,7 +285,7 @@ def _check_evaluate(a) -> None:
     else:  # FILE.npz only names the choice: a path ending in .npz is read above
         choose("--pose-set", a.pose_set, (*POOL_SEEDS, *agent.named_poses, "FILE.npz"), "pose set")
     if a.targets == "understand":
-        from mirrorlab.understand import load_understanding
+        from mirrorlab.loaders import load_understanding
 
         with flag("--targets"):
             path = understanding_checkpoint(ckpt["env"], a.understanding)
@@ -333,7 +333,7 @@ def _evaluate_moving(a, policy, ckpt) -> dict:
     if a.plot:
         from mirrorlab.plots import tracking_plot
 
-        from mirrorlab.training import env_features
+        from mirrorlab.kickstart import env_features
 
         unit = "rad" if env_features(ckpt["env"], ckpt["env_kwargs"]) == "joint_angles" else "m"
         tracking_plot(result, a.plot, title=f"{ckpt['env']} {ckpt['approach']}: a new target every {a.moving} "
@@ -343,7 +343,7 @@ def _evaluate_moving(a, policy, ckpt) -> dict:
 
 def cmd_evaluate(a) -> int:
     from mirrorlab.evaluation import evaluate_poses
-    from mirrorlab.training import load_policy
+    from mirrorlab.loaders import load_policy
 
     _check_evaluate(a)
     policy, ckpt = load_policy(a.checkpoint)
@@ -420,7 +420,8 @@ def cmd_dataset(a) -> int:
 
 def cmd_understand(a) -> int:
     from mirrorlab.dataset import read_meta
-    from mirrorlab.understand import KINDS, train_understanding
+    from mirrorlab.understanding import KINDS
+    from mirrorlab.understanding_training import train_understanding
 
     choose("--network", a.network, KINDS)
     with flag("--dataset"):

@@ -278,7 +278,7 @@ def understanding_checkpoint(env: str, path: str | Path | None = None) -> Path:
 
 
 def _understanding_net(path, env: str, image_size: int):
-    from mirrorlab.understand import load_understanding
+    from mirrorlab.loaders import load_understanding
 
     net, _ = load_understanding(understanding_checkpoint(env, path), env=env, image_size=image_size)
     return net

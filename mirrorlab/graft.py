@@ -1,4 +1,8 @@
-"""Start a pixel policy as a trained modular one (``train --set init_policy=MODULAR.pt``).
+"""Starting a run from other runs' weights (``init_policy``, ``init_pixels``): fine-tunes and grafts.
+
+:func:`start_from` puts ``init_policy``'s weights into a new run's policy: a checkpoint of the same
+env and approach (a fine-tune), or a modular one grafted into a pixel network, as below.
+:func:`init_pixels` starts a pixel network's convolutions from a pretrained pixel reader.
 
 Semi-modular (:func:`graft_coordination`). The semi-modular network (Figure 15)
 reads everything the modular one (Figure 14) reads, the state and the target
@@ -36,9 +40,15 @@ No parameter is added or removed: the networks are Table 5's.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import torch
 
+from mirrorlab.auxiliary import HEAD
+from mirrorlab.checkpoint import load_checkpoint
 from mirrorlab.errors import MirrorlabError
+from mirrorlab.loaders import load_pixel_reader
+from mirrorlab.policies import load_weights
 
 
 def _check_keys(ours: dict, theirs: dict, path, ours_only=("net.pixels.", "aux_head."), theirs_only=()) -> None:
@@ -140,3 +150,40 @@ def graft_readout(policy, ckpt: dict, path) -> None:
             raise _shape_error(path, key, value, target)
         grown[key] = value.to(target.dtype)
     policy.load_state_dict({**ours, **grown})
+
+
+def init_pixels(policy, path: str | Path, env: str, image_size: int) -> None:
+    """Start a pixel policy's convolutions (and the combined network's auxiliary read-out)
+    from a pretrained :class:`mirrorlab.understanding.PixelReader` (``understand --network pixels``)."""
+    net = policy.net
+    maps = tuple(m.out_channels for m in net.pixels if isinstance(m, torch.nn.Conv2d))
+    reader, _ = load_pixel_reader(path, env, image_size, maps)
+    net.pixels.load_state_dict(reader.pixels.state_dict())
+    head = getattr(policy, HEAD, None)
+    if head is not None:  # the reader's last feature_dim outputs read the target pose
+        f = head.out_features
+        with torch.no_grad():
+            head.weight.copy_(reader.readout.weight[-f:])
+            head.bias.copy_(reader.readout.bias[-f:])
+
+
+def start_from(policy, path: str | Path, env: str, approach: str, init_pixels: str = "") -> None:
+    """Put ``init_policy``'s weights into a new run's ``policy``: a checkpoint of the same
+    env and approach (a fine-tune), or a modular one grafted in: a semi-modular run starts
+    as the modular policy; a combined run, which is not told the target state, starts as the
+    modular policy acting on what its pixel reader (``init_pixels``, already loaded into
+    ``policy``) reads from the target image."""
+    start = load_checkpoint(path, {"env": env})
+    if start["approach"] == approach:
+        load_weights(policy, start, path)
+    elif start["approach"] == "modular" and approach == "semi-modular":
+        graft_coordination(policy, start, path)
+    elif start["approach"] == "modular" and approach == "combined":
+        if not init_pixels or getattr(policy, HEAD, None) is None:
+            raise MirrorlabError(f"init_policy {path} is a modular run: a combined run starts from one only through "
+                                 f"a pixel reader that sees the target (add --set init_pixels=READER/best.pt, made "
+                                 f"by `understand --network target-pixels`, and keep aux_target_coef above 0)")
+        graft_readout(policy, start, path)
+    else:
+        raise MirrorlabError(f"init_policy {path} is a {start['approach']} run: a {approach} run starts from one "
+                             f"of its own approach (or, semi-modular and combined, from a modular one)")

@@ -20,7 +20,6 @@ and ``features``, plus metadata) and loaded back.
 """
 from __future__ import annotations
 
-import functools
 import json
 import os
 import tempfile
@@ -160,11 +159,18 @@ def make_named_pool(agent: AgentSpec, split: str) -> PoseSet:
     return random_movement(agent, POOL_SIZE, POOL_SEEDS[split], hold=POOL_HOLD, every=POOL_EVERY)
 
 
-@functools.lru_cache(maxsize=8)
-def _named_pool(agent_name: str, split: str) -> PoseSet:
-    from mirrorlab.envs import get_agent
+_NAMED: dict[tuple, object] = {}
 
-    agent, path = get_agent(agent_name), pool_path(agent_name, split)
+
+def once(key: tuple, make):
+    """What ``make()`` returns, made once per ``key`` in this process (the named pools, read once)."""
+    if key not in _NAMED:
+        _NAMED[key] = make()
+    return _NAMED[key]
+
+
+def _named_pool(agent: AgentSpec, split: str) -> PoseSet:
+    agent_name, path = agent.name, pool_path(agent.name, split)
     if not path.is_file():
         return make_named_pool(agent, split)
     pool = PoseSet.load(path, agent)
@@ -178,7 +184,7 @@ def _named_pool(agent_name: str, split: str) -> PoseSet:
 def pose_pool(agent: AgentSpec, poses: str | Path) -> PoseSet:
     """The pose set named ``"train"`` or ``"test"``, or loaded from an ``.npz`` path."""
     if isinstance(poses, str) and poses in POOL_SEEDS:
-        return _named_pool(agent.name, poses)
+        return once(("poses", agent.name, poses), lambda: _named_pool(agent, poses))
     if isinstance(poses, (str, Path)) and str(poses).endswith(".npz"):
         return PoseSet.load(poses, agent)
     raise MirrorlabError(f"unknown pose set {poses!r}: use 'train', 'test' or a path to a .npz pose file")

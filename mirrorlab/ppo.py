@@ -8,27 +8,30 @@ switches (Huang et al., "The 37 implementation details of PPO", 2022):
    (``gymnasium.vector``), actions ~ Normal(mean(s), std);
 2. compute advantages with GAE(gamma, lambda);
 3. for ``epochs`` passes over the rollout in minibatches, minimise
-   the clipped surrogate loss + value_coef * value loss - entropy_coef * entropy.
+   the clipped surrogate loss + value_coef * value loss - entropy_coef * entropy
+   (+ any extra loss terms a caller adds: :class:`Loss`).
 
-Two presets: ``thesis`` (the thesis's exact values) and ``tuned`` (what learns
-fastest on a 2-core CPU here). The same seed gives the same numbers on the CPU.
+This module knows PPO only. What mirrorlab adds (a teacher, an auxiliary read-out,
+the mean that is zero at the target, grafting) lives in modules of its own and
+reaches PPO as extra :class:`Loss` terms or as a :class:`Policy` subclass; the
+presets and every other setting are in :mod:`mirrorlab.settings`. The same seed
+gives the same numbers on the CPU.
 """
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import torch
 from torch import nn
 
-from mirrorlab.errors import MirrorlabError, unknown_name
-
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """Every PPO hyperparameter, with the thesis's value as the default."""
+    """PPO's hyperparameters, with the thesis's value as the default (Tables 3-4)."""
 
     num_envs: int = 4
     """parallel environments (the thesis ran 4 processes)"""
@@ -70,126 +73,15 @@ class PPOConfig:
     obs_norm: bool = False
     """normalise float observations by running mean and std (kept in the policy, so
     checkpoints carry them); the statistics change only between updates"""
-    target_offset: bool = False
-    """feed the network target_state - the pose part of the state (how far, and which way)
-    instead of the target state itself. A fixed subtraction before normalisation: no
-    parameter is added (Table 5's counts stay exact), and at test time it works on the
-    understanding network's guess as on the truth. Only for networks that read both"""
-    zero_at_target: bool = False
-    """act with the network's mean minus the mean it gives when its target is where it
-    already is (target state := the pose part of its state, target image := its image):
-    the action is then exactly zero at the target, whatever the network's bias. Two
-    passes through the same network, so no parameter is added (Table 5's counts stay
-    exact). For agents whose zero action holds the pose (Pepper's incremental angles);
-    measured on Pepper's shipped policy: its misses sat still at a fixed point 0.03-0.1
-    rad off the target, where the network's mean crossed zero"""
-    init_policy: str = ""
-    """a ``train`` checkpoint (same env and approach) to start from instead of random weights:
-    fine-tuning, e.g. with another reward. The new run keeps its own schedule (lr, std);
-    "" starts from scratch. A semi-modular run may start from a modular checkpoint: its
-    network then starts as that policy, the pixel inputs' weights zero; so may a combined
-    run with ``init_pixels``: it starts as the modular policy acting on the reader's guess
-    of the target state (``mirrorlab.graft``)"""
-    init_pixels: str = ""
-    """a pixel reader's best.pt (``understand --network pixels`` or ``target-pixels``) to
-    start a pixel network's convolutions from, and the combined network's auxiliary
-    read-out from its target read-out; "" trains them from scratch"""
-    hidden: int = 256
-    """width of the two hidden layers"""
-    separate_critic: bool = False
-    """give the value its own hidden layers instead of sharing the policy's"""
-    ortho_init: bool = False
-    """orthogonal initialisation (gain sqrt 2; policy head 0.01; value head 1)"""
     reward_scale: float = 1.0
     """rewards are multiplied by this before the advantages are computed"""
     bootstrap_truncation: bool = False
     """at a time-limit truncation, bootstrap from the value of the final state
     instead of treating the episode as over (the thesis code did the latter)"""
-    aux_target_coef: float = 0.0
-    """weight of an auxiliary loss, MSE (metres^2) between the target state and a
-    linear read-out of the pixel features; only for pixel networks that do not
-    read the target state (combined), in training only.
-    The mirror knows the pose it shows, so this is self-supervision, not a label:
-    it teaches the combined network's convolutions to see the target, which the
-    reward alone teaches slowly. The read-out is not part of the network
-    (Table 5's counts stay exact) and is never used to act."""
-    teacher: str = ""
-    """a ``train`` checkpoint of a state-only policy (modular) on the same env, whose
-    action means this run's policy learns to match beside the PPO loss
-    (``teacher_coef``): kickstarting (Schmitt et al. 2018). The teacher reads the true
-    target state, which the training envs then also observe; the student acts on its
-    own observations, so it learns on the states it visits itself (as in DAgger). The
-    teacher is mirrorlab's own, trained in the mirror: no human label. For the combined
-    network, which must otherwise learn to see its target from the reward alone; and,
-    trained with ``train --features joint_angles``, a privileged teacher in joint space
-    for a key-point student (the humanoid; ``training.JointSpaceTeacher``).
-    "" for none"""
-    teacher_coef: float = 0.0
-    """weight of the teacher loss: MSE between the policy's action mean and the teacher's
-    (actions in [-1, 1] units), for every minibatch of every epoch"""
-    vector: str = "async"
-    """"async" (one process per environment) or "sync" (all in this process)"""
-    test_every: int = 200_000
-    """frames between the periodic tests that pick the best checkpoint"""
-    test_episodes: int = 5
-    """episodes per periodic test (mean episode reward, deterministic actions)"""
-    test_poses: int = 40
-    """poses per periodic pose evaluation (the log's ``test_poses_reached``; 0: none).
-    Logged, to show how fast each approach learns; picks best.pt when ``best_by`` is "poses" """
-    retry_missed: float = 0.0
-    """training envs only: the probability that a target missed at the end of an
-    episode (final potential at least 0.1) is the next episode's target too (the
-    env's ``retry_missed``); a curriculum of the poses the policy cannot yet take.
-    The periodic tests and the evaluation never retry"""
-    train_episode_frames: int = 0
-    """training envs only: frames per training episode (0: the env's own, 300 for
-    the reacher). Shorter episodes spend fewer frames holding a reached pose and
-    more approaching one from the start pose, which is what the pose evaluation
-    times; with ``retry_missed`` a target not reached in time comes back. The
-    periodic tests and the evaluation keep the env's length"""
-    best_by: str = "score"
-    """what picks best.pt among the periodic tests: "score" (the thesis's test: mean
-    episode reward) or "poses" (most of the ``test_poses`` reached, the score breaking
-    ties). The score rewards getting close fast; once a policy gets close, the pose
-    count is what the results measure (Pepper's fine-tunes: the best-scoring
-    checkpoint was not the one that reached most poses)"""
 
     @property
     def batch_size(self) -> int:
         return self.num_envs * self.rollout_steps
-
-
-PRESETS: dict[str, PPOConfig] = {
-    "thesis": PPOConfig(),
-    # measured on the reacher (50 test poses): gamma 0.99 -> 0.95 took the reach rate
-    # from 18 % to 35 % (500k frames), observation normalisation from 35 % to 82 %, and
-    # lr 1e-3 -> 3e-4 from 74 % to 100 % (650k frames)
-    "tuned": PPOConfig(
-        num_envs=8, rollout_steps=256, epochs=10, minibatch_size=256, gamma=0.95, gae_lambda=0.9,
-        lr=3e-4, anneal_lr=True, adam_eps=1e-5, value_coef=0.5, max_grad_norm=0.5,
-        std_start=math.exp(-0.6), learned_std=True, obs_norm=True, separate_critic=True, ortho_init=True,
-        reward_scale=10.0, bootstrap_truncation=True, test_every=50_000, aux_target_coef=10.0,
-    ),
-}
-# for wall-clock time on 2 cores (benchmarks/race.py measures it against the tuned preset and SB3): the same
-# rollout, 4 epochs of minibatches of 512 instead of 10 of 256, so an update does 2.5x fewer sample passes
-# and 5x fewer optimiser steps
-PRESETS["fast"] = replace(PRESETS["tuned"], epochs=4, minibatch_size=512)
-
-
-def get_preset(name: str, **overrides) -> PPOConfig:
-    """The preset called ``name`` with some fields replaced."""
-    if name not in PRESETS:
-        raise unknown_name("preset", name, PRESETS)
-    known = {f.name for f in fields(PPOConfig)}
-    bad = sorted(set(overrides) - known)
-    if bad:
-        raise MirrorlabError(f"unknown PPO setting {bad[0]!r}: choose from {', '.join(sorted(known))}")
-    return replace(PRESETS[name], **overrides)
-
-
-def config_dict(config: PPOConfig) -> dict:
-    return asdict(config)
 
 
 # --- the pieces -------------------------------------------------------------
@@ -265,26 +157,18 @@ class Policy(nn.Module):
     buffer that PPO sets from the thesis's linear schedule; in the latter case
     the policy's parameters are exactly the network's (Table 5). With
     ``obs_norm_shapes`` given, float observations are normalised by running
-    statistics (buffers, not parameters).
+    statistics (buffers, not parameters). ``heads``: extra trainable modules
+    that a :class:`Loss` owns (trained with the policy, saved with it, never
+    used to act), by attribute name.
     """
 
     def __init__(self, net: nn.Module, action_dim: int, std: float, learned_std: bool,
-                 obs_norm_shapes: dict[str, tuple[int, ...]] | None = None, aux_target_dim: int = 0,
-                 target_offset: bool = False, zero_at_target: bool = False):
+                 obs_norm_shapes: dict[str, tuple[int, ...]] | None = None, heads: dict[str, nn.Module] | None = None):
         super().__init__()
         self.net = net
         self.obs_keys = net.obs_keys
-        if target_offset and not {"state", "target_state"} <= set(self.obs_keys):
-            raise MirrorlabError(f"target_offset needs a network that reads state and target_state; "
-                                 f"this one reads {', '.join(self.obs_keys)}")
-        self.target_offset = target_offset
-        if zero_at_target and not ({"state", "target_state"} <= set(self.obs_keys)
-                                   or {"image", "target_image"} <= set(self.obs_keys)):
-            raise MirrorlabError(f"zero_at_target needs a network that reads a target beside its own state or "
-                                 f"image; this one reads {', '.join(self.obs_keys)}")
-        self.zero_at_target = zero_at_target
-        # the auxiliary read-out (see PPOConfig.aux_target_coef): pixel features -> target state
-        self.aux_head = nn.Linear(net.pixel_dim, aux_target_dim) if aux_target_dim else None
+        for name, head in (heads or {}).items():  # registered before log_std: the parameters' order is fixed
+            self.add_module(name, head)
         log_std = torch.full((action_dim,), math.log(std))
         if learned_std:
             self.log_std = nn.Parameter(log_std)
@@ -292,56 +176,18 @@ class Policy(nn.Module):
             self.register_buffer("log_std", log_std)
         self.norms = nn.ModuleDict({k: RunningNorm(s) for k, s in (obs_norm_shapes or {}).items()})
 
-    def offset(self, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """With ``target_offset``: target_state (B, F) becomes target_state - state[:, :F].
-        The state starts with the same pose features as the target (key points in metres,
-        or Pepper's joint angles in radians), so this is the way still to go."""
-        if not self.target_offset:
-            return obs
-        return {**obs, "target_state": obs["target_state"] - self.pose_part(obs)}
-
     def normalise(self, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        obs = self.offset(obs)
         if not self.norms:
             return obs
         return {k: (self.norms[k](v) if k in self.norms else v) for k, v in obs.items()}
 
     def update_norms(self, obs: dict[str, torch.Tensor]) -> None:
-        obs = self.offset(obs)
         for k, norm in self.norms.items():
             norm.update(obs[k])
 
-    @staticmethod
-    def pose_part(obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """The pose features of the state, (B, F): its first F numbers, F the target state's size."""
-        return obs["state"][..., : obs["target_state"].shape[-1]]
-
-    @classmethod
-    def at_target(cls, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """``obs`` as it would be were the target where the agent already is: the target
-        state replaced by :meth:`pose_part`, the target image by the agent's own image."""
-        still = {k: v for k, v in obs.items() if k != "target_id"}  # the target images differ now
-        if "target_state" in obs:
-            still["target_state"] = cls.pose_part(obs)
-        if "target_image" in obs:
-            still["target_image"] = obs["image"]
-        return still
-
     def forward(self, obs: dict[str, torch.Tensor], **kwargs):
-        """(action mean (B, A), value (B,), ...): the network's outputs, the mean made
-        zero at the target with ``zero_at_target``."""
-        out = self.net(self.normalise(obs), **kwargs)
-        if not self.zero_at_target:
-            return out
-        still_mean = self.net(self.normalise(self.at_target(obs)))[0]
-        return (out[0] - still_mean, *out[1:])
-
-    @property
-    def train_keys(self) -> tuple[str, ...]:
-        """Observation keys training needs: the network's, plus the target state for the auxiliary loss."""
-        if self.aux_head is not None and "target_state" not in self.obs_keys:
-            return self.obs_keys + ("target_state",)
-        return self.obs_keys
+        """(action mean (B, A), value (B,), ...): the network's outputs on the normalised observations."""
+        return self.net(self.normalise(obs), **kwargs)
 
     @torch.no_grad()
     def act(self, obs: dict[str, torch.Tensor], deterministic: bool = True) -> torch.Tensor:
@@ -381,21 +227,46 @@ class Rollout:
     returns: torch.Tensor
 
 
+class Loss(Protocol):
+    """An extra term of PPO's loss (mirrorlab's teacher and auxiliary read-out are two).
+
+    PPO adds ``coef * term(obs, mean, features)`` to every minibatch's loss and logs the
+    unweighted term's mean under ``name``.
+    """
+
+    name: str
+    """its column in the training log"""
+    coef: float
+    """its weight in the loss"""
+    keys: tuple[str, ...]
+    """observation keys it reads besides the policy's (the rollout stores them too)"""
+    features: bool
+    """whether it needs the network's pixel features (``policy(obs, with_features=True)``)"""
+
+    def __call__(self, obs: dict[str, torch.Tensor], mean: torch.Tensor,
+                 features: torch.Tensor | None) -> torch.Tensor: ...
+
+
 class PPO:
     """PPO over a ``gymnasium.vector`` environment (autoreset mode SAME_STEP).
 
     ``learn()`` alternates :meth:`collect` and :meth:`update`; a callback sees
     each update's statistics (used by ``mirrorlab.training`` for logs, tests
-    and checkpoints).
+    and checkpoints). ``losses``: extra loss terms (:class:`Loss`), in the order
+    they are added.
     """
 
     def __init__(self, envs, policy: Policy, config: PPOConfig, total_frames: int,
-                 seed: int = 0, device: str | torch.device = "cpu", teacher: Policy | None = None):
+                 seed: int = 0, device: str | torch.device = "cpu", losses: tuple[Loss, ...] = ()):
+        if not isinstance(config, PPOConfig):
+            raise TypeError(f"PPO takes a PPOConfig, not a {type(config).__name__} (a run's Settings hold it as .ppo)")
         self.envs, self.policy, self.config = envs, policy, config
-        self.teacher = teacher.to(device).eval() if teacher is not None else None
-        # what the rollout stores: the policy's keys, plus what the teacher reads
-        extra = tuple(k for k in (teacher.obs_keys if teacher is not None else ()) if k not in policy.train_keys)
-        self.train_keys = policy.train_keys + extra
+        self.losses = tuple(losses)
+        # what the rollout stores: the policy's keys, plus what the extra losses read
+        keys = tuple(policy.obs_keys)
+        for term in self.losses:
+            keys += tuple(k for k in term.keys if k not in keys)
+        self.train_keys = keys
         self.total_frames = int(total_frames)
         self.device = torch.device(device)
         self.optimizer = torch.optim.Adam(policy.parameters(), lr=config.lr, eps=config.adam_eps)
@@ -513,21 +384,19 @@ class PPO:
         obs = {k: flat(v) for k, v in rollout.obs.items()}
         actions, old_log_probs = flat(rollout.actions), flat(rollout.log_probs)
         advantages, returns, old_values = flat(rollout.advantages), flat(rollout.returns), flat(rollout.values)
-        stats = {"policy_loss": [], "value_loss": [], "approx_kl": [], "clip_fraction": [], "aux_loss": [],
-                 "teacher_loss": []}
-        aux = self.policy.aux_head is not None and c.aux_target_coef > 0
-        teach = self.teacher is not None and c.teacher_coef > 0
+        stats = {k: [] for k in ("policy_loss", "value_loss", "approx_kl", "clip_fraction")}
+        stats.update({term.name: [] for term in self.losses})
+        with_features = any(term.features for term in self.losses)
         self.first_minibatch_ratio = None
         for _ in range(c.epochs):
             order = torch.randperm(B, generator=self.generator).to(self.device)
             for start in range(0, B, c.minibatch_size):
                 mb = order[start:start + c.minibatch_size]
                 mb_obs = {k: v[mb] for k, v in obs.items()}
-                if aux:
-                    mean, value, pixels = self.policy(mb_obs, with_features=True)
-                    aux_loss = ((self.policy.aux_head(pixels) - mb_obs["target_state"]) ** 2).mean()
+                if with_features:
+                    mean, value, features = self.policy(mb_obs, with_features=True)
                 else:
-                    mean, value = self.policy(mb_obs)
+                    (mean, value), features = self.policy(mb_obs), None
                 log_prob = gaussian_log_prob(actions[mb], mean, self.policy.log_std)
                 log_ratio = log_prob - old_log_probs[mb]
                 ratio = log_ratio.exp()
@@ -545,15 +414,10 @@ class PPO:
                 else:
                     value_loss = ((value - returns[mb]) ** 2).mean()
                 loss = policy_loss + c.value_coef * value_loss
-                if aux:
-                    loss = loss + c.aux_target_coef * aux_loss
-                    stats["aux_loss"].append(aux_loss.item())
-                if teach:
-                    with torch.no_grad():
-                        teacher_mean, _ = self.teacher(mb_obs)
-                    teacher_loss = ((mean - teacher_mean) ** 2).mean()
-                    loss = loss + c.teacher_coef * teacher_loss
-                    stats["teacher_loss"].append(teacher_loss.item())
+                for term in self.losses:
+                    extra = term(mb_obs, mean, features)
+                    loss = loss + term.coef * extra
+                    stats[term.name].append(extra.item())
                 if c.entropy_coef:
                     entropy = (self.policy.log_std + 0.5 * math.log(2 * math.pi * math.e)).sum()
                     loss = loss - c.entropy_coef * entropy

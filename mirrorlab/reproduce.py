@@ -107,7 +107,7 @@ def training_chain(ckpt: dict, run: Path, data: Path) -> list[tuple[int, list[di
     A fine-tune (``init_policy``) starts from another run's checkpoint, which may itself be a
     fine-tune; its frames add to theirs (see :func:`runs_behind`).
     """
-    from mirrorlab.training import read_log
+    from mirrorlab.runfolder import read_log
 
     chain = []
     for c, folder, _ in runs_behind(ckpt, run, data):
@@ -147,7 +147,7 @@ def frames_to_reach(rows: list[dict], rate: float = 0.95) -> int | None:
 def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, seed: int) -> dict:
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.plots import potential_plot, training_curve
-    from mirrorlab.training import load_policy
+    from mirrorlab.loaders import load_policy
 
     run = data / exp.folder
     policy, ckpt = load_policy(run / exp.checkpoint, expect={"env": exp.env, "approach": exp.approach})
@@ -177,7 +177,7 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
 
 
 def teacher_of(ckpt: dict, data: Path) -> dict:
-    """The teacher a checkpoint's run learned from (``PPOConfig.teacher``), the frames behind it
+    """The teacher a checkpoint's run learned from (the ``teacher`` setting, :mod:`mirrorlab.kickstart`), the frames behind it
     (through its own ``init_policy`` chain) and whether the row's frame count already holds them
     (``teacher_in_chain``: the run, or one it went on from, started from the teacher itself, as a
     grafted pixel run does); {} for an untaught run."""
@@ -216,7 +216,7 @@ def table_5() -> list[dict]:
 
 def understanding_errors(data: Path) -> list[dict]:
     """The shipped understanding networks' validation errors, from their checkpoints."""
-    from mirrorlab.understand import load_understanding
+    from mirrorlab.loaders import load_understanding
 
     out = []
     for path in sorted(data.glob("*-understanding/best.pt")):
@@ -231,7 +231,8 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int, h
     """A Table 6 run: its training cost, the hurray pose held (``hurray_tries`` tries), and random poses reached."""
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.plots import potential_plot, training_curve
-    from mirrorlab.training import load_policy, read_log
+    from mirrorlab.loaders import load_policy
+    from mirrorlab.runfolder import read_log
 
     folder = data / run.name
     policy, ckpt = load_policy(folder / run.checkpoint, expect={"env": "pepper"})
@@ -256,7 +257,8 @@ def evaluate_reward_run(run: RewardRun, data: Path, figures: Path, poses: int, s
     """A Table 7 row: the reacher trained with one reward, by pose evaluation and its training log."""
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.plots import potential_plot
-    from mirrorlab.training import load_policy, read_log
+    from mirrorlab.loaders import load_policy
+    from mirrorlab.runfolder import read_log
 
     folder = data / run.name
     policy, ckpt = load_policy(folder / "best.pt", expect={"env": "reacher", "approach": "modular"})
@@ -473,7 +475,7 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
 
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.recipes import RECIPES, ROWS, UNDERSTANDING, seeds_of, stage_folder
-    from mirrorlab.training import load_policy
+    from mirrorlab.loaders import load_policy
 
     rows, recipes, runs = rows or ROWS, recipes or RECIPES, Path(runs)
     results = []

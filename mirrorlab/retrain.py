@@ -86,7 +86,7 @@ def run_stage(folder: str | Path) -> Path:
 
         train(out=folder, resume=resumed, progress=False, command=command, recipe=spec, **settings)
     elif spec["command"] == "understand":
-        from mirrorlab.understand import train_understanding
+        from mirrorlab.understanding_training import train_understanding
 
         train_understanding(out=folder, resume=resumed, progress=False, command=command, recipe=spec, **settings)
     elif spec["command"] == "dataset":
@@ -385,6 +385,19 @@ SHIPPED_FILES = ("log.csv", "run.json", DONE_FILE)
 """what a shipped result keeps besides its checkpoint: the log behind its curve and its provenance"""
 
 
+def _check_not_foreign(target: Path, recipe: str) -> None:
+    """A data/ folder that holds another run (no recipe in its run.json, or another one) is never overwritten."""
+    import json
+
+    record = target / "run.json"
+    if not record.exists():
+        return
+    made_by = (json.loads(record.read_text()).get("recipe") or {}).get("recipe")
+    if made_by != recipe:
+        raise MirrorlabError(f"{target} holds a run that recipe {recipe} did not make ({'recipe ' + made_by if made_by else 'no recipe'} "
+                             f"in its run.json): rename that folder (and what reads it) before --ship puts {recipe} there")
+
+
 def ship(runs: str | Path, data: str | Path, recipes=None, seed: int = 0) -> list[Path]:
     """Copy each finished recipe's result at ``seed`` from ``runs`` into ``data/<recipe>/``: the
     checkpoint the tables evaluate, its log, run.json and stage.json (``reproduce --retrain --ship``).
@@ -401,6 +414,7 @@ def ship(runs: str | Path, data: str | Path, recipes=None, seed: int = 0) -> lis
         if not (folder / DONE_FILE).exists():
             continue
         target = Path(data) / r.name
+        _check_not_foreign(target, r.name)
         target.mkdir(parents=True, exist_ok=True)
         for name in (r.checkpoint, *SHIPPED_FILES):
             if (folder / name).exists():

@@ -21,7 +21,6 @@ when it takes the pose): 100 sequences x 300 frames are 0.24 MB for the reacher,
 """
 from __future__ import annotations
 
-import functools
 import json
 import os
 import tempfile
@@ -32,6 +31,7 @@ import numpy as np
 
 from mirrorlab.envs.body import AgentSpec
 from mirrorlab.errors import MirrorlabError
+from mirrorlab.poses import once
 
 SEQUENCE_SEEDS = {"train": 10, "test": 11}
 """the random-movement seed behind each named sequence pool (the pose pools use 0 and 1)"""
@@ -154,11 +154,8 @@ def make_named_sequences(agent: AgentSpec, split: str) -> SequenceSet:
     return record_sequences(agent, SEQUENCE_COUNT, SEQUENCE_FRAMES, SEQUENCE_SEEDS[split], SEQUENCE_HOLD)
 
 
-@functools.lru_cache(maxsize=8)
-def _named_sequences(agent_name: str, split: str) -> SequenceSet:
-    from mirrorlab.envs import get_agent
-
-    agent, path = get_agent(agent_name), sequence_path(agent_name, split)
+def _named_sequences(agent: AgentSpec, split: str) -> SequenceSet:
+    agent_name, path = agent.name, sequence_path(agent.name, split)
     if not path.is_file():
         return make_named_sequences(agent, split)
     pool = SequenceSet.load(path, agent)
@@ -172,7 +169,7 @@ def _named_sequences(agent_name: str, split: str) -> SequenceSet:
 def sequence_pool(agent: AgentSpec, sequences: str | Path) -> SequenceSet:
     """The sequence pool named ``"train"`` or ``"test"``, or loaded from an ``.npz`` path."""
     if isinstance(sequences, str) and sequences in SEQUENCE_SEEDS:
-        return _named_sequences(agent.name, sequences)
+        return once(("sequences", agent.name, sequences), lambda: _named_sequences(agent, sequences))
     if isinstance(sequences, (str, Path)) and str(sequences).endswith(".npz"):
         return SequenceSet.load(sequences, agent)
     raise MirrorlabError(f"unknown sequence set {sequences!r}: use 'train', 'test' or a path to a .npz sequence file")

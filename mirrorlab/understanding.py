@@ -17,6 +17,12 @@ import numpy as np
 import torch
 from torch import nn
 
+KIND = "understanding"
+KINDS = {"understanding": KIND, "pixels": "pixel-reader", "target-pixels": "pixel-reader"}
+"""``--network`` -> the checkpoint's kind (both readers are pixel readers; ``reads`` tells them apart)"""
+READS = {"pixels": "both", "target-pixels": "target"}
+"""``--network`` -> :class:`PixelReader`'s ``reads``"""
+
 
 @functools.lru_cache(maxsize=None)
 def bf16_convolutions(device_type: str) -> bool:

@@ -139,8 +139,8 @@ def writable(name: str, path, kind: str = "file", suffixes: tuple[str, ...] = ()
 
 
 def ppo_settings() -> dict:
-    """The check of every PPO setting ``--set FIELD=VALUE`` may give, by field name
-    (``mirrorlab.ppo.PPOConfig``'s fields; the tests hold the two to the same names).
+    """The check of every training setting ``--set FIELD=VALUE`` may give, by name
+    (the fields of :class:`mirrorlab.settings.Settings`' configs; the tests hold the two to the same names).
     Bounds are what keeps training meaningful: 0 environments or a NaN learning rate
     crash or train nothing, ``gamma`` above 1 diverges."""
     from mirrorlab.training import BEST_BY, VECTOR_MODES
@@ -152,7 +152,7 @@ def ppo_settings() -> dict:
         "gamma": fraction, "gae_lambda": fraction, "clip": positive, "lr": positive, "anneal_lr": boolean,
         "adam_eps": positive, "value_coef": weight, "entropy_coef": weight, "max_grad_norm": positive,
         "norm_adv": boolean, "clip_value": boolean, "std_start": positive, "std_end": positive,
-        "learned_std": boolean, "obs_norm": boolean, "target_offset": boolean, "zero_at_target": boolean,
+        "learned_std": boolean, "obs_norm": boolean, "zero_at_target": boolean,
         "init_policy": checkpoint_or_none, "init_pixels": checkpoint_or_none, "hidden": count,
         "separate_critic": boolean, "ortho_init": boolean, "reward_scale": positive,
         "bootstrap_truncation": boolean, "aux_target_coef": weight, "teacher": checkpoint_or_none,

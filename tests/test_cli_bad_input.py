@@ -268,10 +268,10 @@ def test_the_table_covers_every_flag_of_every_command():
 
 
 def test_every_ppo_setting_has_its_check():
-    from mirrorlab.ppo import PPOConfig
+    from mirrorlab.settings import GROUPS
     from mirrorlab.validate import parse_overrides, ppo_settings
 
-    config = {f.name: f.type for f in fields(PPOConfig)}
+    config = {f.name: f.type for cls in GROUPS.values() for f in fields(cls)}
     assert set(ppo_settings()) == set(config)
     bad = {"int": ["-1", "nan", "1.5", "abc"], "float": ["-1", "nan", "inf", "abc"], "bool": ["maybe", "2"],
            "str": ["no/such.pt"]}

@@ -2,8 +2,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from gymnasium.wrappers import TimeLimit
 
 import mirrorlab  # noqa: F401  (registers the envs)
+from mirrorlab.curricula import RetryMissed
 from mirrorlab.envs import make
 from mirrorlab.errors import MirrorlabError
 
@@ -186,7 +188,7 @@ def test_project_puts_key_points_on_the_drawn_arm():
 def test_retry_missed_hands_a_missed_target_to_the_next_episode():
     def targets(retry, steer):
         """Targets of 12 short episodes; steer=True drives the arm onto its target before the end."""
-        env = make("reacher", obs_keys=STATE_ONLY, episode_frames=3, retry_missed=retry)
+        env = RetryMissed(TimeLimit(make("reacher", obs_keys=STATE_ONLY), max_episode_steps=3), retry)
         env.reset(seed=3)
         out = []
         for _ in range(12):
@@ -206,7 +208,37 @@ def test_retry_missed_hands_a_missed_target_to_the_next_episode():
     assert repeats(targets(0.9, steer=True)) == 0  # reached targets are never retried
     assert repeats(targets(0.9, steer=False)) >= 7  # missed ones come back (about 9 in 10)
     with pytest.raises(MirrorlabError, match="retry_missed 1.0 must be a probability in"):
-        make("reacher", retry_missed=1.0)
+        RetryMissed(make("reacher"), 1.0)
+
+
+def test_retry_missed_draws_what_the_env_would_draw_without_it():
+    """A curriculum must not change the episodes it does not retry: the wrapped env's targets are
+    the plain env's until the first retry, and its draws come from the env's own generator."""
+    def targets(env):
+        env.reset(seed=5)
+        out = []
+        for _ in range(6):
+            out.append(env.unwrapped.target_q.copy())
+            for _ in range(2):
+                env.unwrapped.world.set_pose(env.unwrapped.target_q)  # every target reached: no retry
+                env.step(np.zeros(2))
+            env.reset()
+        env.close()
+        return np.array(out)
+
+    plain = targets(TimeLimit(make("reacher", obs_keys=STATE_ONLY), max_episode_steps=2))
+    wrapped = targets(RetryMissed(TimeLimit(make("reacher", obs_keys=STATE_ONLY), max_episode_steps=2), 0.9))
+    assert np.array_equal(plain, wrapped)
+
+
+def test_retarget_gives_the_episode_just_reset_another_target():
+    env = make("reacher", obs_keys=("state", "target_state")).unwrapped
+    obs, info = env.reset(seed=0)
+    q = env.sample_target()
+    obs2, info2 = env.retarget(q)
+    assert np.array_equal(env.target_q, q) and not np.array_equal(obs["target_state"], obs2["target_state"])
+    assert info2["potential"] == pytest.approx(np.linalg.norm(env.features - env.target_features))
+    env.close()
 
 
 @pytest.mark.parametrize("name", ["reacher", "humanoid", "pepper"])

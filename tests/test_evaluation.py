@@ -50,7 +50,7 @@ def test_unknown_potential_and_target_source():
 def test_lanes_try_the_same_poses_as_one_pose_at_a_time():
     # a trained policy, so poses end at different frames and the lanes fall out of step
     from mirrorlab.paths import DATA
-    from mirrorlab.training import load_policy
+    from mirrorlab.loaders import load_policy
 
     policy, ckpt = load_policy(DATA / "reacher-modular" / "best.pt")
     one = evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=12, seed=7, lanes=1)
@@ -91,7 +91,7 @@ def test_an_evaluation_is_the_same_with_another_thread_count(run, kwargs):
 
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.paths import DATA
-    from mirrorlab.training import load_policy
+    from mirrorlab.loaders import load_policy
 
     policy, ckpt = load_policy(DATA / run)
     threads = torch.get_num_threads()

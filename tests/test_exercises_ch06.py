@@ -172,14 +172,16 @@ def test_the_reference_update_is_ppo_update():
     make the same steps: the same minibatch losses and the same weights after."""
     import copy
 
-    from mirrorlab.ppo import PPO, get_preset
-    from mirrorlab.training import build_policy, make_envs, train_obs_keys
+    from mirrorlab.ppo import PPO
+    from mirrorlab.settings import get_preset
+    from mirrorlab.policies import build_policy
+    from mirrorlab.training import make_envs, train_obs_keys
 
     config = get_preset("thesis", num_envs=2, rollout_steps=64, minibatch_size=32, epochs=2, vector="sync")
     envs = make_envs("reacher", config.num_envs, config.vector, obs_keys=train_obs_keys("modular", config))
     try:
         policy = build_policy("modular", envs.single_observation_space, envs.single_action_space, config)
-        ppo = PPO(envs, policy, config, total_frames=10_000, seed=0)
+        ppo = PPO(envs, policy, config.ppo, total_frames=10_000, seed=0)
         rollout = ppo.collect()
     finally:
         envs.close()

@@ -14,7 +14,7 @@ def _fit_with(**options):
 
 
 def _fit_by_mirrorlab(net, images, states, epochs, batch_size, lr, generator):
-    from mirrorlab.understand import train_understanding
+    from mirrorlab.understanding_training import train_understanding
 
     return train_understanding(images, states, epochs, batch_size, lr)
 

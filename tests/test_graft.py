@@ -6,8 +6,11 @@ from mirrorlab import envs as mirror_envs
 from mirrorlab.errors import MirrorlabError
 from mirrorlab.networks import APPROACHES
 from mirrorlab.paths import DATA
-from mirrorlab.ppo import PPOConfig, obs_to_tensors
-from mirrorlab.training import build_policy, load_policy, start_from
+from mirrorlab.ppo import obs_to_tensors
+from mirrorlab.settings import Settings
+from mirrorlab.graft import start_from
+from mirrorlab.loaders import load_policy
+from mirrorlab.policies import build_policy
 
 MODULAR = DATA / "reacher-modular-retry" / "last.pt"
 
@@ -17,7 +20,7 @@ def semi_modular(**settings):
     _, ckpt = load_policy(MODULAR)
     env = mirror_envs.make("reacher", obs_keys=APPROACHES["semi-modular"].obs_keys, **ckpt["env_kwargs"])
     policy = build_policy("semi-modular", env.observation_space, env.action_space,
-                          PPOConfig(**{**ckpt["ppo"], **settings}))
+                          Settings.from_flat({**ckpt["ppo"], **settings}))
     return policy, env
 
 
@@ -74,7 +77,7 @@ def test_a_grafted_combined_policy_acts_as_the_modular_one_on_its_readers_guess(
     torch.manual_seed(0)
     modular, ckpt = load_policy(MODULAR)
     env = mirror_envs.make("reacher", obs_keys=APPROACHES["combined"].obs_keys, **ckpt["env_kwargs"])
-    combined = build_policy("combined", env.observation_space, env.action_space, PPOConfig(**ckpt["ppo"]))
+    combined = build_policy("combined", env.observation_space, env.action_space, Settings.from_flat(ckpt["ppo"]))
     with torch.no_grad():  # a reader of the target alone (random weights will do: the graft is exact for any)
         combined.net.pixels[0].weight[:, :3] = 0.0
         combined.aux_head.weight.mul_(0.1)  # keep its guesses within the modular policy's normalised range

@@ -11,6 +11,7 @@ import torch
 from conftest import ROOT
 from mirrorlab import envs as mirror_envs
 from mirrorlab.__main__ import main
+from mirrorlab.curricula import RetryMissed
 from mirrorlab.envs import get_agent
 from mirrorlab.errors import MirrorlabError
 from mirrorlab.moving import HISTORY_FRAMES, MOVING_SCHEDULE, TargetMotion, check_moving
@@ -122,7 +123,7 @@ def test_a_bad_rate_is_refused(bad):
     with pytest.raises(MirrorlabError, match="moving"):
         check_moving(bad)
     with pytest.raises(MirrorlabError, match="still targets"):
-        mirror_envs.make("reacher", moving=1, retry_missed=0.5)
+        RetryMissed(mirror_envs.make("reacher", moving=1), 0.5)
 
 
 # --- the tracking inputs ------------------------------------------------------
@@ -256,9 +257,9 @@ def test_evaluate_moving_reports_the_metrics_and_writes_a_trace_that_gives_them_
 
 
 def test_a_tracking_policy_is_evaluated_on_its_tracking_input_exactly():
-    from mirrorlab.ppo import get_preset
+    from mirrorlab.settings import get_preset
     from mirrorlab.tracking import evaluate_moving
-    from mirrorlab.training import build_policy
+    from mirrorlab.policies import build_policy
 
     env = mirror_envs.make("reacher", obs_keys=("state", "target_state", "target_velocity"))
     torch.manual_seed(0)
@@ -286,9 +287,11 @@ def test_a_short_tracking_training_run_lowers_the_mean_potential_at_n_1():
     # potential on 3 test sequences falls (measured with one torch thread, seed 1: 0.308 -> 0.184; seed 2:
     # 0.309 -> 0.244). One thread makes the run bit for bit the measured one.
     from mirrorlab.networks import TrackingNet
-    from mirrorlab.ppo import PPO, get_preset
+    from mirrorlab.ppo import PPO
+    from mirrorlab.settings import get_preset
     from mirrorlab.tracking import evaluate_moving
-    from mirrorlab.training import build_policy, make_envs
+    from mirrorlab.policies import build_policy
+    from mirrorlab.training import make_envs
 
     torch.set_num_threads(1)
     torch.manual_seed(1)
@@ -304,7 +307,7 @@ def test_a_short_tracking_training_run_lowers_the_mean_potential_at_n_1():
 
     before = mean_potential_at_1()
     try:
-        PPO(envs, policy, config, total_frames=16_384, seed=1).learn()
+        PPO(envs, policy, config.ppo, total_frames=16_384, seed=1).learn()
     finally:
         envs.close()
     after = mean_potential_at_1()

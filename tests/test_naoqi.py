@@ -27,7 +27,7 @@ from mirrorlab.naoqi import import_qi
 from mirrorlab.naoqi.backend import NaoqiError
 from mirrorlab.naoqi.server import PepperServer
 from mirrorlab.ppo import obs_to_tensors
-from mirrorlab.training import load_policy
+from mirrorlab.loaders import load_policy
 
 qi = import_qi()
 POLICY = ROOT / "data" / "pepper-zero-at-target-scratch" / "best.pt"

@@ -5,8 +5,8 @@ import torch
 from mirrorlab.envs import make
 from mirrorlab.errors import MirrorlabError
 from mirrorlab.networks import CoordinationNet, count_parameters, make_network
-from mirrorlab.ppo import get_preset
-from mirrorlab.training import build_policy
+from mirrorlab.settings import get_preset
+from mirrorlab.policies import build_policy
 
 
 def test_reacher_coordination_has_table_5_count():

@@ -40,9 +40,9 @@ def test_a_pose_pool_file_made_with_other_settings_is_refused(tmp_path, monkeypa
     monkeypatch.setattr("mirrorlab.poses.pool_path", lambda name, split: tmp_path / f"{name}-{split}.npz")
     with pytest.raises(MirrorlabError, match=r"reacher-test.npz was made with other settings .*"
                                              r"python -m mirrorlab poses --pool test --env reacher"):
-        _named_pool.__wrapped__("reacher", "test")  # past the per-process cache
+        _named_pool(get_agent("reacher"), "test")  # past the per-process cache
     # without a file, the pool is made afresh: the same poses as the shipped one
-    made = _named_pool.__wrapped__("reacher", "train")
+    made = _named_pool(get_agent("reacher"), "train")
     assert len(made) == POOL_SIZE and np.array_equal(made.q, pose_pool(agent, "train").q)
 
 

@@ -5,8 +5,10 @@ import pytest
 import torch
 
 from mirrorlab.errors import MirrorlabError
-from mirrorlab.ppo import PPO, clipped_surrogate, compute_gae, gaussian_log_prob, get_preset
-from mirrorlab.training import build_policy, make_envs
+from mirrorlab.ppo import PPO, clipped_surrogate, compute_gae, gaussian_log_prob
+from mirrorlab.settings import get_preset
+from mirrorlab.policies import build_policy
+from mirrorlab.training import make_envs
 
 STATE_ONLY = ("state", "target_state")
 
@@ -53,7 +55,7 @@ def _ppo(seed=0, preset="tuned", **overrides):
     envs = make_envs("reacher", config.num_envs, "sync", obs_keys=STATE_ONLY)
     torch.manual_seed(seed)
     policy = build_policy("modular", envs.single_observation_space, envs.single_action_space, config)
-    return PPO(envs, policy, config, total_frames=10_000, seed=seed)
+    return PPO(envs, policy, config.ppo, total_frames=10_000, seed=seed)
 
 
 @pytest.mark.parametrize("preset", ["thesis", "tuned"])
@@ -115,35 +117,28 @@ def test_unknown_preset_and_setting():
         get_preset("tuned", learning_rate=1.0)
 
 
-def test_target_offset_feeds_the_way_still_to_go_and_adds_no_parameter():
-    from mirrorlab.envs import make
-    from mirrorlab.networks import count_parameters
+def test_a_retired_setting_is_refused_in_one_line_and_old_records_still_load():
+    from mirrorlab.settings import Settings
 
-    env = make("pepper", obs_keys=("state", "target_state"))
-    plain = build_policy("modular", env.observation_space, env.action_space, get_preset("tuned"))
-    offset = build_policy("modular", env.observation_space, env.action_space, get_preset("tuned", target_offset=True))
-    assert count_parameters(offset.net) == count_parameters(plain.net)
-    thesis = build_policy("modular", env.observation_space, env.action_space, get_preset("thesis", target_offset=True))
-    assert count_parameters(thesis.net) == 78_605  # Table 5
-    obs, _ = env.reset(seed=0)
-    env.close()
-    batch = {k: torch.as_tensor(v)[None] for k, v in obs.items()}
-    seen = {}
-    offset.net.register_forward_pre_hook(lambda m, args: seen.update(args[0]))
-    offset.norms.clear()  # look at the raw input: no normalisation in between
-    offset(batch)
-    want = batch["target_state"] - batch["state"][:, :12]  # Pepper: state = 12 angles, then 12 speeds
-    torch.testing.assert_close(seen["target_state"], want)
-    assert seen["target_state"].abs().sum() > 0  # StandInit is not the target
+    assert Settings.from_flat({"target_offset": False, "gamma": 0.9}).ppo.gamma == 0.9
+    with pytest.raises(MirrorlabError, match="target_offset=True, a setting mirrorlab no longer has"):
+        Settings.from_flat({"target_offset": True})
+    with pytest.raises(MirrorlabError, match="unknown PPO setting 'target_offset'"):
+        get_preset("tuned", target_offset=True)
 
 
-def test_target_offset_needs_a_network_that_reads_both_states():
-    from mirrorlab.envs import make
+def test_each_setting_lives_in_one_config_and_ppo_takes_only_its_own():
+    from mirrorlab.settings import GROUPS, OWNER, Settings
 
-    env = make("reacher", obs_keys=("state", "image", "target_image"))
-    with pytest.raises(MirrorlabError, match="target_offset needs a network that reads state and target_state"):
-        build_policy("combined", env.observation_space, env.action_space, get_preset("tuned", target_offset=True))
-    env.close()
+    names = [f for cls in GROUPS.values() for f in cls.__dataclass_fields__]
+    assert len(names) == len(set(names)) == len(OWNER)  # one config per setting
+    tuned = get_preset("tuned", teacher_coef=2.0, retry_missed=0.5)
+    assert tuned.extensions.teacher_coef == 2.0 and tuned.curriculum.retry_missed == 0.5
+    assert tuned.gamma == tuned.ppo.gamma == 0.95  # any setting by its own name
+    assert Settings.from_flat(tuned.flat()) == tuned  # what a checkpoint records rebuilds the same settings
+    assert "teacher" not in type(tuned.ppo).__dataclass_fields__
+    with pytest.raises(TypeError, match="PPO takes a PPOConfig"):
+        PPO(None, None, tuned, total_frames=1)
 
 
 def test_zero_at_target_makes_the_mean_zero_at_the_target_and_adds_no_parameter():

@@ -121,7 +121,7 @@ def test_a_fine_tunes_frames_add_to_those_of_the_run_it_started_from(tmp_path):
 
     from mirrorlab.paths import DATA
     from mirrorlab.reproduce import chain_frames_to_reach, training_chain
-    from mirrorlab.training import read_log
+    from mirrorlab.runfolder import read_log
 
     ckpt = torch.load(DATA / "reacher-modular-retry" / "last.pt", weights_only=True)
     start = torch.load(DATA / "reacher-modular" / "best.pt", weights_only=True)

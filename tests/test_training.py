@@ -12,7 +12,10 @@ from conftest import ROOT, error_line
 
 from mirrorlab.checkpoint import load_checkpoint
 from mirrorlab.paths import DATA
-from mirrorlab.training import LOG_COLUMNS, load_policy, read_log, train
+from mirrorlab.loaders import load_policy
+from mirrorlab.runfolder import read_log
+from mirrorlab.training import LOG_COLUMNS, train
+from mirrorlab.zero_at_target import ZeroAtTargetPolicy
 
 # test_poses 0: a periodic pose evaluation (40 poses x 300 frames) costs more than the 1024 frames of
 # training between tests, and made the kill-and-resume run take ~270 s alone, past its timeout on a busy CI
@@ -149,9 +152,11 @@ def test_the_curricula_reach_the_training_envs_only(tmp_path, monkeypatch):
     monkeypatch.setattr(training.mirror_envs, "make", lambda *a, **kw: tested.append(kw) or real_make(*a, **kw))
     out = train(frames=1024, out=tmp_path / "run", progress=False,
                 overrides={**SMALL, "retry_missed": 0.5, "train_episode_frames": 120})
-    assert made[0]["retry_missed"] == 0.5 and made[0]["episode_frames"] == 120
-    # the periodic tests (and their pose evaluation) keep the env's 300 frames
-    assert tested and all(kw.get("episode_frames", 300) == 300 and "retry_missed" not in kw for kw in tested)
+    wrappers = made[0]["wrappers"]  # the curriculum, innermost first
+    assert [(w.func.__name__, w.keywords) for w in wrappers] == [("TimeLimit", {"max_episode_steps": 120}),
+                                                                  ("RetryMissed", {"p": 0.5})]
+    # the periodic tests (and their pose evaluation) keep the env's 300 frames and no retries
+    assert tested and all(kw.get("episode_frames", 300) == 300 and "wrappers" not in kw for kw in tested)
     ckpt = torch.load(out / "best.pt", weights_only=True)
     # the tests and the evaluation rebuild envs from env_kwargs: neither curriculum is in them
     assert "retry_missed" not in ckpt["env_kwargs"] and "episode_frames" not in ckpt["env_kwargs"]
@@ -261,7 +266,7 @@ def test_zero_at_target_lets_a_short_pepper_run_reach_poses_the_plain_one_does_n
                                                      "test_poses": 0, "test_episodes": 1},
                     progress=False)
         policy, ckpt = load_policy(out / "last.pt")
-        assert policy.zero_at_target is zero  # the setting travels in the checkpoint
+        assert isinstance(policy, ZeroAtTargetPolicy) is zero  # the setting travels in the checkpoint
         outcome[zero] = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=20, seed=10001)
     assert outcome[True].reached >= 5 and outcome[False].reached <= 1, {z: r.reached for z, r in outcome.items()}
     assert outcome[True].summary()["median_final_potential"] < 0.2 < outcome[False].summary()["median_final_potential"]

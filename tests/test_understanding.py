@@ -55,8 +55,9 @@ def test_stored_states_match_the_rendered_images(small_dataset):
 
 
 def test_short_understanding_training_lowers_validation_loss(small_dataset, tmp_path):
-    from mirrorlab.training import read_log
-    from mirrorlab.understand import load_understanding, train_understanding
+    from mirrorlab.runfolder import read_log
+    from mirrorlab.loaders import load_understanding
+    from mirrorlab.understanding_training import train_understanding
 
     out = train_understanding(small_dataset, tmp_path / "u", epochs=4, batch=64, lr=1e-3, progress=False)
     rows = read_log(out / "log.csv")
@@ -83,8 +84,9 @@ def test_dataset_of_wrong_agent_or_size_and_incomplete_dataset_give_one_line_err
 
 def test_understanding_and_policy_checkpoints_are_not_confused(small_dataset, tmp_path):
     from mirrorlab.paths import DATA
-    from mirrorlab.training import load_policy
-    from mirrorlab.understand import load_understanding, train_understanding
+    from mirrorlab.loaders import load_policy
+    from mirrorlab.loaders import load_understanding
+    from mirrorlab.understanding_training import train_understanding
 
     out = train_understanding(small_dataset, tmp_path / "u", epochs=1, batch=128, progress=False)
     with pytest.raises(MirrorlabError, match="is an understanding network, not a policy"):
@@ -111,7 +113,7 @@ def test_understand_targets_give_the_policy_no_ground_truth(monkeypatch):
     """Under --targets understand the policy sees the network's guess, never the true target state."""
     from mirrorlab import evaluation
     from mirrorlab.paths import DATA
-    from mirrorlab.training import load_policy
+    from mirrorlab.loaders import load_policy
     from mirrorlab.understanding import UnderstandingNet
 
     policy, ckpt = load_policy(DATA / "reacher-modular" / "best.pt")
@@ -141,9 +143,9 @@ def test_understand_targets_give_the_policy_no_ground_truth(monkeypatch):
 
 def test_combined_policies_refuse_understand_targets(tmp_path):
     from mirrorlab.evaluation import evaluate_poses
-    from mirrorlab.training import build_policy
+    from mirrorlab.policies import build_policy
     from mirrorlab.envs import make
-    from mirrorlab.ppo import get_preset
+    from mirrorlab.settings import get_preset
 
     env = make("reacher", obs_keys=("state", "image", "target_image"))
     policy = build_policy("combined", env.observation_space, env.action_space, get_preset("tuned"))
@@ -170,13 +172,15 @@ def test_target_id_shortcut_computes_the_same_features(monkeypatch):
 
 
 def test_ppo_numbers_each_target_once_per_change():
-    from mirrorlab.ppo import PPO, get_preset
-    from mirrorlab.training import build_policy, make_envs, train_obs_keys
+    from mirrorlab.ppo import PPO
+    from mirrorlab.settings import get_preset
+    from mirrorlab.policies import build_policy
+    from mirrorlab.training import make_envs, train_obs_keys
 
     config = get_preset("tuned", num_envs=2, rollout_steps=8, vector="sync", epochs=1, minibatch_size=8)
     envs = make_envs("reacher", 2, "sync", obs_keys=train_obs_keys("combined", config), episode_frames=5)
     policy = build_policy("combined", envs.single_observation_space, envs.single_action_space, config)
-    ppo = PPO(envs, policy, config, total_frames=16)
+    ppo = PPO(envs, policy, config.ppo, total_frames=16)
     rollout = ppo.collect()
     envs.close()
     ids = rollout.obs["target_id"]  # (T=8, N=2)
@@ -192,9 +196,12 @@ def test_ppo_numbers_each_target_once_per_change():
 
 def test_pixel_reader_pretraining_learns_and_starts_a_pixel_policy(small_dataset, tmp_path):
     from mirrorlab.envs import make
-    from mirrorlab.ppo import get_preset
-    from mirrorlab.training import build_policy, init_pixels, read_log
-    from mirrorlab.understand import load_pixel_reader, train_understanding
+    from mirrorlab.settings import get_preset
+    from mirrorlab.graft import init_pixels
+    from mirrorlab.policies import build_policy
+    from mirrorlab.runfolder import read_log
+    from mirrorlab.loaders import load_pixel_reader
+    from mirrorlab.understanding_training import train_understanding
 
     out = train_understanding(small_dataset, tmp_path / "px", epochs=3, batch=64, lr=1e-3, progress=False,
                               network="pixels")
@@ -222,7 +229,8 @@ def test_pixel_reader_pretraining_learns_and_starts_a_pixel_policy(small_dataset
 
 def test_init_pixels_errors_are_one_line(small_dataset, tmp_path):
     from mirrorlab.training import train
-    from mirrorlab.understand import load_pixel_reader, train_understanding
+    from mirrorlab.loaders import load_pixel_reader
+    from mirrorlab.understanding_training import train_understanding
 
     with pytest.raises(MirrorlabError, match="init_pixels is for the pixel approaches"):
         train(env="reacher", approach="modular", frames=256, out=tmp_path / "m", overrides={"init_pixels": "x.pt"},
@@ -260,8 +268,10 @@ def test_bf16_convolutions_only_where_the_cpu_has_the_instructions(monkeypatch, 
 
 
 def test_a_target_reader_reads_the_target_alone_and_grafts_a_combined_run(small_dataset, tmp_path):
-    from mirrorlab.training import read_log, train
-    from mirrorlab.understand import load_pixel_reader, train_understanding
+    from mirrorlab.runfolder import read_log
+    from mirrorlab.training import train
+    from mirrorlab.loaders import load_pixel_reader
+    from mirrorlab.understanding_training import train_understanding
 
     from test_training import SMALL
 

@@ -28,7 +28,7 @@ def get_agent(name: str) -> AgentSpec:
 
         return HUMANOID
     if name == "pepper":
-        from mirrorlab.envs.pepper import PEPPER
+        from mirrorlab.envs.pepper_body import PEPPER
 
         return PEPPER
     raise unknown_name("env", name, ENVS)

@@ -13,7 +13,7 @@ Observation (a ``gymnasium.spaces.Dict``, any subset of these keys):
 - ``target_image``: uint8 (3, H, W) RGB picture of the target
 
 Two privileged keys, never produced unless asked for: what a teacher trained in
-joint space reads while a key-point student learns (``PPOConfig.teacher``):
+joint space reads while a key-point student learns (the ``teacher`` setting, :mod:`mirrorlab.kickstart`):
 
 - ``joint_state``:   float32 (2 n_joints,) joint angles (rad), then joint speeds (rad/s)
 - ``target_joints``: float32 (n_joints,) the target pose's joint angles (rad)
@@ -53,9 +53,6 @@ OBS_KEYS = ("state", "target_state", "image", "target_image")
 PRIVILEGED_KEYS = ("joint_state", "target_joints")
 FEATURES = ("key_points", "joint_angles")
 TARGET_SAMPLING = ("visited", "balanced", "uniform")
-MISSED_AT = 0.1
-"""final potential at or above which ``retry_missed`` counts an episode's target as missed
-(the pose evaluation's threshold)"""
 
 
 class MirrorEnv(gym.Env):
@@ -77,12 +74,6 @@ class MirrorEnv(gym.Env):
             by default; :data:`PRIVILEGED_KEYS` only when asked for).
         render_mode: None or "rgb_array" (agent and target side by side).
         render_size: side in pixels of each half of the ``render()`` picture.
-        retry_missed: probability that an episode which ended with its target
-            missed (final potential at or above :data:`MISSED_AT`) hands the same
-            target to the next episode, from a new start pose (0: never, the
-            default). A training curriculum: the poses a policy misses come back
-            until it reaches them, instead of once in the pool's 2000. Never
-            used by the evaluation.
         features: what the state, the target state and the potential are made
             of: None (default) for the agent's own (key points for the reacher
             and the humanoid, joint angles for Pepper), or "key_points" /
@@ -100,7 +91,7 @@ class MirrorEnv(gym.Env):
             the rates, the first pose uniformly among those that leave the episode a
             moving target to its end (pose 0 at n = 1 with 300-frame sequences and
             episodes). ``info["target_index"]`` is the pose that was the target during the
-            step. ``targets`` and ``retry_missed`` are for still targets only.
+            step. ``targets`` is for still targets only.
         sequences: for ``moving``: "train" (default), "test" (the tracking evaluation's,
             never trained on), or a ``.npz`` sequence file.
     """
@@ -118,7 +109,6 @@ class MirrorEnv(gym.Env):
         obs_keys: tuple[str, ...] = OBS_KEYS,
         render_mode: str | None = None,
         render_size: int = 320,
-        retry_missed: float = 0.0,
         features: str | None = None,
         moving=None,
         sequences: str | Path = "train",
@@ -145,15 +135,8 @@ class MirrorEnv(gym.Env):
             raise MirrorlabError(f"image_size {image_size} is too small: use 8 pixels or more (default 40)")
         if int(episode_frames) < 1:
             raise MirrorlabError(f"episode_frames {episode_frames} must be a positive number of frames")
-        if not 0.0 <= float(retry_missed) < 1.0:
-            raise MirrorlabError(f"retry_missed {retry_missed} must be a probability in [0, 1): 1 would keep a "
-                                 f"missed target forever")
         self.moving = None if moving is None else check_moving(moving)
-        if self.moving is not None and retry_missed:
-            raise MirrorlabError("retry_missed is for still targets: leave it at 0 with moving targets")
         self.agent = agent
-        self.retry_missed = float(retry_missed)
-        self._missed = False  # did the last episode end with its target missed?
         self.reward_name = reward
         self.reward_fn = get_reward(reward)
         self.target_sampling = targets
@@ -243,20 +226,18 @@ class MirrorEnv(gym.Env):
         with moving targets ``sequence``, ``moving`` and ``sequence_start``)."""
         super().reset(seed=seed)
         options = options or {}
-        self._missed_before = self._missed
         start = options.get("start_pose")
         self.start_q = self.agent.sample_start(self.np_random) if start is None else np.asarray(start, np.float64)
         self.world.set_pose(self.start_q)  # kept: pose evaluation replays it in another env (its lanes)
-        self._missed = False
-        if self.moving is not None:
-            target = self._start_sequence(options)
-        else:
-            target = options.get("target_pose")
-            if target is None and self.retry_missed and self._missed_before and self.np_random.random() < self.retry_missed:
-                target = self.target_q  # retry the missed target (the same pose, from a new start)
+        target = self._start_sequence(options) if self.moving is not None else options.get("target_pose")
         # the target is set after the agent's start pose, so D_0 is measured
         # against this episode's target
-        self.set_target(self.sample_target() if target is None else target)
+        return self.retarget(self.sample_target() if target is None else target)
+
+    def retarget(self, q: np.ndarray):
+        """Make pose ``q`` (radians) the target of the episode just reset, before its first step
+        (:class:`mirrorlab.curricula.RetryMissed` uses it); returns (observation, info) as ``reset`` does."""
+        self.set_target(q)
         self.motion.reset(self.target_features)
         self._frame = 0
         info = {"potential": self._potential}
@@ -292,7 +273,6 @@ class MirrorEnv(gym.Env):
         previous, self._potential = self._potential, self.potential()
         reward = float(self.reward_fn(previous, self._potential, a))
         truncated = self._frame >= self.episode_frames
-        self._missed = truncated and self._potential >= MISSED_AT
         info = {"potential": self._potential}
         if self.moving is not None:
             info["target_index"] = self.target_index  # the pose the potential was measured against

@@ -7,8 +7,8 @@
 | ``keypoint_errors(pred, true)`` | the mean distance per key point (metres) between predicted and true states (N, 2K) |
 
 The references are mirrorlab's: :func:`mirrorlab.understanding.to_float_image`
-the loop of :func:`mirrorlab.understand.train_understanding` and
-:func:`mirrorlab.understand.point_errors`; the answers may not call them.
+the loop of :func:`mirrorlab.understanding_training.train_understanding` and
+:func:`mirrorlab.understanding_training.point_errors`; the answers may not call them.
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from mirrorlab import understand as _understand, understanding as _understanding
+from mirrorlab import understanding_training as _understand, understanding as _understanding
 from mirrorlab.exercises import Rules, call, expect_answer, expect_dtype, fail, is_close, passed, to_numpy
 from mirrorlab.understanding import to_float_image
 
@@ -151,7 +151,7 @@ def reference_keypoint_errors(pred, true):
 
 def check_keypoint_errors(fn) -> None:
     from mirrorlab.envs import get_agent
-    from mirrorlab.understand import point_errors
+    from mirrorlab.understanding_training import point_errors
 
     rng = np.random.default_rng(4)
     true = rng.uniform(-0.4, 0.4, (50, 4)).astype(np.float32)

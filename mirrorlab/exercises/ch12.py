@@ -7,7 +7,7 @@
 
 The references are mirrorlab's: :class:`mirrorlab.envs.actuators.IncrementalAngleActuator`
 (5 % of the range per unit action, at most 10 % of max speed per frame, clipped
-to the limits) and :class:`mirrorlab.ppo.Policy` with ``zero_at_target``.
+to the limits) and :class:`mirrorlab.zero_at_target.ZeroAtTargetPolicy`.
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
@@ -16,11 +16,11 @@ import numpy as np
 
 import torch
 
-from mirrorlab import ppo
+from mirrorlab import zero_at_target
 from mirrorlab.exercises import Rules, call, expect_answer, fail, passed
 
-ZERO_RULES = Rules(forbidden_objects=((ppo.Policy.at_target, "build the still observation yourself"),
-                                      (ppo.Policy.pose_part, "take the pose part of the state yourself")),
+ZERO_RULES = Rules(forbidden_objects=((zero_at_target.at_target, "build the still observation yourself"),
+                                      (zero_at_target.pose_part, "take the pose part of the state yourself")),
                    keep=("obs",))
 
 COMMAND_RULES = Rules(forbidden={"IncrementalAngleActuator": "write the two clips yourself, the actuator is what "
@@ -71,8 +71,8 @@ def check_next_command(fn) -> None:
 
 
 def reference_zero_at_target_mean(net, obs):
-    """mirrorlab's: a Policy with ``zero_at_target`` around ``net``, without normalisation."""
-    policy = ppo.Policy(net, 12, std=0.1, learned_std=False, zero_at_target=True)
+    """mirrorlab's: a ZeroAtTargetPolicy around ``net``, without normalisation."""
+    policy = zero_at_target.ZeroAtTargetPolicy(net, 12, std=0.1, learned_std=False)
     with torch.no_grad():
         return policy(obs)[0]
 
@@ -113,7 +113,7 @@ def check_zero_at_target_mean(fn) -> None:
     expect_answer(got, want, "zero_at_target_mean(net, obs)", wrong, rtol=1e-5, atol=1e-6)
     if got[0].abs().max() > 1e-6:
         fail("at the target the action must be exactly zero: the first sample stands on its target")
-    passed("zero_at_target_mean", "agrees with mirrorlab's Policy(zero_at_target=True), exactly 0 at the target")
+    passed("zero_at_target_mean", "agrees with mirrorlab's ZeroAtTargetPolicy, exactly 0 at the target")
 
 
 REFERENCE = {"next_command": reference_next_command, "zero_at_target_mean": _written_zero_at_target_mean}

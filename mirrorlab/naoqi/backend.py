@@ -242,7 +242,7 @@ class NaoqiWorld:
         A robot cannot be teleported, so this is a motion (blocking); speeds
         other than zero cannot be set. Reconnects first if the session dropped.
         """
-        from mirrorlab.envs.pepper import STAND_INIT
+        from mirrorlab.envs.pepper_body import STAND_INIT
 
         if qd is not None and np.any(np.asarray(qd) != 0):
             raise MirrorlabError("a robot over NAOqi starts at rest: set_pose takes no joint speeds")

@@ -32,7 +32,7 @@ def drive(checkpoint, url: str = DEFAULT_URL, pose: str = "hurray", clip: str | 
     thesis's 0.05 s frames); for a clip also the mean potential and the fraction
     of frames under ``threshold``.
     """
-    from mirrorlab.envs.pepper import PEPPER
+    from mirrorlab.envs.pepper_body import PEPPER
 
     moving = {}
     if clip is not None:
@@ -55,7 +55,7 @@ def drive(checkpoint, url: str = DEFAULT_URL, pose: str = "hurray", clip: str | 
 
     from mirrorlab import envs
     from mirrorlab.ppo import obs_to_tensors
-    from mirrorlab.training import load_policy
+    from mirrorlab.loaders import load_policy
 
     policy, ckpt = load_policy(checkpoint)
     if ckpt["env"] != "pepper":

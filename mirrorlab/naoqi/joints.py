@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from mirrorlab.envs.pepper import JOINT_RANGES, JOINTS, MAX_SPEEDS, STAND_INIT
+from mirrorlab.envs.pepper_body import JOINT_RANGES, JOINTS, MAX_SPEEDS, STAND_INIT
 
 # (low, high, max speed, effort) of the head and the legs (the Pepper URDF's
 # <limit> tags). mirrorlab's model holds them fixed at StandInit: the served

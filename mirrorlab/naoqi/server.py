@@ -52,7 +52,7 @@ import weakref
 
 import numpy as np
 
-from mirrorlab.envs.pepper import JOINTS, PEPPER
+from mirrorlab.envs.pepper_body import JOINTS, PEPPER
 from mirrorlab.envs.world import PybulletWorld, pybullet
 from mirrorlab.errors import MirrorlabError
 from mirrorlab.naoqi import DEFAULT_URL, import_qi

@@ -1,0 +1,90 @@
+"""Kickstarting (Schmitt et al. 2018): a teacher policy's action means as an extra loss.
+
+A student learns beside PPO's loss to act as a teacher would on the states the student visits
+itself (as in DAgger):
+
+    L = L_PPO + teacher_coef * mean ||mu_student(s) - mu_teacher(s)||^2   (actions in [-1, 1] units).
+
+The teacher is mirrorlab's own policy, trained in the mirror: no human label. It may read what the
+student cannot (the true target state, or the body's joint angles): the training envs then observe
+that too, and acting never reads it. Two uses: a modular teacher for the pixel networks, which
+must otherwise learn to see their target from the reward alone; and a joint-space teacher for the
+humanoid's key-point student (:class:`JointSpaceTeacher`, learning by cheating).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+
+from mirrorlab import envs as mirror_envs
+from mirrorlab.errors import MirrorlabError
+from mirrorlab.networks import NETWORKS, PixelPolicyNet
+from mirrorlab.loaders import load_policy
+from mirrorlab.ppo import Policy
+
+
+class JointSpaceTeacher(torch.nn.Module):
+    """A teacher trained with ``features="joint_angles"`` (its state: joint angles and
+    speeds; its target: the target's joint angles), teaching a student whose state is
+    made of key points. It reads the student env's privileged keys
+    (:data:`mirrorlab.envs.mirror.PRIVILEGED_KEYS`), which hold exactly those numbers.
+
+    Learning by cheating (Chen et al. 2019): the teacher sees what the body knows
+    about itself and what the mirror knows about the target; the student learns to act
+    the same from what it will have at test time.
+    """
+
+    obs_keys = ("joint_state", "target_joints")
+
+    def __init__(self, policy: Policy):
+        super().__init__()
+        self.policy = policy
+
+    def forward(self, obs: dict[str, torch.Tensor], **kwargs):
+        out = self.policy({"state": obs["joint_state"], "target_state": obs["target_joints"]}, **kwargs)
+        # the action the teacher takes, as the env clips it: far from its target the joint-space teacher's
+        # means are bang-bang torques up to 5 units that the env executes as 1, and an MSE on the raw
+        # values (measured: teacher losses of 0.2-2.9, not falling) would pull the student towards numbers
+        # that mean nothing more than full torque
+        return (out[0].clamp(-1.0, 1.0), *out[1:])
+
+
+def env_features(env: str, env_kwargs: dict) -> str:
+    """What a run's state is made of: its ``features`` override, else the agent's own."""
+    return env_kwargs.get("features") or mirror_envs.get_agent(env).features
+
+
+def load_teacher(path: str | Path, env: str, features: str | None = None) -> torch.nn.Module:
+    """The teacher of the ``teacher`` setting: a state-only policy trained on ``env``, on the
+    student's features (a plain :class:`Policy`) or, for a key-point student, on joint angles
+    (wrapped in :class:`JointSpaceTeacher`). Frozen, in eval mode."""
+    teacher, ckpt = load_policy(path, {"env": env})
+    if issubclass(NETWORKS[ckpt["approach"]], PixelPolicyNet):
+        raise MirrorlabError(f"teacher {path} is a {ckpt['approach']} policy: a teacher must read states, not "
+                             f"images; pass a modular run's checkpoint")
+    for p in teacher.parameters():
+        p.requires_grad_(False)
+    theirs, ours = env_features(env, ckpt["env_kwargs"]), env_features(env, {"features": features})
+    if theirs == ours:
+        return teacher
+    if theirs == "joint_angles":
+        return JointSpaceTeacher(teacher)
+    raise MirrorlabError(f"teacher {path} acts on {theirs} and this run on {ours}: a teacher must use this run's "
+                         f"features or joint angles")
+
+
+class TeacherLoss:
+    """PPO's extra loss term (:class:`mirrorlab.ppo.Loss`): the distance to the teacher's action means."""
+
+    name = "teacher_loss"
+    features = False
+
+    def __init__(self, teacher: torch.nn.Module, coef: float, device: str | torch.device = "cpu"):
+        self.teacher, self.coef = teacher.to(device).eval(), float(coef)
+        self.keys = tuple(teacher.obs_keys)
+
+    def __call__(self, obs: dict[str, torch.Tensor], mean: torch.Tensor, features=None) -> torch.Tensor:
+        with torch.no_grad():
+            teacher_mean, _ = self.teacher(obs)
+        return ((mean - teacher_mean) ** 2).mean()
