@@ -47,7 +47,7 @@ from mirrorlab.checkpoint import atomic_write_text
 from mirrorlab.ppo import PPO
 from mirrorlab.settings import get_preset
 from mirrorlab.policies import build_policy
-from mirrorlab.training import make_envs
+from mirrorlab.training import extra_losses, make_envs
 
 OBS = ("state", "target_state")
 
@@ -71,7 +71,7 @@ def _timed_learn(approach: str, config, frames: int, vector: str, obs_keys) -> f
     """Training frames per second of mirrorlab's PPO (rollouts and updates) for one approach."""
     envs = make_envs("reacher", config.num_envs, vector, obs_keys=obs_keys)
     policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, config)
-    ppo = PPO(envs, policy, config.ppo, total_frames=frames, seed=0)
+    ppo = PPO(envs, policy, config.ppo, total_frames=frames, seed=0, losses=extra_losses(policy, config))
     ppo.reset_envs(0)
     t0 = time.perf_counter()
     ppo.learn()
@@ -94,7 +94,7 @@ def gradient_steps_only(config, frames: int, vector: str) -> float:
     """
     envs = make_envs("reacher", config.num_envs, vector, obs_keys=OBS)
     policy = build_policy("modular", envs.single_observation_space, envs.single_action_space, config)
-    ppo = PPO(envs, policy, config.ppo, total_frames=frames, seed=0)
+    ppo = PPO(envs, policy, config.ppo, total_frames=frames, seed=0, losses=extra_losses(policy, config))
     ppo.reset_envs(0)
     rollout = ppo.collect()
     envs.close()

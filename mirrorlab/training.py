@@ -105,6 +105,17 @@ def test_policy(policy: Policy, env: gym.Env, episodes: int, seed: int = TEST_SE
     return float(np.mean(totals))
 
 
+def extra_losses(policy: Policy, settings: Settings, teacher=None, device="cpu") -> tuple:
+    """The extensions' loss terms PPO adds for this policy and these settings, in a fixed order: the
+    auxiliary read-out (a combined network's ``aux_head``), then the teacher (``teacher``, loaded)."""
+    ext, losses = settings.extensions, []
+    if getattr(policy, HEAD, None) is not None and ext.aux_target_coef > 0:
+        losses.append(AuxTargetLoss(getattr(policy, HEAD), ext.aux_target_coef))
+    if teacher is not None and ext.teacher_coef > 0:
+        losses.append(TeacherLoss(teacher, ext.teacher_coef, device))
+    return tuple(losses)
+
+
 def check_settings(settings: Settings, approach: str) -> None:
     """One-line errors for settings that do not go together, before any work."""
     harness, ext = settings.harness, settings.extensions
@@ -180,12 +191,8 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         init_pixels(policy, ext.init_pixels, env, envs.single_observation_space["image"].shape[-1])
     if ckpt is None and ext.init_policy:
         start_from(policy, ext.init_policy, env, approach, ext.init_pixels)
-    losses = []
-    if getattr(policy, HEAD, None) is not None and ext.aux_target_coef > 0:
-        losses.append(AuxTargetLoss(getattr(policy, HEAD), ext.aux_target_coef))
-    if teacher is not None and ext.teacher_coef > 0:
-        losses.append(TeacherLoss(teacher, ext.teacher_coef, dev))
-    ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev, losses=tuple(losses))
+    ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev,
+              losses=extra_losses(policy, settings, teacher, dev))
 
     # 4. where a resumed run left off
     best = [-math.inf]  # the key of best.pt: [score] or [poses reached, score]

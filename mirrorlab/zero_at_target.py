@@ -37,13 +37,31 @@ class ZeroAtTargetPolicy(Policy):
     """A :class:`mirrorlab.ppo.Policy` whose action mean is zero at the target (see the module docstring)."""
 
     def __init__(self, net, *args, **kwargs):
+        self.check(net)
+        super().__init__(net, *args, **kwargs)
+
+    @staticmethod
+    def check(net) -> None:
+        """One-line error unless ``net`` reads a target beside its own state or image."""
         if not ({"state", "target_state"} <= set(net.obs_keys) or {"image", "target_image"} <= set(net.obs_keys)):
             raise MirrorlabError(f"zero_at_target needs a network that reads a target beside its own state or "
                                  f"image; this one reads {', '.join(net.obs_keys)}")
-        super().__init__(net, *args, **kwargs)
 
     def forward(self, obs: dict[str, torch.Tensor], **kwargs):
         """(action mean (B, A) made zero at the target, value (B,), ...)."""
         out = super().forward(obs, **kwargs)
         still_mean = super().forward(at_target(obs))[0]
         return (out[0] - still_mean, *out[1:])
+
+
+def with_zero_at_target(policy: Policy) -> ZeroAtTargetPolicy:
+    """``policy`` acting with its mean made zero at the target: the same network, statistics and action
+    spread (shared, not copied), so a policy trained without the switch can be tried with it."""
+    import copy
+
+    if isinstance(policy, ZeroAtTargetPolicy):
+        return policy
+    ZeroAtTargetPolicy.check(policy.net)
+    switched = copy.copy(policy)  # a shallow copy: its modules are the same objects
+    switched.__class__ = ZeroAtTargetPolicy
+    return switched

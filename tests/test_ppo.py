@@ -144,6 +144,8 @@ def test_each_setting_lives_in_one_config_and_ppo_takes_only_its_own():
 def test_zero_at_target_makes_the_mean_zero_at_the_target_and_adds_no_parameter():
     from mirrorlab.envs import make
     from mirrorlab.networks import count_parameters
+    from mirrorlab.ppo import Policy
+    from mirrorlab.zero_at_target import with_zero_at_target
 
     env = make("pepper", obs_keys=("state", "target_state"))
     torch.manual_seed(0)
@@ -161,6 +163,11 @@ def test_zero_at_target_makes_the_mean_zero_at_the_target_and_adds_no_parameter(
         want = plain(batch)[0] - plain(there)[0]
         torch.testing.assert_close(zero(batch)[0], want)
         torch.testing.assert_close(zero(batch)[1], plain(batch)[1])  # the value is the network's own
+        # a policy trained without the switch, tried with it: the same modules, the mean made zero there
+        switched = with_zero_at_target(plain)
+        assert switched.net is plain.net and type(plain) is Policy
+        assert switched(there)[0].abs().max() == 0
+        torch.testing.assert_close(switched(batch)[0], want)
 
 
 @pytest.mark.parametrize("approach", ["semi-modular", "combined"])

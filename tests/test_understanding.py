@@ -175,12 +175,12 @@ def test_ppo_numbers_each_target_once_per_change():
     from mirrorlab.ppo import PPO
     from mirrorlab.settings import get_preset
     from mirrorlab.policies import build_policy
-    from mirrorlab.training import make_envs, train_obs_keys
+    from mirrorlab.training import extra_losses, make_envs, train_obs_keys
 
     config = get_preset("tuned", num_envs=2, rollout_steps=8, vector="sync", epochs=1, minibatch_size=8)
     envs = make_envs("reacher", 2, "sync", obs_keys=train_obs_keys("combined", config), episode_frames=5)
     policy = build_policy("combined", envs.single_observation_space, envs.single_action_space, config)
-    ppo = PPO(envs, policy, config.ppo, total_frames=16)
+    ppo = PPO(envs, policy, config.ppo, total_frames=16, losses=extra_losses(policy, config))
     rollout = ppo.collect()
     envs.close()
     ids = rollout.obs["target_id"]  # (T=8, N=2)
