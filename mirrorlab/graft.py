@@ -1,4 +1,4 @@
-"""Start a pixel policy as a trained modular one (``train --set init_policy=MODULAR.pt``).
+"""Start a pixel or tracking policy as a trained modular one (``train --set init_policy=MODULAR.pt``).
 
 Semi-modular (:func:`graft_coordination`). The semi-modular network (Figure 15)
 reads everything the modular one (Figure 14) reads, the state and the target
@@ -139,4 +139,32 @@ def graft_readout(policy, ckpt: dict, path) -> None:
         elif target.shape != value.shape:
             raise _shape_error(path, key, value, target)
         grown[key] = value.to(target.dtype)
+    policy.load_state_dict({**ours, **grown})
+
+
+def graft_tracking(policy, ckpt: dict, path) -> None:
+    """Make ``policy`` (a tracking :class:`mirrorlab.ppo.Policy`, :class:`mirrorlab.networks.TrackingNet`)
+    act exactly as the modular checkpoint ``ckpt`` (loaded from ``path``): the same growth as
+    :func:`graft_coordination`, the new columns last.
+
+    Shapes: the modular first layers are (hidden, state_dim + target_dim) on cat(state, target
+    state); the tracking ones (hidden, state_dim + 2 target_dim) on cat(state, target state,
+    target velocity). The velocity columns start at zero, so the grown network computes the
+    modular policy whatever the velocity is (and whatever its observation statistics, which
+    start fresh), and PPO learns what the velocity adds; their gradient is not zero.
+    """
+    theirs = ckpt["policy"]
+    ours = policy.state_dict()
+    _check_keys(ours, theirs, path, ours_only=("norms.target_velocity.",))
+    grown = {}
+    for key, value in theirs.items():
+        target = ours[key]
+        if key.endswith("trunk.0.weight") and target.shape != value.shape:
+            extra = target.shape[1] - value.shape[1]
+            if target.shape[0] != value.shape[0] or extra <= 0:
+                raise _shape_error(path, key, value, target)
+            value = torch.cat([value, torch.zeros(value.shape[0], extra, dtype=value.dtype)], dim=1)
+        elif target.shape != value.shape:
+            raise _shape_error(path, key, value, target)
+        grown[key] = value
     policy.load_state_dict({**ours, **grown})

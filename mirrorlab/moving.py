@@ -112,3 +112,56 @@ class TargetMotion:
 def tracking_dims(key: str, feature_dim: int) -> int:
     """The size of tracking key ``key`` for an agent with ``feature_dim`` pose features."""
     return feature_dim * (HISTORY_FRAMES if key == "target_history" else 1)
+
+
+# --- training on moving targets (``PPOConfig.moving``) --------------------------------------------------------
+
+TRAIN_SEQUENCES = "train"
+"""the sequence pool training draws from (the test pool is the tracking evaluation's)"""
+TEST_MOVING = 1
+"""the rate of the periodic tracking test: a new pose every frame, the hardest"""
+TEST_SEQUENCES = 4
+"""sequences of the periodic tracking test (the first of the test pool: 1,200 frames, about 2 s)"""
+
+
+def parse_moving(text: str):
+    """``--set moving=TEXT`` -> the setting: "none" (still targets from the pose pool), "schedule"
+    (:data:`MOVING_SCHEDULE`), one rate ("1", "10", "inf") or rates separated by commas
+    ("inf,10,1"). A bad value is a one-line :class:`MirrorlabError`."""
+    text = text.strip().lower()
+    if text in ("", "none"):
+        return None
+    if text == "schedule":
+        return MOVING_SCHEDULE
+    try:
+        rates = check_moving(tuple(math.inf if part.strip() == "inf" else float(part) for part in text.split(",")))
+    except (ValueError, MirrorlabError):
+        raise MirrorlabError(f"moving {text!r}: give a rate n (frames per pose, a whole number of at least 1: 1 "
+                             f"for a new pose every frame), inf (a still target), rates separated by commas, "
+                             f"schedule ({','.join(map(str, MOVING_SCHEDULE))}), or none") from None
+    return rates if len(rates) > 1 else rates[0]
+
+
+def training_env_kwargs(moving, retry_missed: float = 0.0) -> dict:
+    """The training envs' moving-target kwargs for the setting ``moving`` (None: none):
+    ``{"moving": rates, "sequences": "train"}``. Like ``retry_missed`` they are a training
+    curriculum, not the task, so they stay out of a run's ``env_kwargs``. A bad value, or
+    ``retry_missed`` beside it (a still-target curriculum), is a one-line error."""
+    if moving is None:
+        return {}
+    rates = check_moving(moving)
+    if retry_missed:
+        raise MirrorlabError(f"moving {moving!r} and retry_missed {retry_missed}: retry_missed is for still targets; "
+                             f"set retry_missed=0 with moving targets")
+    return {"moving": rates if len(rates) > 1 else rates[0], "sequences": TRAIN_SEQUENCES}
+
+
+def tracking_test(policy, env: str, env_kwargs: dict) -> dict:
+    """The periodic tracking test of a run trained on moving targets: the first
+    :data:`TEST_SEQUENCES` sequences of the test pool at n = :data:`TEST_MOVING`, exact;
+    the log's ``test_tracking_under`` (fraction of frames under 0.1) and
+    ``test_tracking_lag`` (frames). Logged only: best.pt is picked on still poses."""
+    from mirrorlab.tracking import evaluate_moving
+
+    s = evaluate_moving(policy, env, env_kwargs, moving=TEST_MOVING, sequences=TEST_SEQUENCES, seed=0).summary()
+    return {"test_tracking_under": s["fraction_under_threshold"], "test_tracking_lag": s["lag_frames"]}

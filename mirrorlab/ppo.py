@@ -147,6 +147,13 @@ class PPOConfig:
     more approaching one from the start pose, which is what the pose evaluation
     times; with ``retry_missed`` a target not reached in time comes back. The
     periodic tests and the evaluation keep the env's length"""
+    moving: float | tuple | None = None
+    """training envs only: moving targets (thesis 5.1, Table 10), the env's ``moving``: the frames
+    n each pose of a train-pool sequence is shown (1: a new pose every frame, ``math.inf``: a
+    still pose of a sequence), or a tuple of rates, one drawn per episode
+    (``mirrorlab.moving.MOVING_SCHEDULE``). None: still targets from the pose pool. The
+    periodic tests keep still poses, so best.pt compares with the static runs' (see
+    ``mirrorlab.moving.training_env_kwargs``)"""
     best_by: str = "score"
     """what picks best.pt among the periodic tests: "score" (the thesis's test: mean
     episode reward) or "poses" (most of the ``test_poses`` reached, the score breaking

@@ -34,6 +34,7 @@ from mirrorlab.checkpoint import (FORMAT, VERSION, atomic_save, atomic_write_tex
 from mirrorlab.envs.mirror import FEATURES
 from mirrorlab.errors import MirrorlabError, unknown_name
 from mirrorlab.evaluation import evaluate_poses
+from mirrorlab.moving import tracking_test, training_env_kwargs
 from mirrorlab.networks import NETWORKS, PixelPolicyNet, make_network
 
 APPROACHES = NETWORKS
@@ -44,7 +45,7 @@ from mirrorlab.rewards import get_reward
 LOG_COLUMNS = [
     "frames", "updates", "time_s", "episode_reward_mean", "episode_reward_std", "episodes",
     "policy_loss", "value_loss", "approx_kl", "clip_fraction", "std", "lr", "steps_per_s", "test_score",
-    "aux_loss", "test_poses_reached", "cpu_s", "teacher_loss",
+    "aux_loss", "test_poses_reached", "cpu_s", "teacher_loss", "test_tracking_under", "test_tracking_lag",
 ]
 BEST_BY = ("score", "poses")
 """what can pick best.pt (``PPOConfig.best_by``)"""
@@ -174,7 +175,7 @@ def load_weights(policy: Policy, ckpt: dict, path) -> None:
 def start_from(policy: Policy, path: str | Path, env: str, approach: str, init_pixels: str = "") -> None:
     """Put ``init_policy``'s weights into a new run's ``policy``: a checkpoint of the same
     env and approach (a fine-tune), or a modular one grafted in (:mod:`mirrorlab.graft`):
-    a semi-modular run starts as the modular policy; a combined run, which is not told
+    a semi-modular or tracking run starts as the modular policy; a combined run, which is not told
     the target state, starts as the modular policy acting on what its pixel reader
     (``init_pixels``, already loaded into ``policy``) reads from the target image."""
     start = load_checkpoint(path, {"env": env})
@@ -184,6 +185,10 @@ def start_from(policy: Policy, path: str | Path, env: str, approach: str, init_p
         from mirrorlab.graft import graft_coordination
 
         graft_coordination(policy, start, path)
+    elif start["approach"] == "modular" and approach == "tracking":
+        from mirrorlab.graft import graft_tracking
+
+        graft_tracking(policy, start, path)
     elif start["approach"] == "modular" and approach == "combined":
         from mirrorlab.graft import graft_readout
 
@@ -194,7 +199,7 @@ def start_from(policy: Policy, path: str | Path, env: str, approach: str, init_p
         graft_readout(policy, start, path)
     else:
         raise MirrorlabError(f"init_policy {path} is a {start['approach']} run: a {approach} run starts from one "
-                             f"of its own approach (or, semi-modular and combined, from a modular one)")
+                             f"of its own approach (or, semi-modular, combined and tracking, from a modular one)")
 
 
 def load_policy(path, expect: dict | None = None) -> tuple[Policy, dict]:
@@ -312,6 +317,7 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
                              f"frames, or 0 for the env's own episode length")
     if not 0.0 <= config.retry_missed < 1.0:
         raise MirrorlabError(f"retry_missed {config.retry_missed} must be a probability in [0, 1)")
+    training_env_kwargs(config.moving, config.retry_missed)  # moving targets: a bad rate is a one-line error
     if config.init_pixels and not issubclass(APPROACHES[approach], PixelPolicyNet):
         raise MirrorlabError(f"init_pixels is for the pixel approaches (semi-modular, combined): the {approach} "
                              f"network has no convolutions")
@@ -350,11 +356,12 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     torch.manual_seed(seed)
     np.random.seed(seed)
     dev = device()
-    # the training curricula (retry_missed, train_episode_frames) are not part of the task: they stay out of
+    # the training curricula (retry_missed, train_episode_frames, moving) are not part of the task: they stay out of
     # env_kwargs (which the tests and the evaluation rebuild their envs from)
     curriculum = {"retry_missed": config.retry_missed} if config.retry_missed else {}
     if config.train_episode_frames:
         curriculum["episode_frames"] = config.train_episode_frames
+    curriculum.update(training_env_kwargs(config.moving, config.retry_missed))
     teacher = load_teacher(config.teacher, env, features) if config.teacher else None
     teacher_keys = teacher.obs_keys if teacher is not None else None
     envs = make_envs(env, config.num_envs, config.vector, obs_keys=train_obs_keys(approach, config, teacher_keys),
@@ -420,6 +427,8 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
             if config.test_poses:
                 row["test_poses_reached"] = evaluate_poses(acting, env, env_kwargs, poses=config.test_poses,
                                                            seed=TEST_SEED).success_rate
+            if config.moving is not None:
+                row.update(tracking_test(acting, env, env_kwargs))
             policy.to(dev)
             next_test = (p.frames // config.test_every + 1) * config.test_every
             key = [row["test_poses_reached"], score] if config.best_by == "poses" else [score]

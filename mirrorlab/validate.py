@@ -143,6 +143,7 @@ def ppo_settings() -> dict:
     (``mirrorlab.ppo.PPOConfig``'s fields; the tests hold the two to the same names).
     Bounds are what keeps training meaningful: 0 environments or a NaN learning rate
     crash or train nothing, ``gamma`` above 1 diverges."""
+    from mirrorlab.moving import parse_moving
     from mirrorlab.training import BEST_BY, VECTOR_MODES
 
     count, positive, weight = whole(1), real(above=0), real(least=0)
@@ -158,7 +159,7 @@ def ppo_settings() -> dict:
         "bootstrap_truncation": boolean, "aux_target_coef": weight, "teacher": checkpoint_or_none,
         "teacher_coef": weight, "vector": one_of("vector mode", VECTOR_MODES), "test_every": count,
         "test_episodes": count, "test_poses": whole(0), "retry_missed": real(least=0, below=1),
-        "train_episode_frames": whole(0), "best_by": one_of("best_by", BEST_BY),
+        "train_episode_frames": whole(0), "best_by": one_of("best_by", BEST_BY), "moving": parse_moving,
     }
 
 
