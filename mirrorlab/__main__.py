@@ -37,7 +37,7 @@ def _add_train(sub):
     p.add_argument("--preset", default="tuned", help="PPO preset: tuned (default) or thesis")
     p.add_argument("--frames", type=FRAMES, default=1_000_000, help="total environment frames (all envs together)")
     p.add_argument("--seed", type=SEED, default=0)
-    p.add_argument("--reward", default="velocity", help="absolute, velocity (default), velocity-costs, or velocity-hold (mirrorlab's: a bonus for frames within the threshold)")
+    p.add_argument("--reward", default="velocity", help="absolute, velocity (default), velocity-costs, velocity-hold (mirrorlab's: a bonus for frames within the threshold) or velocity-distance (mirrorlab's, for moving targets: a cost for every frame of distance)")
     p.add_argument("--targets", default="visited", help="visited (default), balanced (visited poses, rare ones drawn more often) or uniform target sampling")
     p.add_argument("--features", default=None,
                    help="what the state and target are made of: the agent's own (default), key_points or "

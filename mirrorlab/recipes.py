@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mirrorlab.errors import MirrorlabError, unknown_name
+from mirrorlab.moving import MOVING_SCHEDULE
 
 COMMANDS = ("train", "dataset", "understand")
 """what a stage can run (the functions behind the CLI commands of the same names)"""
@@ -115,6 +116,17 @@ REACHER_COMBINED = Recipe(
            {"init_policy": "reacher-modular/policy/last.pt", "init_pixels": "reacher-target-reader/reader/best.pt",
             "teacher": "reacher-modular/policy/last.pt"}),),
     about="Table 8's combined row: the modular policy acting on the target reader's guess, then PPO")
+# the tracking network grown from the modular policy (its target-velocity columns zero, mirrorlab.graft), then
+# PPO on moving targets: every episode a train-pool sequence at a rate drawn from MOVING_SCHEDULE (still to a
+# new pose every frame); full 300-frame episodes, no retries (a still-target curriculum)
+REACHER_TRACKING_SETTINGS = dict(lr=1e-4, gamma=0.99, moving=MOVING_SCHEDULE)
+REACHER_TRACKING = Recipe(
+    "reacher-tracking",
+    (Stage("policy", "train", _train("reacher", 1_000_000, "tracking", **REACHER_TRACKING_SETTINGS),
+           {"init_policy": "reacher-modular/policy/last.pt"}),),
+    checkpoint="last.pt",
+    about="Table 10's tracking rows: the modular policy grown to read the target's velocity, trained on "
+          "moving targets")
 HUMANOID_TAUGHT = Recipe(
     "humanoid-modular",
     (Stage("teacher", "train", _train("humanoid", 1_000_000, features="joint_angles", best_by="poses",
@@ -151,7 +163,7 @@ PEPPER_THESIS = (
 
 RECIPES: dict[str, Recipe] = {r.name: r for r in (
     REACHER_UNDERSTANDING, REACHER_TARGET_READER, REACHER_MODULAR, REACHER_SEMI_MODULAR, REACHER_COMBINED,
-    HUMANOID_TAUGHT, PEPPER_RANDOM, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS)}
+    REACHER_TRACKING, HUMANOID_TAUGHT, PEPPER_RANDOM, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS)}
 """every recipe, by name"""
 
 

@@ -13,7 +13,7 @@ subtracts the cost; its code added it (a sign bug, with a default weight of
 +0.1): mirrorlab follows the text. Over an episode the velocity rewards
 telescope: sum_t r_t = D_0 - D_T.
 
-One reward beyond the thesis, in :data:`BEYOND_THESIS` (``get_reward`` knows it,
+Two rewards beyond the thesis, in :data:`BEYOND_THESIS` (``get_reward`` knows them,
 ``REWARDS`` stays the thesis's three):
 
 - ``velocity-hold``:   r_t = D_{t-1} - D_t + 0.01 * [D_t < 0.1]
@@ -21,6 +21,16 @@ One reward beyond the thesis, in :data:`BEYOND_THESIS` (``get_reward`` knows it,
 the velocity reward plus a small bonus for every frame spent within the pose
 evaluation's threshold: what the evaluation counts (the pose held for 50 frames),
 paid for directly, where the velocity reward pays nothing for staying put.
+
+- ``velocity-distance``: r_t = D_{t-1} - D_t - 0.1 * D_t
+
+the velocity reward plus a small absolute term, for moving targets. With a target
+that moves (``MirrorEnv(moving=n)``), D_{t-1} is measured against the target shown
+during frame t, so the velocity reward no longer telescopes: an agent k frames behind
+a target moving v per frame earns v a frame whatever k is (the gap the target opens,
+closed again). The velocity reward cannot tell a tracker from a follower; the
+distance term makes every frame of lag cost 0.1 k v. On a still target it adds
+"reach it sooner" to D_0 - D_T.
 """
 from __future__ import annotations
 
@@ -38,6 +48,9 @@ HOLD_BONUS = 0.01
 about what a 2-unit approach does"""
 HOLD_WITHIN = 0.1
 """the pose evaluation's threshold (m or rad)"""
+
+DISTANCE_WEIGHT = 0.1
+"""weight of the absolute term -D_t in ``velocity-distance``"""
 
 RewardFn = Callable[[float, float, np.ndarray], float]
 
@@ -62,13 +75,18 @@ def velocity_hold(d_prev: float, d: float, action: np.ndarray) -> float:
     return d_prev - d + (HOLD_BONUS if d < HOLD_WITHIN else 0.0)
 
 
+def velocity_distance(d_prev: float, d: float, action: np.ndarray) -> float:
+    """The velocity reward minus 0.1 * D_t: a frame behind a moving target costs."""
+    return d_prev - d - DISTANCE_WEIGHT * d
+
+
 REWARDS: dict[str, RewardFn] = {
     "absolute": absolute,
     "velocity": velocity,
     "velocity-costs": velocity_costs,
 }
 """the thesis's three rewards"""
-BEYOND_THESIS: dict[str, RewardFn] = {"velocity-hold": velocity_hold}
+BEYOND_THESIS: dict[str, RewardFn] = {"velocity-hold": velocity_hold, "velocity-distance": velocity_distance}
 """mirrorlab's own rewards, measured against the thesis's"""
 _EVERY_REWARD = {**REWARDS, **BEYOND_THESIS}
 

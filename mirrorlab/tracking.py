@@ -258,6 +258,60 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
     return TrackingEvaluation(n, pot, agent_f, target_f, index, threshold, settings)
 
 
+# --- Table 10: the still-target policy and the tracking policy, at n = 10, 3 and 1 ----------------------------
+
+@dataclass(frozen=True)
+class TrackingRow:
+    """One row of Table 10: a shipped policy following the test sequences at one rate."""
+
+    title: str
+    checkpoint: str
+    """under ``data/``: ``reacher-tracking/last.pt``"""
+    moving: int
+    targets: str = "ground-truth"
+    """"understand": the target states the understanding network reads from every target image"""
+
+
+TABLE_10_POLICIES = (("static modular (Table 8's)", "reacher-modular-gamma99/last.pt"),
+                     ("tracking", "reacher-tracking/last.pt"))
+"""the two reacher policies Table 10 compares: (title, checkpoint under data/)"""
+TABLE_10 = tuple(TrackingRow(title, ckpt, n, targets) for targets in ("ground-truth", "understand")
+                 for n in (10, 3, 1) for title, ckpt in TABLE_10_POLICIES)
+"""Table 10's rows: both policies at n = 10, 3, 1, on the true target states and on the understood ones"""
+
+
+def table_10(rows=TABLE_10, sequences: int = 100, seed: int = 1, data: str | Path | None = None,
+             progress: bool = False) -> list[dict]:
+    """Evaluate every row (:func:`evaluate_moving`, the first ``sequences`` test sequences, exact);
+    one summary dict per row, with its ``title``, ``checkpoint`` and the command that prints it."""
+    from mirrorlab.paths import DATA
+    from mirrorlab.training import load_policy
+
+    data = Path(data) if data is not None else DATA
+    results = []
+    for row in rows:
+        policy, ckpt = load_policy(data / row.checkpoint)
+        summary = evaluate_moving(policy, ckpt["env"], ckpt["env_kwargs"], moving=row.moving, sequences=sequences,
+                                  seed=seed, targets=row.targets, progress=progress).summary()
+        command = (f"python -m mirrorlab evaluate data/{row.checkpoint} --moving {row.moving} --sequences "
+                   f"{sequences} --seed {seed}" + (" --targets understand" if row.targets == "understand" else ""))
+        results.append({"title": row.title, "checkpoint": row.checkpoint, "command": command, **summary})
+    return results
+
+
+def table_10_markdown(results: list[dict]) -> str:
+    """Table 10's results (:func:`table_10`) as a markdown table, one line per row."""
+    def pct(x):
+        return "-" if x is None else f"{100 * x:.1f} %"
+
+    lines = ["| policy | targets | n | under 0.1 | mean potential | lag (frames) | targets reached |",
+             "|---|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r['title']} | {r['targets']} | {r['moving']} | {pct(r['fraction_under_threshold'])} | "
+                     f"{r['mean_potential']:.4f} | {r['lag_frames']} | {pct(r['targets_reached'])} |")
+    return "\n".join(lines) + "\n"
+
+
 # --- the dance's measures: a whole trajectory against its targets ----------------------------------------------
 # Shapes: T frames; joint angles (T, n) in radians; key points (T, K, 3) in metres (the agents' frame). Every mean
 # is over all frames given and all joints or points given. A frame's distance (frame_distances) is the mirror

@@ -66,7 +66,8 @@ TABLE = [
     ("train", "--resume", SWITCH + [("--resume",)]),  # nothing to resume in --out
     ("train", "--set", ["lr=-1", "lr=0", "lr=nan", "lr=inf", "lr=abc", "epochs=0", "num_envs=-1", "gamma=2",
                         "rollout_steps=0", "minibatch_size=0", "test_every=0", "retry_missed=1",
-                        "anneal_lr=maybe", "vector=nope", "best_by=nope", "teacher=no/such.pt", "nope=1", "lr"]),
+                        "anneal_lr=maybe", "vector=nope", "best_by=nope", "teacher=no/such.pt", "nope=1", "lr", "moving=0",
+                        "moving=1.5", "moving=inf,0", "moving=fast"]),
     ("train", "--no-progress", SWITCH),
     ("evaluate", "checkpoint", ["no/such.pt", "{tmp}", "{file}", UNDERSTANDING], []),
     ("evaluate", "--poses", COUNT),
@@ -274,7 +275,7 @@ def test_every_ppo_setting_has_its_check():
     config = {f.name: f.type for f in fields(PPOConfig)}
     assert set(ppo_settings()) == set(config)
     bad = {"int": ["-1", "nan", "1.5", "abc"], "float": ["-1", "nan", "inf", "abc"], "bool": ["maybe", "2"],
-           "str": ["no/such.pt"]}
+           "str": ["no/such.pt"], "float | tuple | None": ["0", "-1", "1.5", "nan", "abc", "inf,0"]}
     for name, kind in config.items():
         for value in bad[kind]:
             with pytest.raises(MirrorlabError, match=re.escape(f"--set {name}={value}: ")):

@@ -1,0 +1,138 @@
+"""Training on moving targets: ``train --set moving=...``, the tracking network grown from a
+modular policy, and the reacher-tracking recipe."""
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from conftest import ROOT
+from mirrorlab.__main__ import main
+from mirrorlab.errors import MirrorlabError
+from mirrorlab.moving import MOVING_SCHEDULE, parse_moving, training_env_kwargs
+from mirrorlab.training import read_log, train
+
+STATIC = str(ROOT / "data" / "reacher-modular-gamma99" / "last.pt")  # Table 8's modular reacher
+SMALL = {"num_envs": 2, "rollout_steps": 256, "minibatch_size": 128, "epochs": 4, "vector": "sync",
+         "test_every": 1024, "test_episodes": 1, "test_poses": 0}
+
+
+@pytest.mark.parametrize("text, value", [("1", 1), ("10", 10), ("inf", math.inf), ("inf,10,1", (math.inf, 10, 1)),
+                                         ("schedule", MOVING_SCHEDULE), ("none", None)])
+def test_the_moving_setting_reads_a_rate_rates_or_the_schedule(text, value):
+    assert parse_moving(text) == value
+    kwargs = training_env_kwargs(parse_moving(text))
+    assert kwargs == ({} if value is None else {"moving": value, "sequences": "train"})
+
+
+@pytest.mark.parametrize("value", ["0", "-3", "1.5", "nan", "inf,0", "fast", "1,,3"])
+def test_a_bad_moving_setting_is_one_line_before_any_work(value, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--env", "reacher", "--frames", "512", "--set", f"moving={value}", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith(f"mirrorlab: error: --set moving={value}: moving "), err
+    assert "whole number of at least 1" in err and not out.exists()
+
+
+def test_moving_is_refused_beside_retry_missed_and_from_python_too(tmp_path):
+    with pytest.raises(MirrorlabError, match="retry_missed is for still targets"):
+        train(frames=512, out=tmp_path / "x", progress=False, overrides={**SMALL, "moving": 1, "retry_missed": 0.5})
+    with pytest.raises(MirrorlabError, match="give the frames per target pose"):
+        train(frames=512, out=tmp_path / "y", progress=False, overrides={**SMALL, "moving": (math.inf, 0)})
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
+def test_moving_reaches_the_training_envs_only_and_the_log_tracks(tmp_path, monkeypatch):
+    import mirrorlab.training as training
+
+    made, tested = [], []
+    real, real_make = training.make_envs, training.mirror_envs.make
+    monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
+    monkeypatch.setattr(training.mirror_envs, "make", lambda *a, **kw: tested.append(kw) or real_make(*a, **kw))
+    out = train(frames=1024, approach="tracking", out=tmp_path / "run", progress=False,
+                overrides={**SMALL, "moving": MOVING_SCHEDULE})
+    assert made[0]["moving"] == MOVING_SCHEDULE and made[0]["sequences"] == "train"
+    # the periodic still-target test keeps still poses (best.pt compares with the static runs')
+    assert tested and "moving" not in tested[0]
+    ckpt = torch.load(out / "last.pt", weights_only=True)
+    assert "moving" not in ckpt["env_kwargs"] and tuple(ckpt["ppo"]["moving"]) == MOVING_SCHEDULE
+    row = read_log(out / "log.csv")[-1]  # the tracking test, logged at n = 1
+    assert 0.0 <= row["test_tracking_under"] <= 1.0 and 0 <= row["test_tracking_lag"] <= 30
+
+
+def test_a_tracking_policy_grown_from_a_modular_one_acts_as_it_whatever_the_velocity():
+    from mirrorlab import envs as mirror_envs
+    from mirrorlab.networks import TrackingNet
+    from mirrorlab.ppo import PPOConfig
+    from mirrorlab.training import build_policy, load_policy, start_from
+
+    static, ckpt = load_policy(STATIC)
+    env = mirror_envs.make("reacher", obs_keys=TrackingNet.obs_keys)
+    grown = build_policy("tracking", env.observation_space, env.action_space, PPOConfig(**ckpt["ppo"]))
+    before = {k: v.clone() for k, v in grown.state_dict().items()}
+    start_from(grown, STATIC, "reacher", "tracking")
+    grown.eval()
+    obs, _ = env.reset(seed=3)
+    env.close()
+    batch = {k: torch.as_tensor(v)[None].repeat(5, 1) for k, v in obs.items()}
+    batch["target_velocity"] = torch.randn(5, 4, generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        ours = grown(batch)[0]
+        theirs = static({k: batch[k] for k in ("state", "target_state")})[0]
+    torch.testing.assert_close(ours, theirs, rtol=0, atol=1e-6)
+    assert not torch.equal(before["net.trunk.0.weight"], grown.state_dict()["net.trunk.0.weight"])
+    with pytest.raises(MirrorlabError, match="other network settings"):
+        small = build_policy("tracking", env.observation_space, env.action_space,
+                             PPOConfig(**{**ckpt["ppo"], "separate_critic": False}))
+        start_from(small, STATIC, "reacher", "tracking")
+
+
+def test_a_short_tracking_training_run_through_train_lowers_the_mean_potential_at_n_1(tmp_path):
+    # train --approach tracking --set moving=1, 8k frames from scratch (the tuned preset, 4 sync envs, seed 1):
+    # the mean potential at n = 1 on 2 test sequences falls against the same untrained network (measured with
+    # one torch thread: 0.327 -> 0.135; seed 2 falls less, 0.328 -> 0.294, and 4k frames of seed 2 not at all)
+    from mirrorlab import envs as mirror_envs
+    from mirrorlab.networks import TrackingNet
+    from mirrorlab.ppo import get_preset
+    from mirrorlab.tracking import evaluate_moving
+    from mirrorlab.training import build_policy, load_policy
+
+    torch.set_num_threads(1)
+    overrides = {"num_envs": 4, "vector": "sync", "test_every": 8192, "test_episodes": 1, "test_poses": 0,
+                 "moving": 1}
+    out = train(approach="tracking", frames=8192, seed=1, out=tmp_path / "run", progress=False, overrides=overrides)
+    trained, _ = load_policy(out / "last.pt")
+    env = mirror_envs.make("reacher", obs_keys=TrackingNet.obs_keys)
+    torch.manual_seed(1)  # as train() seeds before it builds the network: the run's starting point
+    untrained = build_policy("tracking", env.observation_space, env.action_space,
+                             get_preset("tuned", **overrides)).eval()
+    env.close()
+
+    def mean_potential_at_1(policy):
+        return evaluate_moving(policy, "reacher", {"reward": "velocity", "targets": "visited"}, moving=1,
+                               sequences=2).summary()["mean_potential"]
+
+    before, after = mean_potential_at_1(untrained), mean_potential_at_1(trained)
+    assert after < 0.75 * before, (before, after)
+
+
+def test_the_tracking_recipe_plans_from_the_modular_policy_on_moving_targets():
+    from mirrorlab.recipes import RECIPES, check_recipes, plan
+    from mirrorlab.validate import ppo_settings
+
+    check_recipes(RECIPES)
+    recipe = RECIPES["reacher-tracking"]
+    assert recipe.seeds == (0, 1, 2) and recipe.checkpoint == "last.pt"
+    tasks = plan(only=["reacher-modular", "reacher-tracking"], runs="/nonexistent-runs")
+    ids = [t.id for t in tasks]
+    for seed in (0, 1, 2):
+        task = next(t for t in tasks if t.id == f"reacher-tracking/seed{seed}/policy")
+        assert task.needs == (f"reacher-modular/seed{seed}/policy",)
+        assert ids.index(task.needs[0]) < ids.index(task.id)
+        overrides = task.settings["overrides"]
+        assert overrides["init_policy"] == f"/nonexistent-runs/reacher-modular/seed{seed}/policy/last.pt"
+        assert task.settings["approach"] == "tracking" and overrides["moving"] == MOVING_SCHEDULE
+        assert set(overrides) <= set(ppo_settings())  # every setting is one train takes
+        assert training_env_kwargs(overrides["moving"], overrides.get("retry_missed", 0.0))["moving"] == MOVING_SCHEDULE
+    with pytest.raises(MirrorlabError, match="add --only reacher-modular"):
+        plan(only=["reacher-tracking"], runs="/nonexistent-runs")
