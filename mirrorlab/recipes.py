@@ -118,11 +118,14 @@ REACHER_COMBINED = Recipe(
     about="Table 8's combined row: the modular policy acting on the target reader's guess, then PPO")
 # the tracking network grown from the modular policy (its target-velocity columns zero, mirrorlab.graft), then
 # PPO on moving targets: every episode a train-pool sequence at a rate drawn from MOVING_SCHEDULE (still to a
-# new pose every frame); full 300-frame episodes, no retries (a still-target curriculum)
+# new pose every frame); full 300-frame episodes, no retries (a still-target curriculum). The reward is
+# velocity-distance: on a moving target the velocity reward pays a follower k frames behind as much as a tracker
+# (mirrorlab.rewards), and its run kept the static policy's lag (9 frames at n = 1 through 150k frames)
 REACHER_TRACKING_SETTINGS = dict(lr=1e-4, gamma=0.99, moving=MOVING_SCHEDULE)
 REACHER_TRACKING = Recipe(
     "reacher-tracking",
-    (Stage("policy", "train", _train("reacher", 1_000_000, "tracking", **REACHER_TRACKING_SETTINGS),
+    (Stage("policy", "train", _train("reacher", 1_000_000, "tracking", reward="velocity-distance",
+                                     **REACHER_TRACKING_SETTINGS),
            {"init_policy": "reacher-modular/policy/last.pt"}),),
     checkpoint="last.pt",
     about="Table 10's tracking rows: the modular policy grown to read the target's velocity, trained on "

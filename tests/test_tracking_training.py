@@ -132,6 +132,7 @@ def test_the_tracking_recipe_plans_from_the_modular_policy_on_moving_targets():
         overrides = task.settings["overrides"]
         assert overrides["init_policy"] == f"/nonexistent-runs/reacher-modular/seed{seed}/policy/last.pt"
         assert task.settings["approach"] == "tracking" and overrides["moving"] == MOVING_SCHEDULE
+        assert task.settings["reward"] == "velocity-distance" and task.settings["frames"] == 1_000_000
         assert set(overrides) <= set(ppo_settings())  # every setting is one train takes
         assert training_env_kwargs(overrides["moving"], overrides.get("retry_missed", 0.0))["moving"] == MOVING_SCHEDULE
     with pytest.raises(MirrorlabError, match="add --only reacher-modular"):
