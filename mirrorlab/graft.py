@@ -32,7 +32,12 @@ Table 5's combined shape, and PPO trains it end to end from there. (Exact up to
 the running normalisation's clip at 10 standard deviations, far outside any
 target the modular policy was trained on.)
 
-No parameter is added or removed: the networks are Table 5's.
+Tracking (:func:`graft_tracking`). The tracking network reads the modular one's inputs
+and the target's velocity after them: the same growth as the semi-modular one, the
+velocity columns zero, so it starts as the modular policy on a moving target.
+
+No parameter is added or removed: the networks are Table 5's (the tracking network's
+count is its own, :class:`mirrorlab.networks.TrackingNet`).
 """
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ SHIPPED = ROOT / "data" / "reacher-modular" / "best.pt"
     (["evaluate", str(SHIPPED), "--targets", "guess"], "unknown target source 'guess'"),
     (["evaluate", str(SHIPPED), "--targets", "understand", "--understanding", str(SHIPPED)], "not an understanding network"),
     (["understand", "--dataset", "no/such", "--out", "x"], "dataset no/such: it does not exist"),
-    (["train", "--reward", "speed", "--out", "x"], "unknown reward 'speed': choose one of absolute, velocity, velocity-costs, velocity-hold"),
+    (["train", "--reward", "speed", "--out", "x"], "unknown reward 'speed': choose one of absolute, velocity, velocity-costs, velocity-distance, velocity-hold"),
     (["train", "--preset", "quick", "--out", "x"], "unknown preset 'quick'"),
     (["train", "--set", "lr=fast", "--out", "x"], "--set lr=fast: 'fast' is not a number"),
     (["evaluate", "no/such.pt"], "checkpoint no/such.pt does not exist"),

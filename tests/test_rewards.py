@@ -28,9 +28,33 @@ def test_velocity_hold_pays_a_bonus_only_within_the_threshold():
     assert rewards.get_reward("velocity-hold") is rewards.velocity_hold
 
 
+def test_velocity_distance_is_the_velocity_reward_minus_a_tenth_of_the_distance():
+    assert rewards.velocity_distance(0.5, 0.3, np.ones(2)) == pytest.approx(0.2 - 0.03)
+    assert rewards.velocity_distance(0.0, 0.0, np.ones(2)) == 0.0  # on the target: nothing to pay
+    assert "velocity-distance" not in rewards.REWARDS and rewards.get_reward("velocity-distance") is \
+        rewards.velocity_distance
+
+
+def test_on_a_moving_target_the_velocity_reward_pays_a_follower_as_much_as_a_tracker():
+    # why velocity-distance: a target moving v per frame along a line; an agent k frames behind it, moving
+    # with it, is paid D(s_{t-1}, g_t) - D(s_t, g_t) = (k + 1) v - k v = v a frame whatever k is; the
+    # distance term makes the lag cost
+    v, frames = 0.005, 50
+    target = np.arange(frames + 1) * v
+
+    def paid(k, name):
+        agent = target - k * v
+        return sum(rewards.get_reward(name)(abs(agent[t - 1] - target[t]), abs(agent[t] - target[t]), np.zeros(2))
+                   for t in range(1, frames + 1))
+
+    assert paid(0, "velocity") == pytest.approx(paid(9, "velocity"))  # lag 9 and lag 0 earn the same
+    assert paid(0, "velocity-distance") - paid(9, "velocity-distance") == pytest.approx(0.1 * 9 * v * frames)
+
+
 def test_get_reward_by_name_and_one_line_error():
     assert rewards.get_reward("velocity") is rewards.velocity
-    with pytest.raises(MirrorlabError, match="unknown reward 'speed': choose one of absolute, velocity, velocity-costs, velocity-hold"):
+    with pytest.raises(MirrorlabError, match="unknown reward 'speed': choose one of absolute, velocity, velocity-costs, velocity-distance, "
+                                           "velocity-hold"):
         rewards.get_reward("speed")
 
 
@@ -50,7 +74,7 @@ def test_velocity_rewards_of_an_episode_sum_to_d0_minus_dT():
     assert abs(total) > 1e-3  # the arm did move
 
 
-@pytest.mark.parametrize("name", ["absolute", "velocity", "velocity-costs", "velocity-hold"])
+@pytest.mark.parametrize("name", ["absolute", "velocity", "velocity-costs", "velocity-hold", "velocity-distance"])
 def test_episode_rewards_match_what_the_environment_paid(name):
     from mirrorlab.envs import make
 
