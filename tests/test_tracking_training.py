@@ -137,3 +137,20 @@ def test_the_tracking_recipe_plans_from_the_modular_policy_on_moving_targets():
         assert training_env_kwargs(overrides["moving"], overrides.get("retry_missed", 0.0))["moving"] == MOVING_SCHEDULE
     with pytest.raises(MirrorlabError, match="add --only reacher-modular"):
         plan(only=["reacher-tracking"], runs="/nonexistent-runs")
+
+
+def test_table_10_rows_give_what_their_command_prints(capsys):
+    from mirrorlab.tracking import TABLE_10, TrackingRow, table_10, table_10_markdown
+
+    assert {(r.checkpoint, r.moving, r.targets) for r in TABLE_10} == {
+        (c, n, t) for c in ("reacher-modular-gamma99/last.pt", "reacher-tracking/last.pt") for n in (10, 3, 1)
+        for t in ("ground-truth", "understand")}
+    [result] = table_10([TrackingRow("static", "reacher-modular-gamma99/last.pt", 3)], sequences=1)
+    assert result["command"] == "python -m mirrorlab evaluate data/reacher-modular-gamma99/last.pt --moving 3 " \
+                                "--sequences 1 --seed 1"
+    assert main(result["command"].split()[3:]) == 0
+    printed = dict(line.split(None, 1) for line in capsys.readouterr().out.splitlines() if line.strip())
+    for key in ("fraction_under_threshold", "mean_potential", "lag_frames"):
+        assert float(printed[key]) == pytest.approx(result[key]), key
+    table = table_10_markdown([result])
+    assert f"| static | ground-truth | 3 | {100 * result['fraction_under_threshold']:.1f} % |" in table
