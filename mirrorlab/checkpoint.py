@@ -5,7 +5,7 @@ A checkpoint is a plain dict saved with ``torch.save`` that loads with
 dicts only. It holds:
 
 - ``format`` ("mirrorlab-checkpoint") and ``version`` (1);
-- ``env``, ``approach``, ``env_kwargs``, ``preset``, ``ppo`` (the PPOConfig as a dict);
+- ``env``, ``approach``, ``env_kwargs``, ``preset``, ``ppo`` (every setting of the run, :meth:`mirrorlab.settings.Settings.flat`);
 - ``policy``: the policy's ``state_dict`` (network + log std);
 - ``frames``, ``updates``, ``seed``, ``total_frames``;
 - ``command`` (the command line that trained it) and ``git_commit``;

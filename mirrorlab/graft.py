@@ -1,7 +1,7 @@
 """Starting a run from other runs' weights (``init_policy``, ``init_pixels``): fine-tunes and grafts.
 
 :func:`start_from` puts ``init_policy``'s weights into a new run's policy: a checkpoint of the same
-env and approach (a fine-tune), or a modular one grafted into a pixel network, as below.
+env and approach (a fine-tune), or a modular one grafted into a pixel or tracking network, as below.
 :func:`init_pixels` starts a pixel network's convolutions from a pretrained pixel reader.
 
 Semi-modular (:func:`graft_coordination`). The semi-modular network (Figure 15)
@@ -36,7 +36,12 @@ Table 5's combined shape, and PPO trains it end to end from there. (Exact up to
 the running normalisation's clip at 10 standard deviations, far outside any
 target the modular policy was trained on.)
 
-No parameter is added or removed: the networks are Table 5's.
+Tracking (:func:`graft_tracking`). The tracking network reads the modular one's inputs
+and the target's velocity after them: the same growth as the semi-modular one, the
+velocity columns zero, so it starts as the modular policy on a moving target.
+
+No parameter is added or removed: the networks are Table 5's (the tracking network's
+count is its own, :class:`mirrorlab.networks.TrackingNet`).
 """
 from __future__ import annotations
 
@@ -152,6 +157,34 @@ def graft_readout(policy, ckpt: dict, path) -> None:
     policy.load_state_dict({**ours, **grown})
 
 
+def graft_tracking(policy, ckpt: dict, path) -> None:
+    """Make ``policy`` (a tracking :class:`mirrorlab.ppo.Policy`, :class:`mirrorlab.networks.TrackingNet`)
+    act exactly as the modular checkpoint ``ckpt`` (loaded from ``path``): the same growth as
+    :func:`graft_coordination`, the new columns last.
+
+    Shapes: the modular first layers are (hidden, state_dim + target_dim) on cat(state, target
+    state); the tracking ones (hidden, state_dim + 2 target_dim) on cat(state, target state,
+    target velocity). The velocity columns start at zero, so the grown network computes the
+    modular policy whatever the velocity is (and whatever its observation statistics, which
+    start fresh), and PPO learns what the velocity adds; their gradient is not zero.
+    """
+    theirs = ckpt["policy"]
+    ours = policy.state_dict()
+    _check_keys(ours, theirs, path, ours_only=("norms.target_velocity.",))
+    grown = {}
+    for key, value in theirs.items():
+        target = ours[key]
+        if key.endswith("trunk.0.weight") and target.shape != value.shape:
+            extra = target.shape[1] - value.shape[1]
+            if target.shape[0] != value.shape[0] or extra <= 0:
+                raise _shape_error(path, key, value, target)
+            value = torch.cat([value, torch.zeros(value.shape[0], extra, dtype=value.dtype)], dim=1)
+        elif target.shape != value.shape:
+            raise _shape_error(path, key, value, target)
+        grown[key] = value
+    policy.load_state_dict({**ours, **grown})
+
+
 def init_pixels(policy, path: str | Path, env: str, image_size: int) -> None:
     """Start a pixel policy's convolutions (and the combined network's auxiliary read-out)
     from a pretrained :class:`mirrorlab.understanding.PixelReader` (``understand --network pixels``)."""
@@ -169,8 +202,8 @@ def init_pixels(policy, path: str | Path, env: str, image_size: int) -> None:
 
 def start_from(policy, path: str | Path, env: str, approach: str, init_pixels: str = "") -> None:
     """Put ``init_policy``'s weights into a new run's ``policy``: a checkpoint of the same
-    env and approach (a fine-tune), or a modular one grafted in: a semi-modular run starts
-    as the modular policy; a combined run, which is not told the target state, starts as the
+    env and approach (a fine-tune), or a modular one grafted in: a semi-modular or tracking run
+    starts as the modular policy; a combined run, which is not told the target state, starts as the
     modular policy acting on what its pixel reader (``init_pixels``, already loaded into
     ``policy``) reads from the target image."""
     start = load_checkpoint(path, {"env": env})
@@ -178,6 +211,8 @@ def start_from(policy, path: str | Path, env: str, approach: str, init_pixels: s
         load_weights(policy, start, path)
     elif start["approach"] == "modular" and approach == "semi-modular":
         graft_coordination(policy, start, path)
+    elif start["approach"] == "modular" and approach == "tracking":
+        graft_tracking(policy, start, path)
     elif start["approach"] == "modular" and approach == "combined":
         if not init_pixels or getattr(policy, HEAD, None) is None:
             raise MirrorlabError(f"init_policy {path} is a modular run: a combined run starts from one only through "
@@ -186,4 +221,4 @@ def start_from(policy, path: str | Path, env: str, approach: str, init_pixels: s
         graft_readout(policy, start, path)
     else:
         raise MirrorlabError(f"init_policy {path} is a {start['approach']} run: a {approach} run starts from one "
-                             f"of its own approach (or, semi-modular and combined, from a modular one)")
+                             f"of its own approach (or, semi-modular, combined and tracking, from a modular one)")

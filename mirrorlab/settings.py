@@ -65,6 +65,12 @@ class Curriculum:
     train_episode_frames: int = 0
     """frames per training episode (0: the env's own, 300): shorter episodes spend fewer frames holding
     a reached pose and more approaching one, which is what the pose evaluation times"""
+    moving: float | tuple | None = None
+    """moving targets (thesis 5.1, Table 10), the env's ``moving``: the frames n each pose of a train-pool
+    sequence is shown (1: a new pose every frame, ``math.inf``: a still pose of a sequence), or a tuple of
+    rates, one drawn per episode (:data:`mirrorlab.moving.MOVING_SCHEDULE`). None: still targets from the
+    pose pool. The periodic tests keep still poses, so best.pt compares with the static runs'
+    (:func:`mirrorlab.moving.training_env_kwargs`)"""
 
 
 @dataclass(frozen=True)

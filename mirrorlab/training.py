@@ -29,19 +29,21 @@ from mirrorlab.errors import MirrorlabError, unknown_name
 from mirrorlab.evaluation import evaluate_poses
 from mirrorlab.graft import init_pixels, start_from
 from mirrorlab.kickstart import TeacherLoss, load_teacher
+from mirrorlab.moving import training_env_kwargs
 from mirrorlab.networks import NETWORKS, PixelPolicyNet
 from mirrorlab.policies import build_policy
 from mirrorlab.ppo import PPO, Policy, act_on
 from mirrorlab.rewards import get_reward
 from mirrorlab.runfolder import RunFolder
 from mirrorlab.settings import Settings, get_preset
+from mirrorlab.tracking import tracking_test
 
 APPROACHES = NETWORKS
 """every approach ``train`` builds (the thesis's three and mirrorlab's tracking network)"""
 LOG_COLUMNS = [
     "frames", "updates", "time_s", "episode_reward_mean", "episode_reward_std", "episodes",
     "policy_loss", "value_loss", "approx_kl", "clip_fraction", "std", "lr", "steps_per_s", "test_score",
-    "aux_loss", "test_poses_reached", "cpu_s", "teacher_loss",
+    "aux_loss", "test_poses_reached", "cpu_s", "teacher_loss", "test_tracking_under", "test_tracking_lag",
 ]
 BEST_BY = ("score", "poses")
 """what can pick best.pt (the ``best_by`` setting)"""
@@ -123,7 +125,9 @@ def check_settings(settings: Settings, approach: str) -> None:
         raise unknown_name("best_by", harness.best_by, BEST_BY)
     if harness.best_by == "poses" and not harness.test_poses:
         raise MirrorlabError("best_by=poses needs periodic test poses: set test_poses to a positive number")
-    training_wrappers(**vars(settings.curriculum))  # checks the curriculum's values
+    curriculum = settings.curriculum
+    training_wrappers(curriculum.retry_missed, curriculum.train_episode_frames)  # checks the curriculum's values
+    training_env_kwargs(curriculum.moving, curriculum.retry_missed)  # moving targets: a bad rate is a one-line error
     if ext.init_pixels and not issubclass(APPROACHES[approach], PixelPolicyNet):
         raise MirrorlabError(f"init_pixels is for the pixel approaches (semi-modular, combined): the {approach} "
                              f"network has no convolutions")
@@ -179,12 +183,15 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
     torch.manual_seed(seed)
     np.random.seed(seed)
     dev = device()
-    config, harness, ext = settings.ppo, settings.harness, settings.extensions
+    config, harness, ext, curriculum = settings.ppo, settings.harness, settings.extensions, settings.curriculum
     teacher = load_teacher(ext.teacher, env, features) if ext.teacher else None
     teacher_keys = teacher.obs_keys if teacher is not None else None
-    # the curriculum wraps the training envs only: the tests and the evaluation rebuild their envs from env_kwargs
-    envs = make_envs(env, config.num_envs, harness.vector, wrappers=training_wrappers(**vars(settings.curriculum)),
-                     obs_keys=train_obs_keys(approach, settings, teacher_keys), **env_kwargs)
+    # the curriculum reaches the training envs only (wrappers, and moving targets' env kwargs): the tests and the
+    # evaluation rebuild their envs from env_kwargs
+    envs = make_envs(env, config.num_envs, harness.vector,
+                     wrappers=training_wrappers(curriculum.retry_missed, curriculum.train_episode_frames),
+                     obs_keys=train_obs_keys(approach, settings, teacher_keys), **env_kwargs,
+                     **training_env_kwargs(curriculum.moving, curriculum.retry_missed))
     test_env = mirror_envs.make(env, obs_keys=APPROACHES[approach].obs_keys, **env_kwargs)
     policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, settings).to(dev)
     if ckpt is None and ext.init_pixels:
@@ -234,6 +241,8 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         if harness.test_poses:
             row["test_poses_reached"] = evaluate_poses(acting, env, env_kwargs, poses=harness.test_poses,
                                                        seed=TEST_SEED).success_rate
+        if curriculum.moving is not None:  # logged only: best.pt is picked on still poses
+            row.update(tracking_test(acting, env, env_kwargs))
         policy.to(dev)
         key = [row["test_poses_reached"], score] if harness.best_by == "poses" else [score]
         if key > best:
