@@ -37,7 +37,7 @@ WRONG = [
     ("fit_understanding", _fit_with(report="last"), "the last minibatch's loss"),
     ("fit_understanding", lambda *a: ch09.reference_fit(*a)[:-1], "one per epoch"),
     ("fit_understanding", lambda net, images, *rest: [0.1, 0.1, 0.1, 0.1], "the loss does not fall"),
-    ("fit_understanding", _fit_by_mirrorlab, "calls mirrorlab.understand.train_understanding"),
+    ("fit_understanding", _fit_by_mirrorlab, "calls mirrorlab.understanding_training.train_understanding"),
     ("keypoint_errors", lambda p, t: np.abs(p - t).reshape(len(p), 2, 2).sum(-1).mean(0), "Euclidean distance"),
     ("keypoint_errors", _errors_in_place, "changed its argument `p` in place"),
 ]
