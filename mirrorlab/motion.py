@@ -491,7 +491,7 @@ def retarget_humanoid(upper: np.ndarray, forearm: np.ndarray, elbow: np.ndarray,
 
     The torso's arm has no twist: where the human's elbow is bent, the
     forearm's plane is fixed by (p, r), and the wrist can land off the
-    human's (docs/decisions.md gives the numbers, and those of pointing the
+    human's (docs/experiments.md gives the numbers, and those of pointing the
     shoulder-to-wrist vector instead, which :func:`_torso_pointing` also solves).
     """
     sign = 1.0 if side == "left" else -1.0
