@@ -46,6 +46,9 @@ def _add_train(sub):
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="override a PPO setting, e.g. --set lr=1e-4 (repeatable)")
+    p.add_argument("--threads", type=whole(1, "threads"), default=1,
+                   help="torch threads (default 1: the networks are small, and two processes each spinning two "
+                        "threads on two cores run 20-30x slower)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -248,6 +251,9 @@ def cmd_train(a) -> int:
         if a.features == "key_points" and not agent.key_points:
             raise MirrorlabError(f"--features: {a.env} has no key points: use --features joint_angles (or leave it out)")
     writable("--out", a.out, "folder")
+    import torch
+
+    torch.set_num_threads(a.threads)
     out = train(env=a.env, approach=a.approach, preset=a.preset, frames=a.frames, seed=a.seed, out=a.out,
                 resume=a.resume, reward=a.reward, targets=a.targets, overrides=parse_overrides(a.set),
                 progress=not a.no_progress, features=a.features)

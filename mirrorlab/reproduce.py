@@ -6,12 +6,15 @@ Writes to ``figures/``:
 - ``<run>_training.png``: the shipped training log's curve;
 - ``<run>_potential.png``: the potential per frame over the first poses (Figure 25's kind);
 - ``<run>_frames.png``: agent and target side by side at the start and end of a pose;
-- ``<run>_episode.gif``: one pose, frame by frame (the thesis's videos, Tables 7 and 9).
+- ``<run>_episode.gif``: one pose, frame by frame (the thesis's videos, Tables 7 and 9);
+- ``reacher-tracking_episode.gif``: the still-target and the tracking policy on one moving target (Table 10).
 """
 from __future__ import annotations
 
 import json
+import multiprocessing
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -72,6 +75,79 @@ def episode_gif(policy, ckpt: dict, path: Path, seed: int, targets: str = "groun
     tmp = path.with_suffix(".gif.tmp")
     pictures[0].save(tmp, format="GIF", save_all=True, append_images=pictures[1:], duration=50, loop=0)
     tmp.replace(path)  # atomic: a crash leaves the old GIF or the new one
+
+
+def tracking_gif(policies, path: Path, sequence: int = 0, moving: int = 1, frames: int = 240, every: int = 3,
+                 size: int = 160, seed: int = 1) -> None:
+    """An animated GIF of reacher policies following one test sequence (a new pose every ``moving`` frames):
+    one row per (title, policy) in ``policies``, each agent beside its mirror, every ``every``-th frame."""
+    import cv2
+    from PIL import Image
+
+    from mirrorlab.envs import make
+    from mirrorlab.ppo import act_on
+
+    rows = []
+    for title, policy in policies:
+        env = make("reacher", obs_keys=policy.obs_keys, moving=moving, sequences="test", episode_frames=frames,
+                   render_mode="rgb_array", render_size=size)
+        try:
+            obs, _ = env.reset(seed=seed, options={"sequence": sequence, "sequence_start": 0})
+            pictures = []
+            for t in range(1, frames + 1):
+                obs, *_ = env.step(act_on(policy, obs))
+                if t % every == 0:
+                    img = env.render()
+                    cv2.putText(img, title, (8, size - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (20, 20, 20), 1,
+                                cv2.LINE_AA)
+                    pictures.append(img)
+        finally:
+            env.close()
+        rows.append(pictures)
+    gap = np.full((6, rows[0][0].shape[1], 3), 255, np.uint8)
+    stacked = [np.concatenate([r[i] if j == 0 else np.concatenate([gap, r[i]]) for j, r in enumerate(rows)])
+               for i in range(len(rows[0]))]
+    pictures = [Image.fromarray(img).quantize(256, method=Image.Quantize.FASTOCTREE) for img in stacked]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".gif.tmp")
+    pictures[0].save(tmp, format="GIF", save_all=True, append_images=pictures[1:], duration=50, loop=0)
+    tmp.replace(path)
+
+
+def table_10_results(data: Path, figures: Path, seed: int = 1, at_most: int | None = None) -> list[dict]:
+    """Table 10 (:func:`mirrorlab.tracking.table_10`) on the shipped policies, and the tracking GIF
+    (``at_most``: sequences per row, for a quick run)."""
+    from mirrorlab.loaders import load_policy
+    from mirrorlab.tracking import TABLE_10_POLICIES, table_10
+
+    results = table_10(data=data, seed=seed, at_most=at_most)
+    reacher = [(title, data / ckpt) for agent, title, ckpt in TABLE_10_POLICIES if agent == "reacher"]
+    if all(path.exists() for _, path in reacher):
+        tracking_gif([(title.split(" (")[0], load_policy(path)[0]) for title, path in reacher],
+                     figures / "reacher-tracking_episode.gif")
+    return results
+
+
+def _one_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def table_10_lines(results: list[dict]) -> list[str]:
+    from mirrorlab.tracking import SKIP_FRAMES, table_10_markdown
+
+    return ["", "## Table 10: moving targets", "",
+            "The first test sequences (300 poses of the agent's own random movement, never trained on), a new "
+            "target pose every n frames, agents starting from seed 1, exact. Under 0.1 and the mean potential: "
+            f"frames after each sequence's first {SKIP_FRAMES}; lag: the shift k minimising the mean distance "
+            "between agent(t) and target(t - k); targets reached (n >= 10): under 0.1 within their n frames. "
+            "Units: metres (reacher, humanoid), radians (Pepper). The thesis (Table 10) gave no numbers: the "
+            "still-target policy \"can not follow the targets at all\" at n = 1 and 3, and \"reached the "
+            "targets\" at n = 10.", "", *table_10_markdown(results).rstrip("\n").splitlines(), "",
+            "Each row is printed by `python -m mirrorlab evaluate data/CHECKPOINT --moving N --sequences K --seed 1"
+            " [--targets understand]`, with the checkpoints " + ", ".join(
+                f"`data/{c}`" for c in dict.fromkeys(r["checkpoint"] for r in results)) + "."]
 
 
 def under_data(path: str, data: Path) -> Path:
@@ -384,7 +460,10 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
 
 
 def reproduce(data: str | Path | None = None, figures: str | Path | None = None, poses: int = 100,
-              seed: int = 2026, hurray_tries: int = 10) -> list[dict]:
+              seed: int = 2026, hurray_tries: int = 10, tracking_sequences: int | None = None) -> list[dict]:
+    """Evaluate the shipped checkpoints and write ``results.md``, ``results.json`` and the figures:
+    ``poses`` test poses per row, ``hurray_tries`` per Table 6 run, and Table 10's rows on their
+    sequence counts (``tracking_sequences``: at most that many, for a quick run)."""
     from mirrorlab.paths import DATA, FIGURES
 
     if poses < 1 or hurray_tries < 1:
@@ -396,29 +475,35 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     if not shipped:
         raise MirrorlabError(f"no shipped checkpoints under {data}/: expected {data}/{TABLE_8[0].folder}/"
                              f"{TABLE_8[0].checkpoint}")
-    results = []
-    for exp in shipped:
-        print(f"== {exp.title}")
-        results.append(evaluate_experiment(exp, data, figures, poses, seed))
-    pepper = []
-    for run in TABLE_6:
-        if (data / run.name / run.checkpoint).exists():
-            print(f"== Pepper {run.title}")
-            pepper.append(evaluate_pepper_run(run, data, figures, poses, seed, hurray_tries))
-    rewards = []
-    for run in TABLE_7:
-        if (data / run.name / "best.pt").exists():
-            print(f"== Reacher, {run.reward} reward")
-            rewards.append(evaluate_reward_run(run, data, figures, poses, seed))
+    # Table 10 runs beside the rest, in a second process: make reproduce has two cores
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"), initializer=_one_thread) as pool:
+        moving_future = pool.submit(table_10_results, data, figures, at_most=tracking_sequences)
+        results = []
+        for exp in shipped:
+            print(f"== {exp.title}")
+            results.append(evaluate_experiment(exp, data, figures, poses, seed))
+        pepper = []
+        for run in TABLE_6:
+            if (data / run.name / run.checkpoint).exists():
+                print(f"== Pepper {run.title}")
+                pepper.append(evaluate_pepper_run(run, data, figures, poses, seed, hurray_tries))
+        rewards = []
+        for run in TABLE_7:
+            if (data / run.name / "best.pt").exists():
+                print(f"== Reacher, {run.reward} reward")
+                rewards.append(evaluate_reward_run(run, data, figures, poses, seed))
+        print("== Table 10: moving targets (evaluated in the second process)")
+        moving = moving_future.result()
     counts, understanding = table_5(), understanding_errors(data)
     figures.mkdir(parents=True, exist_ok=True)
     md = results_markdown(results, seed, counts, understanding, pepper, rewards)
-    report = {"table_8": results, "table_7": rewards, "table_6": pepper, "table_5": counts}
+    if moving:
+        md += "\n".join(table_10_lines(moving)) + "\n"
+    report = {"table_8": results, "table_7": rewards, "table_6": pepper, "table_5": counts, "table_10": moving}
     before = figures / "results.json"
     differences = compare_counts(json.loads(before.read_text()), report) if before.exists() else []
     atomic_write_text(figures / "results.md", md)
-    (figures / "results.json").write_text(json.dumps({"table_8": results, "table_7": rewards, "table_6": pepper, "table_5": counts,
-                                                      "understanding": understanding}, indent=2) + "\n")
+    atomic_write_text(figures / "results.json", json.dumps({**report, "understanding": understanding}, indent=2) + "\n")
     print()
     print(md)
     print(f"wrote {figures}/results.md, results.json and the figures")

@@ -262,7 +262,7 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
 
 @dataclass(frozen=True)
 class TrackingRow:
-    """One row of Table 10: a shipped policy following the test sequences at one rate."""
+    """One row of Table 10: a shipped policy following the first ``sequences`` test sequences at one rate."""
 
     title: str
     checkpoint: str
@@ -270,32 +270,63 @@ class TrackingRow:
     moving: int
     targets: str = "ground-truth"
     """"understand": the target states the understanding network reads from every target image"""
+    sequences: int = 100
+
+    def command(self, seed: int = 1) -> str:
+        """The command that prints this row, agents starting from ``seed``."""
+        return (f"python -m mirrorlab evaluate data/{self.checkpoint} --moving {self.moving} --sequences "
+                f"{self.sequences} --seed {seed}" + (" --targets understand" if self.targets == "understand" else ""))
 
 
-TABLE_10_POLICIES = (("static modular (Table 8's)", "reacher-modular-gamma99/last.pt"),
-                     ("tracking", "reacher-tracking/last.pt"))
-"""the two reacher policies Table 10 compares: (title, checkpoint under data/)"""
-TABLE_10 = tuple(TrackingRow(title, ckpt, n, targets) for targets in ("ground-truth", "understand")
-                 for n in (10, 3, 1) for title, ckpt in TABLE_10_POLICIES)
-"""Table 10's rows: both policies at n = 10, 3, 1, on the true target states and on the understood ones"""
+TABLE_10_SEED = 1
+"""the agents' start poses in Table 10 (the test sequences are the test pool's first)"""
+TABLE_10_SEQUENCES = {1: 100, 3: 20, 10: 5}
+"""test sequences per rate (a sequence is 300 poses, each shown n frames): 30,000, 18,000 and 15,000 frames"""
+TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular-gamma99/last.pt"),
+                     ("reacher", "tracking", "reacher-tracking/last.pt"),
+                     ("humanoid", "static (Table 8's humanoid row)", "humanoid-teacher-scratch/best.pt"),
+                     ("pepper", "static (mean zero at the target)", "pepper-zero-at-target-scratch/best.pt"))
+"""the policies Table 10 compares: (agent, title, checkpoint under data/)"""
 
 
-def table_10(rows=TABLE_10, sequences: int = 100, seed: int = 1, data: str | Path | None = None,
-             progress: bool = False) -> list[dict]:
-    """Evaluate every row (:func:`evaluate_moving`, the first ``sequences`` test sequences, exact);
-    one summary dict per row, with its ``title``, ``checkpoint`` and the command that prints it."""
+def _rows():
+    rows = []
+    for targets in ("ground-truth", "understand"):
+        for agent, title, ckpt in TABLE_10_POLICIES:
+            if targets == "understand" and agent != "reacher":
+                continue  # the understanding networks of the humanoid and Pepper are not made yet
+            for n in (10, 3, 1):
+                rows.append(TrackingRow(f"{agent}, {title}", ckpt, n, targets, TABLE_10_SEQUENCES[n]))
+    return tuple(rows)
+
+
+TABLE_10 = _rows()
+"""Table 10's rows: each policy at n = 10, 3, 1 on the true target states, and the reacher's on the
+understood ones"""
+
+
+def table_10(rows=TABLE_10, seed: int = TABLE_10_SEED, data: str | Path | None = None,
+             progress: bool = False, at_most: int | None = None) -> list[dict]:
+    """Evaluate every row (:func:`evaluate_moving` on its first ``row.sequences`` test sequences, exact;
+    ``at_most``: no more than that many, for a quick look); one summary dict per row, with its ``title``,
+    ``checkpoint`` and the command that prints it. Rows whose checkpoint did not ship are left out."""
+    from dataclasses import replace
+
     from mirrorlab.paths import DATA
     from mirrorlab.loaders import load_policy
 
     data = Path(data) if data is not None else DATA
     results = []
     for row in rows:
+        if not (data / row.checkpoint).exists():
+            continue
+        if at_most is not None:
+            row = replace(row, sequences=min(row.sequences, at_most))
         policy, ckpt = load_policy(data / row.checkpoint)
-        summary = evaluate_moving(policy, ckpt["env"], ckpt["env_kwargs"], moving=row.moving, sequences=sequences,
-                                  seed=seed, targets=row.targets, progress=progress).summary()
-        command = (f"python -m mirrorlab evaluate data/{row.checkpoint} --moving {row.moving} --sequences "
-                   f"{sequences} --seed {seed}" + (" --targets understand" if row.targets == "understand" else ""))
-        results.append({"title": row.title, "checkpoint": row.checkpoint, "command": command, **summary})
+        summary = evaluate_moving(policy, ckpt["env"], ckpt["env_kwargs"], moving=row.moving,
+                                  sequences=row.sequences, seed=seed, targets=row.targets,
+                                  progress=progress).summary()
+        results.append({"title": row.title, "checkpoint": row.checkpoint, "command": row.command(seed), **summary})
     return results
 
 
@@ -304,11 +335,12 @@ def table_10_markdown(results: list[dict]) -> str:
     def pct(x):
         return "-" if x is None else f"{100 * x:.1f} %"
 
-    lines = ["| policy | targets | n | under 0.1 | mean potential | lag (frames) | targets reached |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| policy | targets | n | sequences | under 0.1 | mean potential | lag (frames) | targets reached |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in results:
-        lines.append(f"| {r['title']} | {r['targets']} | {r['moving']} | {pct(r['fraction_under_threshold'])} | "
-                     f"{r['mean_potential']:.4f} | {r['lag_frames']} | {pct(r['targets_reached'])} |")
+        lines.append(f"| {r['title']} | {r['targets']} | {r['moving']} | {r['sequences']} | "
+                     f"{pct(r['fraction_under_threshold'])} | {r['mean_potential']:.4f} | {r['lag_frames']} | "
+                     f"{pct(r['targets_reached'])} |")
     return "\n".join(lines) + "\n"
 
 

@@ -44,7 +44,7 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
 
     # 2 poses and 2 hurray tries: every row, table and figure, not the numbers (ten Pepper runs' hurray
     # evaluations at 10 tries were most of this test's ~200 s)
-    results = reproduce(figures=tmp_path, poses=2, seed=2026, hurray_tries=2)
+    results = reproduce(figures=tmp_path, poses=2, seed=2026, hurray_tries=2, tracking_sequences=1)
     assert [r["name"] for r in results] == [e.name for e in TABLE_8]
     md = (tmp_path / "results.md").read_text()
     assert "Table 5" in md and "265,507" in md and "Understanding networks" in md
@@ -61,6 +61,8 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
         assert gif.n_frames > 10 and total == 51 * 50 and gif.size[0] > gif.size[1]
     assert "Table 7: the reward functions" in md and (tmp_path / "reward-absolute_potential.png").exists()
     assert "Table 6: Pepper" in md and "hurray held (2 tries)" in md
+    assert "Table 10: moving targets" in md and "| reacher, tracking | ground-truth | 1 | 1 |" in md
+    assert (tmp_path / "reacher-tracking_episode.gif").exists()
     assert (tmp_path / "pepper-velocity-random_hurray_potential.png").exists()
     # results.json names the shipped files as every clone has them, not by this machine's folders
     import json

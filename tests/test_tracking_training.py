@@ -146,10 +146,14 @@ def test_the_tracking_recipe_plans_from_the_modular_policy_on_moving_targets():
 def test_table_10_rows_give_what_their_command_prints(capsys):
     from mirrorlab.tracking import TABLE_10, TrackingRow, table_10, table_10_markdown
 
+    reacher = ("reacher-modular-gamma99/last.pt", "reacher-tracking/last.pt")
+    others = ("humanoid-teacher-scratch/best.pt", "pepper-zero-at-target-scratch/best.pt")
     assert {(r.checkpoint, r.moving, r.targets) for r in TABLE_10} == {
-        (c, n, t) for c in ("reacher-modular-gamma99/last.pt", "reacher-tracking/last.pt") for n in (10, 3, 1)
-        for t in ("ground-truth", "understand")}
-    [result] = table_10([TrackingRow("static", "reacher-modular-gamma99/last.pt", 3)], sequences=1)
+        (c, n, t) for c in reacher for n in (10, 3, 1) for t in ("ground-truth", "understand")} | {
+        (c, n, "ground-truth") for c in others for n in (10, 3, 1)}
+    assert all(r.sequences * r.moving * 300 <= 30_000 for r in TABLE_10)  # every row's frames bounded
+    assert all(r.sequences == 100 for r in TABLE_10 if r.moving == 1)  # the headline rate on 100
+    [result] = table_10([TrackingRow("static", "reacher-modular-gamma99/last.pt", 3, sequences=1)])
     assert result["command"] == "python -m mirrorlab evaluate data/reacher-modular-gamma99/last.pt --moving 3 " \
                                 "--sequences 1 --seed 1"
     assert main(result["command"].split()[3:]) == 0
@@ -157,4 +161,4 @@ def test_table_10_rows_give_what_their_command_prints(capsys):
     for key in ("fraction_under_threshold", "mean_potential", "lag_frames"):
         assert float(printed[key]) == pytest.approx(result[key]), key
     table = table_10_markdown([result])
-    assert f"| static | ground-truth | 3 | {100 * result['fraction_under_threshold']:.1f} % |" in table
+    assert f"| static | ground-truth | 3 | 1 | {100 * result['fraction_under_threshold']:.1f} % |" in table
