@@ -13,6 +13,8 @@ Commands:
   drive      run a trained Pepper policy on whatever answers NAOqi at a URL (serve-pepper or a robot)
   clip       a motion-capture clip's arms retargeted onto an agent: its demands and the one-frame-behind
              baseline (--out: the target sequence as .npz)
+  dance      a trained humanoid or Pepper policy follows a clip: joint, elbow and wrist errors, lag, the
+             one-frame-behind baseline (--video: the human, the agent and its target side by side)
 
 A mistake in the input ends with one line on stderr naming the problem and the fix.
 """
@@ -194,6 +196,51 @@ def _add_clip(sub):
                    help="frames per second of the sequence (default: the agent's own, 60.6 humanoid, 20 Pepper)")
     p.add_argument("--out", help="write the target sequence to this .npz (q, raw, driven, key_points, body, times)")
     p.add_argument("--json", action="store_true", help="print a JSON object")
+
+
+def _add_dance(sub):
+    p = sub.add_parser("dance", help="a trained policy follows a motion-capture clip retargeted onto its agent")
+    p.add_argument("checkpoint", help="a humanoid or Pepper policy (best.pt or last.pt)")
+    p.add_argument("--clip", default="dance_a", help="a clip's name (dance_a, dance_b, walk, ...; see the clip command)")
+    p.add_argument("--speed", type=real(above=0), default=1.0, help="speed factor (1: the clip's own; 0.5: half speed)")
+    p.add_argument("--cycles", type=whole(1, "cycles"), default=2, help="times the clip is played (2)")
+    p.add_argument("--targets", default="ground-truth",
+                   help="ground-truth (default): the retargeted joint angles; understand: read from pictures")
+    p.add_argument("--understanding", help="with --targets understand: the understanding network to read with")
+    p.add_argument("--seed", type=SEED, default=1, help="the agent's start pose")
+    p.add_argument("--video", help="write the human, the agent and its target side by side: OUT.mp4 or OUT.gif")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+
+
+def cmd_dance(a) -> int:
+    from mirrorlab import dance, motion
+    from mirrorlab.checkpoint import load_checkpoint
+    from mirrorlab.evaluation import TARGET_SOURCES
+    from mirrorlab.loaders import load_policy
+
+    with flag("--clip"):
+        motion.load_clip(a.clip)
+    choose("--targets", a.targets, TARGET_SOURCES, "target source")
+    if a.video:
+        writable("--video", a.video, suffixes=(".mp4", ".gif"))
+    ckpt = load_checkpoint(a.checkpoint)
+    if ckpt["env"] not in motion.GEOMETRY:
+        raise MirrorlabError(f"{a.checkpoint} is a {ckpt['env']} policy: a clip's arms go onto humanoid or pepper; "
+                             f"give one of their policies")
+    if a.targets == "understand":
+        raise MirrorlabError("--targets understand: no understanding network reads the human's arms yet; "
+                             "use --targets ground-truth")
+    policy, ckpt = load_policy(a.checkpoint)
+    summary = dance.follow(policy, ckpt, a.clip, speed=a.speed, cycles=a.cycles, seed=a.seed, targets=a.targets,
+                           video=a.video)
+    if a.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        for key, value in summary.items():
+            if isinstance(value, dict):
+                value = ", ".join(f"{k} {v}" for k, v in value.items())
+            print(f"{key:<20}  {value}")
+    return 0
 
 
 def cmd_clip(a) -> int:
@@ -565,7 +612,7 @@ COMMANDS = {"train": (_add_train, cmd_train), "evaluate": (_add_evaluate, cmd_ev
             "poses": (_add_poses, cmd_poses), "reproduce": (_add_reproduce, cmd_reproduce),
             "student-copy": (_add_student_copy, cmd_student_copy),
             "serve-pepper": (_add_serve_pepper, cmd_serve_pepper), "drive": (_add_drive, cmd_drive),
-            "clip": (_add_clip, cmd_clip)}
+            "clip": (_add_clip, cmd_clip), "dance": (_add_dance, cmd_dance)}
 """command name -> (the function adding its flags, the function running it)"""
 
 

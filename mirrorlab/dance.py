@@ -99,3 +99,115 @@ def demands(r: motion.Retargeted, joints: tuple[str, ...]) -> dict:
                           "step_p95_rad": round(float(np.percentile(step[:, j], 95)), 4),
                           "step_max_rad": round(float(step[:, j].max()), 4)}
     return out
+
+
+# --- the dance: a policy following a clip's targets (python -m mirrorlab dance) ----------------------------------
+
+DANCE_SKIP = 20
+"""frames left out of the dance's measures at the start: the agent starts at its start pose, not the clip's first"""
+
+
+def clip_sequence(clip: str, agent: str, speed: float = 1.0, cycles: int = 1) -> tuple[motion.ArmPose, motion.Retargeted]:
+    """Clip ``clip`` at ``speed``, ``cycles`` times, every frame of ``agent`` (0.0165 s humanoid, 0.05 s Pepper):
+    the human's arms (:class:`mirrorlab.motion.ArmPose`) and their targets in the agent's joint space."""
+    from mirrorlab.envs import get_agent
+
+    spec = get_agent(agent)
+    arm = motion.resample(motion.load_clip(clip), speed=speed, dt=spec.physics.timestep * spec.physics.frame_skip,
+                          cycles=cycles)
+    return arm, motion.retarget(arm, spec)
+
+
+def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, seed: int = 1,
+           targets: str = "ground-truth", understanding=None, video: str | None = None, size: int = 160) -> dict:
+    """Run ``policy`` on clip ``clip`` retargeted onto its agent, a new target every frame (the moving-target
+    mode of :func:`mirrorlab.tracking.evaluate_moving`, exact), and measure it.
+
+    The measures, over the frames after the first :data:`DANCE_SKIP`: the mean joint error over the joints
+    the clip drives (rad); the mean elbow and wrist error (mm) against the agent's own body at its targets,
+    and against the human's (``*_vs_human_mm``, which adds the retargeting's loss); the lag (frames, from the
+    key points, negative when the agent is ahead); the fraction of frames within the pose threshold; and the
+    same for a tracker exactly one frame behind the targets (``one_frame_behind``), on the same frames.
+    ``video``: an .mp4 (opencv) or .gif of the human, the agent and its target side by side.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from mirrorlab.sequences import SequenceSet
+    from mirrorlab.tracking import evaluate_moving
+
+    agent = ckpt["env"]
+    arm, r = clip_sequence(clip, agent, speed, cycles)
+    q_target = r.q.astype(np.float32).astype(np.float64)  # what the env shows: a sequence file holds float32
+    pictures = []
+    human = None
+    if video:
+        from mirrorlab.envs import get_agent
+        from mirrorlab.envs.human import HumanWorld
+
+        human = HumanWorld(get_agent(agent))
+
+    def on_frame(env, s, t):
+        if human is not None:
+            import cv2
+
+            left = human.picture(arm, t, size).transpose(1, 2, 0).copy()
+            cv2.putText(left, "human", (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (20, 20, 20), 2, cv2.LINE_AA)
+            pictures.append(np.concatenate([left, np.full((size, 4, 3), 255, np.uint8), env.render()], axis=1))
+
+    try:
+        with tempfile.TemporaryDirectory() as d:
+            path = Path(d) / f"{clip}.npz"
+            SequenceSet(agent, q_target[None].astype(np.float32), {"clip": clip, "speed": speed}).save(path)
+            result = evaluate_moving(policy, agent, ckpt["env_kwargs"], moving=1, sequences=1, sequence_set=path,
+                                     seed=seed, targets=targets, understanding=understanding,
+                                     render_size=size if video else None, on_frame=on_frame)
+    finally:
+        if human is not None:
+            human.close()
+    q, target_points = result.q[0], body_key_points(agent, q_target)
+    points = body_key_points(agent, q)
+    k = DANCE_SKIP
+    f_agent, f_target = features(agent, q, points), features(agent, q_target, target_points)
+    out = {"clip": clip, "env": agent, "speed": speed, "cycles": cycles, "frames": len(q), "scored_from": k + 1,
+           "targets": targets,
+           **tracking.summary(q[k:], q_target[k:], points[k:], target_points[k:], f_agent[k:], f_target[k:],
+                              joints=r.driven),
+           "elbow_vs_human_mm": round(tracking.position_error_mm(points[k:, [0, 2]], r.key_points[k:, [0, 2]]), 1),
+           "wrist_vs_human_mm": round(tracking.position_error_mm(points[k:, [1, 3]], r.key_points[k:, [1, 3]]), 1)}
+    late_q, late_points = q_target[k - 1:-1], target_points[k - 1:-1]  # one frame behind, on the same frames
+    out["one_frame_behind"] = {
+        "joint_error_rad": round(tracking.joint_error(late_q, q_target[k:], r.driven), 4),
+        "elbow_error_mm": round(tracking.position_error_mm(late_points[:, [0, 2]], target_points[k:, [0, 2]]), 1),
+        "wrist_error_mm": round(tracking.position_error_mm(late_points[:, [1, 3]], target_points[k:, [1, 3]]), 1),
+        "within_threshold": round(tracking.fraction_within(tracking.frame_distances(
+            features(agent, late_q, late_points), f_target[k:])), 4)}
+    if video:
+        write_video(pictures, video, fps=1.0 / float(np.diff(r.times).mean()) if len(r.times) > 1 else 20.0)
+        out["video"] = str(video)
+    return out
+
+
+def write_video(pictures: list[np.ndarray], path, fps: float) -> None:
+    """Pictures (H, W, 3) uint8 RGB as an .mp4 (opencv, mp4v) or an animated .gif, written atomically."""
+    from pathlib import Path
+
+    import cv2
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
+    if path.suffix.lower() == ".gif":
+        from PIL import Image
+
+        frames = [Image.fromarray(p).quantize(256, method=Image.Quantize.FASTOCTREE) for p in pictures]
+        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=round(1000 / fps), loop=0)
+    else:
+        h, w = pictures[0].shape[:2]
+        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+        try:
+            for p in pictures:
+                writer.write(np.ascontiguousarray(p[:, :, ::-1]))
+        finally:
+            writer.release()
+    tmp.replace(path)

@@ -133,7 +133,8 @@ class TrackingEvaluation:
 
     ``potential`` (S, F); ``agent``, ``target`` (S, F, feature_dim): the agent's pose
     features after each frame and the target's shown during it; ``target_index`` (S, F)
-    the pose of the sequence shown.
+    the pose of the sequence shown; ``q`` (S, F, n_joints): the agent's joint angles after
+    each frame (radians).
     """
 
     moving: int
@@ -143,6 +144,7 @@ class TrackingEvaluation:
     target_index: np.ndarray
     threshold: float = 0.1
     settings: dict = field(default_factory=dict)
+    q: np.ndarray | None = None
 
     def summary(self) -> dict:
         S, F = self.potential.shape
@@ -188,7 +190,7 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
                     sequences: int = 100, sequence_set: str | Path = "test", seed: int = 1, threshold: float = 0.1,
                     potential: str = "euclidean", targets: str = "ground-truth", deterministic: bool = True,
                     understanding: str | Path | None = None, exact: bool = True,
-                    progress: bool = False) -> TrackingEvaluation:
+                    progress: bool = False, render_size: int | None = None, on_frame=None) -> TrackingEvaluation:
     """Follow the first ``sequences`` sequences of ``sequence_set``, a new pose every ``moving``
     frames; see the module docstring.
 
@@ -197,6 +199,8 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
     (no tracking input) is evaluated as the thesis did: on the moving target, reading what
     it always reads. ``exact``: the policy (and an understanding network) act in float64,
     each action rounded to float32, as :func:`mirrorlab.evaluation.evaluate_poses`.
+    ``on_frame(env, s, t)``: called after every frame t of sequence s (with ``render_size``,
+    the env renders: ``env.render()`` is agent and mirror side by side, for a video).
     """
     from tqdm import tqdm
 
@@ -221,11 +225,14 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
     acting = as_exact(policy) if exact else policy
     kwargs = {**(env_kwargs or {}), "moving": n, "sequences": sequence_set, "episode_frames": frames}
     kwargs.pop("retry_missed", None)
+    if render_size:
+        kwargs.update(render_mode="rgb_array", render_size=int(render_size))
     test_env = make_test_env(policy, env, kwargs, targets, understanding, exact=exact)
     base = test_env.unwrapped
     shape = (sequences, frames)
     pot, index = np.zeros(shape), np.zeros(shape, dtype=np.int64)
     agent_f, target_f = np.zeros(shape + (base.agent.feature_dim,)), np.zeros(shape + (base.agent.feature_dim,))
+    q = np.zeros(shape + (base.agent.n_joints,))
     try:
         for s in tqdm(range(sequences), disable=not progress, desc="sequences", unit="sequence"):
             obs, _ = test_env.reset(seed=seed if s == 0 else None,
@@ -236,9 +243,12 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
                 target_f[s, t] = base.target_features  # the target shown while the policy acts
                 obs, _, terminated, truncated, info = test_env.step(action.float().numpy()[0])
                 agent_f[s, t] = base.features
+                q[s, t] = base.world.joint_state()[0]
                 index[s, t] = info["target_index"]
                 pot[s, t] = info["potential"] if potential == "euclidean" else distance(
                     base.features, target_f[s, t], potential)
+                if on_frame is not None:
+                    on_frame(test_env, s, t)
                 if terminated or (truncated and t < frames - 1):
                     raise MirrorlabError(f"the env ended sequence {s} at frame {t + 1} of {frames}: a moving-target "
                                          f"episode runs to the sequence's end")
@@ -255,7 +265,7 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
     }
     if targets == "understand":
         settings["understanding"] = in_repo(understanding_checkpoint(env, understanding))
-    return TrackingEvaluation(n, pot, agent_f, target_f, index, threshold, settings)
+    return TrackingEvaluation(n, pot, agent_f, target_f, index, threshold, settings, q)
 
 
 # --- Table 10: the still-target policy and the tracking policy, at n = 10, 3 and 1 ----------------------------
