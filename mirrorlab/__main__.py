@@ -104,6 +104,9 @@ def _add_dataset(sub):
     p.add_argument("--seed", type=SEED, default=0)
     p.add_argument("--image-size", type=whole(8, "pixels"), default=40, help="picture side in pixels (40)")
     p.add_argument("--workers", type=whole(1, "processes"), default=None, help="parallel processes (default: one per core)")
+    p.add_argument("--source", default="self",
+                   help="whose pictures: self (default, the agent's own body) or human (the human in the mirror "
+                        "mimicking the agent's poses; humanoid and pepper)")
     p.add_argument("--out", required=True, help="dataset folder")
 
 
@@ -227,9 +230,11 @@ def cmd_dance(a) -> int:
     if ckpt["env"] not in motion.GEOMETRY:
         raise MirrorlabError(f"{a.checkpoint} is a {ckpt['env']} policy: a clip's arms go onto humanoid or pepper; "
                              f"give one of their policies")
+    if a.understanding and a.targets != "understand":
+        raise MirrorlabError("--understanding: read only with --targets understand: add that, or leave it out")
     if a.targets == "understand":
-        raise MirrorlabError("--targets understand: no understanding network reads the human's arms yet; "
-                             "use --targets ground-truth")
+        with flag("--understanding"):
+            dance.human_understanding(ckpt["env"], a.understanding)
     policy, ckpt = load_policy(a.checkpoint)
     summary = dance.follow(policy, ckpt, a.clip, speed=a.speed, cycles=a.cycles, seed=a.seed, targets=a.targets,
                            video=a.video)
@@ -466,8 +471,9 @@ def cmd_dataset(a) -> int:
         get_agent(a.env)
     writable("--out", a.out, "folder")
     out = make_dataset(a.env, a.out, train=a.train, val=a.val, seed=a.seed, image_size=a.image_size,
-                       workers=a.workers)
-    print(f"wrote {a.train} training and {a.val} validation pictures of {a.env} to {out}")
+                       workers=a.workers, source=a.source)
+    whose = f"the human mimicking {a.env}" if a.source == "human" else a.env
+    print(f"wrote {a.train} training and {a.val} validation pictures of {whose} to {out}")
     return 0
 
 

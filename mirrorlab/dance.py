@@ -118,6 +118,31 @@ def clip_sequence(clip: str, agent: str, speed: float = 1.0, cycles: int = 1) ->
     return arm, motion.retarget(arm, spec)
 
 
+def human_understanding(agent: str, path=None):
+    """The understanding network that reads the human in ``agent``'s mirror: ``path``, else the shipped
+    ``data/<agent>-human-understanding/best.pt``; a network trained on the agent's own pictures, or none
+    there, is a one-line error."""
+    from pathlib import Path
+
+    import torch
+
+    from mirrorlab.errors import MirrorlabError
+    from mirrorlab.paths import DATA
+
+    path = Path(path) if path else DATA / f"{agent}-human-understanding" / "best.pt"
+    if not path.is_file():
+        raise MirrorlabError(f"no understanding network of the human at {path}: make one with `python -m mirrorlab "
+                             f"dataset --env {agent} --source human --out D` and `python -m mirrorlab understand "
+                             f"--dataset D --out RUN`, then give --understanding RUN/best.pt")
+    ckpt = torch.load(path, weights_only=True, map_location="cpu")
+    env, source = ckpt.get("env"), ckpt.get("source", "self")
+    if env != agent or source != "human":
+        whose = "the human in its mirror" if source == "human" else "its own body"
+        raise MirrorlabError(f"{path} reads {env}'s pictures of {whose}, not the human in {agent}'s mirror: give a "
+                             f"network trained on `dataset --env {agent} --source human`")
+    return path
+
+
 def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, seed: int = 1,
            targets: str = "ground-truth", understanding=None, video: str | None = None, size: int = 160) -> dict:
     """Run ``policy`` on clip ``clip`` retargeted onto its agent, a new target every frame (the moving-target
@@ -159,9 +184,16 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / f"{clip}.npz"
             SequenceSet(agent, q_target[None].astype(np.float32), {"clip": clip, "speed": speed}).save(path)
+            mirror = None
+            if targets == "understand":  # the understanding network reads the human's picture, never the body's
+                from mirrorlab.envs.human import HumanInMirror
+
+                image_size = ckpt["env_kwargs"].get("image_size", 40)
+                understanding = human_understanding(agent, understanding)
+                mirror = lambda env: HumanInMirror(env, arm, image_size)  # noqa: E731
             result = evaluate_moving(policy, agent, ckpt["env_kwargs"], moving=1, sequences=1, sequence_set=path,
                                      seed=seed, targets=targets, understanding=understanding,
-                                     render_size=size if video else None, on_frame=on_frame)
+                                     render_size=size if video else None, on_frame=on_frame, wrap=mirror)
     finally:
         if human is not None:
             human.close()

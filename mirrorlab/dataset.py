@@ -68,30 +68,68 @@ def _make_chunk(task) -> int:
     from mirrorlab.envs.world import PybulletWorld
     from mirrorlab.poses import random_movement
 
-    agent_name, image_size, seed, split, index, start, n, paths = task
+    agent_name, image_size, seed, split, index, start, n, paths, source = task
     agent = get_agent(agent_name)
     poses = random_movement(agent, n, chunk_seed(seed, split, index), every=EVERY)
     images, states, q = (np.load(p, mmap_mode="r+") for p in paths)
-    world = PybulletWorld(agent)
+    labels_q, labels = poses.q, poses.features
+    if source == "human":  # the human in the mirror, mimicking each pose the agent visited
+        from mirrorlab import motion
+        from mirrorlab.envs.human import HumanWorld
+
+        world, arm = HumanWorld(agent), motion.arm_from_agent(agent, poses.q)
+        # the label is the pose the human shows, retargeted: where a pose of the agent cannot be shown (the
+        # torso's elbow bent backwards; the other of two shoulder solutions), what the agent should take there
+        labels_q = motion.retarget(arm, agent).q
+        body, labels = PybulletWorld(agent), []
+        try:
+            for pose in labels_q:
+                body.set_pose(pose)
+                labels.append(body.features())
+        finally:
+            body.close()
+        picture = lambda i, pose: world.picture(arm, i, image_size)  # noqa: E731
+    else:
+        world = PybulletWorld(agent)
+
+        def picture(i, pose):
+            world.set_pose(pose)
+            return world.render(image_size)
     try:
         for i, pose in enumerate(poses.q):
-            world.set_pose(pose)
-            images[start + i] = world.render(image_size)
+            images[start + i] = picture(i, pose)
     finally:
         world.close()
-    states[start:start + n] = poses.features
-    q[start:start + n] = poses.q
+    states[start:start + n] = labels
+    q[start:start + n] = labels_q
     for a in (images, states, q):
         a.flush()
     return n
 
 
+SOURCES = ("self", "human")
+"""whose picture the mirror shows: the agent's own body, or the human (DeepMimic's humanoid) mimicking
+the agent's pose (:func:`mirrorlab.motion.arm_from_agent`; the humanoid torso and Pepper only)"""
+
+
 def make_dataset(env: str, out: str | Path, train: int, val: int, seed: int, image_size: int = 40,
-                 workers: int | None = None, progress: bool = True, chunk: int = CHUNK) -> Path:
-    """Generate the dataset into folder ``out`` (see the module docstring) and return its path."""
+                 workers: int | None = None, progress: bool = True, chunk: int = CHUNK, source: str = "self") -> Path:
+    """Generate the dataset into folder ``out`` (see the module docstring) and return its path.
+
+    ``source="human"``: each picture shows the human in the mirror mimicking the pose the agent
+    visited, labelled with the agent's pose features there (the labels still come from the simulator:
+    for the humanoid torso, its elbows and wrists, which the human's arms point the same way)."""
     from mirrorlab.envs import get_agent
+    from mirrorlab.errors import unknown_name
 
     agent = get_agent(env)
+    if source not in SOURCES:
+        raise unknown_name("picture source", source, SOURCES)
+    if source == "human":
+        from mirrorlab import motion
+
+        if agent.name not in motion.GEOMETRY:
+            raise MirrorlabError(f"--source human: {env} has no arms for a human to mimic: use humanoid or pepper")
     if train < 1 or val < 1:
         raise MirrorlabError(f"dataset sizes --train {train} --val {val}: both must be at least 1")
     if image_size < 8:
@@ -112,7 +150,7 @@ def make_dataset(env: str, out: str | Path, train: int, val: int, seed: int, ima
             paths.append(str(tmp))
             finals.append((tmp, out / f"{split}_{name}.npy"))
         for index, start in enumerate(range(0, size, chunk)):
-            tasks.append((env, image_size, seed, split, index, start, min(chunk, size - start), paths))
+            tasks.append((env, image_size, seed, split, index, start, min(chunk, size - start), paths, source))
     workers = workers or min(len(tasks), os.cpu_count() or 1)
     bar = _progress(sum(sizes.values()), progress)
     # spawn, not fork: each worker opens its own pybullet worlds
@@ -122,7 +160,7 @@ def make_dataset(env: str, out: str | Path, train: int, val: int, seed: int, ima
     bar.close()
     for tmp, final in finals:
         os.replace(tmp, final)
-    meta = {"format": FORMAT, "version": VERSION, "env": env, "image_size": image_size, "seed": seed,
+    meta = {"format": FORMAT, "version": VERSION, "env": env, "source": source, "image_size": image_size, "seed": seed,
             "sizes": sizes, "chunk": chunk, "every": EVERY, "feature_dim": agent.feature_dim,
             "n_joints": agent.n_joints, "states": f"{agent.features} of {', '.join(agent.key_points)}",
             "command": command_line(), "git_commit": git_commit()}

@@ -232,10 +232,12 @@ def as_exact(module: torch.nn.Module) -> torch.nn.Module:
 
 
 def make_test_env(policy: Policy, env: str, env_kwargs: dict, targets: str = "ground-truth",
-                  understanding: str | Path | None = None, exact: bool = False, **extra):
+                  understanding: str | Path | None = None, exact: bool = False, wrap=None, **extra):
     """The env a policy is tested in: it observes what the policy reads, with the
     target state coming from ``targets`` ("understand": the understanding network's guess,
-    in float64 with ``exact``)."""
+    in float64 with ``exact``). ``wrap(env)``: a wrapper put on the mirror env first, under
+    the understanding network (the dance's human in the mirror)."""
+    wrap = wrap or (lambda e: e)
     if targets not in TARGET_SOURCES:
         raise unknown_name("target source", targets, TARGET_SOURCES)
     obs_keys = policy.obs_keys
@@ -249,8 +251,8 @@ def make_test_env(policy: Policy, env: str, env_kwargs: dict, targets: str = "gr
         # the tracking inputs too come from what the network reads, never from the true target
         tracking = tuple(k for k in obs_keys if k in TRACKING_KEYS)
         obs_keys = tuple(k for k in obs_keys if k != "target_state" and k not in tracking) + ("target_image",)
-        return UnderstoodTargets(mirror_envs.make(env, obs_keys=obs_keys, **kwargs), net, tracking)
-    return mirror_envs.make(env, obs_keys=obs_keys, **kwargs)
+        return UnderstoodTargets(wrap(mirror_envs.make(env, obs_keys=obs_keys, **kwargs)), net, tracking)
+    return wrap(mirror_envs.make(env, obs_keys=obs_keys, **kwargs))
 
 
 def default_understanding(env: str) -> Path:

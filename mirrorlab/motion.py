@@ -665,15 +665,43 @@ def retarget(arm: ArmPose, agent) -> Retargeted:
     driven = np.zeros(spec.n_joints, dtype=bool)
     for side in SIDES:
         d, f = (v @ SKELETON_TO_AGENT.T for v in arm.directions(side))
-        prefix = side + "_" if spec.name == "humanoid" else side[0].upper()
+        cols = _side_columns(spec, side)
         if spec.name == "humanoid":
-            cols = [spec.joints.index(prefix + j) for j in ("shoulder_pitch", "shoulder_roll", "elbow")]
             r, c = retarget_humanoid(d, f, arm.elbow(side), side, ranges[cols])
         else:
-            cols = [spec.joints.index(prefix + j) for j in ("ShoulderPitch", "ShoulderRoll", "ElbowYaw", "ElbowRoll")]
             r, c = retarget_pepper(d, f, side, ranges[cols], rest_yaw=spec.start_pose[cols[2]])
         raw[:, cols], q[:, cols], driven[cols] = r, c, True
     return Retargeted(spec.name, q, raw, driven, human_targets(arm, spec.name), arm.times.copy())
+
+
+def _side_columns(spec, side: str) -> list[int]:
+    """The columns of ``spec``'s joints that arm ``side`` retargets onto (shoulder to elbow)."""
+    if spec.name == "humanoid":
+        return [spec.joints.index(f"{side}_{j}") for j in ("shoulder_pitch", "shoulder_roll", "elbow")]
+    return [spec.joints.index(side[0].upper() + j) for j in ("ShoulderPitch", "ShoulderRoll", "ElbowYaw", "ElbowRoll")]
+
+
+def arm_from_agent(agent, q: np.ndarray, dt: float = 1 / 60) -> ArmPose:
+    """The human arm pose that mimics ``agent`` at joint angles ``q`` (T, n_joints): each of the agent's
+    upper arms and forearms points the human's the same way (the inverse of :func:`retarget` where no
+    limit is hit: retargeting it gives ``q`` back). For pictures of a human in poses the agent can take:
+    the human understanding dataset. ``times``: frames ``dt`` s apart."""
+    from mirrorlab.envs import get_agent
+
+    spec = get_agent(agent) if isinstance(agent, str) else agent
+    if spec.name not in GEOMETRY:
+        raise MirrorlabError(f"{spec.name} has no arms for a human to mimic: use humanoid or pepper")
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    fk = humanoid_fk if spec.name == "humanoid" else pepper_fk
+    unit = lambda v: v / np.linalg.norm(v, axis=1, keepdims=True)  # noqa: E731
+    parts = []
+    for side in SIDES:
+        elbow, wrist = fk(q[:, _side_columns(spec, side)], side)
+        shoulder = np.asarray(GEOMETRY[spec.name][side].shoulder)
+        # agent frame -> skeleton frame (SKELETON_TO_AGENT is a rotation: its inverse is its transpose)
+        upper, forearm = unit(elbow - shoulder) @ SKELETON_TO_AGENT, unit(wrist - elbow) @ SKELETON_TO_AGENT
+        parts += list(arm_from_directions(upper, forearm))
+    return ArmPose(parts[0], parts[1], parts[2], parts[3], np.arange(len(q)) * dt)
 
 
 def save_sequence(path, r: Retargeted, body: np.ndarray | None = None, meta: dict | None = None) -> None:

@@ -190,7 +190,8 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
                     sequences: int = 100, sequence_set: str | Path = "test", seed: int = 1, threshold: float = 0.1,
                     potential: str = "euclidean", targets: str = "ground-truth", deterministic: bool = True,
                     understanding: str | Path | None = None, exact: bool = True,
-                    progress: bool = False, render_size: int | None = None, on_frame=None) -> TrackingEvaluation:
+                    progress: bool = False, render_size: int | None = None, on_frame=None,
+                    wrap=None) -> TrackingEvaluation:
     """Follow the first ``sequences`` sequences of ``sequence_set``, a new pose every ``moving``
     frames; see the module docstring.
 
@@ -200,7 +201,8 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
     it always reads. ``exact``: the policy (and an understanding network) act in float64,
     each action rounded to float32, as :func:`mirrorlab.evaluation.evaluate_poses`.
     ``on_frame(env, s, t)``: called after every frame t of sequence s (with ``render_size``,
-    the env renders: ``env.render()`` is agent and mirror side by side, for a video).
+    the env renders: ``env.render()`` is agent and mirror side by side, for a video); ``wrap``: a
+    wrapper for the mirror env (:func:`mirrorlab.evaluation.make_test_env`).
     """
     from tqdm import tqdm
 
@@ -227,7 +229,7 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
     kwargs.pop("retry_missed", None)
     if render_size:
         kwargs.update(render_mode="rgb_array", render_size=int(render_size))
-    test_env = make_test_env(policy, env, kwargs, targets, understanding, exact=exact)
+    test_env = make_test_env(policy, env, kwargs, targets, understanding, exact=exact, wrap=wrap)
     base = test_env.unwrapped
     shape = (sequences, frames)
     pot, index = np.zeros(shape), np.zeros(shape, dtype=np.int64)

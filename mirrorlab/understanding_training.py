@@ -134,7 +134,7 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     def checkpoint(extra: dict) -> dict:
         return {"format": FORMAT, "version": VERSION, "kind": kind, "env": meta["env"],
                 "image_size": meta["image_size"], "feature_dim": agent.feature_dim, "dataset": str(dataset),
-                "dataset_seed": meta["seed"], "epoch": epoch, "settings": settings,
+                "dataset_seed": meta["seed"], "source": meta.get("source", "self"), "epoch": epoch, "settings": settings,
                 **({"maps": list(net.maps), "reads": net.reads} if pairs else {}),
                 "time_s": elapsed0 + time.perf_counter() - start,
                 "network": {k: v.detach().cpu() for k, v in net.state_dict().items()},

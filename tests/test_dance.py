@@ -73,7 +73,9 @@ def test_an_mp4_is_written_by_opencv(tmp_path):
     (["--clip", "nope"], "unknown clip 'nope': choose one of"),
     (["--speed", "0"], "--speed: 0 is out of range"),
     (["--video", "out.avi"], "ending in .mp4 or .gif"),
-    (["--targets", "understand"], "no understanding network reads the human's arms yet"),
+    (["--targets", "understand", "--understanding", "nowhere.pt"], "no understanding network of the human at"),
+    (["--targets", "understand", "--understanding", "data/reacher-understanding/best.pt"], "not the human"),
+    (["--understanding", "data/reacher-understanding/best.pt"], "read only with --targets understand"),
 ])
 def test_bad_input_is_one_line(args, words):
     p = run_cli("dance", HUMANOID, *args)
@@ -90,3 +92,63 @@ def test_the_command_prints_what_follow_returns():
     printed = json.loads(p.stdout[p.stdout.index("{"):])
     policy, ckpt = load_policy(HUMANOID)
     assert printed == json.loads(json.dumps(dance.follow(policy, ckpt, "dance_a", speed=0.5, cycles=1)))
+
+
+def test_arm_from_agent_retargets_back_onto_the_same_elbows_and_wrists():
+    """A human made to mimic random humanoid poses: retargeting it puts the torso's elbows and wrists where they
+    were (the joint angles may take the other of two solutions; the key points are the labels)."""
+    from mirrorlab.envs import get_agent
+    from mirrorlab.poses import random_movement
+
+    poses = random_movement(get_agent("humanoid"), 40, 7, every=5)
+    r = motion.retarget(motion.arm_from_agent("humanoid", poses.q), "humanoid")
+    before = dance.body_key_points("humanoid", poses.q)
+    after = dance.body_key_points("humanoid", r.q)
+    # where an elbow bends backwards (the torso's elbows go to -0.3 rad) the human shows it straight-ish
+    forward = (poses.q[:, [2, 5]] >= 0).all(1) & ~r.clamped.any(1)
+    assert forward.sum() > 20 and np.abs(after - before)[forward].max() < 1e-6
+
+
+def test_the_human_dataset_shows_the_human_and_labels_it_with_the_agent_pose(tmp_path):
+    from mirrorlab.dataset import load_split, make_dataset
+    from mirrorlab.envs.human import human_picture
+
+    make_dataset("humanoid", tmp_path / "d", train=6, val=2, seed=3, workers=1, progress=False, source="human")
+    split, meta = load_split(tmp_path / "d", "train")
+    assert meta["source"] == "human"
+    # each label is the pose its picture shows: the human made to mimic it is the same picture
+    arm = motion.arm_from_agent("humanoid", split.q.astype(np.float64))
+    for i in range(6):
+        shown = human_picture("humanoid", arm, i).astype(float)
+        assert np.abs(split.images[i].astype(float) - shown).mean() < 1.0
+    assert np.allclose(split.states, dance.body_key_points("humanoid", split.q).reshape(6, -1), atol=1e-5)
+    assert not np.array_equal(split.images[0], split.images[1])
+
+
+def test_the_human_in_the_mirror_replaces_the_target_picture_only():
+    from mirrorlab.envs import make
+    from mirrorlab.envs.human import HumanInMirror, human_picture
+
+    arm, r = dance.clip_sequence("dance_a", "humanoid", speed=0.5, cycles=1)
+    import tempfile
+    from pathlib import Path
+
+    from mirrorlab.sequences import SequenceSet
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "clip.npz"
+        SequenceSet("humanoid", r.q[None].astype(np.float32), {}).save(path)
+        plain = make("humanoid", obs_keys=("state", "target_state", "target_image"), moving=1, sequences=str(path),
+                     episode_frames=50)
+        env = HumanInMirror(make("humanoid", obs_keys=("state", "target_state", "target_image"), moving=1,
+                                 sequences=str(path), episode_frames=50), arm)
+        for e in (plain, env):
+            e.reset(seed=1, options={"sequence": 0, "sequence_start": 0})
+        for t in range(5):
+            a = np.zeros(6)
+            (p_obs, *_), (h_obs, *_) = plain.step(a), env.step(a)
+        assert np.array_equal(p_obs["target_state"], h_obs["target_state"])
+        assert np.array_equal(h_obs["target_image"], human_picture("humanoid", arm, env.unwrapped.target_index))
+        assert not np.array_equal(p_obs["target_image"], h_obs["target_image"])
+        plain.close()
+        env.close()

@@ -32,6 +32,7 @@ import os
 import sys
 from contextlib import contextmanager
 
+import gymnasium as gym
 import numpy as np
 
 from mirrorlab import motion
@@ -158,3 +159,32 @@ def human_picture(agent: str, arm: motion.ArmPose, t: int = 0, size: int = 40) -
     """The human with its arms as frame ``t`` of ``arm``, as ``agent``'s observation picture:
     uint8 (3, size, size), what ``target_image`` holds (one world per agent, kept for the process)."""
     return _world(agent).picture(arm, t, size)
+
+
+
+class HumanInMirror(gym.ObservationWrapper):
+    """The human in the mirror of a moving-target env: ``target_image`` shows the human with its arms as
+    pose ``target_index`` of ``arm`` (the env's sequence is ``arm`` retargeted), not the agent's body.
+
+    Only the picture changes: the target state (the agent's retargeted pose) is still what the env
+    measures against, and what an understanding network must read from the human's picture. Put it
+    under :class:`mirrorlab.understanding.UnderstoodTargets` (``make_test_env(..., wrap=...)``).
+    """
+
+    def __init__(self, env: gym.Env, arm: motion.ArmPose, image_size: int = 40):
+        super().__init__(env)
+        self.arm, self.image_size = arm, int(image_size)
+        self.world = HumanWorld(env.unwrapped.agent)
+        self._index, self._picture = None, None
+
+    def observation(self, obs: dict) -> dict:
+        if "target_image" not in obs:
+            return obs
+        i = int(self.env.unwrapped.target_index)
+        if i != self._index:  # a new pose: one picture per pose, as the mirror renders one
+            self._index, self._picture = i, self.world.picture(self.arm, i, self.image_size)
+        return {**obs, "target_image": self._picture.copy()}
+
+    def close(self):
+        self.world.close()
+        super().close()
