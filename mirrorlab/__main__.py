@@ -79,6 +79,9 @@ def _add_evaluate(sub):
                    help="with --moving: the first K sequences of the sequence set (100)")
     p.add_argument("--sequence-set", default=None,
                    help="with --moving: test (default, never trained on), train, or a .npz sequence file")
+    p.add_argument("--lead", type=real(least=0), default=None, metavar="K",
+                   help="with --moving: a tracking policy acts on its target led K frames along the target's "
+                        "velocity (g + K v; mirrorlab.lead)")
 
 
 def _add_poses(sub):
@@ -211,6 +214,8 @@ def _add_dance(sub):
                    help="ground-truth (default): the retargeted joint angles; understand: read from pictures")
     p.add_argument("--understanding", help="with --targets understand: the understanding network to read with")
     p.add_argument("--seed", type=SEED, default=1, help="the agent's start pose")
+    p.add_argument("--lead", type=real(least=0), default=None, metavar="K",
+                   help="a tracking policy acts on its target led K frames along the target's velocity")
     p.add_argument("--video", help="write the human, the agent and its target side by side: OUT.mp4 or OUT.gif")
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
@@ -236,8 +241,12 @@ def cmd_dance(a) -> int:
         with flag("--understanding"):
             dance.human_understanding(ckpt["env"], a.understanding)
     policy, ckpt = load_policy(a.checkpoint)
+    if a.lead is not None:
+        from mirrorlab.lead import Lead
+
+        Lead(policy, a.lead)  # a policy that cannot lead is a one-line error before the dance
     summary = dance.follow(policy, ckpt, a.clip, speed=a.speed, cycles=a.cycles, seed=a.seed, targets=a.targets,
-                           video=a.video)
+                           understanding=a.understanding, video=a.video, lead=a.lead)
     if a.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -356,7 +365,7 @@ def _check_moving(a, agent) -> None:
     from mirrorlab.sequences import SEQUENCE_SEEDS, SequenceSet, sequence_pool
 
     if a.moving is None:
-        for name, value in (("--sequences", a.sequences), ("--sequence-set", a.sequence_set)):
+        for name, value in (("--sequences", a.sequences), ("--sequence-set", a.sequence_set), ("--lead", a.lead)):
             if value is not None:
                 raise MirrorlabError(f"{name}: read only with --moving N: add --moving, or leave {name} out")
         return
@@ -382,6 +391,10 @@ def _evaluate_moving(a, policy, ckpt) -> dict:
     """``evaluate --moving N``: the tracking metrics (and --trace, --plot) of ``policy``."""
     from mirrorlab.tracking import evaluate_moving
 
+    if a.lead is not None:
+        from mirrorlab.lead import Lead
+
+        policy = Lead(policy, a.lead)
     result = evaluate_moving(policy, ckpt["env"], ckpt["env_kwargs"], moving=a.moving, sequences=a.sequences,
                              sequence_set=a.sequence_set, seed=a.seed, threshold=a.threshold, potential=a.potential,
                              targets=a.targets, deterministic=not a.stochastic, understanding=a.understanding,
@@ -396,7 +409,7 @@ def _evaluate_moving(a, policy, ckpt) -> dict:
         unit = "rad" if env_features(ckpt["env"], ckpt["env_kwargs"]) == "joint_angles" else "m"
         tracking_plot(result, a.plot, title=f"{ckpt['env']} {ckpt['approach']}: a new target every {a.moving} "
                                             f"frames", unit=unit)
-    return result.summary()
+    return {**result.summary(), **({"lead_frames": a.lead} if a.lead is not None else {})}
 
 
 def cmd_evaluate(a) -> int:

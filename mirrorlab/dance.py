@@ -144,7 +144,8 @@ def human_understanding(agent: str, path=None):
 
 
 def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, seed: int = 1,
-           targets: str = "ground-truth", understanding=None, video: str | None = None, size: int = 160) -> dict:
+           targets: str = "ground-truth", understanding=None, video: str | None = None, size: int = 160,
+           lead: float | None = None) -> dict:
     """Run ``policy`` on clip ``clip`` retargeted onto its agent, a new target every frame (the moving-target
     mode of :func:`mirrorlab.tracking.evaluate_moving`, exact), and measure it.
 
@@ -153,7 +154,8 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
     and against the human's (``*_vs_human_mm``, which adds the retargeting's loss); the lag (frames, from the
     key points, negative when the agent is ahead); the fraction of frames within the pose threshold; and the
     same for a tracker exactly one frame behind the targets (``one_frame_behind``), on the same frames.
-    ``video``: an .mp4 (opencv) or .gif of the human, the agent and its target side by side.
+    ``video``: an .mp4 (opencv) or .gif of the human, the agent and its target side by side; ``lead``: a
+    tracking policy leads its target by that many frames (:class:`mirrorlab.lead.Lead`).
     """
     import tempfile
     from pathlib import Path
@@ -162,6 +164,10 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
     from mirrorlab.tracking import evaluate_moving
 
     agent = ckpt["env"]
+    if lead is not None:
+        from mirrorlab.lead import Lead
+
+        policy = Lead(policy, lead)
     arm, r = clip_sequence(clip, agent, speed, cycles)
     q_target = r.q.astype(np.float32).astype(np.float64)  # what the env shows: a sequence file holds float32
     pictures = []
@@ -202,7 +208,7 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
     k = DANCE_SKIP
     f_agent, f_target = features(agent, q, points), features(agent, q_target, target_points)
     out = {"clip": clip, "env": agent, "speed": speed, "cycles": cycles, "frames": len(q), "scored_from": k + 1,
-           "targets": targets,
+           "targets": targets, **({"lead_frames": lead} if lead is not None else {}),
            **tracking.summary(q[k:], q_target[k:], points[k:], target_points[k:], f_agent[k:], f_target[k:],
                               joints=r.driven),
            "elbow_vs_human_mm": round(tracking.position_error_mm(points[k:, [0, 2]], r.key_points[k:, [0, 2]]), 1),

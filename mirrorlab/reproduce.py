@@ -121,7 +121,8 @@ def table_10_results(data: Path, figures: Path, seed: int = 1, at_most: int | No
     from mirrorlab.tracking import TABLE_10_POLICIES, table_10
 
     results = table_10(data=data, seed=seed, at_most=at_most)
-    reacher = [(title, data / ckpt) for agent, title, ckpt in TABLE_10_POLICIES if agent == "reacher"]
+    reacher = [(title, data / ckpt) for agent, title, ckpt, lead in TABLE_10_POLICIES
+               if agent == "reacher" and lead is None]
     if all(path.exists() for _, path in reacher):
         tracking_gif([(title.split(" (")[0], load_policy(path)[0]) for title, path in reacher],
                      figures / "reacher-tracking_episode.gif")
@@ -146,7 +147,7 @@ def table_10_lines(results: list[dict]) -> list[str]:
             "still-target policy \"can not follow the targets at all\" at n = 1 and 3, and \"reached the "
             "targets\" at n = 10.", "", *table_10_markdown(results).rstrip("\n").splitlines(), "",
             "Each row is printed by `python -m mirrorlab evaluate data/CHECKPOINT --moving N --sequences K --seed 1"
-            " [--targets understand]`, with the checkpoints " + ", ".join(
+            " [--targets understand] [--lead 2]`, with the checkpoints " + ", ".join(
                 f"`data/{c}`" for c in dict.fromkeys(r["checkpoint"] for r in results)) + "."]
 
 

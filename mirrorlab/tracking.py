@@ -283,32 +283,41 @@ class TrackingRow:
     targets: str = "ground-truth"
     """"understand": the target states the understanding network reads from every target image"""
     sequences: int = 100
+    lead: float | None = None
+    """frames the policy leads its target by (:class:`mirrorlab.lead.Lead`); None: it acts as trained"""
 
     def command(self, seed: int = 1) -> str:
         """The command that prints this row, agents starting from ``seed``."""
         return (f"python -m mirrorlab evaluate data/{self.checkpoint} --moving {self.moving} --sequences "
-                f"{self.sequences} --seed {seed}" + (" --targets understand" if self.targets == "understand" else ""))
+                f"{self.sequences} --seed {seed}" + (" --targets understand" if self.targets == "understand" else "")
+                + (f" --lead {self.lead:g}" if self.lead is not None else ""))
 
 
 TABLE_10_SEED = 1
 """the agents' start poses in Table 10 (the test sequences are the test pool's first)"""
 TABLE_10_SEQUENCES = {1: 100, 3: 20, 10: 5}
 """test sequences per rate (a sequence is 300 poses, each shown n frames): 30,000, 18,000 and 15,000 frames"""
-TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular-gamma99/last.pt"),
-                     ("reacher", "tracking", "reacher-tracking/last.pt"),
-                     ("humanoid", "static (Table 8's humanoid row)", "humanoid-teacher-scratch/best.pt"),
-                     ("pepper", "static (mean zero at the target)", "pepper-zero-at-target-scratch/best.pt"))
-"""the policies Table 10 compares: (agent, title, checkpoint under data/)"""
+TRACKING_LEAD = 2
+"""frames the reacher's tracking policy leads its target by in Table 10: on the 30 validation sequences (seed 12,
+never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames gave lags of 3, 2, 2, 1, 1 and mean potentials of 0.0218,
+0.0202, 0.0198, 0.0205, 0.0221 m: 2 is the smallest mean (docs/decisions.md, "Tracking")"""
+TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular-gamma99/last.pt", None),
+                     ("reacher", "tracking", "reacher-tracking/last.pt", None),
+                     ("reacher", f"tracking, leading by {TRACKING_LEAD} frames", "reacher-tracking/last.pt",
+                      TRACKING_LEAD),
+                     ("humanoid", "static (Table 8's humanoid row)", "humanoid-teacher-scratch/best.pt", None),
+                     ("pepper", "static (mean zero at the target)", "pepper-zero-at-target-scratch/best.pt", None))
+"""the policies Table 10 compares: (agent, title, checkpoint under data/, lead in frames or None)"""
 
 
 def _rows():
     rows = []
     for targets in ("ground-truth", "understand"):
-        for agent, title, ckpt in TABLE_10_POLICIES:
+        for agent, title, ckpt, lead in TABLE_10_POLICIES:
             if targets == "understand" and agent != "reacher":
                 continue  # the understanding networks of the humanoid and Pepper are not made yet
             for n in (10, 3, 1):
-                rows.append(TrackingRow(f"{agent}, {title}", ckpt, n, targets, TABLE_10_SEQUENCES[n]))
+                rows.append(TrackingRow(f"{agent}, {title}", ckpt, n, targets, TABLE_10_SEQUENCES[n], lead))
     return tuple(rows)
 
 
@@ -335,6 +344,10 @@ def table_10(rows=TABLE_10, seed: int = TABLE_10_SEED, data: str | Path | None =
         if at_most is not None:
             row = replace(row, sequences=min(row.sequences, at_most))
         policy, ckpt = load_policy(data / row.checkpoint)
+        if row.lead is not None:
+            from mirrorlab.lead import Lead
+
+            policy = Lead(policy, row.lead)
         summary = evaluate_moving(policy, ckpt["env"], ckpt["env_kwargs"], moving=row.moving,
                                   sequences=row.sequences, seed=seed, targets=row.targets,
                                   progress=progress).summary()
