@@ -130,6 +130,15 @@ REACHER_TRACKING = Recipe(
     checkpoint="last.pt",
     about="Table 10's tracking rows: the modular policy grown to read the target's velocity, trained on "
           "moving targets")
+# the humanoid's tracking network: the same graft and training from the humanoid row's policy
+HUMANOID_TRACKING = Recipe(
+    "humanoid-tracking",
+    (Stage("policy", "train", _train("humanoid", 1_000_000, "tracking", reward="velocity-distance",
+                                     **REACHER_TRACKING_SETTINGS),
+           {"init_policy": "humanoid-modular/policy/best.pt"}),),
+    checkpoint="last.pt", seeds=(0,),
+    about="Table 10's humanoid tracking row: the humanoid row's policy grown to read the target's velocity, trained "
+          "on moving targets")
 HUMANOID_TAUGHT = Recipe(
     "humanoid-modular",
     (Stage("teacher", "train", _train("humanoid", 1_000_000, features="joint_angles", best_by="poses",
@@ -176,7 +185,7 @@ HUMANOID_HUMAN_UNDERSTANDING = Recipe(
 
 RECIPES: dict[str, Recipe] = {r.name: r for r in (
     REACHER_UNDERSTANDING, REACHER_TARGET_READER, REACHER_MODULAR, REACHER_SEMI_MODULAR, REACHER_COMBINED,
-    REACHER_TRACKING, HUMANOID_TAUGHT, PEPPER_RANDOM, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS,
+    REACHER_TRACKING, HUMANOID_TAUGHT, HUMANOID_TRACKING, PEPPER_RANDOM, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS,
     HUMANOID_HUMAN_UNDERSTANDING)}
 """every recipe, by name"""
 
