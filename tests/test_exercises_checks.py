@@ -11,15 +11,15 @@ import torch
 
 from mirrorlab.exercises import (ExerciseFailed, KEEP_INPUTS, Rules, call, code_names, expect_dtype)
 
-CHAPTERS = [f"ch{n:02d}" for n in (*range(1, 14), 15)]
+CHAPTERS = [f"ch{n:02d}" for n in range(1, 16)]
 MODULES = {c: importlib.import_module(f"mirrorlab.exercises.{c}") for c in CHAPTERS}
 EXERCISES = [(c, name) for c in CHAPTERS for name in MODULES[c].CHECKS]
 
 
-def test_every_exercise_has_a_reference_and_the_course_has_38():
+def test_every_exercise_has_a_reference_and_the_course_has_40():
     for c in CHAPTERS:
         assert set(MODULES[c].CHECKS) == set(MODULES[c].REFERENCE), c
-    assert len(EXERCISES) == 38
+    assert len(EXERCISES) == 40
 
 
 @pytest.mark.parametrize("chapter, name", EXERCISES, ids=[f"{c}.{n}" for c, n in EXERCISES])
