@@ -536,13 +536,17 @@ def cmd_reproduce(a) -> int:
         print(describe(tasks))
         return 0
     retrain(tasks, jobs=a.jobs, ray=a.ray, progress=not a.no_progress)
-    print(f"all {len(tasks)} stages finished under {a.runs}/; evaluating")
     from mirrorlab.recipes import ROWS
     from mirrorlab.reproduce import evaluate_runs
 
     chosen = [r for r in ROWS if a.only is None or r.recipe in a.only]
-    evaluate_runs(a.runs, rows=chosen, seeds=a.seeds, seed=a.seed, out=a.figures or a.runs,
-                  progress=not a.no_progress)
+    if chosen:
+        print(f"all {len(tasks)} stages finished under {a.runs}/; evaluating")
+        evaluate_runs(a.runs, rows=chosen, seeds=a.seeds, seed=a.seed, out=a.figures or a.runs,
+                      progress=not a.no_progress)
+    else:
+        print(f"all {len(tasks)} stages finished under {a.runs}/; no row of the pose tables reads "
+              f"{', '.join(a.only)}: nothing to evaluate")
     if a.ship:
         from mirrorlab.paths import DATA
         from mirrorlab.retrain import ship

@@ -563,7 +563,7 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
     from mirrorlab.recipes import RECIPES, ROWS, UNDERSTANDING, seeds_of, stage_folder
     from mirrorlab.loaders import load_policy
 
-    rows, recipes, runs = rows or ROWS, recipes or RECIPES, Path(runs)
+    rows, recipes, runs = ROWS if rows is None else rows, recipes or RECIPES, Path(runs)
     results = []
     for row in rows:
         recipe = recipes[row.recipe]

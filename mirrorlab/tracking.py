@@ -295,17 +295,24 @@ class TrackingRow:
 
 TABLE_10_SEED = 1
 """the agents' start poses in Table 10 (the test sequences are the test pool's first)"""
-TABLE_10_SEQUENCES = {1: 100, 3: 20, 10: 5}
-"""test sequences per rate (a sequence is 300 poses, each shown n frames): 30,000, 18,000 and 15,000 frames"""
+TABLE_10_SEQUENCES = {1: 100, 3: 10, 10: 3}
+"""test sequences per rate (a sequence is 300 poses, each shown n frames): 30,000, 9,000 and 9,000 frames a row"""
 TRACKING_LEAD = 2
 """frames the reacher's tracking policy leads its target by in Table 10: on the 30 validation sequences (seed 12,
 never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames gave lags of 3, 2, 2, 1, 1 and mean potentials of 0.0218,
 0.0202, 0.0198, 0.0205, 0.0221 m: 2 is the smallest mean (docs/decisions.md, "Tracking")"""
+HUMANOID_LEAD = 4
+"""frames the humanoid's tracking policy leads its target by: on 30 validation sequences of the torso's random
+movement (seed 12, never reported) at n = 1, leads of 0, 2, 3, 4, 5, 6 frames gave 44.7, 73.9, 81.3, 83.5, 82.5,
+78.2 % of frames under 0.1 (mean potential 0.1148, 0.0851, 0.0765, 0.0736, 0.0763, 0.0827 m): 4 is the best"""
 TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular-gamma99/last.pt", None),
                      ("reacher", "tracking", "reacher-tracking/last.pt", None),
                      ("reacher", f"tracking, leading by {TRACKING_LEAD} frames", "reacher-tracking/last.pt",
                       TRACKING_LEAD),
                      ("humanoid", "static (Table 8's humanoid row)", "humanoid-teacher-scratch/best.pt", None),
+                     ("humanoid", "tracking", "humanoid-tracking/last.pt", None),
+                     ("humanoid", f"tracking, leading by {HUMANOID_LEAD} frames", "humanoid-tracking/last.pt",
+                      HUMANOID_LEAD),
                      ("pepper", "static (mean zero at the target)", "pepper-zero-at-target-scratch/best.pt", None))
 """the policies Table 10 compares: (agent, title, checkpoint under data/, lead in frames or None)"""
 

@@ -40,9 +40,9 @@ def test_a_policy_without_the_velocity_input_cannot_lead():
 def test_table_10_has_the_led_rows_and_their_command_prints_them(capsys):
     from mirrorlab.__main__ import main
 
-    led = [r for r in TABLE_10 if r.lead is not None]
+    led = [r for r in TABLE_10 if r.lead is not None and r.checkpoint == "reacher-tracking/last.pt"]
     assert {(r.moving, r.targets) for r in led} == {(n, t) for n in (10, 3, 1) for t in ("ground-truth", "understand")}
-    assert all(r.lead == TRACKING_LEAD and r.checkpoint == "reacher-tracking/last.pt" for r in led)
+    assert all(r.lead == TRACKING_LEAD for r in led)
     [result] = table_10([TrackingRow("led", "reacher-tracking/last.pt", 1, sequences=2, lead=2)])
     assert result["command"].endswith("--sequences 2 --seed 1 --lead 2")
     assert main(result["command"].split()[3:]) == 0
