@@ -147,7 +147,7 @@ def table_10_lines(results: list[dict]) -> list[str]:
             "still-target policy \"can not follow the targets at all\" at n = 1 and 3, and \"reached the "
             "targets\" at n = 10.", "", *table_10_markdown(results).rstrip("\n").splitlines(), "",
             "Each row is printed by `python -m mirrorlab evaluate data/CHECKPOINT --moving N --sequences K --seed 1"
-            " [--targets understand] [--lead 2]`, with the checkpoints " + ", ".join(
+            " [--targets understand] [--lead K]` (K: the frames the row leads by), with the checkpoints " + ", ".join(
                 f"`data/{c}`" for c in dict.fromkeys(r["checkpoint"] for r in results)) + "."]
 
 
