@@ -233,18 +233,15 @@ def cmd_dance(a) -> int:
         writable("--video", a.video, suffixes=(".mp4", ".gif"))
     ckpt = load_checkpoint(a.checkpoint)
     if ckpt["env"] not in motion.GEOMETRY:
-        raise MirrorlabError(f"{a.checkpoint} is a {ckpt['env']} policy: a clip's arms go onto humanoid or pepper; "
-                             f"give one of their policies")
+        raise MirrorlabError(f"checkpoint {a.checkpoint} is a {ckpt['env']} policy: a clip's arms go onto humanoid or "
+                             f"pepper; give one of their policies")
     if a.understanding and a.targets != "understand":
         raise MirrorlabError("--understanding: read only with --targets understand: add that, or leave it out")
     if a.targets == "understand":
         with flag("--understanding"):
             dance.human_understanding(ckpt["env"], a.understanding)
+    _check_lead(a, ckpt)
     policy, ckpt = load_policy(a.checkpoint)
-    if a.lead is not None:
-        from mirrorlab.lead import Lead
-
-        Lead(policy, a.lead)  # a policy that cannot lead is a one-line error before the dance
     summary = dance.follow(policy, ckpt, a.clip, speed=a.speed, cycles=a.cycles, seed=a.seed, targets=a.targets,
                            understanding=a.understanding, video=a.video, lead=a.lead)
     if a.json:
@@ -346,6 +343,7 @@ def _check_evaluate(a) -> None:
     ckpt = load_checkpoint(a.checkpoint)
     agent = get_agent(ckpt["env"])
     _check_moving(a, agent)
+    _check_lead(a, ckpt)
     if a.pose_set.endswith(".npz"):
         with flag("--pose-set"):
             PoseSet.load(a.pose_set, agent)
@@ -358,6 +356,13 @@ def _check_evaluate(a) -> None:
             path = understanding_checkpoint(ckpt["env"], a.understanding)
         with flag("--understanding"):
             load_understanding(path, env=ckpt["env"], image_size=ckpt["env_kwargs"].get("image_size", 40))
+
+
+def _check_lead(a, ckpt: dict) -> None:
+    """--lead needs a policy that reads the target's velocity: checked on the checkpoint, before any env."""
+    if a.lead is not None and ckpt.get("approach") != "tracking":
+        raise MirrorlabError(f"--lead needs a tracking policy, one that reads target_velocity; {a.checkpoint} is "
+                             f"{ckpt.get('approach')}: give a policy trained with --approach tracking, or leave --lead out")
 
 
 def _check_moving(a, agent) -> None:
@@ -480,8 +485,17 @@ def cmd_dataset(a) -> int:
     from mirrorlab.dataset import make_dataset
     from mirrorlab.envs import get_agent
 
+    from mirrorlab.dataset import SOURCES
+
     with flag("--env"):
         get_agent(a.env)
+    choose("--source", a.source, SOURCES, "picture source")
+    if a.source == "human":
+        from mirrorlab import motion
+
+        if get_agent(a.env).name not in motion.GEOMETRY:
+            raise MirrorlabError(f"--source human: {a.env} has no arms for a human to mimic: use --env humanoid "
+                                 f"or pepper")
     writable("--out", a.out, "folder")
     out = make_dataset(a.env, a.out, train=a.train, val=a.val, seed=a.seed, image_size=a.image_size,
                        workers=a.workers, source=a.source)

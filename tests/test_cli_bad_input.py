@@ -29,6 +29,8 @@ PEPPER = str(ROOT / "data" / "pepper-zero-at-target-scratch" / "best.pt")
 UNDERSTANDING = str(ROOT / "data" / "reacher-understanding" / "best.pt")
 HUMANOID_SEQUENCES = str(ROOT / "data" / "sequences" / "humanoid-test.npz")
 POSES_FILE = str(ROOT / "data" / "poses" / "reacher-test.npz")
+TRACKER = str(ROOT / "data" / "reacher-tracking" / "last.pt")
+HUMANOID = str(ROOT / "data" / "humanoid-teacher-scratch" / "best.pt")
 
 # bad values by kind ({tmp}: a fresh folder, {file}: an existing file, {dataset}: a valid dataset)
 COUNT = ["-1", "0", "nan", "1.5", "abc"]  # for a whole number of 1 or more
@@ -49,6 +51,7 @@ NEEDS = {
     "serve-pepper": ["--listen", "tcp://127.0.0.1:0"],
     "drive": [PEPPER, "--url", "tcp://127.0.0.1:9"],
     "clip": ["dance_a"],
+    "dance": [HUMANOID],
 }
 
 # (command, flag, bad values[, what it needs instead of NEEDS]); a value is given as `flag value`,
@@ -58,6 +61,7 @@ TABLE = [
     ("train", "--approach", NAME),
     ("train", "--preset", NAME),
     ("train", "--frames", COUNT),
+    ("train", "--threads", COUNT),
     ("train", "--seed", SEED),
     ("train", "--reward", NAME),
     ("train", "--targets", NAME + ["hurray"]),  # Pepper's named pose, not the reacher's
@@ -93,6 +97,9 @@ TABLE = [
     ("evaluate", "--sequence-set", NAME + ["no/such.npz", HUMANOID_SEQUENCES, POSES_FILE, "{file}"],
      [REACHER, "--moving", "1"]),  # another agent's pool; a pose set; not a sequence file
     ("evaluate", "--sequence-set", ["test"]),  # read only with --moving
+    ("evaluate", "--lead", ["-1", "nan", "abc"], [TRACKER, "--moving", "1"]),
+    ("evaluate", "--lead", ["2"], [REACHER, "--moving", "1"]),  # a still-target policy cannot lead
+    ("evaluate", "--lead", ["2"]),  # read only with --moving
     ("dataset", "--env", NAME),
     ("dataset", "--train", COUNT),
     ("dataset", "--val", COUNT),
@@ -100,6 +107,7 @@ TABLE = [
     ("dataset", "--image-size", COUNT + ["7"]),
     ("dataset", "--workers", COUNT),
     ("dataset", "--out", ["{file}"]),
+    ("dataset", "--source", NAME + ["human"]),  # the reacher has no arms for a human
     ("understand", "--dataset", ["no/such", "{tmp}", "{file}"]),
     ("understand", "--epochs", COUNT),
     ("understand", "--batch", COUNT),
@@ -152,6 +160,17 @@ TABLE = [
     ("clip", "--hz", POSITIVE),
     ("clip", "--out", ["{tmp}", "{tmp}/seq.txt", "{file}/seq.npz"]),
     ("clip", "--json", SWITCH),
+    ("dance", "checkpoint", ["no/such.pt", "{file}", REACHER], []),  # a reacher has no arms
+    ("dance", "--clip", NAME + ["{file}"]),
+    ("dance", "--speed", POSITIVE),
+    ("dance", "--cycles", COUNT),
+    ("dance", "--targets", NAME),
+    ("dance", "--understanding", ["no/such.pt", UNDERSTANDING], [HUMANOID, "--targets", "understand"]),
+    ("dance", "--understanding", [UNDERSTANDING]),  # read only with --targets understand
+    ("dance", "--seed", SEED),
+    ("dance", "--lead", ["-1", "nan", "abc", "2"]),  # 2: a still-target policy cannot lead
+    ("dance", "--video", ["{tmp}/dance.avi", "{file}/dance.mp4"]),
+    ("dance", "--json", SWITCH),
     ("student-copy", "OUT_DIR", ["{file}", str(ROOT / "notebooks")], []),
     ("student-copy", "--notebooks", ["no/such", "{file}"]),
 ]
