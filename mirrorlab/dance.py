@@ -14,9 +14,12 @@
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from mirrorlab import motion, tracking
+from mirrorlab.errors import MirrorlabError
 
 
 def body_key_points(agent: str, q: np.ndarray) -> np.ndarray:
@@ -55,10 +58,11 @@ def retarget_loss(r: motion.Retargeted, body: np.ndarray | None = None) -> dict:
 
 
 def behind_baseline(r: motion.Retargeted, k: int = 1, body: np.ndarray | None = None,
-                    threshold: float = tracking.THRESHOLD) -> dict:
+                    threshold: float = tracking.THRESHOLD, start: int | None = None) -> dict:
     """A tracker exactly ``k`` frames behind the targets ``r.q``, scored on the agent's own body.
 
-    Its pose at frame t is the target of frame t - k (frames k.. are scored).
+    Its pose at frame t is the target of frame t - k; frames ``start``.. are scored (default k, the
+    first frame that has one k frames earlier; the dance scores from :data:`DANCE_SKIP`).
     Returns the mean joint error over the joints the clip drives (rad), the
     mean elbow and wrist error against the body at the targets (mm), the same
     against the human's key points (``*_vs_human_mm``, which adds the
@@ -66,14 +70,18 @@ def behind_baseline(r: motion.Retargeted, k: int = 1, body: np.ndarray | None = 
     (the agent's features' distance) is within ``threshold``.
     """
     body = body_key_points(r.agent, r.q) if body is None else body
-    late_q, target_q = tracking.behind(r.q, k)
-    late, target = tracking.behind(body, k)
-    human = r.key_points[k:]
+    start = k if start is None else start
+    if not k <= start < len(r.q):
+        raise MirrorlabError(f"behind_baseline: scoring from frame {start} of {len(r.q)}, {k} frames late: give "
+                             f"a start from {k} to {len(r.q) - 1}")
+    late_q, target_q = tracking.behind(r.q[start - k:], k)
+    late, target = tracking.behind(body[start - k:], k)
+    human = r.key_points[start:]
     f_late, f_target = features(r.agent, late_q, late), features(r.agent, target_q, target)
     return {
         "joint_error_rad": round(tracking.joint_error(late_q, target_q, r.driven), 4),
-        "elbow_mm": round(tracking.position_error_mm(late[:, [0, 2]], target[:, [0, 2]]), 1),
-        "wrist_mm": round(tracking.position_error_mm(late[:, [1, 3]], target[:, [1, 3]]), 1),
+        "elbow_error_mm": round(tracking.position_error_mm(late[:, [0, 2]], target[:, [0, 2]]), 1),
+        "wrist_error_mm": round(tracking.position_error_mm(late[:, [1, 3]], target[:, [1, 3]]), 1),
         "elbow_vs_human_mm": round(tracking.position_error_mm(late[:, [0, 2]], human[:, [0, 2]]), 1),
         "wrist_vs_human_mm": round(tracking.position_error_mm(late[:, [1, 3]], human[:, [1, 3]]), 1),
         "within_threshold": round(tracking.fraction_within(tracking.frame_distances(f_late, f_target), threshold), 4),
@@ -85,8 +93,8 @@ def human_behind_baseline(clip: motion.Clip, k: int = 1, scale: float = motion.C
     wrist error (mm), each relative to its shoulder (the skeleton's chest frame)."""
     points = clip.arms().key_points(scale)
     late, target = tracking.behind(points, k)
-    return {"elbow_mm": round(tracking.position_error_mm(late[:, [0, 2]], target[:, [0, 2]]), 1),
-            "wrist_mm": round(tracking.position_error_mm(late[:, [1, 3]], target[:, [1, 3]]), 1)}
+    return {"elbow_error_mm": round(tracking.position_error_mm(late[:, [0, 2]], target[:, [0, 2]]), 1),
+            "wrist_error_mm": round(tracking.position_error_mm(late[:, [1, 3]], target[:, [1, 3]]), 1)}
 
 
 def demands(r: motion.Retargeted, joints: tuple[str, ...]) -> dict:
@@ -126,7 +134,6 @@ def human_understanding(agent: str, path=None):
 
     import torch
 
-    from mirrorlab.errors import MirrorlabError
     from mirrorlab.paths import DATA
 
     path = Path(path) if path else DATA / f"{agent}-human-understanding" / "best.pt"
@@ -171,38 +178,30 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
     arm, r = clip_sequence(clip, agent, speed, cycles)
     q_target = r.q.astype(np.float32).astype(np.float64)  # what the env shows: a sequence file holds float32
     pictures = []
-    human = None
-    if video:
-        from mirrorlab.envs import get_agent
-        from mirrorlab.envs.human import HumanWorld
-
-        human = HumanWorld(get_agent(agent))
 
     def on_frame(env, s, t):
-        if human is not None:
+        if video:
             import cv2
 
-            left = human.picture(arm, t, size).transpose(1, 2, 0).copy()
+            from mirrorlab.envs.human import human_picture
+
+            left = human_picture(agent, arm, t, size).transpose(1, 2, 0).copy()
             cv2.putText(left, "human", (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (20, 20, 20), 2, cv2.LINE_AA)
             pictures.append(np.concatenate([left, np.full((size, 4, 3), 255, np.uint8), env.render()], axis=1))
 
-    try:
-        with tempfile.TemporaryDirectory() as d:
-            path = Path(d) / f"{clip}.npz"
-            SequenceSet(agent, q_target[None].astype(np.float32), {"clip": clip, "speed": speed}).save(path)
-            mirror = None
-            if targets == "understand":  # the understanding network reads the human's picture, never the body's
-                from mirrorlab.envs.human import HumanInMirror
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / f"{clip}.npz"
+        SequenceSet(agent, q_target[None].astype(np.float32), {"clip": clip, "speed": speed}).save(path)
+        mirror = None
+        if targets == "understand":  # the understanding network reads the human's picture, never the body's
+            from mirrorlab.envs.human import HumanInMirror
 
-                image_size = ckpt["env_kwargs"].get("image_size", 40)
-                understanding = human_understanding(agent, understanding)
-                mirror = lambda env: HumanInMirror(env, arm, image_size)  # noqa: E731
-            result = evaluate_moving(policy, agent, ckpt["env_kwargs"], moving=1, sequences=1, sequence_set=path,
-                                     seed=seed, targets=targets, understanding=understanding,
-                                     render_size=size if video else None, on_frame=on_frame, wrap=mirror)
-    finally:
-        if human is not None:
-            human.close()
+            image_size = ckpt["env_kwargs"].get("image_size", 40)
+            understanding = human_understanding(agent, understanding)
+            mirror = lambda env: HumanInMirror(env, arm, image_size)  # noqa: E731
+        result = evaluate_moving(policy, agent, ckpt["env_kwargs"], moving=1, sequences=1, sequence_set=path,
+                                 seed=seed, targets=targets, understanding=understanding,
+                                 render_size=size if video else None, on_frame=on_frame, wrap=mirror)
     q, target_points = result.q[0], body_key_points(agent, q_target)
     points = body_key_points(agent, q)
     k = DANCE_SKIP
@@ -213,13 +212,8 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
                               joints=r.driven),
            "elbow_vs_human_mm": round(tracking.position_error_mm(points[k:, [0, 2]], r.key_points[k:, [0, 2]]), 1),
            "wrist_vs_human_mm": round(tracking.position_error_mm(points[k:, [1, 3]], r.key_points[k:, [1, 3]]), 1)}
-    late_q, late_points = q_target[k - 1:-1], target_points[k - 1:-1]  # one frame behind, on the same frames
-    out["one_frame_behind"] = {
-        "joint_error_rad": round(tracking.joint_error(late_q, q_target[k:], r.driven), 4),
-        "elbow_error_mm": round(tracking.position_error_mm(late_points[:, [0, 2]], target_points[k:, [0, 2]]), 1),
-        "wrist_error_mm": round(tracking.position_error_mm(late_points[:, [1, 3]], target_points[k:, [1, 3]]), 1),
-        "within_threshold": round(tracking.fraction_within(tracking.frame_distances(
-            features(agent, late_q, late_points), f_target[k:])), 4)}
+    shown = dataclasses.replace(r, q=q_target)  # the targets as the env showed them
+    out["one_frame_behind"] = behind_baseline(shown, 1, body=target_points, start=k)
     if video:
         write_video(pictures, video, fps=1.0 / float(np.diff(r.times).mean()) if len(r.times) > 1 else 20.0)
         out["video"] = str(video)

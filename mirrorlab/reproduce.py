@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -114,13 +113,15 @@ def tracking_gif(policies, path: Path, sequence: int = 0, moving: int = 1, frame
     tmp.replace(path)
 
 
-def table_10_results(data: Path, figures: Path, seed: int = 1, at_most: int | None = None) -> list[dict]:
+def table_10_results(data: Path, figures: Path, seed: int = 1, at_most: int | None = None,
+                     rows=None) -> list[dict]:
     """Table 10 (:func:`mirrorlab.tracking.table_10`) on the shipped policies, and the tracking GIF
-    (``at_most``: sequences per row, for a quick run)."""
+    (``at_most``: sequences per row, ``rows``: a subset of :data:`mirrorlab.tracking.TABLE_10`, for a
+    quick run)."""
     from mirrorlab.loaders import load_policy
-    from mirrorlab.tracking import TABLE_10_POLICIES, table_10
+    from mirrorlab.tracking import TABLE_10, TABLE_10_POLICIES, table_10
 
-    results = table_10(data=data, seed=seed, at_most=at_most)
+    results = table_10(TABLE_10 if rows is None else rows, data=data, seed=seed, at_most=at_most)
     reacher = [(title, data / ckpt) for agent, title, ckpt, lead in TABLE_10_POLICIES
                if agent == "reacher" and lead is None]
     if all(path.exists() for _, path in reacher):
@@ -461,10 +462,12 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
 
 
 def reproduce(data: str | Path | None = None, figures: str | Path | None = None, poses: int = 100,
-              seed: int = 2026, hurray_tries: int = 10, tracking_sequences: int | None = None) -> list[dict]:
+              seed: int = 2026, hurray_tries: int = 10, tracking_sequences: int | None = None,
+              tracking_rows=None) -> list[dict]:
     """Evaluate the shipped checkpoints and write ``results.md``, ``results.json`` and the figures:
     ``poses`` test poses per row, ``hurray_tries`` per Table 6 run, and Table 10's rows on their
-    sequence counts (``tracking_sequences``: at most that many, for a quick run)."""
+    sequence counts (``tracking_sequences``: at most that many, ``tracking_rows``: only these rows,
+    for a quick run)."""
     from mirrorlab.paths import DATA, FIGURES
 
     if poses < 1 or hurray_tries < 1:
@@ -476,9 +479,12 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     if not shipped:
         raise MirrorlabError(f"no shipped checkpoints under {data}/: expected {data}/{TABLE_8[0].folder}/"
                              f"{TABLE_8[0].checkpoint}")
-    # Table 10 runs beside the rest, in a second process: make reproduce has two cores
-    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"), initializer=_one_thread) as pool:
-        moving_future = pool.submit(table_10_results, data, figures, at_most=tracking_sequences)
+    figures.mkdir(parents=True, exist_ok=True)
+    # Table 10 runs beside the rest, in a second process: make reproduce has two cores. A Pool, not an
+    # executor: leaving the block on an error or Ctrl-C terminates its worker instead of waiting for it
+    with multiprocessing.get_context("spawn").Pool(1, initializer=_one_thread) as pool:
+        moving_future = pool.apply_async(table_10_results, (data, figures),
+                                         {"at_most": tracking_sequences, "rows": tracking_rows})
         results = []
         for exp in shipped:
             print(f"== {exp.title}")
@@ -494,9 +500,8 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
                 print(f"== Reacher, {run.reward} reward")
                 rewards.append(evaluate_reward_run(run, data, figures, poses, seed))
         print("== Table 10: moving targets (evaluated in the second process)")
-        moving = moving_future.result()
+        moving = moving_future.get()
     counts, understanding = table_5(), understanding_errors(data)
-    figures.mkdir(parents=True, exist_ok=True)
     md = results_markdown(results, seed, counts, understanding, pepper, rewards)
     if moving:
         md += "\n".join(table_10_lines(moving)) + "\n"

@@ -344,13 +344,15 @@ def table_10(rows=TABLE_10, seed: int = TABLE_10_SEED, data: str | Path | None =
     from mirrorlab.loaders import load_policy
 
     data = Path(data) if data is not None else DATA
-    results = []
+    results, loaded = [], {}
     for row in rows:
         if not (data / row.checkpoint).exists():
             continue
         if at_most is not None:
             row = replace(row, sequences=min(row.sequences, at_most))
-        policy, ckpt = load_policy(data / row.checkpoint)
+        if row.checkpoint not in loaded:  # a policy serves several rows: load it once
+            loaded[row.checkpoint] = load_policy(data / row.checkpoint)
+        policy, ckpt = loaded[row.checkpoint]
         if row.lead is not None:
             from mirrorlab.lead import Lead
 

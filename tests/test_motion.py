@@ -162,8 +162,8 @@ def test_the_retargeted_elbow_and_wrist_paths_correlate_with_the_clip_own(agent,
 # --- the facts the dance starts from ----------------------------------------------------------
 def test_the_clip_facts_hold():
     # the human one key frame behind, wrists relative to the shoulders at pybullet's scale 0.25
-    assert dance.human_behind_baseline(motion.load_clip("dance_a"))["wrist_mm"] == pytest.approx(48, abs=1.5)
-    assert dance.human_behind_baseline(motion.load_clip("dance_b"))["wrist_mm"] == pytest.approx(24, abs=1.5)
+    assert dance.human_behind_baseline(motion.load_clip("dance_a"))["wrist_error_mm"] == pytest.approx(48, abs=1.5)
+    assert dance.human_behind_baseline(motion.load_clip("dance_b"))["wrist_error_mm"] == pytest.approx(24, abs=1.5)
     # dance_b's elbow bends past Pepper's 1.562 rad on about a fifth of its frames
     b = motion.load_clip("dance_b").arms()
     for flex in (b.right_elbow, b.left_elbow):
@@ -286,8 +286,8 @@ def test_the_one_frame_behind_baseline_on_the_agents_own_bodies():
     full = motion.clip_targets("dance_a", "pepper", speed=1.0)
     half = motion.clip_targets("dance_a", "pepper", speed=0.5)
     b_full, b_half = dance.behind_baseline(full), dance.behind_baseline(half)
-    assert b_full["wrist_mm"] > 1.5 * b_half["wrist_mm"] > 0
+    assert b_full["wrist_error_mm"] > 1.5 * b_half["wrist_error_mm"] > 0
     expected = np.mean(np.abs(np.diff(half.q[:, half.driven], axis=0)))
     assert b_half["joint_error_rad"] == pytest.approx(expected, abs=1e-4)
     torso = dance.behind_baseline(motion.clip_targets("dance_a", "humanoid", speed=1.0))
-    assert 20 < torso["wrist_mm"] < 100  # the human's own is 48 mm at 60 Hz
+    assert 20 < torso["wrist_error_mm"] < 100  # the human's own is 48 mm at 60 Hz

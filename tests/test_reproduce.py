@@ -44,7 +44,12 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
 
     # 2 poses and 2 hurray tries: every row, table and figure, not the numbers (ten Pepper runs' hurray
     # evaluations at 10 tries were most of this test's ~200 s)
-    results = reproduce(figures=tmp_path, poses=2, seed=2026, hurray_tries=2, tracking_sequences=1)
+    # Table 10: one sequence of each n = 1 row on true targets (all 30 rows were a minute more)
+    from mirrorlab.tracking import TABLE_10
+
+    quick = [row for row in TABLE_10 if row.moving == 1 and row.targets == "ground-truth"]
+    results = reproduce(figures=tmp_path, poses=2, seed=2026, hurray_tries=2, tracking_sequences=1,
+                        tracking_rows=quick)
     assert [r["name"] for r in results] == [e.name for e in TABLE_8]
     md = (tmp_path / "results.md").read_text()
     assert "Table 5" in md and "265,507" in md and "Understanding networks" in md

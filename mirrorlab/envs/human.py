@@ -161,7 +161,6 @@ def human_picture(agent: str, arm: motion.ArmPose, t: int = 0, size: int = 40) -
     return _world(agent).picture(arm, t, size)
 
 
-
 class HumanInMirror(gym.ObservationWrapper):
     """The human in the mirror of a moving-target env: ``target_image`` shows the human with its arms as
     pose ``target_index`` of ``arm`` (the env's sequence is ``arm`` retargeted), not the agent's body.
@@ -174,7 +173,7 @@ class HumanInMirror(gym.ObservationWrapper):
     def __init__(self, env: gym.Env, arm: motion.ArmPose, image_size: int = 40):
         super().__init__(env)
         self.arm, self.image_size = arm, int(image_size)
-        self.world = HumanWorld(env.unwrapped.agent)
+        self.agent = env.unwrapped.agent.name
         self._index, self._picture = None, None
 
     def observation(self, obs: dict) -> dict:
@@ -182,9 +181,5 @@ class HumanInMirror(gym.ObservationWrapper):
             return obs
         i = int(self.env.unwrapped.target_index)
         if i != self._index:  # a new pose: one picture per pose, as the mirror renders one
-            self._index, self._picture = i, self.world.picture(self.arm, i, self.image_size)
+            self._index, self._picture = i, human_picture(self.agent, self.arm, i, self.image_size)
         return {**obs, "target_image": self._picture.copy()}
-
-    def close(self):
-        self.world.close()
-        super().close()
