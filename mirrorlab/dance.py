@@ -220,6 +220,31 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
     return out
 
 
+def held_still(policy, ckpt: dict, clip: str, every: int = 4, seed: int = 2026) -> dict:
+    """Is it the speed or the poses? Every ``every``-th frame of ``clip`` (retargeted at 1x onto the
+    policy's agent) held still as a target, by the pose protocol (:func:`mirrorlab.evaluation.evaluate_poses`,
+    exact): the clip's poses without its speed. Returns the protocol's summary, with ``reached`` out of
+    ``poses``, and ``at_a_limit``: the fraction of those poses where the clip asks a driven joint past a limit (clamped onto it)."""
+    import tempfile
+    from pathlib import Path
+
+    from mirrorlab.evaluation import evaluate_poses
+    from mirrorlab.poses import PoseSet
+
+    agent = ckpt["env"]
+    _, r = clip_sequence(clip, agent)
+    q = r.q[::every]
+    poses = PoseSet(agent, q.astype(np.float32), features(agent, q, body_key_points(agent, q)).astype(np.float32),
+                    {"source": f"{clip} every {every}th frame"})
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / f"{clip}-poses.npz"
+        poses.save(path)
+        result = evaluate_poses(policy, agent, ckpt["env_kwargs"], poses=len(poses), seed=seed, pose_set=str(path))
+    summary = {k: v for k, v in result.summary().items() if k != "pose_set"}  # a temporary file's name
+    return {**summary, "pose_set": f"{clip} every {every}th frame", "poses": len(poses),
+            "at_a_limit": round(float(r.clamped[::every][:, r.driven].any(1).mean()), 4)}
+
+
 def write_video(pictures: list[np.ndarray], path, fps: float) -> None:
     """Pictures (H, W, 3) uint8 RGB as an .mp4 (opencv, mp4v) or an animated .gif, written atomically."""
     from pathlib import Path

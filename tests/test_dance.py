@@ -152,3 +152,13 @@ def test_the_human_in_the_mirror_replaces_the_target_picture_only():
         assert not np.array_equal(p_obs["target_image"], h_obs["target_image"])
         plain.close()
         env.close()
+
+
+def test_held_still_holds_every_kth_frame_of_the_clip_as_a_still_pose():
+    """The clip's poses without its speed: every 20th frame of dance_a at 1x, each a pose-protocol target."""
+    policy, ckpt = load_policy(HUMANOID)
+    _, r = dance.clip_sequence("dance_a", "humanoid")
+    out = dance.held_still(policy, ckpt, "dance_a", every=20)
+    assert out["poses"] == out["attempted"] == len(r.q[::20]) and 0 <= out["reached"] <= out["poses"]
+    assert out["at_a_limit"] == pytest.approx(r.clamped[::20][:, r.driven].any(1).mean(), abs=1e-4)
+    assert out["pose_set"] == "dance_a every 20th frame" and out["hold_frames"] == 50

@@ -109,8 +109,7 @@ EXERCISE_NOTEBOOKS = [p for p in sorted(NOTEBOOKS.glob("*.ipynb"))
 def test_every_chapter_has_exercises():
     names = [p.name for p in EXERCISE_NOTEBOOKS]
     assert names == [p.name for p in sorted(NOTEBOOKS.glob("*.ipynb"))]
-    # chapters 01-13 and 15 (14, the dance, comes with that work)
-    assert [n[:2] for n in names] == [f"{i:02d}" for i in (*range(1, 14), 15)]
+    assert [n[:2] for n in names] == [f"{i:02d}" for i in range(1, 16)]  # chapters 01-15, none missing
 
 
 @pytest.mark.parametrize("path", EXERCISE_NOTEBOOKS, ids=lambda p: p.name)
