@@ -35,7 +35,8 @@ FRAMES = whole(1, "frames")
 def _add_train(sub):
     p = sub.add_parser("train", help="train with PPO")
     p.add_argument("--env", default="reacher", help="agent: reacher (default), humanoid or pepper")
-    p.add_argument("--approach", default="modular", help="network approach: modular (default), semi-modular or combined")
+    p.add_argument("--approach", default="modular", help="network approach: modular (default), semi-modular, "
+                   "combined, or tracking (reads the target's velocity too: for moving targets)")
     p.add_argument("--preset", default="tuned", help="PPO preset: tuned (default) or thesis")
     p.add_argument("--frames", type=FRAMES, default=1_000_000, help="total environment frames (all envs together)")
     p.add_argument("--seed", type=SEED, default=0)

@@ -39,7 +39,8 @@ def is_done(task: Task) -> bool:
     if not done.exists():
         return False
     made = json.loads(done.read_text())
-    if made.get("spec") != _jsonable(task.spec()):
+    runs = task.folder.parents[2]  # runs/<recipe>/seed<k>/<stage>
+    if _portable(made.get("spec"), runs) != _portable(_jsonable(task.spec()), runs):
         raise MirrorlabError(f"{task.folder} was made by another version of recipe {task.recipe}: delete the "
                              f"folder to remake it, or pass another --runs")
     return True
@@ -47,6 +48,20 @@ def is_done(task: Task) -> bool:
 
 def _jsonable(obj):
     return json.loads(json.dumps(obj))
+
+
+def _portable(obj, runs: Path):
+    """``obj`` with every path into ``runs`` written from the runs folder on (``<runs>/...``): the same stage
+    is the same whether its dependencies were named as ``runs/...`` or as ``/abs/path/runs/...``."""
+    if isinstance(obj, dict):
+        return {k: _portable(v, runs) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_portable(v, runs) for v in obj]
+    if isinstance(obj, str):
+        for root in {str(runs), str(runs.resolve()), os.path.abspath(runs), os.path.relpath(runs)}:
+            if obj.startswith(root + "/"):
+                return "<runs>/" + obj[len(root) + 1:]
+    return obj
 
 
 # --- one task, in its own process ------------------------------------------------------------------------------

@@ -84,12 +84,16 @@ def _check_finished(runs: Path):
     return ckpt
 
 
-def test_tiny_plan_runs_locally_in_order(tmp_path):
+def test_tiny_plan_runs_locally_in_order(tmp_path, monkeypatch):
     tasks = plan(runs=tmp_path, recipes=tiny_recipes())
     retrain(tasks, jobs=2, progress=False, poll_s=0.2)
     _check_finished(tmp_path)
     before = (tmp_path / "tiny-b/seed0/policy" / DONE_FILE).stat().st_mtime_ns
     retrain(plan(runs=tmp_path, recipes=tiny_recipes()), jobs=2, progress=False, poll_s=0.2)  # all skipped
+    assert (tmp_path / "tiny-b/seed0/policy" / DONE_FILE).stat().st_mtime_ns == before
+    # the same runs folder named relative to the working directory: b's dependency is the same file
+    monkeypatch.chdir(tmp_path.parent)
+    retrain(plan(runs=Path(tmp_path.name), recipes=tiny_recipes()), jobs=2, progress=False, poll_s=0.2)
     assert (tmp_path / "tiny-b/seed0/policy" / DONE_FILE).stat().st_mtime_ns == before
     # a recipe changed since: its finished stage is stale, and the plan says so rather than mixing them
     with pytest.raises(MirrorlabError, match="made by another version of recipe tiny-b"):
