@@ -222,3 +222,17 @@ def start_from(policy, path: str | Path, env: str, approach: str, init_pixels: s
     else:
         raise MirrorlabError(f"init_policy {path} is a {start['approach']} run: a {approach} run starts from one "
                              f"of its own approach (or, semi-modular, combined and tracking, from a modular one)")
+
+
+@torch.no_grad()
+def scale_action_mean(policy, gain: float) -> None:
+    """Multiply ``policy``'s action mean by ``gain``: its last actor layer (``net.mean``, (A, hidden) and
+    (A,)) scaled. The mean is linear in that layer, so the policy's mean is exactly ``gain`` times what it
+    was, and with :mod:`mirrorlab.zero_at_target` still zero at the target."""
+    head = getattr(policy.net, "mean", None)
+    if not isinstance(head, torch.nn.Linear):
+        raise MirrorlabError(f"init_action_gain needs a network whose action mean is one linear layer (net.mean); "
+                             f"{type(policy.net).__name__} has none")
+    head.weight.mul_(gain)
+    head.bias.mul_(gain)
+

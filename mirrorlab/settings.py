@@ -94,6 +94,10 @@ class Extensions:
     zero_at_target: bool = False
     """act with the network's mean minus the mean it gives when its target is where it already is:
     :mod:`mirrorlab.zero_at_target`"""
+    init_action_gain: float = 1.0
+    """the ``init_policy``'s action mean multiplied by this at the start (its mean layer scaled,
+    :func:`mirrorlab.graft.scale_action_mean`): a tracker grown from a still-target policy that approaches
+    its targets too slowly to keep up starts faster; PPO trains on from there"""
 
 
 GROUPS = {"ppo": PPOConfig, "network": NetworkConfig, "harness": HarnessConfig, "curriculum": Curriculum,

@@ -27,7 +27,7 @@ from mirrorlab.curricula import training_wrappers
 from mirrorlab.envs.mirror import FEATURES
 from mirrorlab.errors import MirrorlabError, unknown_name
 from mirrorlab.evaluation import evaluate_poses
-from mirrorlab.graft import init_pixels, start_from
+from mirrorlab.graft import init_pixels, scale_action_mean, start_from
 from mirrorlab.kickstart import TeacherLoss, load_teacher
 from mirrorlab.moving import training_env_kwargs
 from mirrorlab.networks import NETWORKS, PixelPolicyNet
@@ -131,6 +131,9 @@ def check_settings(settings: Settings, approach: str) -> None:
     if ext.init_pixels and not issubclass(APPROACHES[approach], PixelPolicyNet):
         raise MirrorlabError(f"init_pixels is for the pixel approaches (semi-modular, combined): the {approach} "
                              f"network has no convolutions")
+    if ext.init_action_gain != 1.0 and not ext.init_policy:
+        raise MirrorlabError("init_action_gain scales the policy a run starts from: add --set init_policy=PATH, or "
+                             "leave init_action_gain at 1")
     if ext.teacher_coef > 0 and not ext.teacher:
         raise MirrorlabError("teacher_coef needs a teacher: add --set teacher=PATH (a modular run's checkpoint)")
     if ext.teacher and ext.teacher_coef <= 0:
@@ -198,6 +201,8 @@ def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned"
         init_pixels(policy, ext.init_pixels, env, envs.single_observation_space["image"].shape[-1])
     if ckpt is None and ext.init_policy:
         start_from(policy, ext.init_policy, env, approach, ext.init_pixels)
+        if ext.init_action_gain != 1.0:
+            scale_action_mean(policy, ext.init_action_gain)
     ppo = PPO(envs, policy, config, total_frames=frames, seed=seed, device=dev,
               losses=extra_losses(policy, settings, teacher, dev))
 

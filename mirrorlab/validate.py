@@ -153,7 +153,7 @@ def ppo_settings() -> dict:
         "gamma": fraction, "gae_lambda": fraction, "clip": positive, "lr": positive, "anneal_lr": boolean,
         "adam_eps": positive, "value_coef": weight, "entropy_coef": weight, "max_grad_norm": positive,
         "norm_adv": boolean, "clip_value": boolean, "std_start": positive, "std_end": positive,
-        "learned_std": boolean, "obs_norm": boolean, "zero_at_target": boolean,
+        "learned_std": boolean, "obs_norm": boolean, "zero_at_target": boolean, "init_action_gain": positive,
         "init_policy": checkpoint_or_none, "init_pixels": checkpoint_or_none, "hidden": count,
         "separate_critic": boolean, "ortho_init": boolean, "reward_scale": positive,
         "bootstrap_truncation": boolean, "aux_target_coef": weight, "teacher": checkpoint_or_none,

@@ -128,3 +128,32 @@ def test_train_starts_a_semi_modular_run_from_a_modular_checkpoint(tmp_path):
     assert saved["ppo"]["init_policy"] == str(MODULAR)
     assert torch.equal(saved["policy"]["net.trunk.0.weight"][:, -10:], modular["net.trunk.0.weight"])
     assert torch.equal(saved["policy"]["net.mean.weight"], modular["net.mean.weight"])
+
+
+def test_init_action_gain_scales_the_started_policys_mean_and_keeps_it_zero_at_the_target():
+    """Pepper's still-target policy grown into a tracker, its mean ten times larger: exactly ten times, and
+    still zero where the target is."""
+    from mirrorlab.graft import scale_action_mean
+    from mirrorlab.training import APPROACHES as EVERY_APPROACH
+    from mirrorlab.zero_at_target import at_target
+
+    start = DATA / "pepper-zero-at-target-scratch" / "best.pt"
+    static, ckpt = load_policy(start)
+    env = mirror_envs.make("pepper", obs_keys=EVERY_APPROACH["tracking"].obs_keys, **ckpt["env_kwargs"])
+    tracker = build_policy("tracking", env.observation_space, env.action_space, Settings.from_flat(ckpt["ppo"]))
+    start_from(tracker, start, "pepper", "tracking")
+    obs, _ = env.reset(seed=4)
+    env.close()
+    x = obs_to_tensors({k: v[None] for k, v in obs.items()}, tracker.obs_keys, "cpu")
+    before = tracker.act(x, True)
+    scale_action_mean(tracker, 10.0)
+    torch.testing.assert_close(tracker.act(x, True), 10 * before, rtol=1e-5, atol=1e-6)
+    assert before.abs().max() > 1e-3  # a target away from the start: a mean to scale
+    torch.testing.assert_close(tracker.act(at_target(x), True), torch.zeros_like(before), rtol=0, atol=1e-6)
+
+
+def test_init_action_gain_without_a_start_is_a_one_line_error(tmp_path):
+    from mirrorlab.training import train
+
+    with pytest.raises(MirrorlabError, match="init_action_gain scales the policy a run starts from"):
+        train(frames=1024, out=tmp_path / "run", progress=False, overrides={"init_action_gain": 10.0})
