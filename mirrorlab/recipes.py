@@ -139,6 +139,20 @@ HUMANOID_TRACKING = Recipe(
     checkpoint="last.pt", seeds=(0,),
     about="Table 10's humanoid tracking row: the humanoid row's policy grown to read the target's velocity, trained "
           "on moving targets")
+# Pepper's tracker: its still-target policy points the right way but closes a gap about ten times too slowly to
+# be at a target moving every frame (position control reaches a commanded angle within the frame, so a gain-1
+# controller is). The still-target policy with its actions times 1, 3 and 10 was under 0.1 rad on 0, 11 and 90 %
+# of the frames of 10 validation sequences (seed 12) at n = 1, so the tracker starts ten times faster
+# (init_action_gain) and PPO trains on from there (docs/experiments.md, "What Pepper's n = 1 allows")
+PEPPER_ACTION_GAIN = 10.0
+PEPPER_TRACKING = Recipe(
+    "pepper-tracking",
+    (Stage("policy", "train", _train("pepper", 300_000, "tracking", reward="velocity-distance", zero_at_target=True,
+                                     lr=1e-4, moving=MOVING_SCHEDULE, init_action_gain=PEPPER_ACTION_GAIN),
+           {"init_policy": "pepper-random/policy/best.pt"}),),
+    checkpoint="last.pt", seeds=(0,),
+    about="Table 10's Pepper tracking row: the random-pose policy grown to read the target's velocity, started ten "
+          "times faster, trained on moving targets")
 HUMANOID_TAUGHT = Recipe(
     "humanoid-modular",
     (Stage("teacher", "train", _train("humanoid", 1_000_000, features="joint_angles", best_by="poses",
@@ -185,7 +199,7 @@ HUMANOID_HUMAN_UNDERSTANDING = Recipe(
 
 RECIPES: dict[str, Recipe] = {r.name: r for r in (
     REACHER_UNDERSTANDING, REACHER_TARGET_READER, REACHER_MODULAR, REACHER_SEMI_MODULAR, REACHER_COMBINED,
-    REACHER_TRACKING, HUMANOID_TAUGHT, HUMANOID_TRACKING, PEPPER_RANDOM, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS,
+    REACHER_TRACKING, HUMANOID_TAUGHT, HUMANOID_TRACKING, PEPPER_RANDOM, PEPPER_TRACKING, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS,
     HUMANOID_HUMAN_UNDERSTANDING)}
 """every recipe, by name"""
 
