@@ -313,7 +313,8 @@ TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular-
                      ("humanoid", "tracking", "humanoid-tracking/last.pt", None),
                      ("humanoid", f"tracking, leading by {HUMANOID_LEAD} frames", "humanoid-tracking/last.pt",
                       HUMANOID_LEAD),
-                     ("pepper", "static (mean zero at the target)", "pepper-zero-at-target-scratch/best.pt", None))
+                     ("pepper", "static (mean zero at the target)", "pepper-zero-at-target-scratch/best.pt", None),
+                     ("pepper", "tracking", "pepper-tracking/last.pt", None))
 """the policies Table 10 compares: (agent, title, checkpoint under data/, lead in frames or None)"""
 
 

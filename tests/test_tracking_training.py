@@ -147,7 +147,8 @@ def test_table_10_rows_give_what_their_command_prints(capsys):
     from mirrorlab.tracking import TABLE_10, TrackingRow, table_10, table_10_markdown
 
     reacher = ("reacher-modular-gamma99/last.pt", "reacher-tracking/last.pt")
-    others = ("humanoid-teacher-scratch/best.pt", "humanoid-tracking/last.pt", "pepper-zero-at-target-scratch/best.pt")
+    others = ("humanoid-teacher-scratch/best.pt", "humanoid-tracking/last.pt", "pepper-zero-at-target-scratch/best.pt",
+              "pepper-tracking/last.pt")
     assert {(r.checkpoint, r.moving, r.targets) for r in TABLE_10} == {
         (c, n, t) for c in reacher for n in (10, 3, 1) for t in ("ground-truth", "understand")} | {
         (c, n, "ground-truth") for c in others for n in (10, 3, 1)}
