@@ -299,10 +299,16 @@ def understanding_errors(data: Path) -> list[dict]:
     out = []
     for path in sorted(data.glob("*-understanding/best.pt")):
         _, ckpt = load_understanding(path)
-        out.append({"env": ckpt["env"], "epoch": ckpt["epoch"], "val_mse": ckpt["val_mse"],
+        out.append({"env": ckpt["env"], "source": ckpt.get("source", "self"), "epoch": ckpt["epoch"],
+                    "val_mse": ckpt["val_mse"],
                     "val_errors": ckpt["val_errors"], "unit": ckpt["unit"], "command": ckpt["command"],
                     "git_commit": ckpt["git_commit"], "checkpoint": in_repo(path)})
     return out
+
+
+def _reads(understanding: dict) -> str:
+    """What an understanding network reads: the agent's own pictures, or the human in its mirror (the dance's)."""
+    return "the human in its mirror" if understanding.get("source") == "human" else "its own body"
 
 
 def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int, hurray_tries: int = 10) -> dict:
@@ -438,11 +444,12 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
         lines.append(f"| {c['network']} | {c['thesis']:,} | {c['mirrorlab']:,} |")
     if understanding:
         lines += ["", "## Understanding networks: validation error", "",
-                  "| env | epoch kept | mean error per key point | per key point |", "|---|---|---|---|"]
+                  "| env | reads | epoch kept | mean error per key point | per key point |", "|---|---|---|---|---|"]
         for u in understanding:
             scale, unit = (1000, "mm") if u["unit"] == "m" else (1, u["unit"])
             per = ", ".join(f"{k} {scale * v:.1f} {unit}" for k, v in u["val_errors"].items() if k != "mean")
-            lines.append(f"| {u['env']} | {u['epoch']} | {scale * u['val_errors']['mean']:.1f} {unit} | {per} |")
+            lines.append(f"| {u['env']} | {_reads(u)} | {u['epoch']} | {scale * u['val_errors']['mean']:.1f} {unit} "
+                         f"| {per} |")
     if rewards:
         lines += rewards_markdown(rewards)
     if pepper:
@@ -454,7 +461,7 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
         chosen = f" ({Path(chosen).parent.name}/{Path(chosen).name})" if chosen.endswith("last.pt") else ""
         lines.append(f"- {r['name']}{chosen}: `{r['mirrorlab']['command']}` (commit {r['mirrorlab']['git_commit']})")
     for u in understanding:
-        lines.append(f"- {u['env']} understanding: `{u['command']}` (commit {u['git_commit']})")
+        lines.append(f"- {u['env']} understanding ({_reads(u)}): `{u['command']}` (commit {u['git_commit']})")
     lines += ["", f"Each row evaluates its run's {CHECKPOINT_NOTE}. A run whose command has `init_policy` goes on "
               "from another run's checkpoint: its frames and times add to that run's (Table 8 counts them in; "
               "Table 6 gives each run's own)."]
