@@ -1,7 +1,7 @@
 """The race: wall-clock time and frames to 95 % of the test poses, mirrorlab against Stable-Baselines3.
 
 Each contender trains on the same ``mirrorlab/Reacher-v0`` (state-only observations, velocity reward) for
-``--frames`` frames on each of ``--seeds`` training seeds, one torch thread, one process at a time. Every
+``--frames`` frames on each of ``--seeds`` training seeds, one torch thread per run, ``--jobs`` runs at once. Every
 ``--every`` frames its policy is scored by mirrorlab's own pose protocol (``--poses`` test poses, seed 10000,
 float32 for both libraries); the scoring time is left out of the training time. Reported per contender: the median over
 seeds of the training seconds and frames at the first score of 95 % or more, and the median final score on
@@ -9,12 +9,14 @@ seeds of the training seconds and frames at the first score of 95 % or more, and
 
 - ``mirrorlab-tuned``: ``train --preset tuned`` (8 envs x 256 steps, 10 epochs, minibatch 256, gamma 0.95,
   lambda 0.9, 2x256 tanh actor and critic, observation normalisation);
-- ``mirrorlab-fast``: the ``fast`` preset, tuned for wall-clock time on 2 cores (see ``mirrorlab/ppo.py``);
+- ``mirrorlab-fast``: the ``fast`` preset, tuned for wall-clock time (``mirrorlab/settings.py``: 2x128 tanh layers,
+  16 envs x 128 steps);
 - ``sb3-tuned``: SB3's PPO with the tuned preset's settings (the same sizes, epochs, minibatch, gamma,
   lambda, learning rate, clip, gradient norm, networks) and VecNormalize on the observations;
 - ``sb3-defaults``: SB3's PPO with its defaults (``PPO("MultiInputPolicy", env)``, 8 envs).
 
-    python benchmarks/race.py --json benchmarks/race.json            # the full race (hours on 2 cores)
+    python benchmarks/race.py --only mirrorlab-fast sb3-tuned sb3-defaults --jobs 2 --json benchmarks/race.json
+                                                  # the race (about 40 minutes on 2 cores)
     python benchmarks/race.py --frames 20000 --every 10000 --seeds 1 --poses 4 --final-poses 4   # a smoke run
 
 The JSON names the machine (cores, CPU model) and the command.
@@ -187,32 +189,60 @@ def first_at(scores: list, rate: float = 0.95):
     return next(((f, s) for f, s, r in scores if r >= rate), (None, None))
 
 
-def race(contenders, seeds: int, frames: int, every: int, poses: int, final_poses: int) -> dict:
+def run_one(job: tuple[str, int, int, int, int, int]) -> dict:
+    """One contender on one training seed: its scores, the first 95 %, and the final score."""
+    name, seed, frames, every, poses, final_poses = job
+    torch.set_num_threads(1)
+    if name.startswith("mirrorlab"):
+        scores, policy = run_mirrorlab(name.split("-", 1)[1], seed, frames, every, poses)
+    else:
+        scores, policy = run_sb3(name, seed, frames, every, poses)
+    f95, s95 = first_at(scores)
+    final = score(policy, final_poses, FINAL_SEED)
+    print(f"== {name}, seed {seed}: first 95 % at {f95} frames, {s95} s; final {final:.3f}", flush=True)
+    return {"name": name, "seed": seed, "scores": scores, "frames_to_95": f95, "seconds_to_95": s95, "final": final}
+
+
+def _median_reached(values):
+    """The median over seeds, a seed that never reached 95 % counted as slower than any: None if that is the median."""
+    m = statistics.median(float("inf") if v is None else v for v in values)
+    return None if m == float("inf") else m
+
+
+def race(contenders, seeds: int, frames: int, every: int, poses: int, final_poses: int, jobs: int = 1,
+         first_seed: int = 1) -> dict:
+    # seed 0 is the recipes' own: the race trains others. The runs are interleaved (seed 1 of every contender,
+    # then seed 2, ...) so that with --jobs 2 each contender meets the same neighbours on the other core
+    work = [(name, seed, frames, every, poses, final_poses) for seed in range(first_seed, first_seed + seeds)
+            for name in contenders]
+    if jobs > 1:
+        import multiprocessing
+
+        with multiprocessing.get_context("spawn").Pool(jobs, maxtasksperchild=1) as pool:
+            done = pool.map(run_one, work, chunksize=1)
+    else:
+        done = [run_one(job) for job in work]
     results = {}
     for name in contenders:
-        runs = []
-        for seed in range(1, seeds + 1):  # seed 0 is the recipes' own: the race trains others
-            print(f"== {name}, seed {seed}", flush=True)
-            if name.startswith("mirrorlab"):
-                scores, policy = run_mirrorlab(name.split("-", 1)[1], seed, frames, every, poses)
-            else:
-                scores, policy = run_sb3(name, seed, frames, every, poses)
-            f95, s95 = first_at(scores)
-            final = score(policy, final_poses, FINAL_SEED)
-            runs.append({"seed": seed, "scores": scores, "frames_to_95": f95, "seconds_to_95": s95, "final": final})
-            print(f"   first 95 % at {f95} frames, {s95} s; final {final:.3f}", flush=True)
-        reached = [r for r in runs if r["seconds_to_95"] is not None]
+        runs = [{k: v for k, v in r.items() if k != "name"} for r in done if r["name"] == name]
         results[name] = {
             "runs": runs,
-            "median_seconds_to_95": statistics.median(r["seconds_to_95"] for r in reached) if len(reached) == len(runs) else None,
-            "median_frames_to_95": statistics.median(r["frames_to_95"] for r in reached) if len(reached) == len(runs) else None,
+            "median_seconds_to_95": _median_reached(r["seconds_to_95"] for r in runs),
+            "median_frames_to_95": _median_reached(r["frames_to_95"] for r in runs),
             "median_final": statistics.median(r["final"] for r in runs),
         }
+    for r in results.values():  # the training seconds of the whole run: a bound where 95 % was never reached
+        r["median_seconds_total"] = statistics.median(run["scores"][-1][1] for run in r["runs"] if run["scores"])
     ratios = {}
     for ours in (c for c in results if c.startswith("mirrorlab")):
         for theirs in (c for c in results if c.startswith("sb3")):
             a, b = results[ours]["median_seconds_to_95"], results[theirs]["median_seconds_to_95"]
-            ratios[f"{ours} / {theirs}"] = round(a / b, 3) if a and b else None
+            if a and b:
+                ratios[f"{ours} / {theirs}"] = round(a / b, 3)
+            elif a:  # they never got there: our time over their whole run's is an upper bound
+                ratios[f"{ours} / {theirs}"] = f"< {a / results[theirs]['median_seconds_total']:.3f} ({theirs} never reached 95 %)"
+            else:
+                ratios[f"{ours} / {theirs}"] = None
     return {"results": results, "ratios": ratios}
 
 
@@ -221,14 +251,18 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=800_000)
     ap.add_argument("--every", type=int, default=50_000, help="frames between two scores (50,000)")
     ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--first-seed", type=int, default=1,
+                    help="the first training seed (1; seeds 11 and up chose the fast preset, never report them)")
     ap.add_argument("--poses", type=int, default=40, help="test poses per score (40)")
     ap.add_argument("--final-poses", type=int, default=200, help="poses of the final score (200)")
     ap.add_argument("--only", nargs="+", choices=CONTENDERS, default=list(CONTENDERS))
+    ap.add_argument("--jobs", type=int, default=1, help="runs at once, one core each (1); the JSON records it")
     ap.add_argument("--json", help="write the report here")
     a = ap.parse_args()
     torch.set_num_threads(1)
     report = {"machine": machine(), "command": " ".join(["python", *sys.argv]),
-              **race(a.only, a.seeds, a.frames, a.every, a.poses, a.final_poses)}
+              "jobs": a.jobs,
+              **race(a.only, a.seeds, a.frames, a.every, a.poses, a.final_poses, a.jobs, a.first_seed)}
     print(json.dumps(report["ratios"], indent=2))
     for name, r in report["results"].items():
         print(f"{name:16s} median s to 95 %: {r['median_seconds_to_95']}  frames: {r['median_frames_to_95']}  "

@@ -110,12 +110,13 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     acts on a batch of up to ``lanes`` observations at once. The starts and targets
     are the sequential protocol's all the same: every one is drawn first, from one
     env seeded with ``seed``, one reset per pose. ``lanes=1`` is the one-pose-at-a-time
-    loop. The default, :data:`PIXEL_LANES` for a policy that reads pictures and 1
-    otherwise, keeps every shipped count: a pixel network spends most of its time on
-    batches of one (measured: the semi-modular row's 100 poses 71 s -> 28 s, the same
-    frames to reach), while a state network is cheap, and a batch sums its floats in
-    another order (actions ~1e-6 apart), which flips a few of Pepper's poses that
-    hover near the threshold (93 -> 91 random poses on its last row with 25 lanes).
+    loop. The default is :data:`PIXEL_LANES` for an exact evaluation or a policy that reads
+    pictures, and 1 for a state policy in float32. A batch sums its floats in another order:
+    in float32 its actions are ~1e-6 apart from one pose's, which flips a few of Pepper's poses
+    that hover near the threshold (93 -> 91 random poses on one row with 25 lanes); in float64
+    they are ~1e-16 apart, far under the float32 rounding every action gets, and every count
+    stays the one-lane count (measured on every shipped state row). Lanes save the policy's
+    per-call cost: the semi-modular row's 100 poses took 71 s in one lane and 28 s in 25.
     """
     from tqdm import tqdm
 
@@ -125,7 +126,8 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
         # 0 poses would report a success rate of 0/0; gymnasium refuses a negative seed only deep in a reset
         raise MirrorlabError(f"poses {poses}, seed {seed}: give at least 1 pose and a seed of 0 or more")
     if lanes is None:
-        lanes = PIXEL_LANES if {"image", "target_image"} & set(policy.obs_keys) else 1
+        pixels = bool({"image", "target_image"} & set(policy.obs_keys))
+        lanes = PIXEL_LANES if pixels or (exact and isinstance(policy, torch.nn.Module)) else 1
     if lanes < 1:
         raise MirrorlabError(f"lanes {lanes} must be at least 1 (poses run side by side)")
     # a stand-in that is not a torch module (it only has act()) is fed float32, as it always was

@@ -306,14 +306,6 @@ def _pepper(name: str, reward: str, targets: str, frames: int) -> str:
             f"--seed 0 --reward {reward} --targets {targets} --set vector=sync --out data/{name}")
 
 
-def _finetune(name: str, title: str, start: str, frames: int, lr: str) -> PepperRun:
-    """A random-target run that goes on from ``start``'s checkpoint at learning rate ``lr``."""
-    return PepperRun(name, title, "velocity", "visited", 800_000, 16.0,
-                     "never reached; hovered at a potential of about 1",
-                     _pepper(name, "velocity", "visited", frames).replace(
-                         " --set vector=sync", f" --set init_policy=data/{start}/best.pt --set lr={lr} --set vector=sync"))
-
-
 TABLE_6 = [
     PepperRun("pepper-absolute-hurray", "run 0: absolute reward, static hurray target", "absolute", "hurray",
               300_000, 6.5, "not reported as reached", _pepper("pepper-absolute-hurray", "absolute", "hurray", 300_000)),
@@ -323,35 +315,6 @@ TABLE_6 = [
     PepperRun("pepper-velocity-random", "run 2: velocity reward, random targets", "velocity", "visited",
               800_000, 16.0, "never reached; hovered at a potential of about 1",
               _pepper("pepper-velocity-random", "velocity", "visited", 1_000_000)),
-    # the end game of run 2 from one longer run: 3M frames, the learning rate annealed over all of them ...
-    PepperRun("pepper-velocity-random-3m", "run 2 at 3M frames", "velocity", "visited", 800_000, 16.0,
-              "never reached; hovered at a potential of about 1",
-              _pepper("pepper-velocity-random-3m", "velocity", "visited", 3_000_000)),
-    _finetune("pepper-velocity-random-3m-finetune", "run 2 at 3M frames, +700k frames at lr 3e-5",
-              "pepper-velocity-random-3m", 700_000, "3e-5"),
-    # ... and from run 2 itself, fine-tuned twice at falling learning rates (init_policy). Pepper's
-    # potential must fall under 0.1 rad over 12 joints: the end game wants small, careful updates
-    _finetune("pepper-velocity-random-finetune", "run 2, +1M frames at lr 1e-4", "pepper-velocity-random",
-              1_000_000, "1e-4"),
-    _finetune("pepper-velocity-random-finetune2", "run 2, +1M at lr 1e-4, +1M at lr 3e-5",
-              "pepper-velocity-random-finetune", 1_000_000, "3e-5"),
-    # ... and once more with less action noise: a fixed std schedule from 0.1 to 0.03 (the learned std had
-    # settled at 0.18, i.e. 0.18 x 5 % of a joint's range per frame, as large as the precision the end
-    # game needs); validation (300 poses, seed 10001): finetune2 250, this run 263
-    PepperRun("pepper-velocity-random-lownoise", "run 2, +1M, +1M, +500k at action std 0.1-0.03",
-              "velocity", "visited", 800_000, 16.0, "never reached; hovered at a potential of about 1",
-              "python -m mirrorlab train --env pepper --approach modular --preset tuned --frames 500000 --seed 0 "
-              "--reward velocity --targets visited --set init_policy=data/pepper-velocity-random-finetune2/best.pt "
-              "--set lr=3e-5 --set learned_std=false --set std_start=0.1 --set std_end=0.03 --set best_by=poses "
-              "--set test_poses=100 --set vector=sync --out data/pepper-velocity-random-lownoise --no-progress"),
-    # and again, std 0.05-0.02 at lr 2e-5 for 1M frames; validation: best.pt (51k frames) 261, last.pt 276
-    PepperRun("pepper-velocity-random-lownoise2", "the same, +1M at action std 0.05-0.02", "velocity", "visited",
-              800_000, 16.0, "never reached; hovered at a potential of about 1",
-              "python -m mirrorlab train --env pepper --approach modular --preset tuned --frames 1000000 --seed 0 "
-              "--reward velocity --targets visited --set init_policy=data/pepper-velocity-random-lownoise/best.pt "
-              "--set lr=2e-5 --set learned_std=false --set std_start=0.05 --set std_end=0.02 --set best_by=poses "
-              "--set test_poses=100 --set vector=sync --out data/pepper-velocity-random-lownoise2 --no-progress",
-              checkpoint="last.pt"),
     # run 2 once more from scratch, with the action mean made zero at the target (PPOConfig.zero_at_target):
     # the misses above sat still 0.03-0.1 rad off their targets, where the network's mean crossed zero
     PepperRun("pepper-zero-at-target-scratch", "run 2 with the mean zero at the target", "velocity", "visited",
@@ -360,7 +323,9 @@ TABLE_6 = [
               "--reward velocity --targets visited --set zero_at_target=true --set best_by=poses "
               "--set test_poses=100 --set vector=sync --out data/pepper-zero-at-target-scratch --no-progress"),
 ]
-"""Table 6 redone in simulation (the thesis ran Choregraphe's virtual Pepper, one robot, no parallelism)"""
+"""Table 6 redone in simulation (the thesis ran Choregraphe's virtual Pepper, one robot, no parallelism): the
+thesis's three runs and mirrorlab's random-pose run. The fine-tune chains on run 2 that came before that run are
+in docs/experiments.md ("Pepper")"""
 
 UNDERSTANDING = {
     "reacher": "python -m mirrorlab dataset --env reacher --train 200000 --val 100000 --seed 0 "

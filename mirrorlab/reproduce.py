@@ -113,21 +113,29 @@ def tracking_gif(policies, path: Path, sequence: int = 0, moving: int = 1, frame
     tmp.replace(path)
 
 
-def table_10_results(data: Path, figures: Path, seed: int = 1, at_most: int | None = None,
-                     rows=None) -> list[dict]:
-    """Table 10 (:func:`mirrorlab.tracking.table_10`) on the shipped policies, and the tracking GIF
-    (``at_most``: sequences per row, ``rows``: a subset of :data:`mirrorlab.tracking.TABLE_10`, for a
-    quick run)."""
+def tracking_figure(data: Path, figures: Path) -> None:
+    """``reacher-tracking_episode.gif``: the reacher's Table 10 policies on one moving target."""
     from mirrorlab.loaders import load_policy
-    from mirrorlab.tracking import TABLE_10, TABLE_10_POLICIES, table_10
+    from mirrorlab.tracking import TABLE_10_POLICIES
 
-    results = table_10(TABLE_10 if rows is None else rows, data=data, seed=seed, at_most=at_most)
     reacher = [(title, data / ckpt) for agent, title, ckpt, lead in TABLE_10_POLICIES
                if agent == "reacher" and lead is None]
     if all(path.exists() for _, path in reacher):
         tracking_gif([(title.split(" (")[0], load_policy(path)[0]) for title, path in reacher],
                      figures / "reacher-tracking_episode.gif")
-    return results
+
+
+def table_10_group(data: Path, rows, at_most: int | None = None) -> list[dict]:
+    """Some of Table 10's rows (:func:`mirrorlab.tracking.table_10`), for one job of ``reproduce``."""
+    from mirrorlab.tracking import TABLE_10_SEED, table_10
+
+    return table_10(rows, data=data, seed=TABLE_10_SEED, at_most=at_most)
+
+
+def _run_job(job):
+    """(index, fn(*args)) for a job (index, fn, args) of ``reproduce``'s pool."""
+    i, fn, args = job
+    return i, fn(*args)
 
 
 def _one_thread() -> None:
@@ -222,7 +230,8 @@ def frames_to_reach(rows: list[dict], rate: float = 0.95) -> int | None:
     return None
 
 
-def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, seed: int) -> dict:
+def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, seed: int,
+                        progress: bool = True) -> dict:
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.plots import potential_plot, training_curve
     from mirrorlab.loaders import load_policy
@@ -232,7 +241,7 @@ def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, 
     t0 = time.perf_counter()
     understanding = data / f"{exp.env}-understanding" / "best.pt" if exp.targets == "understand" else None
     result = evaluate_poses(policy, exp.env, ckpt["env_kwargs"], poses=poses, seed=seed, targets=exp.targets,
-                            understanding=understanding, progress=True)
+                            understanding=understanding, progress=progress)
     seconds = time.perf_counter() - t0
     chain = training_chain(ckpt, run, data)  # its last run's log is this run's
     if chain[-1][1] and exp.targets == "ground-truth":  # one training curve per run (the understand rows share it)
@@ -311,7 +320,8 @@ def _reads(understanding: dict) -> str:
     return "the human in its mirror" if understanding.get("source") == "human" else "its own body"
 
 
-def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int, hurray_tries: int = 10) -> dict:
+def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int, hurray_tries: int = 10,
+                        progress: bool = True) -> dict:
     """A Table 6 run: its training cost, the hurray pose held (``hurray_tries`` tries), and random poses reached."""
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.plots import potential_plot, training_curve
@@ -325,7 +335,7 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int, h
     hurray = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=hurray_tries, seed=seed, pose_set="hurray")
     potential_plot(hurray, figures / f"{run.name}_hurray_potential.png",
                    title=f"Pepper {run.title}: potential on the hurray pose (Figure 29)")
-    random = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=poses, seed=seed, progress=True)
+    random = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=poses, seed=seed, progress=progress)
     episode_gif(policy, ckpt, figures / f"{run.name}_episode.gif", seed=seed, frames=200, every=2)
     # the CPU time behind the checkpoint: best.pt may have been written long before the run ended
     at_ckpt = next((r for r in rows if r["frames"] == ckpt["frames"]), rows[-1] if rows else {})
@@ -337,7 +347,8 @@ def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int, h
                           "command": ckpt["command"], "git_commit": ckpt["git_commit"]}}
 
 
-def evaluate_reward_run(run: RewardRun, data: Path, figures: Path, poses: int, seed: int) -> dict:
+def evaluate_reward_run(run: RewardRun, data: Path, figures: Path, poses: int, seed: int,
+                        progress: bool = True) -> dict:
     """A Table 7 row: the reacher trained with one reward, by pose evaluation and its training log."""
     from mirrorlab.evaluation import evaluate_poses
     from mirrorlab.plots import potential_plot
@@ -350,7 +361,7 @@ def evaluate_reward_run(run: RewardRun, data: Path, figures: Path, poses: int, s
     if trained_with != run.reward:
         raise MirrorlabError(f"{folder}/best.pt was trained with the {trained_with!r} reward, not {run.reward!r}: "
                              f"retrain it with `{run.train}`")
-    result = evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=poses, seed=seed, progress=True)
+    result = evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=poses, seed=seed, progress=progress)
     potential_plot(result, figures / f"reward-{run.reward}_potential.png",
                    title=f"Reacher, {run.reward} reward: potential per pose")
     episode_gif(policy, ckpt, figures / f"reward-{run.reward}_episode.gif", seed=seed)
@@ -470,11 +481,11 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
 
 def reproduce(data: str | Path | None = None, figures: str | Path | None = None, poses: int = 100,
               seed: int = 2026, hurray_tries: int = 10, tracking_sequences: int | None = None,
-              tracking_rows=None) -> list[dict]:
+              tracking_rows=None, workers: int = 2) -> list[dict]:
     """Evaluate the shipped checkpoints and write ``results.md``, ``results.json`` and the figures:
     ``poses`` test poses per row, ``hurray_tries`` per Table 6 run, and Table 10's rows on their
     sequence counts (``tracking_sequences``: at most that many, ``tracking_rows``: only these rows,
-    for a quick run)."""
+    for a quick run), on ``workers`` processes."""
     from mirrorlab.paths import DATA, FIGURES
 
     if poses < 1 or hurray_tries < 1:
@@ -487,27 +498,38 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
         raise MirrorlabError(f"no shipped checkpoints under {data}/: expected {data}/{TABLE_8[0].folder}/"
                              f"{TABLE_8[0].checkpoint}")
     figures.mkdir(parents=True, exist_ok=True)
-    # Table 10 runs beside the rest, in a second process: make reproduce has two cores. A Pool, not an
-    # executor: leaving the block on an error or Ctrl-C terminates its worker instead of waiting for it
-    with multiprocessing.get_context("spawn").Pool(1, initializer=_one_thread) as pool:
-        moving_future = pool.apply_async(table_10_results, (data, figures),
-                                         {"at_most": tracking_sequences, "rows": tracking_rows})
-        results = []
-        for exp in shipped:
-            print(f"== {exp.title}")
-            results.append(evaluate_experiment(exp, data, figures, poses, seed))
-        pepper = []
-        for run in TABLE_6:
-            if (data / run.name / run.checkpoint).exists():
-                print(f"== Pepper {run.title}")
-                pepper.append(evaluate_pepper_run(run, data, figures, poses, seed, hurray_tries))
-        rewards = []
-        for run in TABLE_7:
-            if (data / run.name / "best.pt").exists():
-                print(f"== Reacher, {run.reward} reward")
-                rewards.append(evaluate_reward_run(run, data, figures, poses, seed))
-        print("== Table 10: moving targets (evaluated in the second process)")
-        moving = moving_future.get()
+    from mirrorlab.tracking import TABLE_10
+
+    # every row is a job of its own, on a pool of `workers` processes of one thread each (make reproduce has
+    # two cores). Table 10's rows go first, one job per policy and target source: they are the longest, and
+    # the short pose rows after them fill the gaps. A Pool, not an executor: leaving the block on an error
+    # or Ctrl-C terminates its workers instead of waiting for them.
+    rows_10 = TABLE_10 if tracking_rows is None else tracking_rows
+    groups: dict = {}
+    for row in rows_10:
+        groups.setdefault((row.checkpoint, row.lead, row.targets), []).append(row)
+    # Pepper's rows first (its physics is the slowest), then the pictures read by the understanding network
+    by_cost = sorted(groups.values(), key=lambda g: ("pepper" not in g[0].title, g[0].targets == "ground-truth"))
+    jobs = [("10", f"Table 10: {g[0].title}, {g[0].targets}", table_10_group, (data, g, tracking_sequences))
+            for g in by_cost]
+    jobs.append(("gif", "Table 10's GIF", tracking_figure, (data, figures)))
+    jobs += [("6", f"Pepper {run.title}", evaluate_pepper_run, (run, data, figures, poses, seed, hurray_tries, False))
+             for run in TABLE_6 if (data / run.name / run.checkpoint).exists()]
+    jobs += [("8", exp.title, evaluate_experiment, (exp, data, figures, poses, seed, False)) for exp in shipped]
+    jobs += [("7", f"Reacher, {run.reward} reward", evaluate_reward_run, (run, data, figures, poses, seed, False))
+             for run in TABLE_7 if (data / run.name / "best.pt").exists()]
+    out: list = [None] * len(jobs)
+    t0 = time.perf_counter()
+    with multiprocessing.get_context("spawn").Pool(max(1, workers), initializer=_one_thread) as pool:
+        for k, (i, result) in enumerate(pool.imap_unordered(_run_job, [(i, fn, args) for i, (_, _, fn, args)
+                                                                       in enumerate(jobs)])):
+            out[i] = result
+            print(f"[{k + 1}/{len(jobs)}, {time.perf_counter() - t0:.0f} s] {jobs[i][1]}", flush=True)
+    of = lambda kind: [r for (k, _, _, _), r in zip(jobs, out) if k == kind]  # noqa: E731
+    results, rewards, pepper = of("8"), of("7"), of("6")
+    order = {(row.title, row.targets, row.moving): i for i, row in enumerate(rows_10)}
+    moving = sorted((r for group in of("10") for r in group),
+                    key=lambda r: order[(r["title"], r["targets"], r["moving"])])
     counts, understanding = table_5(), understanding_errors(data)
     md = results_markdown(results, seed, counts, understanding, pepper, rewards)
     if moving:
@@ -527,7 +549,7 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
 
 
 def compare_counts(old: dict, new: dict) -> list[str]:
-    """The counts (poses reached, hurray held, parameters) of ``new`` results that differ from ``old``'s,
+    """The counts (poses reached, hurray held, parameters, Table 10's numbers) of ``new`` results that differ from ``old``'s,
     row by row, one line each ("row: 99/100 before, 98/100 now"); rows in only one of them are named too."""
     def counts(report: dict) -> dict:
         out = {}
@@ -539,6 +561,10 @@ def compare_counts(old: dict, new: dict) -> list[str]:
             out[f"{r['name']} (hurray)"] = f"{m['hurray']['reached']}/{m['hurray']['attempted']}"
         for r in report.get("table_5", []):
             out[f"{r['network']} (parameters)"] = f"{r['mirrorlab']:,}"
+        for r in report.get("table_10") or []:
+            out[f"Table 10, {r['title']}, {r['targets']}, n = {r['moving']}"] = (
+                f"{r['fraction_under_threshold']} under the threshold, mean potential {r['mean_potential']}, "
+                f"lag {r['lag_frames']}")
         return out
 
     a, b = counts(old), counts(new)

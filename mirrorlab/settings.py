@@ -14,7 +14,7 @@ and :func:`get_preset` puts each into the config it belongs to:
   (:mod:`mirrorlab.zero_at_target`).
 
 Two presets: ``thesis`` (the thesis's values, Tables 3-4) and ``tuned`` (what learns fastest on a 2-core
-CPU), plus ``fast`` (the tuned preset with a cheaper update, for wall-clock time). A run records its
+CPU), plus ``fast`` (the tuned preset with narrower layers and more envs, for wall-clock time). A run records its
 settings as one flat dict (:meth:`Settings.flat`, the checkpoint's ``"ppo"`` entry).
 """
 from __future__ import annotations
@@ -168,10 +168,11 @@ PRESETS: dict[str, Settings] = {
         extensions=Extensions(aux_target_coef=10.0),
     ),
 }
-# for wall-clock time on 2 cores (benchmarks/race.py measures it against the tuned preset and SB3): the same
-# rollout, 4 epochs of minibatches of 512 instead of 10 of 256, so an update does 2.5x fewer sample passes
-# and 5x fewer optimiser steps
-PRESETS["fast"] = PRESETS["tuned"].with_(epochs=4, minibatch_size=512)
+# for wall-clock time on one core (benchmarks/race.py races it against SB3): the tuned preset with hidden layers of
+# 128 instead of 256, a quarter of the work in the widest layer of the update's 80 minibatch steps, and 16 envs
+# of 128 steps instead of 8 of 256 (the same 2,048 frames an update), so each policy call of the rollout serves
+# twice the frames. Chosen on training seeds 11 and 12 of the reacher, never the race's: docs/decisions.md, "Presets"
+PRESETS["fast"] = PRESETS["tuned"].with_(hidden=128, num_envs=16, rollout_steps=128)
 
 
 def get_preset(name: str, **settings) -> Settings:

@@ -191,7 +191,7 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
                     potential: str = "euclidean", targets: str = "ground-truth", deterministic: bool = True,
                     understanding: str | Path | None = None, exact: bool = True,
                     progress: bool = False, render_size: int | None = None, on_frame=None,
-                    wrap=None) -> TrackingEvaluation:
+                    wrap=None, lanes: int | None = None) -> TrackingEvaluation:
     """Follow the first ``sequences`` sequences of ``sequence_set``, a new pose every ``moving``
     frames; see the module docstring.
 
@@ -203,6 +203,12 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
     ``on_frame(env, s, t)``: called after every frame t of sequence s (with ``render_size``,
     the env renders: ``env.render()`` is agent and mirror side by side, for a video); ``wrap``: a
     wrapper for the mirror env (:func:`mirrorlab.evaluation.make_test_env`).
+
+    ``lanes``: sequences followed side by side, each in its own env, so the policy acts on a batch
+    (default :data:`MOVING_LANES`; 1 with ``on_frame`` or ``render_size``, whose videos show one env).
+    The agents' start poses are the one-env protocol's all the same: drawn first, one reset per
+    sequence of an env seeded with ``seed``. In float64 a batch changes an action by ~1e-16, far under
+    the float32 rounding each action gets, so the counts are the one-lane counts (tests/test_tracking.py).
     """
     from tqdm import tqdm
 
@@ -229,33 +235,52 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
     kwargs.pop("retry_missed", None)
     if render_size:
         kwargs.update(render_mode="rgb_array", render_size=int(render_size))
-    test_env = make_test_env(policy, env, kwargs, targets, understanding, exact=exact, wrap=wrap)
-    base = test_env.unwrapped
+    if lanes is None:
+        lanes = 1 if on_frame is not None or render_size else MOVING_LANES
+    if lanes < 1:
+        raise MirrorlabError(f"lanes {lanes} must be at least 1 (sequences followed side by side)")
+    lanes = min(lanes, sequences)
+    envs = [make_test_env(policy, env, kwargs, targets, understanding, exact=exact, wrap=wrap)]
+    base = envs[0].unwrapped
     shape = (sequences, frames)
     pot, index = np.zeros(shape), np.zeros(shape, dtype=np.int64)
     agent_f, target_f = np.zeros(shape + (base.agent.feature_dim,)), np.zeros(shape + (base.agent.feature_dim,))
     q = np.zeros(shape + (base.agent.n_joints,))
     try:
-        for s in tqdm(range(sequences), disable=not progress, desc="sequences", unit="sequence"):
-            obs, _ = test_env.reset(seed=seed if s == 0 else None,
-                                    options={"sequence": s, "moving": n, "sequence_start": 0})
-            for t in range(frames):
-                batch = {k: np.asarray(obs[k])[None] for k in policy.obs_keys}
-                action = acting.act(obs_to_tensors(batch, policy.obs_keys, "cpu", dtype), deterministic)
-                target_f[s, t] = base.target_features  # the target shown while the policy acts
-                obs, _, terminated, truncated, info = test_env.step(action.float().numpy()[0])
-                agent_f[s, t] = base.features
-                q[s, t] = base.world.joint_state()[0]
-                index[s, t] = info["target_index"]
-                pot[s, t] = info["potential"] if potential == "euclidean" else distance(
-                    base.features, target_f[s, t], potential)
-                if on_frame is not None:
-                    on_frame(test_env, s, t)
-                if terminated or (truncated and t < frames - 1):
-                    raise MirrorlabError(f"the env ended sequence {s} at frame {t + 1} of {frames}: a moving-target "
-                                         f"episode runs to the sequence's end")
+        starts = []  # each sequence's start pose, drawn as one env trying them one after another draws them
+        for s in range(sequences):
+            base.reset(seed=seed if s == 0 else None, options={"sequence": s, "moving": n, "sequence_start": 0})
+            starts.append(base.start_q.copy())
+        while len(envs) < lanes:
+            envs.append(make_test_env(policy, env, kwargs, targets, understanding, exact=exact, wrap=wrap))
+        with tqdm(total=sequences, disable=not progress, desc="sequences", unit="sequence") as bar:
+            for first in range(0, sequences, lanes):
+                group = list(range(first, min(first + lanes, sequences)))
+                obs = [envs[j].reset(options={"start_pose": starts[s], "sequence": s, "moving": n,
+                                              "sequence_start": 0})[0] for j, s in enumerate(group)]
+                for t in range(frames):
+                    batch = {k: np.stack([np.asarray(o[k]) for o in obs]) for k in policy.obs_keys}
+                    actions = acting.act(obs_to_tensors(batch, policy.obs_keys, "cpu", dtype), deterministic)
+                    actions = actions.float().numpy()
+                    for j, s in enumerate(group):
+                        test_env = envs[j]
+                        lane = test_env.unwrapped
+                        target_f[s, t] = lane.target_features  # the target shown while the policy acts
+                        obs[j], _, terminated, truncated, info = test_env.step(actions[j])
+                        agent_f[s, t] = lane.features
+                        q[s, t] = lane.world.joint_state()[0]
+                        index[s, t] = info["target_index"]
+                        pot[s, t] = info["potential"] if potential == "euclidean" else distance(
+                            lane.features, target_f[s, t], potential)
+                        if on_frame is not None:
+                            on_frame(test_env, s, t)
+                        if terminated or (truncated and t < frames - 1):
+                            raise MirrorlabError(f"the env ended sequence {s} at frame {t + 1} of {frames}: a "
+                                                 f"moving-target episode runs to the sequence's end")
+                bar.update(len(group))
     finally:
-        test_env.close()
+        for e in envs:
+            e.close()
     inputs = tracking_inputs(policy)
     settings = {
         "threshold": threshold, "potential": potential, "sequence_set": str(sequence_set), "seed": seed,
@@ -292,6 +317,9 @@ class TrackingRow:
                 f"{self.sequences} --seed {seed}" + (" --targets understand" if self.targets == "understand" else "")
                 + (f" --lead {self.lead:g}" if self.lead is not None else ""))
 
+
+MOVING_LANES = 25
+"""sequences :func:`evaluate_moving` follows side by side by default"""
 
 TABLE_10_SEED = 1
 """the agents' start poses in Table 10 (the test sequences are the test pool's first)"""

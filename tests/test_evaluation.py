@@ -65,7 +65,7 @@ def test_lanes_must_be_positive():
         evaluate_poses(StillPolicy(), poses=1, lanes=0)
 
 
-def test_pixel_policies_run_in_lanes_by_default_and_state_policies_one_pose_at_a_time(monkeypatch):
+def test_pixel_and_exact_policies_run_in_lanes_by_default_and_stand_ins_one_pose_at_a_time(monkeypatch):
     from mirrorlab import evaluation
 
     class StillPixelPolicy(StillPolicy):
@@ -79,6 +79,16 @@ def test_pixel_policies_run_in_lanes_by_default_and_state_policies_one_pose_at_a
     made.clear()
     r = evaluate_poses(StillPixelPolicy(), poses=evaluation.PIXEL_LANES + 2, max_frames=2)
     assert len(made) == evaluation.PIXEL_LANES and r.attempted == evaluation.PIXEL_LANES + 2
+    made.clear()  # a torch state policy evaluated exactly (float64): in lanes too
+    from mirrorlab.loaders import load_policy
+    from mirrorlab.paths import DATA
+
+    policy, ckpt = load_policy(DATA / "reacher-modular" / "best.pt")
+    evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=4, max_frames=2)
+    assert len(made) == 4
+    made.clear()  # ... and one pose at a time in float32, where a batch would move some counts
+    evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=4, max_frames=2, exact=False)
+    assert len(made) == 1
 
 
 @pytest.mark.parametrize("run, kwargs", [

@@ -271,6 +271,22 @@ def test_a_tracking_policy_is_evaluated_on_its_tracking_input_exactly():
     assert runs[0].summary()["targets_reached"] is None  # reported from n = 10
 
 
+def test_sequences_side_by_side_give_the_one_lane_numbers():
+    # the shipped tracker, 3 sequences at n = 3 in one lane and in two (the second group holds one sequence):
+    # the same start poses, every frame's potential the same to float64 rounding, the same summary
+    from mirrorlab.loaders import load_policy
+    from mirrorlab.paths import DATA
+    from mirrorlab.tracking import evaluate_moving
+
+    policy, ckpt = load_policy(DATA / "reacher-tracking" / "last.pt")
+    one, two = (evaluate_moving(policy, "reacher", ckpt["env_kwargs"], moving=3, sequences=3, seed=4, lanes=k)
+                for k in (1, 2))
+    np.testing.assert_allclose(two.potential, one.potential, rtol=0, atol=1e-9)
+    assert two.summary() == one.summary()
+    with pytest.raises(MirrorlabError, match="lanes 0 must be at least 1"):
+        evaluate_moving(policy, "reacher", ckpt["env_kwargs"], moving=3, sequences=1, lanes=0)
+
+
 @pytest.mark.parametrize("argv, words", [
     (["--moving", "0"], "--moving: 0 is too small"),
     (["--moving", "1", "--sequence-set", str(sequence_path("humanoid", "test"))], "is for agent 'humanoid'"),

@@ -40,10 +40,11 @@ def test_frames_to_reach_reads_the_first_row_over_the_rate():
 
 
 def test_reproduce_writes_every_row_and_table_5(tmp_path):
+    from mirrorlab.experiments import TABLE_6
     from mirrorlab.reproduce import reproduce
 
-    # 2 poses and 2 hurray tries: every row, table and figure, not the numbers (ten Pepper runs' hurray
-    # evaluations at 10 tries were most of this test's ~200 s)
+    # 2 poses and 2 hurray tries: every row, table and figure, not the numbers (Pepper's hurray
+    # evaluations at 10 tries were most of this test's time)
     # Table 10: one sequence of each n = 1 row on true targets (all 30 rows were a minute more)
     from mirrorlab.tracking import TABLE_10
 
@@ -76,6 +77,9 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
     paths = [r["mirrorlab"]["checkpoint"] for r in saved["table_8"]]
     paths += [r["mirrorlab"]["understanding"] for r in saved["table_8"] if "understanding" in r["mirrorlab"]]
     assert paths and all(p.startswith("data/") for p in paths), paths
+    # the rows ran as jobs on two processes, and come back in the table's order
+    assert [(r["title"], r["moving"]) for r in saved["table_10"]] == [(row.title, row.moving) for row in quick]
+    assert [r["name"] for r in saved["table_6"]] == [run.name for run in TABLE_6]
 
 
 def test_table_7_has_the_three_rewards_and_each_checkpoint_was_trained_with_its_own():
