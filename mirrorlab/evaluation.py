@@ -111,7 +111,7 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     are the sequential protocol's all the same: every one is drawn first, from one
     env seeded with ``seed``, one reset per pose. ``lanes=1`` is the one-pose-at-a-time
     loop. The default is :data:`PIXEL_LANES` for an exact evaluation or a policy that reads
-    pictures, and 1 for a state policy in float32. A batch sums its floats in another order:
+    pictures, and 1 for a state policy in float32 or a NAOqi backend (one robot). A batch sums its floats in another order:
     in float32 its actions are ~1e-6 apart from one pose's, which flips a few of Pepper's poses
     that hover near the threshold (93 -> 91 random poses on one row with 25 lanes); in float64
     they are ~1e-16 apart, far under the float32 rounding every action gets, and every count
@@ -128,8 +128,13 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     if lanes is None:
         pixels = bool({"image", "target_image"} & set(policy.obs_keys))
         lanes = PIXEL_LANES if pixels or (exact and isinstance(policy, torch.nn.Module)) else 1
+        if (env_kwargs or {}).get("backend", "pybullet") != "pybullet":
+            lanes = 1  # a NAOqi backend is one robot: its poses are tried one after another
     if lanes < 1:
         raise MirrorlabError(f"lanes {lanes} must be at least 1 (poses run side by side)")
+    if lanes > 1 and (env_kwargs or {}).get("backend", "pybullet") != "pybullet":
+        raise MirrorlabError(f"lanes {lanes}: the {env_kwargs['backend']} backend drives one robot, so its poses run "
+                             f"one at a time: give lanes=1")
     # a stand-in that is not a torch module (it only has act()) is fed float32, as it always was
     exact = exact and isinstance(policy, torch.nn.Module)
     dtype = torch.float64 if exact else torch.float32

@@ -205,7 +205,8 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
     wrapper for the mirror env (:func:`mirrorlab.evaluation.make_test_env`).
 
     ``lanes``: sequences followed side by side, each in its own env, so the policy acts on a batch
-    (default :data:`MOVING_LANES`; 1 with ``on_frame`` or ``render_size``, whose videos show one env).
+    (default :data:`MOVING_LANES`; 1 with ``on_frame`` or ``render_size``, whose videos show one env, and
+    with a NAOqi backend, one robot).
     The agents' start poses are the one-env protocol's all the same: drawn first, one reset per
     sequence of an env seeded with ``seed``. In float64 a batch changes an action by ~1e-16, far under
     the float32 rounding each action gets, so the counts are the one-lane counts (tests/test_tracking.py).
@@ -235,10 +236,14 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
     kwargs.pop("retry_missed", None)
     if render_size:
         kwargs.update(render_mode="rgb_array", render_size=int(render_size))
+    one_robot = kwargs.get("backend", "pybullet") != "pybullet"  # a NAOqi backend drives one robot
     if lanes is None:
-        lanes = 1 if on_frame is not None or render_size else MOVING_LANES
+        lanes = 1 if on_frame is not None or render_size or one_robot else MOVING_LANES
     if lanes < 1:
         raise MirrorlabError(f"lanes {lanes} must be at least 1 (sequences followed side by side)")
+    if lanes > 1 and one_robot:
+        raise MirrorlabError(f"lanes {lanes}: the {kwargs['backend']} backend drives one robot, so its sequences "
+                             f"run one at a time: give lanes=1")
     lanes = min(lanes, sequences)
     envs = [make_test_env(policy, env, kwargs, targets, understanding, exact=exact, wrap=wrap)]
     base = envs[0].unwrapped

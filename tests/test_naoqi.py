@@ -353,3 +353,20 @@ def test_control_cycles_follow_the_wall_clock_in_real_time():
         t0 = (real.robot.time, still.robot.time)
         time.sleep(0.3)
         assert real.robot.time > t0[0] and still.robot.time == t0[1]
+
+
+def test_pose_evaluation_over_naoqi_runs_one_pose_at_a_time(lockstep):
+    # one robot behind the server: the lanes an exact evaluation would use on pybullet would all drive it
+    from mirrorlab.evaluation import evaluate_poses
+
+    policy, ckpt = load_policy(POLICY)
+    kwargs = {**ckpt["env_kwargs"], "backend": "naoqi", "url": lockstep.url}
+    direct = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=2, seed=2026)
+    over_naoqi = evaluate_poses(policy, "pepper", kwargs, poses=2, seed=2026)
+    assert over_naoqi.frames_to_reach == direct.frames_to_reach and direct.reached == 2
+    with pytest.raises(MirrorlabError, match="drives one robot"):
+        evaluate_poses(policy, "pepper", kwargs, poses=2, lanes=2)
+    from mirrorlab.tracking import evaluate_moving
+
+    with pytest.raises(MirrorlabError, match="drives one robot"):
+        evaluate_moving(policy, "pepper", kwargs, moving=10, sequences=2, lanes=2)
