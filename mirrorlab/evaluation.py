@@ -125,14 +125,13 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     if poses < 1 or seed < 0:
         # 0 poses would report a success rate of 0/0; gymnasium refuses a negative seed only deep in a reset
         raise MirrorlabError(f"poses {poses}, seed {seed}: give at least 1 pose and a seed of 0 or more")
+    one_robot = (env_kwargs or {}).get("backend", "pybullet") != "pybullet"  # a NAOqi backend drives one robot
     if lanes is None:
         pixels = bool({"image", "target_image"} & set(policy.obs_keys))
-        lanes = PIXEL_LANES if pixels or (exact and isinstance(policy, torch.nn.Module)) else 1
-        if (env_kwargs or {}).get("backend", "pybullet") != "pybullet":
-            lanes = 1  # a NAOqi backend is one robot: its poses are tried one after another
+        lanes = 1 if one_robot else PIXEL_LANES if pixels or (exact and isinstance(policy, torch.nn.Module)) else 1
     if lanes < 1:
         raise MirrorlabError(f"lanes {lanes} must be at least 1 (poses run side by side)")
-    if lanes > 1 and (env_kwargs or {}).get("backend", "pybullet") != "pybullet":
+    if lanes > 1 and one_robot:
         raise MirrorlabError(f"lanes {lanes}: the {env_kwargs['backend']} backend drives one robot, so its poses run "
                              f"one at a time: give lanes=1")
     # a stand-in that is not a torch module (it only has act()) is fed float32, as it always was

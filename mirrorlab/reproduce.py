@@ -525,7 +525,9 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
                                                                        in enumerate(jobs)])):
             out[i] = result
             print(f"[{k + 1}/{len(jobs)}, {time.perf_counter() - t0:.0f} s] {jobs[i][1]}", flush=True)
-    of = lambda kind: [r for (k, _, _, _), r in zip(jobs, out) if k == kind]  # noqa: E731
+    def of(kind: str) -> list:
+        return [r for (k, _, _, _), r in zip(jobs, out) if k == kind]
+
     results, rewards, pepper = of("8"), of("7"), of("6")
     order = {(row.title, row.targets, row.moving): i for i, row in enumerate(rows_10)}
     moving = sorted((r for group in of("10") for r in group),
