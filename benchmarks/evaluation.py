@@ -7,7 +7,7 @@ seconds of each, the ratio, and whether both reached every pose at the same
 frame (they must: the lanes change the batching, not the protocol).
 
     python benchmarks/evaluation.py
-    python benchmarks/evaluation.py --checkpoint data/reacher-combined-retry-aux100/last.pt --poses 50
+    python benchmarks/evaluation.py --checkpoint data/reacher-combined/best.pt --poses 50
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from mirrorlab.loaders import load_policy
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--checkpoint", default=str(DATA / "reacher-semi-modular-retry" / "last.pt"))
+    p.add_argument("--checkpoint", default=str(DATA / "reacher-semi-modular" / "best.pt"))
     p.add_argument("--poses", type=int, default=40)
     p.add_argument("--seed", type=int, default=2026)
     p.add_argument("--rounds", type=int, default=3)

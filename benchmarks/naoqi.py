@@ -50,7 +50,7 @@ from mirrorlab.ppo import obs_to_tensors
 from mirrorlab.loaders import load_policy
 
 ROOT = Path(__file__).resolve().parent.parent
-POLICY = DATA / "pepper-zero-at-target-scratch" / "best.pt"
+POLICY = DATA / "pepper-random" / "best.pt"
 SECTIONS = ("latency", "rate", "agreement", "poses", "poses_real_time")
 
 

@@ -21,7 +21,7 @@ possible" ratios: a target above them cannot be met by implementation alone.
 
 ``--approaches`` adds a second table: training frames per second of every
 approach (modular, semi-modular, combined) with the settings its shipped
-checkpoint was trained with (``experiments.TABLE_8``), on all cores (2 torch
+result was trained with (its recipe's, ``mirrorlab.recipes``), on all cores (2 torch
 threads on the 2-core machine), with the env-only speed with and without images.
 
 ``--precision`` times the semi-modular approach's training (its shipped settings,
@@ -140,14 +140,12 @@ def approach_ppo(approach: str, overrides: dict, frames: int) -> float:
 
 
 def shipped_overrides(approach: str) -> dict:
-    """The --set overrides in the command that trained the shipped checkpoint of ``approach``."""
-    from mirrorlab.__main__ import _parse_overrides
-    from mirrorlab.experiments import TABLE_8
+    """The PPO overrides of the recipe behind Table 8's ``approach`` row (``reacher-<approach>``), without the
+    checkpoints it starts from or learns from: those change what is learned, not what a frame costs."""
+    from mirrorlab.recipes import RECIPES
 
-    train = next(e.train for e in TABLE_8 if e.approach == approach)
-    words = train.split()
-    # the CLI's own parser, so that every field gets its type (lr=5e-5 a float, not a string)
-    return _parse_overrides([words[i + 1] for i, w in enumerate(words) if w == "--set"])
+    overrides = dict(RECIPES[f"reacher-{approach}"].result.settings["overrides"])
+    return {k: v for k, v in overrides.items() if k not in ("init_policy", "init_pixels", "teacher", "teacher_coef")}
 
 
 def approaches_table(frames: int, rounds: int) -> dict:

@@ -135,9 +135,11 @@ def _add_reproduce(sub):
     p = sub.add_parser("reproduce", help="evaluate shipped checkpoints, write results and figures")
     p.add_argument("--data", default=None, help="folder of shipped runs (default: the checkout's data/)")
     p.add_argument("--figures", default=None, help="folder for the results table and figures (default: figures/)")
-    p.add_argument("--poses", type=POSES, default=100)
+    p.add_argument("--poses", type=POSES, default=None,
+                   help="test poses per row instead of each row's own (1,000 for a headline row, else 100)")
     p.add_argument("--seed", type=SEED, default=2026, help="evaluation seed (not used in training)")
-    p.add_argument("--hurray-tries", type=whole(1, "tries"), default=10, help="tries at Pepper's hurray pose per Table 6 run (10)")
+    p.add_argument("--hurray-tries", type=whole(1, "tries"), default=None,
+                   help="tries at Pepper's hurray pose per Table 6 row instead of its own (10)")
     p.add_argument("--retrain", action="store_true",
                    help="retrain the recipes from scratch under --runs (finished stages are skipped, a partly "
                         "trained one resumes), then evaluate them on every seed")
@@ -625,7 +627,7 @@ def cmd_drive(a) -> int:
             ckpt = load_checkpoint(a.checkpoint)
         if ckpt.get("env") != "pepper" or ckpt.get("kind", "policy") != "policy":
             raise MirrorlabError(f"checkpoint: {a.checkpoint} is not a Pepper policy ({ckpt.get('env')}): give a "
-                                 f"Pepper run's best.pt, e.g. data/pepper-zero-at-target-scratch/best.pt")
+                                 f"Pepper run's best.pt, e.g. data/pepper-random/best.pt")
         choose("--pose", a.pose, get_agent("pepper").named_poses, "pose")
     password = os.environ.get("NAOQI_PASSWORD") if a.user else None
     if a.rest:

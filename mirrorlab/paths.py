@@ -13,14 +13,20 @@ DATA = Path(os.environ.get("MIRRORLAB_DATA", REPO / "data"))
 FIGURES = REPO / "figures"
 
 
-def shipped(run: str, name: str = "best.pt") -> Path:
-    """A file of a shipped run, e.g. ``shipped("reacher-modular")`` -> data/reacher-modular/best.pt."""
+def shipped(run: str, name: str | None = None) -> Path:
+    """A file of a shipped result, by default the checkpoint the tables evaluate: ``shipped("reacher-modular")``
+    -> data/reacher-modular/last.pt (the recipe's :attr:`~mirrorlab.recipes.Recipe.checkpoint`), and
+    ``shipped("reacher-modular", "log.csv")`` -> its training log."""
+    if name is None:
+        from mirrorlab.recipes import RECIPES
+
+        name = RECIPES[run].checkpoint if run in RECIPES else "best.pt"
     return DATA / run / name
 
 
 def in_repo(path: str | Path) -> str:
     """``path`` as results files record it: relative to the checkout when inside it
-    (data/reacher-modular/best.pt, the same on every clone), else as given."""
+    (data/reacher-modular/last.pt, the same on every clone), else as given."""
     p = Path(path)
     try:
         return p.resolve().relative_to(REPO).as_posix()

@@ -64,6 +64,9 @@ class Recipe:
     """the training seeds it is made on"""
     about: str = ""
     """one line: what it is and why it is made this way"""
+    also_ships: tuple[str, ...] = ()
+    """files of its other stages that ``--ship`` puts into ``data/<recipe>/<stage>/`` too ("teacher/best.pt"):
+    the ones a chapter or a test reads besides the result"""
 
     @property
     def result(self) -> Stage:
@@ -159,7 +162,8 @@ HUMANOID_TAUGHT = Recipe(
                                       test_poses=100)),
      Stage("policy", "train", _train("humanoid", 1_000_000, teacher_coef=10.0, best_by="poses", test_poses=100),
            {"teacher": "teacher/best.pt"})),
-    about="Table 8's humanoid row: a joint-space teacher kickstarts the key-point policy (learning by cheating)")
+    about="Table 8's humanoid row: a joint-space teacher kickstarts the key-point policy (learning by cheating)",
+    also_ships=("teacher/best.pt", "teacher/log.csv"))
 PEPPER_RANDOM = Recipe(
     "pepper-random",
     (Stage("policy", "train", _train("pepper", 500_000, zero_at_target=True, best_by="poses", test_poses=100)),),
@@ -250,6 +254,10 @@ def check_recipes(recipes: dict[str, Recipe] = RECIPES) -> None:
         names = [s.name for s in r.stages]
         if len(set(names)) != len(names):
             raise MirrorlabError(f"recipe {r.name}: two stages share a name ({', '.join(names)})")
+        for ref in r.also_ships:
+            if ref.count("/") != 1 or ref.split("/")[0] not in names:
+                raise MirrorlabError(f"recipe {r.name}: also_ships {ref!r} must be STAGE/FILE of one of its stages "
+                                     f"({', '.join(names)})")
         for i, s in enumerate(r.stages):
             if s.command not in COMMANDS:
                 raise unknown_name(f"command of {r.name}/{s.name}", s.command, COMMANDS)
@@ -274,6 +282,25 @@ def dependencies(recipe: Recipe) -> set[str]:
     return {parse_ref(ref, recipe.name)[0] for s in recipe.stages for ref in s.inputs.values()} - {recipe.name}
 
 
+def recipe_frames(recipe: Recipe, with_dependencies: bool = False, recipes: dict[str, Recipe] | None = None) -> int:
+    """The frames its ``train`` stages run (the dataset stages' pictures are not frames of training);
+    ``with_dependencies``: those of every recipe it builds on too, each counted once."""
+    recipes = {**(recipes or RECIPES), recipe.name: recipe}
+    names, todo = set(), [recipe.name]
+    while todo:  # the recipe and, with dependencies, everything it uses, transitively
+        name = todo.pop()
+        if name not in names:
+            names.add(name)
+            if with_dependencies:
+                todo += sorted(dependencies(recipes[name]))
+    return sum(s.settings.get("frames", 0) for n in names for s in recipes[n].stages if s.command == "train")
+
+
+def recipe_env(recipe: Recipe) -> str:
+    """The agent a recipe's result acts or reads for ("reacher", "humanoid", "pepper")."""
+    return recipe.result.settings.get("env") or recipe.stages[0].settings["env"]
+
+
 def stage_folder(runs: Path, recipe: str, seed: int, stage: str) -> Path:
     return Path(runs) / recipe / f"seed{seed}" / stage
 
@@ -289,11 +316,12 @@ def seeds_of(recipe: Recipe, seeds: int | None) -> tuple[int, ...]:
 
 
 def plan(only: list[str] | None = None, seeds: int | None = None, runs: str | Path = "runs",
-         recipes: dict[str, Recipe] = RECIPES) -> list[Task]:
+         recipes: dict[str, Recipe] = RECIPES, check_inputs: bool = True) -> list[Task]:
     """The tasks that make the recipes ``only`` (default: all) on their seeds, in dependency order.
 
     A stage of a recipe outside ``only`` that a chosen one uses is not added: it must be
-    finished under ``runs`` already, or the plan is a one-line error (add that recipe to ``only``).
+    finished under ``runs`` already, or the plan is a one-line error (add that recipe to ``only``);
+    ``check_inputs=False`` plans without looking (to compare a plan with what a shipped result records).
     """
     check_recipes(recipes)
     for name in only or []:
@@ -325,7 +353,7 @@ def plan(only: list[str] | None = None, seeds: int | None = None, runs: str | Pa
                     dep, stage, file = parse_ref(ref, r.name)
                     folder = stage_folder(runs, dep, seed, stage)
                     dep_id = f"{dep}/seed{seed}/{stage}"
-                    if dep_id not in planned and not (folder / "stage.json").exists():
+                    if check_inputs and dep_id not in planned and not (folder / "stage.json").exists():
                         raise MirrorlabError(f"recipe {r.name} (seed {seed}) needs {dep_id}, which is neither "
                                              f"finished under {runs}/ nor in the plan: add --only {dep}")
                     if dep_id in planned:

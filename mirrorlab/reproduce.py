@@ -1,13 +1,18 @@
-"""``make reproduce``: evaluate every shipped checkpoint and write the results.
+"""``make reproduce``: evaluate every shipped result and write the results.
 
-Writes to ``figures/``:
+Every row of the tables (:data:`mirrorlab.recipes.ROWS`) is one recipe's result, and ``data/<recipe>/``
+ships it: seed 0's checkpoint, put there by ``reproduce --retrain --ship`` with its log, run.json,
+stage.json and ``recipe.json`` (the stages that made it, their commits and CPU time). Writes to
+``figures/``:
 
 - ``results.md`` and ``results.json``: thesis vs mirrorlab, row by row;
-- ``<run>_training.png``: the shipped training log's curve;
-- ``<run>_potential.png``: the potential per frame over the first poses (Figure 25's kind);
-- ``<run>_frames.png``: agent and target side by side at the start and end of a pose;
-- ``<run>_episode.gif``: one pose, frame by frame (the thesis's videos, Tables 7 and 9);
+- ``<row>_training.png``: the result's training log (test poses reached, reward);
+- ``<row>_potential.png``: the potential per frame over the first poses (Figure 25's kind);
+- ``<row>_frames.png``: agent and target side by side at the start and end of a pose;
+- ``<row>_episode.gif``: one pose, frame by frame (the thesis's videos, Tables 7 and 9);
 - ``reacher-tracking_episode.gif``: the still-target and the tracking policy on one moving target (Table 10).
+
+:func:`evaluate_runs` evaluates the same rows on every retrained seed under ``runs/`` instead.
 """
 from __future__ import annotations
 
@@ -20,8 +25,8 @@ import numpy as np
 
 from mirrorlab.checkpoint import atomic_write_text
 from mirrorlab.errors import MirrorlabError
-from mirrorlab.experiments import CHECKPOINT_NOTE, TABLE_6, TABLE_7, TABLE_8, Experiment, RewardRun
 from mirrorlab.paths import in_repo
+from mirrorlab.retrain import RECIPE_FILE
 
 
 def pose_frames(policy, ckpt: dict, path: Path, seed: int, targets: str = "ground-truth", poses: int = 3) -> None:
@@ -160,68 +165,6 @@ def table_10_lines(results: list[dict]) -> list[str]:
                 f"`data/{c}`" for c in dict.fromkeys(r["checkpoint"] for r in results)) + "."]
 
 
-def under_data(path: str, data: Path) -> Path:
-    """A checkpoint path as a command gave it, relative to the repository root
-    (``data/RUN/best.pt``), looked up under ``data``."""
-    parts = Path(path).parts
-    return data.joinpath(*parts[1:]) if parts and parts[0] == "data" else Path(path)
-
-
-def runs_behind(ckpt: dict, run: Path, data: Path):
-    """Yield (checkpoint, run folder, its path or None) for ``ckpt`` and then each run it went on
-    from (``init_policy``), last to first. ``init_policy`` paths are as the command gave them,
-    relative to the repository root (``data/RUN/best.pt``) and looked up under ``data``; the walk
-    stops at a start that did not ship."""
-    import torch
-
-    seen, path = set(), None
-    while True:
-        yield ckpt, run, path
-        start = ckpt.get("ppo", {}).get("init_policy", "")
-        if not start:
-            return
-        path = under_data(start, data)
-        if path in seen or not path.exists():  # a start that did not ship: count what is here
-            return
-        seen.add(path)
-        ckpt, run = torch.load(path, weights_only=True, map_location="cpu"), path.parent
-
-
-def training_chain(ckpt: dict, run: Path, data: Path) -> list[tuple[int, list[dict]]]:
-    """The runs behind a checkpoint, first to last: (frames trained, log rows up to them) per run.
-
-    A fine-tune (``init_policy``) starts from another run's checkpoint, which may itself be a
-    fine-tune; its frames add to theirs (see :func:`runs_behind`).
-    """
-    from mirrorlab.runfolder import read_log
-
-    chain = []
-    for c, folder, _ in runs_behind(ckpt, run, data):
-        rows = read_log(folder / "log.csv") if (folder / "log.csv").exists() else []
-        chain.append((int(c["frames"]), [r for r in rows if r["frames"] <= c["frames"]]))
-    return chain[::-1]
-
-
-def chained_rows(chain: list[tuple[int, list[dict]]]) -> list[dict]:
-    """The log rows of a training chain, one after the other, frames counted through the chain."""
-    out, offset = [], 0
-    for frames, rows in chain:
-        out += [{**r, "frames": offset + r["frames"]} for r in rows]
-        offset += frames
-    return out
-
-
-def chain_frames_to_reach(chain: list[tuple[int, list[dict]]], rate: float = 0.95) -> int | None:
-    """Frames, counted through the whole chain, until a periodic pose test first reached ``rate``."""
-    offset = 0
-    for frames, rows in chain:
-        reached = frames_to_reach(rows, rate)
-        if reached is not None:
-            return offset + reached
-        offset += frames
-    return None
-
-
 def frames_to_reach(rows: list[dict], rate: float = 0.95) -> int | None:
     """Frames of training until the periodic pose test first reached ``rate`` of its poses (None: never)."""
     for r in rows:
@@ -230,56 +173,70 @@ def frames_to_reach(rows: list[dict], rate: float = 0.95) -> int | None:
     return None
 
 
-def evaluate_experiment(exp: Experiment, data: Path, figures: Path, poses: int, seed: int,
-                        progress: bool = True) -> dict:
+def row_name(row) -> str:
+    """The figures' name of a row: its recipe, ``-understand`` added for understood targets."""
+    return row.recipe + ("-understand" if row.targets == "understand" else "")
+
+
+def evaluate_row(row, checkpoint: Path, understanding: Path | None, seed: int, progress: bool = False):
+    """One row on one checkpoint: (policy, ckpt, its pose evaluation, its summary with the hurray tries', the hurray
+    tries' evaluation or None)."""
     from mirrorlab.evaluation import evaluate_poses
-    from mirrorlab.plots import potential_plot, training_curve
     from mirrorlab.loaders import load_policy
 
-    run = data / exp.folder
-    policy, ckpt = load_policy(run / exp.checkpoint, expect={"env": exp.env, "approach": exp.approach})
-    t0 = time.perf_counter()
-    understanding = data / f"{exp.env}-understanding" / "best.pt" if exp.targets == "understand" else None
-    result = evaluate_poses(policy, exp.env, ckpt["env_kwargs"], poses=poses, seed=seed, targets=exp.targets,
+    policy, ckpt = load_policy(checkpoint)
+    result = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=row.poses, seed=seed, targets=row.targets,
                             understanding=understanding, progress=progress)
+    summary, hurray = result.summary(), None
+    if row.hurray:
+        hurray = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=row.hurray, seed=seed,
+                                pose_set="hurray")
+        summary["hurray"] = hurray.summary()
+    return policy, ckpt, result, summary, hurray
+
+
+def shipped_understanding(row, env: str, data: Path) -> Path | None:
+    """The shipped understanding network a row reads its targets with (None: ground-truth targets)."""
+    from mirrorlab.recipes import RECIPES, UNDERSTANDING
+
+    if row.targets != "understand":
+        return None
+    return data / UNDERSTANDING[env] / RECIPES[UNDERSTANDING[env]].checkpoint
+
+
+def evaluate_shipped(row, data: Path, figures: Path, seed: int) -> dict:
+    """A row of ``make reproduce``: its recipe's shipped result (``data/<recipe>/``), evaluated on
+    ``row.poses`` test poses of ``seed``, with its figures."""
+    from mirrorlab.plots import potential_plot, training_curve
+    from mirrorlab.recipes import RECIPES, recipe_env, recipe_frames
+    from mirrorlab.runfolder import read_log
+
+    recipe = RECIPES[row.recipe]
+    folder = data / recipe.name
+    checkpoint = folder / recipe.checkpoint
+    t0 = time.perf_counter()
+    policy, ckpt, result, summary, hurray = evaluate_row(row, checkpoint,
+                                                         shipped_understanding(row, recipe_env(recipe), data), seed)
     seconds = time.perf_counter() - t0
-    chain = training_chain(ckpt, run, data)  # its last run's log is this run's
-    if chain[-1][1] and exp.targets == "ground-truth":  # one training curve per run (the understand rows share it)
-        runs = f", {len(chain)} chained runs" if len(chain) > 1 else ""
-        training_curve(chained_rows(chain), figures / f"{exp.name}_training.png", title=f"{exp.title}: training{runs}")
-    potential_plot(result, figures / f"{exp.name}_potential.png", title=f"{exp.title}: potential per pose")
-    pose_frames(policy, ckpt, figures / f"{exp.name}_frames.png", seed=seed, targets=exp.targets)
-    episode_gif(policy, ckpt, figures / f"{exp.name}_episode.gif", seed=seed, targets=exp.targets)
-    return {
-        "name": exp.name, "title": exp.title,
-        "thesis": {"reached": exp.thesis_reached, "attempted": exp.thesis_attempted,
-                   "rate": round(exp.thesis_rate, 4), "percent": exp.thesis_percent,
-                   "frames": exp.thesis_frames},
-        "mirrorlab": {**result.summary(), "trained_frames": sum(f for f, _ in chain), "own_frames": ckpt["frames"],
-                      "eval_seconds": round(seconds, 1), "frames_to_95_percent": chain_frames_to_reach(chain),
-                      "runs": len(chain), **teacher_of(ckpt, data),
-                      "checkpoint": in_repo(run / exp.checkpoint), "command": ckpt["command"],
-                      "git_commit": ckpt["git_commit"]},
-    }
-
-
-def teacher_of(ckpt: dict, data: Path) -> dict:
-    """The teacher a checkpoint's run learned from (the ``teacher`` setting, :mod:`mirrorlab.kickstart`), the frames behind it
-    (through its own ``init_policy`` chain) and whether the row's frame count already holds them
-    (``teacher_in_chain``: the run, or one it went on from, started from the teacher itself, as a
-    grafted pixel run does); {} for an untaught run."""
-    import torch
-
-    path = ckpt.get("ppo", {}).get("teacher", "")
-    if not path:
-        return {}
-    local = under_data(path, data)
-    starts = {p.resolve() for _, _, p in runs_behind(ckpt, Path(), data) if p is not None}
-    if not local.exists():
-        return {"teacher": path, "teacher_frames": None, "teacher_in_chain": False}
-    teacher = torch.load(local, weights_only=True, map_location="cpu")
-    return {"teacher": path, "teacher_frames": sum(f for f, _ in training_chain(teacher, local.parent, data)),
-            "teacher_in_chain": local.resolve() in starts}
+    name = row_name(row)
+    log = read_log(folder / "log.csv") if (folder / "log.csv").exists() else []
+    if log and row.targets == "ground-truth":  # one curve per result (its understand row shares it)
+        training_curve(log, figures / f"{name}_training.png", title=f"{row.title}: training")
+    unit = "rad" if ckpt["env"] == "pepper" else "m"
+    potential_plot(result, figures / f"{name}_potential.png", title=f"{row.title}: potential per pose", unit=unit)
+    if hurray is not None:  # Figure 29
+        potential_plot(hurray, figures / f"{name}_hurray_potential.png", unit=unit,
+                       title=f"Pepper {row.title}: potential on the hurray pose (Figure 29)")
+    pose_frames(policy, ckpt, figures / f"{name}_frames.png", seed=seed, targets=row.targets)
+    slow = ckpt["env"] == "pepper"  # Pepper moves slower: more frames, each second one
+    episode_gif(policy, ckpt, figures / f"{name}_episode.gif", seed=seed, targets=row.targets,
+                frames=200 if slow else 150, every=2 if slow else 3)
+    made = json.loads((folder / RECIPE_FILE).read_text()) if (folder / RECIPE_FILE).exists() else {}
+    return {"table": row.table, "title": row.title, "recipe": row.recipe, "thesis": row.thesis,
+            "targets": row.targets, **summary, "checkpoint": in_repo(checkpoint), "trained_frames": ckpt["frames"],
+            "recipe_frames": recipe_frames(recipe), "frames_with_dependencies": recipe_frames(recipe, True),
+            "frames_to_95_percent": frames_to_reach(log), "eval_seconds": round(seconds, 1),
+            "cpu_s": made.get("cpu_s"), "training_seed": made.get("seed"), "git_commit": ckpt["git_commit"]}
 
 
 def table_5() -> list[dict]:
@@ -320,137 +277,59 @@ def _reads(understanding: dict) -> str:
     return "the human in its mirror" if understanding.get("source") == "human" else "its own body"
 
 
-def evaluate_pepper_run(run, data: Path, figures: Path, poses: int, seed: int, hurray_tries: int = 10,
-                        progress: bool = True) -> dict:
-    """A Table 6 run: its training cost, the hurray pose held (``hurray_tries`` tries), and random poses reached."""
-    from mirrorlab.evaluation import evaluate_poses
-    from mirrorlab.plots import potential_plot, training_curve
-    from mirrorlab.loaders import load_policy
-    from mirrorlab.runfolder import read_log
-
-    folder = data / run.name
-    policy, ckpt = load_policy(folder / run.checkpoint, expect={"env": "pepper"})
-    rows = read_log(folder / "log.csv")
-    training_curve(rows, figures / f"{run.name}_training.png", title=f"Pepper {run.title}: training")
-    hurray = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=hurray_tries, seed=seed, pose_set="hurray")
-    potential_plot(hurray, figures / f"{run.name}_hurray_potential.png",
-                   title=f"Pepper {run.title}: potential on the hurray pose (Figure 29)")
-    random = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=poses, seed=seed, progress=progress)
-    episode_gif(policy, ckpt, figures / f"{run.name}_episode.gif", seed=seed, frames=200, every=2)
-    # the CPU time behind the checkpoint: best.pt may have been written long before the run ended
-    at_ckpt = next((r for r in rows if r["frames"] == ckpt["frames"]), rows[-1] if rows else {})
-    return {"name": run.name, "title": run.title,
-            "thesis": {"frames": run.thesis_frames, "hours": run.thesis_hours, "outcome": run.thesis_outcome},
-            "mirrorlab": {"trained_frames": ckpt["frames"], "wall_s": ckpt.get("time_s"),
-                          "cpu_s": at_ckpt.get("cpu_s"), "hurray": hurray.summary(), "random": random.summary(),
-                          "checkpoint": in_repo(folder / run.checkpoint),
-                          "command": ckpt["command"], "git_commit": ckpt["git_commit"]}}
-
-
-def evaluate_reward_run(run: RewardRun, data: Path, figures: Path, poses: int, seed: int,
-                        progress: bool = True) -> dict:
-    """A Table 7 row: the reacher trained with one reward, by pose evaluation and its training log."""
-    from mirrorlab.evaluation import evaluate_poses
-    from mirrorlab.plots import potential_plot
-    from mirrorlab.loaders import load_policy
-    from mirrorlab.runfolder import read_log
-
-    folder = data / run.name
-    policy, ckpt = load_policy(folder / "best.pt", expect={"env": "reacher", "approach": "modular"})
-    trained_with = ckpt["env_kwargs"].get("reward")
-    if trained_with != run.reward:
-        raise MirrorlabError(f"{folder}/best.pt was trained with the {trained_with!r} reward, not {run.reward!r}: "
-                             f"retrain it with `{run.train}`")
-    result = evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=poses, seed=seed, progress=progress)
-    potential_plot(result, figures / f"reward-{run.reward}_potential.png",
-                   title=f"Reacher, {run.reward} reward: potential per pose")
-    episode_gif(policy, ckpt, figures / f"reward-{run.reward}_episode.gif", seed=seed)
-    rows = read_log(folder / "log.csv")
-    return {"name": run.name, "reward": run.reward, "thesis": run.thesis_verdict,
-            "mirrorlab": {**result.summary(), "trained_frames": ckpt["frames"],
-                          "frames_to_95_percent": frames_to_reach(rows),
-                          "best_test_poses_reached": max((r["test_poses_reached"] for r in rows
-                                                          if r["test_poses_reached"] == r["test_poses_reached"]),
-                                                         default=None),
-                          "command": ckpt["command"], "git_commit": ckpt["git_commit"]}}
-
-
-def rewards_markdown(rewards: list[dict]) -> list[str]:
-    lines = ["", "## Table 7: the reward functions on the reacher", "",
-             "| reward | thesis (Table 7: videos) | mirrorlab: poses reached | median final potential "
-             "| mean frames to reach | frames to 95 % (training log) |", "|---|---|---|---|---|---|"]
-    for r in rewards:
-        m = r["mirrorlab"]
-        lines.append(f"| {r['reward']} | {r['thesis']} | {m['reached']}/{m['attempted']} "
-                     f"| {m['median_final_potential']} m | {m['mean_frames_to_reach'] or '-'} "
-                     f"| {_frames(m['frames_to_95_percent'])} |")
-    lines += ["", "Each row: the modular approach, ground-truth targets, the same training command but for "
-              "`--reward` (1M frames, seed 0)."]
-    return lines
-
-
 def _frames(n) -> str:
     return f"{n:,}" if n is not None else "never"
 
 
-def _teacher_frames(n) -> str:
-    return f"{n:,} frames" if n is not None else "not shipped"
+def _cpu_hours(seconds) -> str:
+    return "-" if seconds is None else f"{seconds / 3600:.2f}"
 
 
-def _hours(seconds) -> str:
-    return "?" if seconds is None or seconds != seconds else f"{seconds / 3600:.2f} h"
+def _count(r: dict) -> str:
+    return f"{r['reached']}/{r['attempted']} ({100 * r['success_rate']:.1f} %)"
 
 
-def pepper_markdown(pepper: list[dict]) -> list[str]:
-    tries = pepper[0]["mirrorlab"]["hurray"]["attempted"] if pepper else 10
-    lines = ["", "## Table 6: Pepper", "",
-             "| run | thesis frames | thesis time | thesis outcome | mirrorlab frames | mirrorlab wall / CPU time "
-             f"| hurray held ({tries} tries) | random poses reached |", "|---|---|---|---|---|---|---|---|"]
-    for p in pepper:
-        t, m = p["thesis"], p["mirrorlab"]
-        h, r = m["hurray"], m["random"]
-        lines.append(f"| {p['title']} | {t['frames']:,} | {t['hours']} h | {t['outcome']} | {m['trained_frames']:,} "
-                     f"| {_hours(m['wall_s'])} / {_hours(m['cpu_s'])} | {h['reached']}/{h['attempted']} "
-                     f"(median final potential {h['median_final_potential']} rad) | {r['reached']}/{r['attempted']} |")
-    lines += ["", "The thesis trained on Choregraphe's virtual robot in real time, one robot; mirrorlab trains in "
-              "pybullet with 8 environments on 2 CPU cores. Hurray held: the potential (Euclidean distance over "
-              "the 12 joint angles) under 0.1 rad for 50 consecutive frames within 300 frames of StandInit."]
+def rows_markdown(results: list[dict]) -> list[str]:
+    """Tables 8, 7 and 6 (:data:`TABLE_TITLES`): one line per row of :func:`evaluate_shipped`."""
+    lines = []
+    for table, title in TABLE_TITLES.items():
+        rows = [r for r in results if r["table"] == table]
+        if not rows:
+            continue
+        hurray = table == "6"
+        lines += ["", f"## {title}", "",
+                  "| row | thesis | mirrorlab | frames (with what it builds on) | frames to 95 % (training log) | "
+                  "CPU h" + (" | hurray held |" if hurray else " |"), "|---|---|---|---|---|---|" + "---|" * hurray]
+        for r in rows:
+            own, total = r["recipe_frames"], r["frames_with_dependencies"]
+            frames = f"{own:,}" + (f" ({total:,})" if total != own else "")
+            line = (f"| {r['title']} | {r['thesis']} | {_count(r)} | {frames} | {_frames(r['frames_to_95_percent'])} "
+                    f"| {_cpu_hours(r['cpu_s'])} |")
+            if hurray:
+                h = r["hurray"]
+                line += f" {h['reached']}/{h['attempted']} (median final potential {h['median_final_potential']} rad) |"
+            lines.append(line)
     return lines
 
 
 def results_markdown(results: list[dict], seed: int, counts: list[dict], understanding: list[dict],
-                     pepper: list[dict] = (), rewards: list[dict] = ()) -> str:
+                     moving: list[dict] = ()) -> str:
+    from mirrorlab.recipes import RECIPES
+
     lines = [
         "# Results: the thesis vs mirrorlab",
         "",
-        f"Pose evaluation by the thesis code's protocol (Euclidean potential under 0.1 for 50 consecutive "
-        f"frames, at most 300 frames per pose, agent reset at each target), on poses from the test pool, "
-        f"evaluation seed {seed} (never used in training), exact (the policies act in float64: the same counts "
-        f"on any x86 CPU and thread count). Written by `make reproduce`.",
+        "Every row is one recipe's result (`mirrorlab/recipes.py`), trained from scratch by "
+        "`python -m mirrorlab reproduce --retrain` on training seed 0 and shipped in `data/<recipe>/`. Pose "
+        "evaluation by the thesis code's protocol (Euclidean potential under 0.1 for 50 consecutive frames, at "
+        "most 300 frames per pose, agent reset at each target), on poses from the test pool, evaluation seed "
+        f"{seed} (never used in training or to choose anything), exact (the policies act in float64: the same "
+        "counts on any x86 CPU and thread count). Written by `make reproduce`. Frames: the recipe's own stages, "
+        "and in brackets with the recipes it builds on (a policy it starts from, a teacher, a dataset); CPU h: "
+        "the recipe's own stages on seed 0. Seeds 1 and 2 of the headline recipes: `runs/results.md`.",
+        *rows_markdown(results),
         "",
-        "## Table 8: poses reached",
-        "",
-        "| experiment | thesis (Table 8) | thesis frames | mirrorlab | mirrorlab frames | frames to 95 % (training log) |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in results:
-        t, m = r["thesis"], r["mirrorlab"]
-        lines.append(f"| {r['title']} | {t['reached']}/{t['attempted']} ({t['percent']:.1f} %) | "
-                     f"{t['frames']:,} | {m['reached']}/{m['attempted']} ({100 * m['success_rate']:.1f} %) | "
-                     f"{m['trained_frames']:,} | {_frames(m['frames_to_95_percent'])} |")
-    lines += ["", "Mirrorlab frames: every frame behind the checkpoint, a fine-tune's (`init_policy`) added to "
-              "those of the run it started from. Frames to 95 %: the first periodic test during training (40 or "
-              "100 poses of the test pool, seed 10000, ground-truth targets) at which 95 % of its poses were "
-              "reached, counted the same way."]
-    taught = [r for r in results if r["mirrorlab"].get("teacher")]
-    if taught:
-        lines += ["", "Taught rows (kickstarted by `teacher`; the frames behind the teacher, which the count above "
-                  "leaves out unless the row's chain started from the teacher itself): " + "; ".join(
-                      f"{r['title']}: {r['mirrorlab']['teacher']} ({_teacher_frames(r['mirrorlab']['teacher_frames'])}"
-                      f"{', counted above: the chain started from it' if r['mirrorlab'].get('teacher_in_chain') else ''})"
-                      for r in taught) + "."]
-    lines += ["",
-              "## Table 5: parameters", "", "| network | thesis | mirrorlab |", "|---|---|---|"]
+        "## Table 5: parameters", "", "| network | thesis | mirrorlab |", "|---|---|---|"]
     for c in counts:
         lines.append(f"| {c['network']} | {c['thesis']:,} | {c['mirrorlab']:,} |")
     if understanding:
@@ -461,42 +340,43 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
             per = ", ".join(f"{k} {scale * v:.1f} {unit}" for k, v in u["val_errors"].items() if k != "mean")
             lines.append(f"| {u['env']} | {_reads(u)} | {u['epoch']} | {scale * u['val_errors']['mean']:.1f} {unit} "
                          f"| {per} |")
-    if rewards:
-        lines += rewards_markdown(rewards)
-    if pepper:
-        lines += pepper_markdown(pepper)
-    lines += ["", "Checkpoints and the commands that made them:", ""]
-    done = {r["name"] for r in results}
-    for r in [*results, *[w for w in rewards if w["name"] not in done], *pepper]:
-        chosen = r["mirrorlab"].get("checkpoint", "")
-        chosen = f" ({Path(chosen).parent.name}/{Path(chosen).name})" if chosen.endswith("last.pt") else ""
-        lines.append(f"- {r['name']}{chosen}: `{r['mirrorlab']['command']}` (commit {r['mirrorlab']['git_commit']})")
-    for u in understanding:
-        lines.append(f"- {u['env']} understanding ({_reads(u)}): `{u['command']}` (commit {u['git_commit']})")
-    lines += ["", f"Each row evaluates its run's {CHECKPOINT_NOTE}. A run whose command has `init_policy` goes on "
-              "from another run's checkpoint: its frames and times add to that run's (Table 8 counts them in; "
-              "Table 6 gives each run's own)."]
+    if moving:
+        lines += table_10_lines(moving)
+    lines += ["", "## The recipes", "",
+              "Each result is remade from scratch by `python -m mirrorlab reproduce --retrain --only RECIPE` (with "
+              "the recipes it builds on, if they are not under `runs/` yet); the commit is its checkpoint's.", ""]
+    commits = {r["recipe"]: r["git_commit"] for r in results}
+    commits.update({u["checkpoint"].split("/")[1]: u["git_commit"] for u in understanding})
+    for name, commit in commits.items():
+        lines.append(f"- `{name}`: {RECIPES[name].about} (commit {commit[:7] if commit else '?'})"
+                     if name in RECIPES else f"- `{name}` (commit {commit[:7] if commit else '?'})")
     return "\n".join(lines) + "\n"
 
 
-def reproduce(data: str | Path | None = None, figures: str | Path | None = None, poses: int = 100,
-              seed: int = 2026, hurray_tries: int = 10, tracking_sequences: int | None = None,
-              tracking_rows=None, workers: int = 2) -> list[dict]:
-    """Evaluate the shipped checkpoints and write ``results.md``, ``results.json`` and the figures:
-    ``poses`` test poses per row, ``hurray_tries`` per Table 6 run, and Table 10's rows on their
-    sequence counts (``tracking_sequences``: at most that many, ``tracking_rows``: only these rows,
-    for a quick run), on ``workers`` processes."""
-    from mirrorlab.paths import DATA, FIGURES
+def reproduce(data: str | Path | None = None, figures: str | Path | None = None, poses: int | None = None,
+              seed: int = 2026, hurray_tries: int | None = None, tracking_sequences: int | None = None,
+              tracking_rows=None, rows=None, workers: int = 2) -> list[dict]:
+    """Evaluate the shipped results and write ``results.md``, ``results.json`` and the figures:
+    each row of ``rows`` (default :data:`mirrorlab.recipes.ROWS`) on its own number of test poses
+    (``poses``, ``hurray_tries``: that many instead, for a quick run), and Table 10's rows on their
+    sequence counts (``tracking_sequences``: at most that many, ``tracking_rows``: only these rows),
+    on ``workers`` processes."""
+    from dataclasses import replace
 
-    if poses < 1 or hurray_tries < 1:
+    from mirrorlab.paths import DATA, FIGURES
+    from mirrorlab.recipes import RECIPES, ROWS
+
+    if (poses is not None and poses < 1) or (hurray_tries is not None and hurray_tries < 1):
         raise MirrorlabError(f"reproduce needs at least one pose and one hurray try (got --poses {poses}, "
                              f"--hurray-tries {hurray_tries})")
     data, figures = Path(data or DATA), Path(figures or FIGURES)
-    shipped = [e for e in TABLE_8 if (data / e.folder / e.checkpoint).exists()
-               and (e.targets != "understand" or (data / f"{e.env}-understanding" / "best.pt").exists())]
+    rows = [replace(r, poses=poses or r.poses, hurray=(hurray_tries or r.hurray) if r.hurray else 0)
+            for r in (ROWS if rows is None else rows)]
+    shipped = [r for r in rows if (data / r.recipe / RECIPES[r.recipe].checkpoint).exists()]
     if not shipped:
-        raise MirrorlabError(f"no shipped checkpoints under {data}/: expected {data}/{TABLE_8[0].folder}/"
-                             f"{TABLE_8[0].checkpoint}")
+        first = RECIPES[rows[0].recipe]
+        raise MirrorlabError(f"no shipped results under {data}/: expected {data}/{first.name}/{first.checkpoint} "
+                             f"(put them there with `python -m mirrorlab reproduce --retrain --ship`)")
     figures.mkdir(parents=True, exist_ok=True)
     from mirrorlab.tracking import TABLE_10
 
@@ -513,11 +393,9 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     jobs = [("10", f"Table 10: {g[0].title}, {g[0].targets}", table_10_group, (data, g, tracking_sequences))
             for g in by_cost]
     jobs.append(("gif", "Table 10's GIF", tracking_figure, (data, figures)))
-    jobs += [("6", f"Pepper {run.title}", evaluate_pepper_run, (run, data, figures, poses, seed, hurray_tries, False))
-             for run in TABLE_6 if (data / run.name / run.checkpoint).exists()]
-    jobs += [("8", exp.title, evaluate_experiment, (exp, data, figures, poses, seed, False)) for exp in shipped]
-    jobs += [("7", f"Reacher, {run.reward} reward", evaluate_reward_run, (run, data, figures, poses, seed, False))
-             for run in TABLE_7 if (data / run.name / "best.pt").exists()]
+    # the 1,000-pose rows first, the slowest (pictures, Pepper) before the others
+    by_poses = sorted(shipped, key=lambda r: (-r.poses, r.targets == "ground-truth", "pepper" not in r.recipe))
+    jobs += [("row", f"Table {r.table}: {r.title}", evaluate_shipped, (r, data, figures, seed)) for r in by_poses]
     out: list = [None] * len(jobs)
     t0 = time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(max(1, workers), initializer=_one_thread) as pool:
@@ -525,22 +403,19 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
                                                                        in enumerate(jobs)])):
             out[i] = result
             print(f"[{k + 1}/{len(jobs)}, {time.perf_counter() - t0:.0f} s] {jobs[i][1]}", flush=True)
-    def of(kind: str) -> list:
-        return [r for (k, _, _, _), r in zip(jobs, out) if k == kind]
-
-    results, rewards, pepper = of("8"), of("7"), of("6")
+    done = {(r["title"], r["targets"]): r for (kind, _, _, _), r in zip(jobs, out) if kind == "row"}
+    results = [done[(r.title, r.targets)] for r in shipped]  # in the tables' order
     order = {(row.title, row.targets, row.moving): i for i, row in enumerate(rows_10)}
-    moving = sorted((r for group in of("10") for r in group),
+    moving = sorted((r for (kind, _, _, _), group in zip(jobs, out) if kind == "10" for r in group),
                     key=lambda r: order[(r["title"], r["targets"], r["moving"])])
     counts, understanding = table_5(), understanding_errors(data)
-    md = results_markdown(results, seed, counts, understanding, pepper, rewards)
-    if moving:
-        md += "\n".join(table_10_lines(moving)) + "\n"
-    report = {"table_8": results, "table_7": rewards, "table_6": pepper, "table_5": counts, "table_10": moving}
+    md = results_markdown(results, seed, counts, understanding, moving)
+    report = {"eval_seed": seed, "rows": results, "table_5": counts, "table_10": moving,
+              "understanding": understanding}
     before = figures / "results.json"
     differences = compare_counts(json.loads(before.read_text()), report) if before.exists() else []
     atomic_write_text(figures / "results.md", md)
-    atomic_write_text(figures / "results.json", json.dumps({**report, "understanding": understanding}, indent=2) + "\n")
+    atomic_write_text(figures / "results.json", json.dumps(report, indent=2) + "\n")
     print()
     print(md)
     print(f"wrote {figures}/results.md, results.json and the figures")
@@ -551,16 +426,15 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
 
 
 def compare_counts(old: dict, new: dict) -> list[str]:
-    """The counts (poses reached, hurray held, parameters, Table 10's numbers) of ``new`` results that differ from ``old``'s,
-    row by row, one line each ("row: 99/100 before, 98/100 now"); rows in only one of them are named too."""
+    """The counts (poses reached, hurray held, parameters, Table 10's numbers) of ``new`` results that differ from
+    ``old``'s, row by row, one line each ("row: 99/100 before, 98/100 now"); rows in only one of them are named too."""
     def counts(report: dict) -> dict:
         out = {}
-        for r in report.get("table_8", []) + report.get("table_7", []):
-            out[r["name"]] = f"{r['mirrorlab']['reached']}/{r['mirrorlab']['attempted']}"
-        for r in report.get("table_6", []):
-            m = r["mirrorlab"]
-            out[f"{r['name']} (random poses)"] = f"{m['random']['reached']}/{m['random']['attempted']}"
-            out[f"{r['name']} (hurray)"] = f"{m['hurray']['reached']}/{m['hurray']['attempted']}"
+        for r in report.get("rows", []):
+            out[f"Table {r['table']}, {r['title']}"] = f"{r['reached']}/{r['attempted']}"
+            if "hurray" in r:
+                out[f"Table {r['table']}, {r['title']} (hurray)"] = (f"{r['hurray']['reached']}/"
+                                                                     f"{r['hurray']['attempted']}")
         for r in report.get("table_5", []):
             out[f"{r['network']} (parameters)"] = f"{r['mirrorlab']:,}"
         for r in report.get("table_10") or []:
@@ -599,9 +473,7 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
     ``runs``). A seed whose result is not finished yet is left out of its row, and said so."""
     from statistics import mean
 
-    from mirrorlab.evaluation import evaluate_poses
-    from mirrorlab.recipes import RECIPES, ROWS, UNDERSTANDING, seeds_of, stage_folder
-    from mirrorlab.loaders import load_policy
+    from mirrorlab.recipes import RECIPES, ROWS, UNDERSTANDING, recipe_env, seeds_of, stage_folder
 
     rows, recipes, runs = ROWS if rows is None else rows, recipes or RECIPES, Path(runs)
     results = []
@@ -614,20 +486,15 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
                 missing.append(s)
                 continue
             path = folder / recipe.checkpoint
-            policy, ckpt = load_policy(path)
             understanding = None
             if row.targets == "understand":
-                reader = recipes[UNDERSTANDING[ckpt["env"]]]
+                reader = recipes[UNDERSTANDING[recipe_env(recipe)]]
                 understanding = stage_folder(runs, reader.name, s, reader.result.name) / reader.checkpoint
             if progress:
                 print(f"== {row.title}, seed {s}")
-            result = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=row.poses, seed=seed,
-                                    targets=row.targets, understanding=understanding, progress=progress)
-            entry = {"training_seed": s, **result.summary(), "checkpoint": in_repo(path), "trained_frames": ckpt["frames"],
+            _, ckpt, _, summary, _ = evaluate_row(row, path, understanding, seed, progress=progress)
+            entry = {"training_seed": s, **summary, "checkpoint": in_repo(path), "trained_frames": ckpt["frames"],
                      "cpu_s": recipe_cpu_s(runs, recipe, s), "git_commit": ckpt["git_commit"]}
-            if row.hurray:
-                entry["hurray"] = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=row.hurray, seed=seed,
-                                                 pose_set="hurray").summary()
             entries.append(entry)
         rates = [e["success_rate"] for e in entries]
         results.append({"table": row.table, "title": row.title, "recipe": row.recipe, "thesis": row.thesis,

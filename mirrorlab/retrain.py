@@ -413,12 +413,38 @@ def _check_not_foreign(target: Path, recipe: str) -> None:
                              f"in its run.json): rename that folder (and what reads it) before --ship puts {recipe} there")
 
 
+RECIPE_FILE = "recipe.json"
+"""what a shipped result records of the recipe that made it: its stages, their commits, CPU and wall time"""
+
+
+def recipe_record(runs: str | Path, recipe, seed: int) -> dict:
+    """The :data:`RECIPE_FILE` of ``recipe``'s result at ``seed``: each stage's spec, commit and times (from its
+    ``stage.json``), the CPU seconds of them all and the frames they trained."""
+    import json
+
+    from mirrorlab.recipes import recipe_frames, stage_folder
+
+    stages = []
+    for s in recipe.stages:
+        done = json.loads((stage_folder(runs, recipe.name, seed, s.name) / DONE_FILE).read_text())
+        # the paths into the runs folder as a plan of runs="runs" names them, wherever the stages ran
+        settings = json.loads(json.dumps(_portable(done["spec"]["settings"], Path(runs))).replace('"<runs>/', '"runs/'))
+        stages.append({"stage": s.name, "command": s.command, "settings": settings,
+                       "git_commit": done["git_commit"], "cpu_s": done["cpu_s_total"], "wall_s": done["wall_s"]})
+    return {"recipe": recipe.name, "seed": seed, "about": recipe.about, "checkpoint": recipe.checkpoint,
+            "frames": recipe_frames(recipe), "cpu_s": round(sum(s["cpu_s"] for s in stages), 1), "stages": stages,
+            "command": f"python -m mirrorlab reproduce --retrain --only {recipe.name}"}
+
+
 def ship(runs: str | Path, data: str | Path, recipes=None, seed: int = 0) -> list[Path]:
-    """Copy each finished recipe's result at ``seed`` from ``runs`` into ``data/<recipe>/``: the
-    checkpoint the tables evaluate, its log, run.json and stage.json (``reproduce --retrain --ship``).
-    Each file is written atomically; a recipe not finished at that seed is left as it is."""
+    """Put each finished recipe's result at ``seed`` from ``runs`` into ``data/<recipe>/``: the
+    checkpoint the tables evaluate, its log, run.json and stage.json, and :data:`RECIPE_FILE`
+    (``reproduce --retrain --ship``). The folder is built beside its place and swapped in whole, so a crash
+    leaves the old one or the new one; a recipe not finished at that seed is left as it is."""
+    import json
     import shutil
 
+    from mirrorlab.checkpoint import atomic_write_text
     from mirrorlab.recipes import RECIPES, stage_folder
 
     shipped = []
@@ -426,15 +452,25 @@ def ship(runs: str | Path, data: str | Path, recipes=None, seed: int = 0) -> lis
         if seed not in r.seeds:
             continue
         folder = stage_folder(runs, r.name, seed, r.result.name)
-        if not (folder / DONE_FILE).exists():
+        if not all((stage_folder(runs, r.name, seed, s.name) / DONE_FILE).exists() for s in r.stages):
             continue
         target = Path(data) / r.name
         _check_not_foreign(target, r.name)
-        target.mkdir(parents=True, exist_ok=True)
+        fresh, old = target.with_name(f".{r.name}.shipping"), target.with_name(f".{r.name}.old")
+        shutil.rmtree(fresh, ignore_errors=True)
+        fresh.mkdir(parents=True)
         for name in (r.checkpoint, *SHIPPED_FILES):
             if (folder / name).exists():
-                tmp = target / f"{name}.tmp"
-                shutil.copyfile(folder / name, tmp)
-                os.replace(tmp, target / name)
+                shutil.copyfile(folder / name, fresh / name)
+        for ref in r.also_ships:  # "teacher/best.pt": a file of another stage, in a folder of that name
+            stage, file = ref.split("/")
+            (fresh / stage).mkdir(exist_ok=True)
+            shutil.copyfile(stage_folder(runs, r.name, seed, stage) / file, fresh / stage / file)
+        atomic_write_text(fresh / RECIPE_FILE, json.dumps(recipe_record(runs, r, seed), indent=2) + "\n")
+        shutil.rmtree(old, ignore_errors=True)
+        if target.exists():
+            os.replace(target, old)
+        os.replace(fresh, target)
+        shutil.rmtree(old, ignore_errors=True)
         shipped.append(target)
     return shipped

@@ -338,15 +338,15 @@ HUMANOID_LEAD = 4
 """frames the humanoid's tracking policy leads its target by: on 30 validation sequences of the torso's random
 movement (seed 12, never reported) at n = 1, leads of 0, 2, 3, 4, 5, 6 frames gave 44.7, 73.9, 81.3, 83.5, 82.5,
 78.2 % of frames under 0.1 (mean potential 0.1148, 0.0851, 0.0765, 0.0736, 0.0763, 0.0827 m): 4 is the best"""
-TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular-gamma99/last.pt", None),
+TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/last.pt", None),
                      ("reacher", "tracking", "reacher-tracking/last.pt", None),
                      ("reacher", f"tracking, leading by {TRACKING_LEAD} frames", "reacher-tracking/last.pt",
                       TRACKING_LEAD),
-                     ("humanoid", "static (Table 8's humanoid row)", "humanoid-teacher-scratch/best.pt", None),
+                     ("humanoid", "static (Table 8's humanoid row)", "humanoid-modular/best.pt", None),
                      ("humanoid", "tracking", "humanoid-tracking/last.pt", None),
                      ("humanoid", f"tracking, leading by {HUMANOID_LEAD} frames", "humanoid-tracking/last.pt",
                       HUMANOID_LEAD),
-                     ("pepper", "static (mean zero at the target)", "pepper-zero-at-target-scratch/best.pt", None),
+                     ("pepper", "static (mean zero at the target)", "pepper-random/best.pt", None),
                      ("pepper", "tracking", "pepper-tracking/last.pt", None))
 """the policies Table 10 compares: (agent, title, checkpoint under data/, lead in frames or None)"""
 

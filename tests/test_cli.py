@@ -5,7 +5,7 @@ import torch
 
 from conftest import ROOT, error_line
 
-SHIPPED = ROOT / "data" / "reacher-modular" / "best.pt"
+SHIPPED = ROOT / "data" / "reacher-modular" / "last.pt"
 
 
 @pytest.mark.parametrize("args, message", [

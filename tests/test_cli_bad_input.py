@@ -24,13 +24,13 @@ from mirrorlab.__main__ import build_parser, main
 from mirrorlab.envs.world import PybulletWorld
 from mirrorlab.errors import MirrorlabError
 
-REACHER = str(ROOT / "data" / "reacher-modular" / "best.pt")
-PEPPER = str(ROOT / "data" / "pepper-zero-at-target-scratch" / "best.pt")
+REACHER = str(ROOT / "data" / "reacher-modular" / "last.pt")
+PEPPER = str(ROOT / "data" / "pepper-random" / "best.pt")
 UNDERSTANDING = str(ROOT / "data" / "reacher-understanding" / "best.pt")
 HUMANOID_SEQUENCES = str(ROOT / "data" / "sequences" / "humanoid-test.npz")
 POSES_FILE = str(ROOT / "data" / "poses" / "reacher-test.npz")
 TRACKER = str(ROOT / "data" / "reacher-tracking" / "last.pt")
-HUMANOID = str(ROOT / "data" / "humanoid-teacher-scratch" / "best.pt")
+HUMANOID = str(ROOT / "data" / "humanoid-modular" / "best.pt")
 
 # bad values by kind ({tmp}: a fresh folder, {file}: an existing file, {dataset}: a valid dataset)
 COUNT = ["-1", "0", "nan", "1.5", "abc"]  # for a whole number of 1 or more

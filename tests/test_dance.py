@@ -9,7 +9,7 @@ from mirrorlab import dance, motion
 from mirrorlab.loaders import load_policy
 from mirrorlab.paths import DATA
 
-HUMANOID = DATA / "humanoid-teacher-scratch" / "best.pt"
+HUMANOID = DATA / "humanoid-modular" / "best.pt"
 
 
 @pytest.fixture(scope="module")

@@ -52,7 +52,7 @@ def test_lanes_try_the_same_poses_as_one_pose_at_a_time():
     from mirrorlab.paths import DATA
     from mirrorlab.loaders import load_policy
 
-    policy, ckpt = load_policy(DATA / "reacher-modular" / "best.pt")
+    policy, ckpt = load_policy(DATA / "reacher-modular" / "last.pt")
     one = evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=12, seed=7, lanes=1)
     five = evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=12, seed=7, lanes=5)
     assert len(set(f for f in one.frames_to_reach)) > 3  # the lanes did fall out of step
@@ -83,7 +83,7 @@ def test_pixel_and_exact_policies_run_in_lanes_by_default_and_stand_ins_one_pose
     from mirrorlab.loaders import load_policy
     from mirrorlab.paths import DATA
 
-    policy, ckpt = load_policy(DATA / "reacher-modular" / "best.pt")
+    policy, ckpt = load_policy(DATA / "reacher-modular" / "last.pt")
     evaluate_poses(policy, "reacher", ckpt["env_kwargs"], poses=4, max_frames=2)
     assert len(made) == 4
     made.clear()  # ... and one pose at a time in float32, where a batch would move some counts
@@ -92,8 +92,8 @@ def test_pixel_and_exact_policies_run_in_lanes_by_default_and_stand_ins_one_pose
 
 
 @pytest.mark.parametrize("run, kwargs", [
-    ("pepper-velocity-hurray/best.pt", {"pose_set": "hurray", "poses": 2}),  # hovers at the threshold
-    ("reacher-semi-modular-gamma99/best.pt", {"poses": 3}),  # convolutions, 3 poses side by side
+    ("pepper-run1/best.pt", {"pose_set": "hurray", "poses": 2}),  # hovers at the threshold
+    ("reacher-semi-modular/best.pt", {"poses": 3}),  # convolutions, 3 poses side by side
 ])
 def test_an_evaluation_is_the_same_with_another_thread_count(run, kwargs):
     """Exact (float64) evaluation: the count and every frame's potential do not depend on the threads."""

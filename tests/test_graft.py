@@ -12,7 +12,7 @@ from mirrorlab.graft import start_from
 from mirrorlab.loaders import load_policy
 from mirrorlab.policies import build_policy
 
-MODULAR = DATA / "reacher-modular-retry" / "last.pt"
+MODULAR = DATA / "reacher-modular" / "last.pt"
 
 
 def semi_modular(**settings):
@@ -108,7 +108,7 @@ def test_a_pixel_run_starts_from_its_own_approach_or_a_modular_one():
     with pytest.raises(MirrorlabError, match="a combined run starts from one only through a pixel reader .*"
                                              "target-pixels"):
         start_from(combined, MODULAR, "reacher", "combined")  # no init_pixels: nothing would read the target
-    semi_ckpt = DATA / "reacher-semi-modular-retry" / "last.pt"
+    semi_ckpt = DATA / "reacher-semi-modular" / "best.pt"
     loaded, _ = load_policy(semi_ckpt)
     start_from(semi, semi_ckpt, "reacher", "semi-modular")  # its own approach: a plain fine-tune's start
     for (k, a), b in zip(semi.state_dict().items(), loaded.state_dict().values()):
@@ -137,7 +137,7 @@ def test_init_action_gain_scales_the_started_policys_mean_and_keeps_it_zero_at_t
     from mirrorlab.training import APPROACHES as EVERY_APPROACH
     from mirrorlab.zero_at_target import at_target
 
-    start = DATA / "pepper-zero-at-target-scratch" / "best.pt"
+    start = DATA / "pepper-random" / "best.pt"
     static, ckpt = load_policy(start)
     env = mirror_envs.make("pepper", obs_keys=EVERY_APPROACH["tracking"].obs_keys, **ckpt["env_kwargs"])
     tracker = build_policy("tracking", env.observation_space, env.action_space, Settings.from_flat(ckpt["ppo"]))

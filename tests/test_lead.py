@@ -32,7 +32,7 @@ def test_a_still_target_is_not_led_and_a_moving_one_is_aimed_ahead():
 
 
 def test_a_policy_without_the_velocity_input_cannot_lead():
-    static, _ = load_policy(DATA / "reacher-modular-gamma99" / "last.pt")
+    static, _ = load_policy(DATA / "reacher-modular" / "last.pt")
     with pytest.raises(MirrorlabError, match="needs a tracking policy"):
         Lead(static, 2)
 

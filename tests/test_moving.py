@@ -19,7 +19,7 @@ from mirrorlab.sequences import (SEQUENCE_COUNT, SEQUENCE_FRAMES, SEQUENCE_HOLD,
                                  record_sequence, sequence_meta, sequence_path, sequence_pool)
 from mirrorlab.tracking import (distance, fraction_under, lag, lag_curve, mean_potential, targets_reached)
 
-STATIC = str(ROOT / "data" / "reacher-modular-gamma99" / "last.pt")  # Table 8's modular reacher
+STATIC = str(ROOT / "data" / "reacher-modular" / "last.pt")  # Table 8's modular reacher
 
 
 def _features(env, q):

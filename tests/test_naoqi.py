@@ -30,7 +30,7 @@ from mirrorlab.ppo import obs_to_tensors
 from mirrorlab.loaders import load_policy
 
 qi = import_qi()
-POLICY = ROOT / "data" / "pepper-zero-at-target-scratch" / "best.pt"
+POLICY = ROOT / "data" / "pepper-random" / "best.pt"
 STATE_ONLY = ("state", "target_state")
 
 

@@ -173,15 +173,32 @@ def test_written_tables_equal_what_evaluate_prints(tmp_path, cli):
 
 
 def test_ship_copies_seed_0s_results_into_data(tmp_path):
-    from mirrorlab.retrain import ship
+    from mirrorlab.retrain import RECIPE_FILE, ship
 
     recipes = tiny_recipes()
     retrain(plan(runs=tmp_path / "runs", recipes=recipes), progress=False, poll_s=0.2)
+    (tmp_path / "data/tiny-a").mkdir(parents=True)
+    (tmp_path / "data/tiny-a/run.json").write_text(json.dumps({"recipe": {"recipe": "tiny-a"}}))
+    (tmp_path / "data/tiny-a/best.pt").write_text("an earlier result of the recipe")  # replaced, not kept beside
     shipped = ship(tmp_path / "runs", tmp_path / "data", recipes)
     assert [p.name for p in shipped] == ["tiny-a", "tiny-b"]
-    assert sorted(p.name for p in (tmp_path / "data/tiny-a").iterdir()) == ["last.pt", "log.csv", "run.json",
-                                                                           "stage.json"]
-    assert sorted(p.name for p in (tmp_path / "data/tiny-b").iterdir()) == ["best.pt", "log.csv", "run.json",
-                                                                           "stage.json"]
+    assert sorted(p.name for p in (tmp_path / "data/tiny-a").iterdir()) == ["last.pt", "log.csv", RECIPE_FILE,
+                                                                           "run.json", "stage.json"]
+    assert sorted(p.name for p in (tmp_path / "data").iterdir()) == ["tiny-a", "tiny-b"]  # nothing left half-made
     a = torch.load(tmp_path / "data/tiny-a/last.pt", weights_only=True)
     assert a["recipe"]["recipe"] == "tiny-a" and a["git_commit"]
+    made = json.loads((tmp_path / "data/tiny-b" / RECIPE_FILE).read_text())
+    [stage] = made["stages"]
+    assert made["recipe"] == "tiny-b" and made["frames"] == 2048 and made["cpu_s"] == stage["cpu_s"] > 0
+    assert stage["settings"]["overrides"]["init_policy"] == "runs/tiny-a/seed0/policy/last.pt"  
+
+
+def test_ship_never_overwrites_a_folder_another_run_made(tmp_path):
+    from mirrorlab.retrain import ship
+
+    recipes = tiny_recipes()
+    retrain(plan(runs=tmp_path / "runs", only=["tiny-a"], recipes=recipes), progress=False, poll_s=0.2)
+    (tmp_path / "data/tiny-a").mkdir(parents=True)
+    (tmp_path / "data/tiny-a/run.json").write_text(json.dumps({"env": "reacher"}))  # made by hand, no recipe
+    with pytest.raises(MirrorlabError, match="did not make.*rename that folder"):
+        ship(tmp_path / "runs", tmp_path / "data", recipes)

@@ -13,7 +13,7 @@ from mirrorlab.moving import MOVING_SCHEDULE, parse_moving, training_env_kwargs
 from mirrorlab.runfolder import read_log
 from mirrorlab.training import train
 
-STATIC = str(ROOT / "data" / "reacher-modular-gamma99" / "last.pt")  # Table 8's modular reacher
+STATIC = str(ROOT / "data" / "reacher-modular" / "last.pt")  # Table 8's modular reacher
 SMALL = {"num_envs": 2, "rollout_steps": 256, "minibatch_size": 128, "epochs": 4, "vector": "sync",
          "test_every": 1024, "test_episodes": 1, "test_poses": 0}
 
@@ -146,16 +146,16 @@ def test_the_tracking_recipe_plans_from_the_modular_policy_on_moving_targets():
 def test_table_10_rows_give_what_their_command_prints(capsys):
     from mirrorlab.tracking import TABLE_10, TrackingRow, table_10, table_10_markdown
 
-    reacher = ("reacher-modular-gamma99/last.pt", "reacher-tracking/last.pt")
-    others = ("humanoid-teacher-scratch/best.pt", "humanoid-tracking/last.pt", "pepper-zero-at-target-scratch/best.pt",
+    reacher = ("reacher-modular/last.pt", "reacher-tracking/last.pt")
+    others = ("humanoid-modular/best.pt", "humanoid-tracking/last.pt", "pepper-random/best.pt",
               "pepper-tracking/last.pt")
     assert {(r.checkpoint, r.moving, r.targets) for r in TABLE_10} == {
         (c, n, t) for c in reacher for n in (10, 3, 1) for t in ("ground-truth", "understand")} | {
         (c, n, "ground-truth") for c in others for n in (10, 3, 1)}
     assert all(r.sequences * r.moving * 300 <= 30_000 for r in TABLE_10)  # every row's frames bounded
     assert all(r.sequences == 100 for r in TABLE_10 if r.moving == 1)  # the headline rate on 100
-    [result] = table_10([TrackingRow("static", "reacher-modular-gamma99/last.pt", 3, sequences=1)])
-    assert result["command"] == "python -m mirrorlab evaluate data/reacher-modular-gamma99/last.pt --moving 3 " \
+    [result] = table_10([TrackingRow("static", "reacher-modular/last.pt", 3, sequences=1)])
+    assert result["command"] == "python -m mirrorlab evaluate data/reacher-modular/last.pt --moving 3 " \
                                 "--sequences 1 --seed 1"
     assert main(result["command"].split()[3:]) == 0
     printed = dict(line.split(None, 1) for line in capsys.readouterr().out.splitlines() if line.strip())

@@ -170,7 +170,7 @@ def test_teacher_settings_are_checked_before_any_work(tmp_path):
         train(frames=512, out=tmp_path / "x", progress=False, overrides={**SMALL, "teacher_coef": 1.0})
     with pytest.raises(MirrorlabError, match="a teacher needs a weight"):
         train(frames=512, out=tmp_path / "y", progress=False,
-              overrides={**SMALL, "teacher": str(DATA / "reacher-modular" / "best.pt")})
+              overrides={**SMALL, "teacher": str(DATA / "reacher-modular" / "last.pt")})
     with pytest.raises(MirrorlabError, match="must read states, not images"):
         train(frames=512, out=tmp_path / "z", progress=False, approach="combined",
               overrides={**SMALL, "teacher": str(DATA / "reacher-combined" / "best.pt"), "teacher_coef": 1.0})
@@ -187,7 +187,7 @@ def test_a_teacher_pulls_the_combined_policy_towards_its_actions(tmp_path, monke
     made = []
     real = training.make_envs
     monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
-    teacher = str(DATA / "reacher-modular" / "best.pt")
+    teacher = str(DATA / "reacher-modular" / "last.pt")
     small = {**SMALL, "rollout_steps": 128, "epochs": 8, "test_every": 10**9, "lr": 1e-3,
              "anneal_lr": False}
     out = train(frames=2048, out=tmp_path / "run", approach="combined", progress=False,
@@ -203,10 +203,11 @@ def test_a_teacher_pulls_the_combined_policy_towards_its_actions(tmp_path, monke
 
 def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch):
     """Learning by cheating: a humanoid teacher trained on joint angles (train --features
-    joint_angles) kickstarts the key-point policy through the privileged keys. After 2048 frames
+    joint_angles) kickstarts the key-point policy through the privileged keys. After 4096 frames
     the taught student acts more like the teacher, on states neither has trained on, than the same
-    run without the teacher (measured, one torch thread: MSE 0.55 against 0.81; with 4096 frames
-    0.64 against 0.95); the student's checkpoint is the thesis's plain modular network."""
+    run without the teacher (measured with the shipped teacher, one torch thread: MSE 0.25 against
+    1.06; after 2048 frames 0.70 against 0.81, too close to tell); the student's checkpoint is the
+    thesis's plain modular network."""
     import mirrorlab.training as training
     from mirrorlab.envs import make
     from mirrorlab.errors import MirrorlabError
@@ -216,7 +217,7 @@ def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch
     made = []
     real = training.make_envs
     monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
-    teacher_path = str(DATA / "humanoid-joints-teacher" / "best.pt")
+    teacher_path = str(DATA / "humanoid-modular" / "teacher" / "best.pt")
     assert load_checkpoint(teacher_path)["env_kwargs"]["features"] == "joint_angles"
     # states from random movement, with the privileged keys the teacher reads
     keys = ("state", "target_state", "joint_state", "target_joints")
@@ -235,7 +236,7 @@ def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch
              "anneal_lr": False}
     distance = {}
     for name, extra in (("taught", {"teacher": teacher_path, "teacher_coef": 10.0}), ("alone", {})):
-        out = train(env="humanoid", frames=2048, out=tmp_path / name, progress=False, overrides={**small, **extra})
+        out = train(env="humanoid", frames=4096, out=tmp_path / name, progress=False, overrides={**small, **extra})
         policy, ckpt = load_policy(out / "last.pt")
         with torch.no_grad():
             distance[name] = ((policy(x)[0] - wanted) ** 2).mean().item()
@@ -243,7 +244,7 @@ def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch
     assert not {"joint_state", "target_joints"} & set(made[1]["obs_keys"])
     assert distance["taught"] < 0.8 * distance["alone"], distance
     losses = [r["teacher_loss"] for r in read_log(tmp_path / "taught" / "log.csv")]
-    assert len(losses) == 8 and np.isfinite(losses).all()
+    assert len(losses) == 16 and np.isfinite(losses).all()
     policy, ckpt = load_policy(tmp_path / "taught" / "last.pt")
     assert policy.obs_keys == ("state", "target_state") and "features" not in ckpt["env_kwargs"]
     # a key-point teacher cannot teach a joint-angle student

@@ -92,7 +92,7 @@ def test_understanding_and_policy_checkpoints_are_not_confused(small_dataset, tm
     with pytest.raises(MirrorlabError, match="is an understanding network, not a policy"):
         load_policy(out / "best.pt")
     with pytest.raises(MirrorlabError, match="not an understanding network"):
-        load_understanding(DATA / "reacher-modular" / "best.pt")
+        load_understanding(DATA / "reacher-modular" / "last.pt")
     with pytest.raises(MirrorlabError, match="reads 40-pixel images, the env makes 64"):
         load_understanding(out / "best.pt", image_size=64)
 
@@ -116,7 +116,7 @@ def test_understand_targets_give_the_policy_no_ground_truth(monkeypatch):
     from mirrorlab.loaders import load_policy
     from mirrorlab.understanding import UnderstandingNet
 
-    policy, ckpt = load_policy(DATA / "reacher-modular" / "best.pt")
+    policy, ckpt = load_policy(DATA / "reacher-modular" / "last.pt")
     guess = np.array([0.11, 0.22, 0.33, 0.05], dtype=np.float32)
 
     class Constant(UnderstandingNet):
@@ -287,7 +287,7 @@ def test_a_target_reader_reads_the_target_alone_and_grafts_a_combined_run(small_
     with torch.no_grad():
         torch.testing.assert_close(reader(images, targets), reader(images.flip(0), targets))
 
-    modular = DATA / "reacher-modular-retry" / "last.pt"
+    modular = DATA / "reacher-modular" / "last.pt"
     run = train(approach="combined", frames=512, out=tmp_path / "run", progress=False,
                 overrides={**SMALL, "lr": 0.0, "epochs": 1, "init_policy": str(modular),
                            "init_pixels": str(out / "best.pt")})
