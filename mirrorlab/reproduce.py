@@ -204,9 +204,10 @@ def shipped_understanding(row, env: str, data: Path) -> Path | None:
     return data / UNDERSTANDING[env] / RECIPES[UNDERSTANDING[env]].checkpoint
 
 
-def evaluate_shipped(row, data: Path, figures: Path, seed: int) -> dict:
+def evaluate_shipped(row, data: Path, figures: Path | None, seed: int) -> dict:
     """A row of ``make reproduce``: its recipe's shipped result (``data/<recipe>/``), evaluated on
-    ``row.poses`` test poses of ``seed``, with its figures."""
+    ``row.poses`` test poses of ``seed``, with its figures (``figures=None``: none, for a row whose result
+    and targets an earlier row already drew)."""
     from mirrorlab.plots import potential_plot, training_curve
     from mirrorlab.recipes import RECIPES, recipe_env, recipe_frames
     from mirrorlab.runfolder import read_log
@@ -220,17 +221,18 @@ def evaluate_shipped(row, data: Path, figures: Path, seed: int) -> dict:
     seconds = time.perf_counter() - t0
     name = row_name(row)
     log = read_log(folder / "log.csv") if (folder / "log.csv").exists() else []
-    if log and row.targets == "ground-truth":  # one curve per result (its understand row shares it)
-        training_curve(log, figures / f"{name}_training.png", title=f"{row.title}: training")
-    unit = "rad" if ckpt["env"] == "pepper" else "m"
-    potential_plot(result, figures / f"{name}_potential.png", title=f"{row.title}: potential per pose", unit=unit)
-    if hurray is not None:  # Figure 29
-        potential_plot(hurray, figures / f"{name}_hurray_potential.png", unit=unit,
-                       title=f"Pepper {row.title}: potential on the hurray pose (Figure 29)")
-    pose_frames(policy, ckpt, figures / f"{name}_frames.png", seed=seed, targets=row.targets)
-    slow = ckpt["env"] == "pepper"  # Pepper moves slower: more frames, each second one
-    episode_gif(policy, ckpt, figures / f"{name}_episode.gif", seed=seed, targets=row.targets,
-                frames=200 if slow else 150, every=2 if slow else 3)
+    if figures is not None:
+        if log and row.targets == "ground-truth":  # one curve per result (its understand row shares it)
+            training_curve(log, figures / f"{name}_training.png", title=f"{row.title}: training")
+        unit = "rad" if ckpt["env"] == "pepper" else "m"
+        potential_plot(result, figures / f"{name}_potential.png", title=f"{row.title}: potential per pose", unit=unit)
+        if hurray is not None:  # Figure 29
+            potential_plot(hurray, figures / f"{name}_hurray_potential.png", unit=unit,
+                           title=f"Pepper {row.title}: potential on the hurray pose (Figure 29)")
+        pose_frames(policy, ckpt, figures / f"{name}_frames.png", seed=seed, targets=row.targets)
+        slow = ckpt["env"] == "pepper"  # Pepper moves slower: more frames, each second one
+        episode_gif(policy, ckpt, figures / f"{name}_episode.gif", seed=seed, targets=row.targets,
+                    frames=200 if slow else 150, every=2 if slow else 3)
     made = json.loads((folder / RECIPE_FILE).read_text()) if (folder / RECIPE_FILE).exists() else {}
     return {"table": row.table, "title": row.title, "recipe": row.recipe, "thesis": row.thesis,
             "targets": row.targets, **summary, "checkpoint": in_repo(checkpoint), "trained_frames": ckpt["frames"],
@@ -395,7 +397,13 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     jobs.append(("gif", "Table 10's GIF", tracking_figure, (data, figures)))
     # the 1,000-pose rows first, the slowest (pictures, Pepper) before the others
     by_poses = sorted(shipped, key=lambda r: (-r.poses, r.targets == "ground-truth", "pepper" not in r.recipe))
-    jobs += [("row", f"Table {r.table}: {r.title}", evaluate_shipped, (r, data, figures, seed)) for r in by_poses]
+    # a result evaluated by two rows (Table 7's velocity row is Table 8's modular one) draws its figures once,
+    # in the first row's job: two jobs must not write one file
+    first = {}
+    for r in shipped:
+        first.setdefault(row_name(r), r.title)
+    jobs += [("row", f"Table {r.table}: {r.title}", evaluate_shipped,
+              (r, data, figures if first[row_name(r)] == r.title else None, seed)) for r in by_poses]
     out: list = [None] * len(jobs)
     t0 = time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(max(1, workers), initializer=_one_thread) as pool:

@@ -330,10 +330,10 @@ TABLE_10_SEED = 1
 """the agents' start poses in Table 10 (the test sequences are the test pool's first)"""
 TABLE_10_SEQUENCES = {1: 100, 3: 10, 10: 3}
 """test sequences per rate (a sequence is 300 poses, each shown n frames): 30,000, 9,000 and 9,000 frames a row"""
-TRACKING_LEAD = 2
+TRACKING_LEAD = 1
 """frames the reacher's tracking policy leads its target by in Table 10: on the 30 validation sequences (seed 12,
-never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames gave lags of 3, 2, 2, 1, 1 and mean potentials of 0.0218,
-0.0202, 0.0198, 0.0205, 0.0221 m: 2 is the smallest mean (docs/decisions.md, "Tracking")"""
+never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames gave lags of 3, 2, 2, 1, 1 and mean potentials of 0.0293,
+0.0288, 0.0291, 0.0300, 0.0317 m: 1 is the smallest mean (docs/decisions.md, "Tracking")"""
 HUMANOID_LEAD = 4
 """frames the humanoid's tracking policy leads its target by: on 30 validation sequences of the torso's random
 movement (seed 12, never reported) at n = 1, leads of 0, 2, 3, 4, 5, 6 frames gave 44.7, 73.9, 81.3, 83.5, 82.5,
