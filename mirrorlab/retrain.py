@@ -258,13 +258,17 @@ def _local(todo: list[Task], bar: Progress, jobs: int, poll_s: float, **_) -> No
                 if len(running) >= jobs:
                     break
                 if all(n in finished or n not in todo_ids for n in task.needs):
+                    waiting.remove(task)
+                    if is_done(task):  # finished since the plan was made (by another run on the same runs/)
+                        finished.add(task.id)
+                        bar.finish(task, "finished meanwhile, skipped")
+                        continue
                     prepare(task)
                     log = open(task.folder / LOG_FILE, "ab")
                     # in this process's group: Ctrl-C or a kill of the group stops the stages too
                     proc = subprocess.Popen(stage_command(task.folder), cwd=REPO, env=stage_env(), stdout=log,
                                             stderr=subprocess.STDOUT)
                     running[task.id] = (task, proc, log)
-                    waiting.remove(task)
                     bar.start(task)
             time.sleep(poll_s)
             bar.poll([t for t, _, _ in running.values()])

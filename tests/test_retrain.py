@@ -119,6 +119,20 @@ retrain(plan(runs={runs!r}, recipes=tiny_recipes({frames})), jobs=1, progress=Fa
 """
 
 
+def test_a_stage_finished_after_the_plan_was_made_is_not_run_again(tmp_path, capsys):
+    """Two plans on one runs folder: a stage the other one finished while this one waited is skipped."""
+    from mirrorlab.retrain import Progress, _local
+
+    recipes = tiny_recipes()
+    tasks = plan(runs=tmp_path, recipes=recipes)
+    retrain(tasks[:1], progress=False, poll_s=0.2)  # "another run" finishes tiny-a
+    log = (tasks[0].folder / "log.csv").read_text()
+    _local(tasks, Progress(tasks, False), jobs=1, poll_s=0.2)  # this plan still lists tiny-a as to do
+    assert (tasks[0].folder / "log.csv").read_text() == log  # not trained again
+    assert (tasks[1].folder / DONE_FILE).exists()
+    assert "finished meanwhile, skipped: tiny-a/seed0/policy" in capsys.readouterr().out
+
+
 def test_killed_plan_resumes_and_skips_the_finished_stage(tmp_path):
     frames = 40_960
     script = tmp_path / "plan.py"
