@@ -328,7 +328,7 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
         f"{seed} (never used in training or to choose anything), exact (the policies act in float64: the same "
         "counts on any x86 CPU and thread count). Written by `make reproduce`. Frames: the recipe's own stages, "
         "and in brackets with the recipes it builds on (a policy it starts from, a teacher, a dataset); CPU h: "
-        "the recipe's own stages on seed 0. Seeds 1 and 2 of the headline recipes: `runs/results.md`.",
+        "the recipe's own stages on seed 0. Every training seed of the headline recipes, as far as the retrain has got: `runs/results.md`.",
         *rows_markdown(results),
         "",
         "## Table 5: parameters", "", "| network | thesis | mirrorlab |", "|---|---|---|"]

@@ -51,6 +51,21 @@ def test_every_shipped_result_is_its_recipes_seed_0_as_the_code_says_now(name):
         assert (folder / ref).exists(), ref
 
 
+def test_no_shipped_file_is_left_out_of_git():
+    """A clone gets what the tables evaluate: no file under data/ is ignored by git (a checkout without git, an
+    unpacked archive, has nothing to check)."""
+    import subprocess
+
+    from mirrorlab.paths import REPO
+
+    if not (REPO / ".git").exists():
+        pytest.skip("not a git checkout")
+    files = [str(p.relative_to(REPO)) for p in DATA.rglob("*") if p.is_file()]
+    ignored = subprocess.run(["git", "check-ignore", "--no-index", *files], cwd=REPO, capture_output=True,
+                             text=True).stdout.split()
+    assert not ignored, f"ignored by git, so missing from every clone: {ignored}"
+
+
 def test_frames_to_reach_reads_the_first_row_over_the_rate():
     from mirrorlab.reproduce import frames_to_reach
 
