@@ -331,13 +331,15 @@ TABLE_10_SEED = 1
 TABLE_10_SEQUENCES = {1: 100, 3: 10, 10: 3}
 """test sequences per rate (a sequence is 300 poses, each shown n frames): 30,000, 9,000 and 9,000 frames a row"""
 TRACKING_LEAD = 1
-"""frames the reacher's tracking policy leads its target by in Table 10: on the 30 validation sequences (seed 12,
-never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames gave lags of 3, 2, 2, 1, 1 and mean potentials of 0.0293,
-0.0288, 0.0291, 0.0300, 0.0317 m: 1 is the smallest mean (docs/decisions.md, "Tracking")"""
+"""frames the reacher's tracking policy leads its target by in Table 10, :func:`mirrorlab.lead.choose_lead`'s pick
+(a test checks it): on the 30 validation sequences (seed 12, never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames
+gave lags of 3, 2, 2, 1, 1 and mean potentials of 0.0293, 0.0288, 0.0291, 0.0300, 0.0317 m: 1 is the smallest mean
+(docs/decisions.md, "Tracking")"""
 HUMANOID_LEAD = 4
-"""frames the humanoid's tracking policy leads its target by: on 30 validation sequences of the torso's random
-movement (seed 12, never reported) at n = 1, leads of 0, 2, 3, 4, 5, 6 frames gave 44.7, 73.9, 81.3, 83.5, 82.5,
-78.2 % of frames under 0.1 (mean potential 0.1148, 0.0851, 0.0765, 0.0736, 0.0763, 0.0827 m): 4 is the best"""
+"""frames the humanoid's tracking policy leads its target by, :func:`mirrorlab.lead.choose_lead`'s pick (a test
+checks it): on 30 validation sequences of the torso's random movement (seed 12, never reported) at n = 1, leads of
+0, 2, 3, 4, 5, 6 frames gave 44.7, 73.9, 81.3, 83.5, 82.5, 78.2 % of frames under 0.1 and mean potentials of 0.1148,
+0.0851, 0.0765, 0.0736, 0.0763, 0.0827 m: 4 is the smallest mean"""
 TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/last.pt", None),
                      ("reacher", "tracking", "reacher-tracking/last.pt", None),
                      ("reacher", f"tracking, leading by {TRACKING_LEAD} frames", "reacher-tracking/last.pt",
