@@ -45,29 +45,3 @@ class Lead(nn.Module):
     def act(self, obs: dict[str, torch.Tensor], deterministic: bool = True) -> torch.Tensor:
         return self.policy.act(self.led(obs), deterministic)
 
-
-VALIDATION_SEED = 12
-"""the seed of the random movement recorded as the lead's validation sequences (never trained on or reported)"""
-VALIDATION_SEQUENCES = 30
-VALIDATION_START_SEED = 10001
-"""the agents' start poses on the validation sequences"""
-
-
-def choose_lead(policy, env: str, env_kwargs: dict, leads, sequences: int = VALIDATION_SEQUENCES) -> tuple[int, list]:
-    """The rule that sets a tracker's lead: of ``leads`` (frames), the one whose led policy has the smallest
-    mean potential on ``sequences`` validation sequences at n = 1 (random movement of
-    :data:`VALIDATION_SEED`, recorded here, exact evaluation). Returns (that lead, each lead's summary)."""
-    import tempfile
-    from pathlib import Path
-
-    from mirrorlab.envs import get_agent
-    from mirrorlab.sequences import record_sequences
-    from mirrorlab.tracking import evaluate_moving
-
-    with tempfile.TemporaryDirectory() as tmp:
-        validation = Path(tmp) / "validation-sequences.npz"
-        record_sequences(get_agent(env), sequences, 300, seed=VALIDATION_SEED).save(validation)
-        swept = [evaluate_moving(Lead(policy, k), env, env_kwargs, moving=1, sequences=sequences,
-                                 sequence_set=validation, seed=VALIDATION_START_SEED).summary() for k in leads]
-    best = min(range(len(leads)), key=lambda i: swept[i]["mean_potential"])
-    return leads[best], swept

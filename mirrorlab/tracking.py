@@ -330,13 +330,40 @@ TABLE_10_SEED = 1
 """the agents' start poses in Table 10 (the test sequences are the test pool's first)"""
 TABLE_10_SEQUENCES = {1: 100, 3: 10, 10: 3}
 """test sequences per rate (a sequence is 300 poses, each shown n frames): 30,000, 9,000 and 9,000 frames a row"""
+LEAD_VALIDATION_SEED = 12
+"""the seed of the random movement recorded as the lead's validation sequences (never trained on or reported)"""
+LEAD_VALIDATION_SEQUENCES = 30
+LEAD_VALIDATION_START_SEED = 10001
+"""the agents' start poses on the validation sequences"""
+
+
+def choose_lead(policy, env: str, env_kwargs: dict, leads,
+                sequences: int = LEAD_VALIDATION_SEQUENCES) -> tuple[int, list]:
+    """The rule that sets a tracker's lead: of ``leads`` (frames), the one whose led policy has the smallest
+    mean potential on ``sequences`` validation sequences at n = 1 (random movement of
+    :data:`LEAD_VALIDATION_SEED`, recorded here, exact evaluation). Returns (that lead, each lead's summary)."""
+    import tempfile
+
+    from mirrorlab.envs import get_agent
+    from mirrorlab.lead import Lead
+    from mirrorlab.sequences import record_sequences
+
+    with tempfile.TemporaryDirectory() as tmp:
+        validation = Path(tmp) / "validation-sequences.npz"
+        record_sequences(get_agent(env), sequences, 300, seed=LEAD_VALIDATION_SEED).save(validation)
+        swept = [evaluate_moving(Lead(policy, k), env, env_kwargs, moving=1, sequences=sequences,
+                                 sequence_set=validation, seed=LEAD_VALIDATION_START_SEED).summary() for k in leads]
+    best = min(range(len(leads)), key=lambda i: swept[i]["mean_potential"])
+    return leads[best], swept
+
+
 TRACKING_LEAD = 1
-"""frames the reacher's tracking policy leads its target by in Table 10, :func:`mirrorlab.lead.choose_lead`'s pick
+"""frames the reacher's tracking policy leads its target by in Table 10, :func:`choose_lead`'s pick
 (a test checks it): on the 30 validation sequences (seed 12, never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames
 gave lags of 3, 2, 2, 1, 1 and mean potentials of 0.0293, 0.0288, 0.0291, 0.0300, 0.0317 m: 1 is the smallest mean
 (docs/decisions.md, "Tracking")"""
 HUMANOID_LEAD = 4
-"""frames the humanoid's tracking policy leads its target by, :func:`mirrorlab.lead.choose_lead`'s pick (a test
+"""frames the humanoid's tracking policy leads its target by, :func:`choose_lead`'s pick (a test
 checks it): on 30 validation sequences of the torso's random movement (seed 12, never reported) at n = 1, leads of
 0, 2, 3, 4, 5, 6 frames gave 44.7, 73.9, 81.3, 83.5, 82.5, 78.2 % of frames under 0.1 and mean potentials of 0.1148,
 0.0851, 0.0765, 0.0736, 0.0763, 0.0827 m: 4 is the smallest mean"""

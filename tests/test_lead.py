@@ -55,8 +55,7 @@ def test_table_10_has_the_led_rows_and_their_command_prints_them(capsys):
 def test_each_shipped_trackers_lead_is_what_the_rule_picks_on_validation(agent, leads):
     """TRACKING_LEAD and HUMANOID_LEAD are choose_lead's pick for the shipped trackers (validation sequences,
     never the reported ones): a tracker retrained and shipped without its lead re-chosen fails here."""
-    from mirrorlab.lead import choose_lead
-    from mirrorlab.tracking import HUMANOID_LEAD
+    from mirrorlab.tracking import HUMANOID_LEAD, choose_lead
 
     policy, ckpt = load_policy(DATA / f"{agent}-tracking" / "last.pt")
     chosen, swept = choose_lead(policy, agent, ckpt["env_kwargs"], list(leads))
