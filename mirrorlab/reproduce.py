@@ -294,10 +294,7 @@ def _count(r: dict) -> str:
 def rows_markdown(results: list[dict]) -> list[str]:
     """Tables 8, 7 and 6 (:data:`TABLE_TITLES`): one line per row of :func:`evaluate_shipped`."""
     lines = []
-    for table, title in TABLE_TITLES.items():
-        rows = [r for r in results if r["table"] == table]
-        if not rows:
-            continue
+    for table, title, rows in _by_table(results):
         hurray = table == "6"
         lines += ["", f"## {title}", "",
                   "| row | thesis | mirrorlab | frames (with what it builds on) | frames to 95 % (training log) | "
@@ -525,6 +522,14 @@ TABLE_TITLES = {"8": "Table 8: poses reached", "7": "Table 7: the reward functio
                 "6": "Table 6: Pepper"}
 
 
+def _by_table(results: list[dict]):
+    """(table, its title, its rows) for each table of :data:`TABLE_TITLES` that ``results`` has rows of, in order."""
+    for table, title in TABLE_TITLES.items():
+        rows = [r for r in results if r["table"] == table]
+        if rows:
+            yield table, title, rows
+
+
 def _percent(rate) -> str:
     return "-" if rate is None else f"{100 * rate:.1f} %"
 
@@ -537,10 +542,7 @@ def seeds_markdown(results: list[dict], seed: int) -> str:
              f"exact (float64), test poses of evaluation seed {seed}; each training seed's count, then the mean "
              f"and the range over seeds. CPU time: the recipe's own stages on that seed (its dependencies' are "
              f"theirs), in hours."]
-    for table, title in TABLE_TITLES.items():
-        rows = [r for r in results if r["table"] == table]
-        if not rows:
-            continue
+    for table, title, rows in _by_table(results):
         hurray = table == "6"
         lines += ["", f"## {title}", "",
                   "| row | recipe | thesis | " + " | ".join(f"seed {i}" for i in range(width))
@@ -553,7 +555,7 @@ def seeds_markdown(results: list[dict], seed: int) -> str:
             span = "-" if r["min"] is None else f"{_percent(r['min'])} - {_percent(r['max'])}"
             cpu = by_seed.get(0, {}).get("cpu_s")
             line = (f"| {r['title']} | `{r['recipe']}` | {r['thesis']} | " + " | ".join(cells)
-                    + f" | {_percent(r['mean'])} | {span} | {'-' if cpu is None else f'{cpu / 3600:.2f}'} |")
+                    + f" | {_percent(r['mean'])} | {span} | {_cpu_hours(cpu)} |")
             if hurray:
                 line += " " + ", ".join(f"{e['hurray']['reached']}/{e['hurray']['attempted']}" for e in r["seeds"]) + " |"
             lines.append(line)
