@@ -46,7 +46,7 @@ from mirrorlab.errors import MirrorlabError, unknown_name
 from mirrorlab.moving import TRACKING_KEYS
 from mirrorlab.paths import in_repo
 from mirrorlab.ppo import Policy, obs_to_tensors
-from mirrorlab.understanding import UnderstoodTargets
+from mirrorlab.understanding import UnderstoodTargets, shared_guesses
 
 POTENTIALS = ("euclidean", "sum-abs")
 TARGET_SOURCES = ("ground-truth", "understand")
@@ -167,12 +167,20 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
 
         for lane in range(len(envs)):
             next_pose(lane)
+        # a pixel network convolves a target image once per pose, not once per frame (networks.PixelPolicyNet):
+        # each pose's index is its target's number, and the float64 copy keeps the parts between frames
+        target_ids = "target_image" in policy.obs_keys
+        if exact and target_ids and hasattr(getattr(policy, "net", None), "target_memo"):
+            policy.net.target_memo = {}
         with tqdm(total=poses, disable=not progress, desc="poses", unit="pose") as bar:
             while running:
                 order = list(running)
                 batch = {k: np.stack([running[lane].obs[k] for lane in order]) for k in policy.obs_keys}
                 # float64 actions rounded to float32 (exact) or float32 ones: the same numbers the env gets
-                actions = policy.act(obs_to_tensors(batch, policy.obs_keys, "cpu", dtype), deterministic).float().numpy()
+                x = obs_to_tensors(batch, policy.obs_keys, "cpu", dtype)
+                if target_ids:
+                    x["target_id"] = torch.tensor([running[lane].pose for lane in order])
+                actions = policy.act(x, deterministic).float().numpy()
                 for lane, action in zip(order, actions):
                     attempt = running[lane]
                     attempt.obs, _, _, _, info = envs[lane].step(action)
@@ -252,12 +260,14 @@ def make_test_env(policy: Policy, env: str, env_kwargs: dict, targets: str = "gr
         if "target_state" not in obs_keys:
             raise MirrorlabError("this policy reads no target state (combined approach): evaluate it with "
                                  "--targets ground-truth, it already sees only the target image")
-        net = _understanding_net(understanding, env, kwargs.get("image_size", 40))
+        path = understanding_checkpoint(env, understanding)
+        net = _understanding_net(path, env, kwargs.get("image_size", 40))
         net = as_exact(net) if exact else net
         # the tracking inputs too come from what the network reads, never from the true target
         tracking = tuple(k for k in obs_keys if k in TRACKING_KEYS)
         obs_keys = tuple(k for k in obs_keys if k != "target_state" and k not in tracking) + ("target_image",)
-        return UnderstoodTargets(wrap(mirror_envs.make(env, obs_keys=obs_keys, **kwargs)), net, tracking)
+        return UnderstoodTargets(wrap(mirror_envs.make(env, obs_keys=obs_keys, **kwargs)), net, tracking,
+                                 guesses=shared_guesses(net))
     return wrap(mirror_envs.make(env, obs_keys=obs_keys, **kwargs))
 
 

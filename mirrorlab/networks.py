@@ -23,7 +23,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from mirrorlab.errors import MirrorlabError, unknown_name
-from mirrorlab.understanding import conv_precision, conv_stack, flat_size, to_float_image
+from mirrorlab.understanding import conv_precision, conv_stack, flat_size, run_convs, to_float_image
 
 
 def mlp(in_dim: int, hidden: int, layers: int = 2) -> nn.Sequential:
@@ -119,7 +119,10 @@ class PixelPolicyNet(nn.Module):
     of a convolution of the image and one of the target (its weights split
     along the input channels). The target's part is computed once per distinct
     target in the batch, not once per sample: a 2,048-frame rollout holds only
-    a dozen targets. The result is the same; only the work is less.
+    a dozen targets. The result is the same; only the work is less. With
+    ``target_memo`` a dict, the parts are also kept from one call to the next
+    while their number stays in the batch: the pose evaluation sets it on its
+    float64 copy, whose lanes show one target for up to 300 calls.
     """
 
     def __init__(self, state_dim: int, target_dim: int, action_dim: int, image_size: int = 40,
@@ -127,6 +130,8 @@ class PixelPolicyNet(nn.Module):
                  separate_critic: bool = False, ortho_init: bool = False):
         super().__init__()
         self.use_target_state = use_target_state
+        self.target_memo: dict[int, torch.Tensor] | None = None
+        """target number -> its part of the first convolution (maps, oh, ow), kept between calls; None: not kept"""
         self.obs_keys = ("state", "target_state", "image", "target_image") if use_target_state else (
             "state", "image", "target_image")
         self.pixels = conv_stack(6, maps)
@@ -159,9 +164,24 @@ class PixelPolicyNet(nn.Module):
                 # the first sample of each distinct target stands for all of them
                 firsts = torch.full((len(unique),), len(ids), device=ids.device).scatter_reduce(
                     0, inverse, torch.arange(len(ids), device=ids.device), "amin")
-                h = h + F.conv2d(to_float_image(target[firsts], dtype), w_target, None, first.stride)[inverse]
-            features = rest(h)
+                h = h + self._target_parts(target, unique, firsts, w_target, first.stride, dtype)[inverse]
+            features = run_convs(rest, h)
         return features.to(dtype)
+
+    def _target_parts(self, target, unique, firsts, weight, stride, dtype) -> torch.Tensor:
+        """(len(unique), maps, oh, ow): the first convolution of each distinct target (its image is
+        ``target[firsts[j]]``), taken from :attr:`target_memo` where it holds one."""
+        memo = self.target_memo
+        if memo is None:
+            return F.conv2d(to_float_image(target[firsts], dtype), weight, None, stride)
+        ids = unique.tolist()
+        new = [j for j, i in enumerate(ids) if i not in memo]
+        if new:
+            parts = F.conv2d(to_float_image(target[firsts[new]], dtype), weight, None, stride)
+            memo.update({ids[j]: part for j, part in zip(new, parts)})
+        for gone in set(memo) - set(ids):  # a target no lane shows any more
+            del memo[gone]
+        return torch.stack([memo[i] for i in ids])
 
     def forward(self, obs: dict[str, torch.Tensor], with_features: bool = False):
         pixels = self.pixel_features(obs)

@@ -386,11 +386,15 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     rows_10 = TABLE_10 if tracking_rows is None else tracking_rows
     groups: dict = {}
     for row in rows_10:
-        groups.setdefault((row.checkpoint, row.lead, row.targets), []).append(row)
-    # Pepper's rows first (its physics is the slowest), then the pictures read by the understanding network
-    by_cost = sorted(groups.values(), key=lambda g: ("pepper" not in g[0].title, g[0].targets == "ground-truth"))
-    jobs = [("10", f"Table 10: {g[0].title}, {g[0].targets}", table_10_group, (data, g, tracking_sequences))
-            for g in by_cost]
+        # one job per policy; the rows that read their targets with the understanding network share one, as
+        # every policy follows the same sequences and a picture read once is not read again
+        # (evaluation.shared_guesses)
+        key = ("understand", row.agent) if row.targets == "understand" else (row.checkpoint, row.lead)
+        groups.setdefault(key, []).append(row)
+    # the pictures read by the understanding network first, then Pepper's rows (its physics is the slowest)
+    by_cost = sorted(groups.values(), key=lambda g: (g[0].targets == "ground-truth", "pepper" not in g[0].title))
+    jobs = [("10", f"Table 10: {g[0].agent}, understood targets" if g[0].targets == "understand" else
+             f"Table 10: {g[0].title}", table_10_group, (data, g, tracking_sequences)) for g in by_cost]
     jobs.append(("gif", "Table 10's GIF", tracking_figure, (data, figures)))
     # the 1,000-pose rows first, the slowest (pictures, Pepper) before the others
     by_poses = sorted(shipped, key=lambda r: (-r.poses, r.targets == "ground-truth", "pepper" not in r.recipe))

@@ -316,6 +316,11 @@ class TrackingRow:
     lead: float | None = None
     """frames the policy leads its target by (:class:`mirrorlab.lead.Lead`); None: it acts as trained"""
 
+    @property
+    def agent(self) -> str:
+        """"reacher", "humanoid" or "pepper": the title's first word"""
+        return self.title.split(",")[0]
+
     def command(self, seed: int = 1) -> str:
         """The command that prints this row, agents starting from ``seed``."""
         return (f"python -m mirrorlab evaluate data/{self.checkpoint} --moving {self.moving} --sequences "

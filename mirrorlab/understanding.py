@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import hashlib
 import os
 
 import gymnasium as gym
@@ -79,6 +80,36 @@ def conv_stack(in_channels: int, maps: tuple[int, ...], kernel: int = 5, stride:
     return nn.Sequential(*layers, nn.Flatten())
 
 
+def im2col_conv2d(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None, stride: int) -> torch.Tensor:
+    """``F.conv2d(x, weight, bias, stride)`` without padding, as one matrix product over every output
+    pixel of the batch: (B * oh * ow, C * k * k) patches times (C * k * k, O) weights.
+
+    ``x`` (B, C, H, W), any strides; ``weight`` (O, C, k, k). Returns (B, O, oh, ow), a view in
+    channels-last order. Why: in float64 torch's CPU convolution loops over the batch with a small
+    product per picture (oneDNN computes no float64), and the wide layers of the exact evaluation ran
+    1.4x (64 -> 64 maps) to 3.5x (64 -> 32 maps, 7x7 in) slower than this (benchmarks/evaluation.py)."""
+    B, C, H, W = x.shape
+    O, _, k, _ = weight.shape
+    oh, ow = (H - k) // stride + 1, (W - k) // stride + 1
+    s = x.stride()
+    patches = x.as_strided((B, oh, ow, C, k, k), (s[0], s[2] * stride, s[3] * stride, s[1], s[2], s[3]))
+    out = patches.reshape(B * oh * ow, C * k * k) @ weight.reshape(O, -1).t()
+    if bias is not None:
+        out += bias
+    return out.view(B, oh, ow, O).permute(0, 3, 1, 2)
+
+
+def run_convs(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """``layers(x)`` for (a slice of) a :func:`conv_stack`; in float64 its convolutions of 16 or more input
+    maps go through :func:`im2col_conv2d` (the first, on 3 or 6 picture channels, is as fast in torch's)."""
+    for layer in layers:
+        if isinstance(layer, nn.Conv2d) and x.dtype == torch.float64 and layer.in_channels >= 16:
+            x = im2col_conv2d(x, layer.weight, layer.bias, layer.stride[0])
+        else:
+            x = layer(x)
+    return x
+
+
 def flat_size(stack: nn.Module, channels: int, image_size: int) -> int:
     """Number of features ``stack`` makes from a (channels, image_size, image_size) picture."""
     with torch.no_grad():
@@ -105,7 +136,7 @@ class UnderstandingNet(nn.Module):
     def forward(self, image: torch.Tensor) -> torch.Tensor:
         dtype = self.head[0].weight.dtype  # float32, or float64 for the exact evaluation
         with conv_precision(image.device, dtype):
-            f = self.features(to_float_image(image, dtype))
+            f = run_convs(self.features, to_float_image(image, dtype))
         return self.head(f.to(dtype))
 
 
@@ -149,13 +180,28 @@ class PixelReader(nn.Module):
         dtype = self.readout.weight.dtype
         with conv_precision(image.device, dtype):
             if self.reads == "both":
-                f = self.pixels(torch.cat([to_float_image(image, dtype), to_float_image(target_image, dtype)], dim=1))
+                f = run_convs(self.pixels, torch.cat([to_float_image(image, dtype),
+                                                      to_float_image(target_image, dtype)], dim=1))
             else:  # the same as the 6-channel convolution with the own image's weights at zero
                 first = self.pixels[0]
                 h = nn.functional.conv2d(to_float_image(target_image, dtype), first.weight[:, 3:], first.bias,
                                          first.stride)
-                f = self.pixels[1:](h)
+                f = run_convs(self.pixels[1:], h)
         return self.readout(f.to(dtype))
+
+
+_GUESSES: dict[tuple, dict] = {}
+
+
+def shared_guesses(net: nn.Module) -> dict:
+    """The guesses ``net`` made so far in this process (picture digest -> guess), for every
+    :class:`UnderstoodTargets` that reads with it or with a network of the same class and the same
+    weights and dtype (each env loads its own copy): its class and a digest of its weights are the key."""
+    digest = hashlib.blake2b(digest_size=16)
+    for name, tensor in net.state_dict().items():
+        digest.update(name.encode())
+        digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+    return _GUESSES.setdefault((type(net).__qualname__, digest.digest()), {})
 
 
 class UnderstoodTargets(gym.ObservationWrapper):
@@ -170,9 +216,14 @@ class UnderstoodTargets(gym.ObservationWrapper):
     ``tracking``: tracking keys (:data:`mirrorlab.moving.TRACKING_KEYS`) to add, computed
     from the guesses by a :class:`mirrorlab.moving.TargetMotion` (a moving target's
     velocity as the network sees it move); the env must not observe them itself.
+
+    ``guesses``: a dict shared by wrappers that read with the same network (picture digest -> guess), so
+    a target picture another one has read is not read again: the still and tracking policies of Table
+    10 follow the same test sequences, whose pictures are the same whoever follows them.
     """
 
-    def __init__(self, env: gym.Env, net: UnderstandingNet, tracking: tuple[str, ...] = ()):
+    def __init__(self, env: gym.Env, net: UnderstandingNet, tracking: tuple[str, ...] = (),
+                 guesses: dict | None = None):
         from mirrorlab.moving import TargetMotion, tracking_dims
 
         super().__init__(env)
@@ -187,6 +238,7 @@ class UnderstoodTargets(gym.ObservationWrapper):
             spaces[key] = gym.spaces.Box(-np.inf, np.inf, shape=(tracking_dims(key, f),), dtype=np.float32)
         self.observation_space = gym.spaces.Dict(spaces)
         self.net = net.eval()
+        self.guesses = {} if guesses is None else guesses
         self.tracking = tuple(tracking)
         self.motion = TargetMotion(f)
         self._last_image: np.ndarray | None = None
@@ -201,8 +253,11 @@ class UnderstoodTargets(gym.ObservationWrapper):
     def observation(self, obs: dict) -> dict:
         image = obs["target_image"]
         if self._last_image is None or not np.array_equal(image, self._last_image):
-            with torch.no_grad():
-                self._guess = self.net(torch.from_numpy(image[None].copy()))[0].numpy().astype(np.float32)
+            key = hashlib.blake2b(np.ascontiguousarray(image).data, digest_size=16).digest()
+            if key not in self.guesses:
+                with torch.no_grad():
+                    self.guesses[key] = self.net(torch.from_numpy(image[None].copy()))[0].numpy().astype(np.float32)
+            self._guess = self.guesses[key]
             self._last_image = image.copy()
         out = {**obs, "target_state": self._guess.copy()}
         if self.tracking:

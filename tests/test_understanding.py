@@ -296,3 +296,59 @@ def test_a_target_reader_reads_the_target_alone_and_grafts_a_combined_run(small_
     assert torch.equal(saved["net.trunk.0.weight"][:, -6:], theirs["net.trunk.0.weight"][:, :6])  # state columns
     assert torch.equal(saved["aux_head.weight"], reader.readout.weight)
     assert torch.count_nonzero(saved["net.trunk.0.weight"][:, :-6]) > 0  # the pixels now carry the target
+
+
+@pytest.mark.parametrize("channels, size, maps, stride", [(64, 18, 64, 2), (64, 7, 32, 2), (16, 11, 8, 1)])
+def test_the_float64_convolution_as_one_product_is_torchs(channels, size, maps, stride):
+    from torch.nn import functional as F
+
+    from mirrorlab.understanding import im2col_conv2d
+
+    g = torch.Generator().manual_seed(0)
+    x = torch.rand(5, size, size, channels, generator=g, dtype=torch.float64).permute(0, 3, 1, 2)  # not contiguous
+    w = torch.randn(maps, channels, 5, 5, generator=g, dtype=torch.float64)
+    b = torch.randn(maps, generator=g, dtype=torch.float64)
+    assert torch.allclose(im2col_conv2d(x, w, b, stride), F.conv2d(x, w, b, stride), rtol=0, atol=1e-12)
+
+
+def test_target_parts_kept_between_calls_change_nothing_and_keep_only_the_batchs_targets():
+    from mirrorlab.networks import SemiModularNet
+
+    net = SemiModularNet(6, 4, 2).double()
+    targets = torch.randint(0, 256, (10, 3, 40, 40), dtype=torch.uint8)
+
+    def obs(ids):
+        ids = torch.tensor(ids)
+        return {"image": torch.randint(0, 256, (len(ids), 3, 40, 40), dtype=torch.uint8), "target_image": targets[ids],
+                "state": torch.zeros(len(ids), 6, dtype=torch.float64),
+                "target_state": torch.zeros(len(ids), 4, dtype=torch.float64), "target_id": ids}
+
+    calls = [obs([1, 2, 3]), obs([1, 2, 3]), obs([2, 3, 4])]
+    fresh = [net.pixel_features(o) for o in calls]
+    net.target_memo = {}
+    kept = [net.pixel_features(o) for o in calls]
+    assert all(torch.equal(a, b) for a, b in zip(fresh, kept))
+    assert set(net.target_memo) == {2, 3, 4}
+
+
+def test_understood_targets_share_the_guesses_of_one_network_and_not_of_another():
+    from mirrorlab.envs import make
+    from mirrorlab.understanding import UnderstandingNet, UnderstoodTargets, shared_guesses
+
+    torch.manual_seed(0)
+    net, other = UnderstandingNet(4), UnderstandingNet(4)
+    copy = UnderstandingNet(4)
+    copy.load_state_dict(net.state_dict())
+    reads = []
+    read = copy.forward
+    copy.forward = lambda image: reads.append(len(image)) or read(image)  # counts the pictures it reads
+    assert shared_guesses(copy) is shared_guesses(net) and shared_guesses(other) is not shared_guesses(net)
+    wrapped = [UnderstoodTargets(make("reacher", obs_keys=("state", "target_image")), n, guesses=shared_guesses(n))
+               for n in (net, copy)]
+    first, _ = wrapped[0].reset(seed=4)
+    second, _ = wrapped[1].reset(seed=4)  # the same target picture: read by the first already
+    assert reads == [] and np.array_equal(first["target_state"], second["target_state"])
+    wrapped[1].reset(seed=5)  # a new one
+    assert reads == [1]
+    for w in wrapped:
+        w.close()
