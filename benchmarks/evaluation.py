@@ -1,10 +1,17 @@
-"""Pose-evaluation speed: a pixel policy's poses one at a time vs side by side (lanes).
+"""Pose-evaluation speed of a pixel policy: what lanes and the float64 shortcuts save.
 
-Evaluates one shipped checkpoint (default: the semi-modular row's) on the same
-poses with ``lanes=1`` and with the default lanes, alternating for ``--rounds``
-rounds on this machine in this run, one torch thread; reports the median
-seconds of each, the ratio, and whether both reached every pose at the same
-frame (they must: the lanes change the batching, not the protocol).
+Evaluates one shipped checkpoint (default: the semi-modular row's) exactly (float64) on the same
+poses three ways, alternating for ``--rounds`` rounds on this machine in this run, one torch thread:
+
+- ``one at a time``: ``lanes=1``, torch's own convolutions, the target convolved every frame;
+- ``lanes, torch convolutions``: :data:`~mirrorlab.evaluation.PIXEL_LANES` poses side by side, the
+  convolutions as before;
+- ``lanes, shortcuts``: the default: the wide float64 convolutions as one matrix product
+  (:func:`mirrorlab.understanding.im2col_conv2d`) and each target's part of the first convolution kept
+  while its pose is tried (``PixelPolicyNet.target_memo``).
+
+It reports the median seconds of each, the ratios, and whether all three reached every pose at the
+same frame (they must: these change the work, not the protocol).
 
     python benchmarks/evaluation.py
     python benchmarks/evaluation.py --checkpoint data/reacher-combined/best.pt --poses 50
@@ -12,16 +19,33 @@ frame (they must: the lanes change the batching, not the protocol).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
 import time
+from unittest import mock
 
 import torch
 
+from mirrorlab import networks, understanding
 from mirrorlab.evaluation import PIXEL_LANES, evaluate_poses
-from mirrorlab.paths import DATA
 from mirrorlab.loaders import load_policy
+from mirrorlab.paths import DATA
+
+
+@contextlib.contextmanager
+def torch_convolutions():
+    """The evaluation as it was before the shortcuts: every layer torch's, no target part kept."""
+    plain = lambda layers, x: layers(x)  # noqa: E731
+    with mock.patch.object(networks, "run_convs", plain), mock.patch.object(understanding, "run_convs", plain), \
+            mock.patch.object(networks.PixelPolicyNet, "_target_parts", lambda self, target, unique, firsts, w, s, dtype:
+                              torch.nn.functional.conv2d(understanding.to_float_image(target[firsts], dtype), w, None, s)):
+        yield
+
+
+VARIANTS = {"one at a time": (1, torch_convolutions), "lanes, torch convolutions": (PIXEL_LANES, torch_convolutions),
+            "lanes, shortcuts": (PIXEL_LANES, contextlib.nullcontext)}
 
 
 def main() -> None:
@@ -34,28 +58,33 @@ def main() -> None:
     a = p.parse_args()
     torch.set_num_threads(1)
     policy, ckpt = load_policy(a.checkpoint)
-    times: dict[int, list[float]] = {1: [], PIXEL_LANES: []}
+    times: dict[str, list[float]] = {name: [] for name in VARIANTS}
     outcomes = {}
     for _ in range(a.rounds):
-        for lanes in times:
-            t = time.perf_counter()
-            r = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=a.poses, seed=a.seed, lanes=lanes)
-            times[lanes].append(time.perf_counter() - t)
-            outcomes[lanes] = r.frames_to_reach
-    one, many = (statistics.median(times[k]) for k in times)
-    same = outcomes[1] == outcomes[PIXEL_LANES]
-    print(f"{a.checkpoint}: {a.poses} poses, seed {a.seed}, median of {a.rounds} rounds")
-    print(f"  one pose at a time   {one:7.1f} s")
-    print(f"  {PIXEL_LANES} lanes             {many:7.1f} s   ({one / many:.2f}x faster)")
-    print(f"  same frames to reach for every pose: {same}")
+        for name, (lanes, context) in VARIANTS.items():
+            with context():
+                t = time.perf_counter()
+                r = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=a.poses, seed=a.seed, lanes=lanes)
+                times[name].append(time.perf_counter() - t)
+            outcomes[name] = (r.frames_to_reach, r.traces)
+    median = {name: statistics.median(t) for name, t in times.items()}
+    same = all(o == outcomes["one at a time"] for o in outcomes.values())
+    base = median["one at a time"]
+    print(f"{a.checkpoint}: {a.poses} poses, seed {a.seed}, exact (float64), median of {a.rounds} rounds")
+    for name, s in median.items():
+        print(f"  {name:27s} {s:7.1f} s   ({base / s:.2f}x the first)")
+    print(f"  the shortcuts against torch's convolutions in lanes: "
+          f"{median['lanes, torch convolutions'] / median['lanes, shortcuts']:.2f}x faster")
+    print(f"  the same potential at every frame of every pose: {same}")
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"checkpoint": os.path.relpath(a.checkpoint), "poses": a.poses, "seed": a.seed, "rounds": a.rounds,
-                       "seconds_one_at_a_time": round(one, 2), "seconds_lanes": round(many, 2),
-                       "lanes": PIXEL_LANES, "speedup": round(one / many, 2), "same_frames_to_reach": same},
-                      f, indent=2)
+            json.dump({"checkpoint": os.path.relpath(a.checkpoint), "poses": a.poses, "seed": a.seed,
+                       "rounds": a.rounds, "lanes": PIXEL_LANES, "seconds": {k: round(v, 2) for k, v in median.items()},
+                       "speedup_lanes": round(base / median["lanes, torch convolutions"], 2),
+                       "speedup_shortcuts": round(median["lanes, torch convolutions"] / median["lanes, shortcuts"], 2),
+                       "same_potentials": same}, f, indent=2)
     if not same:
-        raise SystemExit("the lanes reached different poses from the one-at-a-time loop")
+        raise SystemExit("the variants reached different poses or potentials")
 
 
 if __name__ == "__main__":
