@@ -11,7 +11,6 @@ periodic tests and the evaluation build their envs without these wrappers. ``tra
 """
 from __future__ import annotations
 
-import math
 from functools import partial
 
 import gymnasium as gym
@@ -28,12 +27,8 @@ class RetryMissed(gym.Wrapper):
     above :data:`MISSED_AT`) hands the same target to the next episode, from a new start pose.
 
     The poses a policy misses come back until it reaches them, instead of once in the pool's 2000.
-    The draw is made from the env's own random generator, after the start pose and before any new
-    target, so a run is the same numbers whatever wraps the env.
-
-    With moving targets only still episodes (n = infinity) are retried, as still episodes: a moving
-    target is never missed at one pose, and a tracker trained on sequences alone forgot the far still
-    poses its static policy had practised this way (docs/experiments.md, "The tracker's still poses").
+    For still targets only. The draw is made from the env's own random generator, after the start
+    pose and before any new target, so a run is the same numbers whatever wraps the env.
     """
 
     def __init__(self, env: gym.Env, p: float):
@@ -41,14 +36,14 @@ class RetryMissed(gym.Wrapper):
         if not 0.0 <= float(p) < 1.0:
             raise MirrorlabError(f"retry_missed {p} must be a probability in [0, 1): 1 would keep a missed target "
                                  f"forever")
+        if getattr(env.unwrapped, "moving", None) is not None:
+            raise MirrorlabError("retry_missed is for still targets: leave it at 0 with moving targets")
         self.p = float(p)
-        self._missed = False  # did the last episode end with its (still) target missed?
+        self._missed = False  # did the last episode end with its target missed?
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        base = self.env.unwrapped
-        still = getattr(base, "moving", None) is None or base.rate == math.inf
-        self._missed = bool(truncated) and still and info["potential"] >= MISSED_AT
+        self._missed = bool(truncated) and info["potential"] >= MISSED_AT
         return obs, reward, terminated, truncated, info
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -56,13 +51,6 @@ class RetryMissed(gym.Wrapper):
         if not (missed and self.p) or (options or {}).get("target_pose") is not None:
             return self.env.reset(seed=seed, options=options)
         env = self.env.unwrapped
-        if getattr(env, "moving", None) is not None:
-            # a moving env draws its target from a sequence: the missed pose comes back as a still episode's
-            target = env.target_q.copy()
-            if env.np_random.random() >= self.p:
-                return self.env.reset(seed=seed, options=options)
-            self.env.reset(seed=seed, options={**(options or {}), "moving": math.inf})
-            return env.retarget(target)
         # start the episode on the missed target; then keep it with probability p, or draw a new one
         obs, info = self.env.reset(seed=seed, options={**(options or {}), "target_pose": env.target_q})
         if env.np_random.random() < self.p:

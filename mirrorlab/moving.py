@@ -141,13 +141,12 @@ def parse_moving(text: str):
 def training_env_kwargs(moving, retry_missed: float = 0.0) -> dict:
     """The training envs' moving-target kwargs for the setting ``moving`` (None: none):
     ``{"moving": rates, "sequences": "train"}``. Like ``retry_missed`` they are a training
-    curriculum, not the task, so they stay out of a run's ``env_kwargs``. A bad value is a
-    one-line error; so is ``retry_missed`` beside rates without a still one (it retries still
-    episodes only, :class:`mirrorlab.curricula.RetryMissed`)."""
+    curriculum, not the task, so they stay out of a run's ``env_kwargs``. A bad value, or
+    ``retry_missed`` beside it (a still-target curriculum), is a one-line error."""
     if moving is None:
         return {}
     rates = check_moving(moving)
-    if retry_missed and STILL not in rates:
-        raise MirrorlabError(f"moving {moving!r} and retry_missed {retry_missed}: retry_missed retries still "
-                             f"targets, and these rates have none; add inf or set retry_missed=0")
+    if retry_missed:
+        raise MirrorlabError(f"moving {moving!r} and retry_missed {retry_missed}: retry_missed is for still targets; "
+                             f"set retry_missed=0 with moving targets")
     return {"moving": rates if len(rates) > 1 else rates[0], "sequences": TRAIN_SEQUENCES}

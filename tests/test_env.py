@@ -211,26 +211,6 @@ def test_retry_missed_hands_a_missed_target_to_the_next_episode():
         RetryMissed(make("reacher"), 1.0)
 
 
-def test_retry_missed_with_moving_targets_retries_still_episodes_as_still_ones():
-    import math
-
-    env = RetryMissed(TimeLimit(make("reacher", obs_keys=STATE_ONLY, moving=(math.inf, 1), sequences="test"),
-                                max_episode_steps=3), 0.9)
-    env.reset(seed=2)
-    base, episodes = env.unwrapped, []
-    for _ in range(40):
-        first = base.target_q.copy()
-        for _ in range(3):
-            env.step(np.zeros(2))  # never reached: every still episode ends missed
-        episodes.append((base.rate, first, base.target_q.copy()))
-        env.reset()
-    env.close()
-    retried = [i for i in range(1, 40) if np.array_equal(episodes[i][1], episodes[i - 1][2])]
-    assert len(retried) >= 10  # missed still targets come back (about 9 in 10 of the still episodes)
-    assert all(episodes[i - 1][0] == math.inf and episodes[i][0] == math.inf for i in retried)
-    assert any(rate == 1 for rate, _, _ in episodes)  # moving episodes still come, and are never retried
-
-
 def test_retry_missed_draws_what_the_env_would_draw_without_it():
     """A curriculum must not change the episodes it does not retry: the wrapped env's targets are
     the plain env's until the first retry, and its draws come from the env's own generator."""

@@ -36,7 +36,7 @@ def test_a_bad_moving_setting_is_one_line_before_any_work(value, tmp_path, capsy
 
 
 def test_moving_is_refused_beside_retry_missed_and_from_python_too(tmp_path):
-    with pytest.raises(MirrorlabError, match="retry_missed retries still targets, and these rates have none"):
+    with pytest.raises(MirrorlabError, match="retry_missed is for still targets"):
         train(frames=512, out=tmp_path / "x", progress=False, overrides={**SMALL, "moving": 1, "retry_missed": 0.5})
     with pytest.raises(MirrorlabError, match="give the frames per target pose"):
         train(frames=512, out=tmp_path / "y", progress=False, overrides={**SMALL, "moving": (math.inf, 0)})
