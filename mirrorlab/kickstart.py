@@ -80,11 +80,19 @@ class TeacherLoss:
     name = "teacher_loss"
     features = False
 
-    def __init__(self, teacher: torch.nn.Module, coef: float, device: str | torch.device = "cpu"):
+    def __init__(self, teacher: torch.nn.Module, coef: float, device: str | torch.device = "cpu",
+                 still_only: bool = False):
         self.teacher, self.coef = teacher.to(device).eval(), float(coef)
-        self.keys = tuple(teacher.obs_keys)
+        self.still_only = bool(still_only)
+        # still_only reads the target's velocity, which the rollout stores for a tracking network
+        self.keys = tuple(teacher.obs_keys) + (("target_velocity",) if still_only else ())
 
     def __call__(self, obs: dict[str, torch.Tensor], mean: torch.Tensor, features=None) -> torch.Tensor:
+        """The mean over the batch's frames (B,) of ||mu_student - mu_teacher||^2 / A; with ``still_only``
+        a frame whose target moves counts as zero (the weight of a still frame is the same either way)."""
         with torch.no_grad():
             teacher_mean, _ = self.teacher(obs)
-        return ((mean - teacher_mean) ** 2).mean()
+        per_frame = ((mean - teacher_mean) ** 2).mean(-1)
+        if self.still_only:
+            per_frame = per_frame * (obs["target_velocity"] == 0).all(-1)
+        return per_frame.mean()

@@ -91,6 +91,9 @@ class Extensions:
     (kickstarting, :mod:`mirrorlab.kickstart`); "" for none"""
     teacher_coef: float = 0.0
     """weight of the teacher loss"""
+    teacher_still: bool = False
+    """teach only on the frames whose target is still (its ``target_velocity`` zero): a tracker keeps its
+    still-target teacher's actions there and is free where the target moves"""
     zero_at_target: bool = False
     """act with the network's mean minus the mean it gives when its target is where it already is:
     :mod:`mirrorlab.zero_at_target`"""

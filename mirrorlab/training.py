@@ -114,7 +114,7 @@ def extra_losses(policy: Policy, settings: Settings, teacher=None, device="cpu")
     if getattr(policy, HEAD, None) is not None and ext.aux_target_coef > 0:
         losses.append(AuxTargetLoss(getattr(policy, HEAD), ext.aux_target_coef))
     if teacher is not None and ext.teacher_coef > 0:
-        losses.append(TeacherLoss(teacher, ext.teacher_coef, device))
+        losses.append(TeacherLoss(teacher, ext.teacher_coef, device, still_only=ext.teacher_still))
     return tuple(losses)
 
 
@@ -138,6 +138,11 @@ def check_settings(settings: Settings, approach: str) -> None:
         raise MirrorlabError("teacher_coef needs a teacher: add --set teacher=PATH (a modular run's checkpoint)")
     if ext.teacher and ext.teacher_coef <= 0:
         raise MirrorlabError("a teacher needs a weight: add --set teacher_coef=1 (or another positive number)")
+    if ext.teacher_still and not ext.teacher:
+        raise MirrorlabError("teacher_still needs a teacher: add --set teacher=PATH (a still-target run's checkpoint)")
+    if ext.teacher_still and approach != "tracking":
+        raise MirrorlabError(f"teacher_still teaches on the frames whose target is still, which only a tracking "
+                             f"network sees (its target_velocity): use --approach tracking, or leave it out")
 
 
 def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned", frames: int = 1_000_000,

@@ -10,6 +10,7 @@ from conftest import ROOT
 from mirrorlab.__main__ import main
 from mirrorlab.errors import MirrorlabError
 from mirrorlab.moving import MOVING_SCHEDULE, parse_moving, training_env_kwargs
+from mirrorlab.paths import DATA
 from mirrorlab.runfolder import read_log
 from mirrorlab.training import train
 
@@ -163,3 +164,25 @@ def test_table_10_rows_give_what_their_command_prints(capsys):
         assert float(printed[key]) == pytest.approx(result[key]), key
     table = table_10_markdown([result])
     assert f"| static | ground-truth | 3 | 1 | {100 * result['fraction_under_threshold']:.1f} % |" in table
+
+
+def test_a_still_only_teacher_teaches_on_still_frames_alone(tmp_path):
+    from mirrorlab.kickstart import TeacherLoss
+
+    class Zero(torch.nn.Module):
+        obs_keys = ("state", "target_state")
+
+        def forward(self, obs):
+            return torch.zeros(len(obs["state"]), 2), torch.zeros(len(obs["state"]))
+
+    obs = {"state": torch.zeros(4, 6), "target_state": torch.zeros(4, 4),
+           "target_velocity": torch.tensor([[0.0] * 4, [0.1, 0, 0, 0], [0.0] * 4, [0, 0, 0, -0.2]])}
+    mean = torch.ones(4, 2)
+    assert TeacherLoss(Zero(), 1.0)(obs, mean).item() == 1.0
+    still = TeacherLoss(Zero(), 1.0, still_only=True)
+    assert "target_velocity" in still.keys and still(obs, mean).item() == 0.5  # 2 still frames of 4
+    with pytest.raises(MirrorlabError, match="teacher_still teaches on the frames whose target is still"):
+        train(frames=512, out=tmp_path / "x", progress=False,
+              overrides={**SMALL, "teacher": str(DATA / "reacher-modular" / "last.pt"), "teacher_coef": 1.0,
+                         "teacher_still": True})
+    assert not (tmp_path / "x").exists()
