@@ -125,11 +125,15 @@ REACHER_COMBINED = Recipe(
 # velocity-distance: on a moving target the velocity reward pays a follower k frames behind as much as a tracker
 # (mirrorlab.rewards), and its run kept the static policy's lag (9 frames at n = 1 through 150k frames)
 REACHER_TRACKING_SETTINGS = dict(lr=1e-4, gamma=0.99, moving=MOVING_SCHEDULE)
+# the static policy it grows from also teaches it, on the frames whose target is still only (teacher_still): trained
+# on sequences alone the tracker forgot far still poses (278 of 300 validation poses against its start's 294); so
+# taught, 299 of 300, and more frames under 0.1 at n = 1 too (docs/experiments.md, "The tracker's still poses")
+STILL_TEACHER = dict(teacher_coef=10.0, teacher_still=True)
 REACHER_TRACKING = Recipe(
     "reacher-tracking",
     (Stage("policy", "train", _train("reacher", 1_000_000, "tracking", reward="velocity-distance",
-                                     **REACHER_TRACKING_SETTINGS),
-           {"init_policy": "reacher-modular/policy/last.pt"}),),
+                                     **REACHER_TRACKING_SETTINGS, **STILL_TEACHER),
+           {"init_policy": "reacher-modular/policy/last.pt", "teacher": "reacher-modular/policy/last.pt"}),),
     checkpoint="last.pt",
     about="Table 10's tracking rows: the modular policy grown to read the target's velocity, trained on "
           "moving targets")
