@@ -137,12 +137,12 @@ REACHER_TRACKING = Recipe(
     checkpoint="last.pt",
     about="Table 10's tracking rows: the modular policy grown to read the target's velocity, trained on "
           "moving targets")
-# the humanoid's tracking network: the same graft and training from the humanoid row's policy
+# the humanoid's tracking network: the same graft, teacher and training from the humanoid row's policy
 HUMANOID_TRACKING = Recipe(
     "humanoid-tracking",
     (Stage("policy", "train", _train("humanoid", 1_000_000, "tracking", reward="velocity-distance",
-                                     **REACHER_TRACKING_SETTINGS),
-           {"init_policy": "humanoid-modular/policy/best.pt"}),),
+                                     **REACHER_TRACKING_SETTINGS, **STILL_TEACHER),
+           {"init_policy": "humanoid-modular/policy/best.pt", "teacher": "humanoid-modular/policy/best.pt"}),),
     checkpoint="last.pt", seeds=(0,),
     about="Table 10's humanoid tracking row: the humanoid row's policy grown to read the target's velocity, trained "
           "on moving targets")

@@ -358,15 +358,15 @@ def choose_lead(policy, env: str, env_kwargs: dict, leads,
         record_sequences(get_agent(env), sequences, 300, seed=LEAD_VALIDATION_SEED).save(validation)
         swept = [evaluate_moving(Lead(policy, k), env, env_kwargs, moving=1, sequences=sequences,
                                  sequence_set=validation, seed=LEAD_VALIDATION_START_SEED).summary() for k in leads]
-    best = min(range(len(leads)), key=lambda i: swept[i]["mean_potential"])
+    best = min(range(len(leads)), key=lambda i: swept[i]["mean_potential"])  # a tie: the first, the smaller lead
     return leads[best], swept
 
 
 TRACKING_LEAD = 1
 """frames the reacher's tracking policy leads its target by in Table 10, :func:`choose_lead`'s pick
 (a test checks it): on the 30 validation sequences (seed 12, never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames
-gave lags of 3, 2, 2, 1, 1 and mean potentials of 0.0293, 0.0288, 0.0291, 0.0300, 0.0317 m: 1 is the smallest mean
-(docs/decisions.md, "Tracking")"""
+gave lags of 4, 3, 3, 2, 2 and mean potentials of 0.0295, 0.0287, 0.0287, 0.0294, 0.0309 m: 1 and 2 share the
+smallest mean, and a tie goes to the smaller lead (docs/decisions.md, "Tracking")"""
 HUMANOID_LEAD = 4
 """frames the humanoid's tracking policy leads its target by, :func:`choose_lead`'s pick (a test
 checks it): on 30 validation sequences of the torso's random movement (seed 12, never reported) at n = 1, leads of
