@@ -370,8 +370,8 @@ smallest mean, and a tie goes to the smaller lead (docs/decisions.md, "Tracking"
 HUMANOID_LEAD = 4
 """frames the humanoid's tracking policy leads its target by, :func:`choose_lead`'s pick (a test
 checks it): on 30 validation sequences of the torso's random movement (seed 12, never reported) at n = 1, leads of
-0, 2, 3, 4, 5, 6 frames gave 44.7, 73.9, 81.3, 83.5, 82.5, 78.2 % of frames under 0.1 and mean potentials of 0.1148,
-0.0851, 0.0765, 0.0736, 0.0763, 0.0827 m: 4 is the smallest mean"""
+0, 2, 3, 4, 5, 6 frames gave 50.7, 77.0, 83.4, 85.7, 84.5, 80.6 % of frames under 0.1 and mean potentials of 0.1073,
+0.0778, 0.0699, 0.0677, 0.0708, 0.0772 m: 4 is the smallest mean"""
 TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/last.pt", None),
                      ("reacher", "tracking", "reacher-tracking/last.pt", None),
                      ("reacher", f"tracking, leading by {TRACKING_LEAD} frames", "reacher-tracking/last.pt",
