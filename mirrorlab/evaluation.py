@@ -260,8 +260,7 @@ def make_test_env(policy: Policy, env: str, env_kwargs: dict, targets: str = "gr
         if "target_state" not in obs_keys:
             raise MirrorlabError("this policy reads no target state (combined approach): evaluate it with "
                                  "--targets ground-truth, it already sees only the target image")
-        path = understanding_checkpoint(env, understanding)
-        net = _understanding_net(path, env, kwargs.get("image_size", 40))
+        net = _understanding_net(understanding, env, kwargs.get("image_size", 40))
         net = as_exact(net) if exact else net
         # the tracking inputs too come from what the network reads, never from the true target
         tracking = tuple(k for k in obs_keys if k in TRACKING_KEYS)
