@@ -134,13 +134,15 @@ REACHER_TRACKING = Recipe(
     (Stage("policy", "train", _train("reacher", 1_000_000, "tracking", reward="velocity-distance",
                                      **REACHER_TRACKING_SETTINGS, **STILL_TEACHER),
            {"init_policy": "reacher-modular/policy/last.pt", "teacher": "reacher-modular/policy/last.pt"}),),
-    checkpoint="last.pt",
+    checkpoint="last.pt", seeds=(0,),
     about="Table 10's tracking rows: the modular policy grown to read the target's velocity, trained on "
           "moving targets")
-# the humanoid's tracking network: the same graft, teacher and training from the humanoid row's policy
+# the humanoid's tracking network: the same graft, teacher and training from the humanoid row's policy, for twice
+# the frames: in 1M frames its periodic tracking test (n = 1, no lead) rose steadily, 21 % -> 39 % of frames under
+# 0.1, still rising as the learning rate reached zero (docs/experiments.md, "The torso's tracker, longer")
 HUMANOID_TRACKING = Recipe(
     "humanoid-tracking",
-    (Stage("policy", "train", _train("humanoid", 1_000_000, "tracking", reward="velocity-distance",
+    (Stage("policy", "train", _train("humanoid", 2_000_000, "tracking", reward="velocity-distance",
                                      **REACHER_TRACKING_SETTINGS, **STILL_TEACHER),
            {"init_policy": "humanoid-modular/policy/best.pt", "teacher": "humanoid-modular/policy/best.pt"}),),
     checkpoint="last.pt", seeds=(0,),

@@ -342,11 +342,19 @@ LEAD_VALIDATION_START_SEED = 10001
 """the agents' start poses on the validation sequences"""
 
 
+LAG_BOUND = 2
+"""frames: the most a tracker may lag its target at n = 1 (the lag :func:`choose_lead` holds a lead to). A tracker
+"follows" a target when it is where the target was at most this many frames ago; the mean potential alone
+would trade frames of lag for a millimetre (docs/decisions.md, "Tracking")"""
+
+
 def choose_lead(policy, env: str, env_kwargs: dict, leads,
-                sequences: int = LEAD_VALIDATION_SEQUENCES) -> tuple[int, list]:
-    """The rule that sets a tracker's lead: of ``leads`` (frames), the one whose led policy has the smallest
-    mean potential on ``sequences`` validation sequences at n = 1 (random movement of
-    :data:`LEAD_VALIDATION_SEED`, recorded here, exact evaluation). Returns (that lead, each lead's summary)."""
+                sequences: int = LEAD_VALIDATION_SEQUENCES, lag_bound: int = LAG_BOUND) -> tuple[int, list]:
+    """The rule that sets a tracker's lead, on ``sequences`` validation sequences at n = 1 (random movement of
+    :data:`LEAD_VALIDATION_SEED`, recorded here, exact evaluation): of the ``leads`` (frames) whose led policy
+    lags at most ``lag_bound`` frames, the one with the smallest mean potential; when none does, the one with the
+    smallest lag (then the smallest mean potential). A tie goes to the smaller lead.
+    Returns (that lead, each lead's summary)."""
     import tempfile
 
     from mirrorlab.envs import get_agent
@@ -358,20 +366,25 @@ def choose_lead(policy, env: str, env_kwargs: dict, leads,
         record_sequences(get_agent(env), sequences, 300, seed=LEAD_VALIDATION_SEED).save(validation)
         swept = [evaluate_moving(Lead(policy, k), env, env_kwargs, moving=1, sequences=sequences,
                                  sequence_set=validation, seed=LEAD_VALIDATION_START_SEED).summary() for k in leads]
-    best = min(range(len(leads)), key=lambda i: swept[i]["mean_potential"])  # a tie: the first, the smaller lead
+    following = [i for i in range(len(leads)) if swept[i]["lag_frames"] <= lag_bound]
+    if following:
+        best = min(following, key=lambda i: swept[i]["mean_potential"])  # a tie: the first, the smaller lead
+    else:
+        best = min(range(len(leads)), key=lambda i: (swept[i]["lag_frames"], swept[i]["mean_potential"]))
     return leads[best], swept
 
 
-TRACKING_LEAD = 1
+TRACKING_LEAD = 3
 """frames the reacher's tracking policy leads its target by in Table 10, :func:`choose_lead`'s pick
 (a test checks it): on the 30 validation sequences (seed 12, never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames
-gave lags of 4, 3, 3, 2, 2 and mean potentials of 0.0295, 0.0287, 0.0287, 0.0294, 0.0309 m: 1 and 2 share the
-smallest mean, and a tie goes to the smaller lead (docs/decisions.md, "Tracking")"""
+gave lags of 4, 3, 3, 2, 2 and mean potentials of 0.0295, 0.0287, 0.0287, 0.0294, 0.0309 m: 3 and 4 lag at most
+:data:`LAG_BOUND` frames, and 3 has the smaller mean (docs/decisions.md, "Tracking")"""
 HUMANOID_LEAD = 4
 """frames the humanoid's tracking policy leads its target by, :func:`choose_lead`'s pick (a test
 checks it): on 30 validation sequences of the torso's random movement (seed 12, never reported) at n = 1, leads of
 0, 2, 3, 4, 5, 6 frames gave 50.7, 77.0, 83.4, 85.7, 84.5, 80.6 % of frames under 0.1 and mean potentials of 0.1073,
-0.0778, 0.0699, 0.0677, 0.0708, 0.0772 m: 4 is the smallest mean"""
+0.0778, 0.0699, 0.0677, 0.0708, 0.0772 m and lags of 3, 1, 1, 0, 0, 0: 4 is the smallest mean of those
+lagging at most :data:`LAG_BOUND` frames"""
 TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/last.pt", None),
                      ("reacher", "tracking", "reacher-tracking/last.pt", None),
                      ("reacher", f"tracking, leading by {TRACKING_LEAD} frames", "reacher-tracking/last.pt",
