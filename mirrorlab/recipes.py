@@ -129,17 +129,10 @@ REACHER_TRACKING_SETTINGS = dict(lr=1e-4, gamma=0.99, moving=MOVING_SCHEDULE)
 # on sequences alone the tracker forgot far still poses (278 of 300 validation poses against its start's 294); so
 # taught, 299 of 300, and more frames under 0.1 at n = 1 too (docs/experiments.md, "The tracker's still poses")
 STILL_TEACHER = dict(teacher_coef=10.0, teacher_still=True)
-# the tracker starts with its action mean 1.5 times the modular policy's: a target moving every frame asks for a
-# firmer pull than a still one. The shipped tracker's actions times 1, 1.5, 2 and 3 (no training) lagged 4, 2, 2, 1
-# frames at n = 1 on the validation sequences, mean potentials 0.0295, 0.0276, 0.0288, 0.0317 m; trained from the
-# larger mean (seed 11): 299 of 300 still poses either way, 99.7 % of n = 1 frames under 0.1 against 99.5 %, lag 3
-# against 3 at no lead and 2 against 3 at a lead of 2 (docs/experiments.md, "The tracker's gain")
-REACHER_ACTION_GAIN = 1.5
 REACHER_TRACKING = Recipe(
     "reacher-tracking",
     (Stage("policy", "train", _train("reacher", 1_000_000, "tracking", reward="velocity-distance",
-                                     init_action_gain=REACHER_ACTION_GAIN, **REACHER_TRACKING_SETTINGS,
-                                     **STILL_TEACHER),
+                                     **REACHER_TRACKING_SETTINGS, **STILL_TEACHER),
            {"init_policy": "reacher-modular/policy/last.pt", "teacher": "reacher-modular/policy/last.pt"}),),
     checkpoint="last.pt", seeds=(0,),
     about="Table 10's tracking rows: the modular policy grown to read the target's velocity, trained on "
