@@ -99,11 +99,17 @@ def human_behind_baseline(clip: motion.Clip, k: int = 1, scale: float = motion.C
 
 def demands(r: motion.Retargeted, joints: tuple[str, ...]) -> dict:
     """Per driven joint: the fraction of frames the clip asks for an angle outside the limits, and the
-    95th percentile and largest change of the clip's (unclamped) angle from one frame to the next (rad)."""
+    95th percentile and largest change of the clip's (unclamped) angle from one frame to the next (rad).
+    (Outside the joint's own limits: on a frame where another joint is clamped, Pepper's target may move
+    this one too, which :attr:`~mirrorlab.motion.Retargeted.clamped` marks.)"""
+    from mirrorlab.envs import get_agent
+
+    ranges = get_agent(r.agent).ranges
+    outside = (r.raw < ranges[:, 0]) | (r.raw > ranges[:, 1])
     step = np.abs(motion._wrap(np.diff(r.raw, axis=0)))  # a pitch past +-pi wraps: the shorter way round
     out = {}
     for j in np.flatnonzero(r.driven):
-        out[joints[j]] = {"outside_limits": round(float(r.clamped[:, j].mean()), 4),
+        out[joints[j]] = {"outside_limits": round(float(outside[:, j].mean()), 4),
                           "step_p95_rad": round(float(np.percentile(step[:, j], 95)), 4),
                           "step_max_rad": round(float(step[:, j].max()), 4)}
     return out

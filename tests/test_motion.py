@@ -144,6 +144,52 @@ def test_pepper_takes_the_human_elbows_and_wrists_exactly_where_no_limit_is_hit(
     assert np.abs(body[free] - r.key_points[free]).max() < 1e-6
 
 
+def _pepper_errors_mm(r: motion.Retargeted, q: np.ndarray) -> float:
+    """The mean of Pepper's mean elbow and mean wrist distance (mm) at ``q`` to the human's (``r.key_points``)."""
+    spec = get_agent("pepper")
+    elbows, wrists = [], []
+    for side, (e, w) in zip(("left", "right"), ((0, 1), (2, 3))):  # Pepper's key points: left arm first
+        elbow, wrist = motion.pepper_fk(q[:, motion._side_columns(spec, side)], side)
+        elbows.append(np.linalg.norm(elbow - r.key_points[:, e], axis=1))
+        wrists.append(np.linalg.norm(wrist - r.key_points[:, w], axis=1))
+    return 1000 * (np.mean(elbows) + np.mean(wrists)) / 2
+
+
+def test_pepper_retargeting_is_continuous_where_the_limits_leave_the_choice():
+    """Every clip at 1x, 60 Hz frames: where a frame of an arm is clamped, its driven joints never step more than
+    1.5 rad to or from it, no step reaches 3 rad, and the elbows and wrists stay within 8 mm of each frame's own
+    best pose (the same retargeting with both weights 0).
+
+    Solved frame by frame, a wanted ElbowYaw past +-pi flips from one limit to the other (4.17 rad in a frame at
+    a clamped frame on 8 of the 15 clips, 2.25 rad on dance_b) and the shoulder's two roots swap (2.2-2.5 rad of
+    ShoulderPitch): the per-frame solution does here too. Pepper's max speeds allow 0.12-0.15 rad per 60 Hz frame;
+    the largest steps left at a clamped frame are 0.81 rad (backflip) and, on spin, 1.38 rad of ElbowYaw at a
+    nearly straight elbow, one clamped frame between two exact ones. Between two exact frames the step is the
+    exact solution's own: up to 2.6 rad where the arm passes near the shoulder's pole (punch) or a straight elbow
+    (jump). The error grows most on dance_a (6.6 mm), where the per-frame path asks for several times Pepper's
+    max speeds.
+    """
+    spec = get_agent("pepper")
+    per_frame_steps = []
+    for name in motion.clip_names():
+        arm = motion.resample(motion.load_clip(name), speed=1.0, dt=1 / 60)
+        r = motion.retarget(arm, spec)
+        per_frame = r.q.copy()
+        for side in motion.SIDES:
+            cols = motion._side_columns(spec, side)
+            d, f = (v @ motion.SKELETON_TO_AGENT.T for v in arm.directions(side))
+            _, per_frame[:, cols] = motion.retarget_pepper(d, f, side, spec.ranges[cols], spec.start_pose[cols[2]],
+                                                           continuity=0.0, overspeed=0.0)
+            step = np.abs(np.diff(r.q[:, cols], axis=0)).max(1)
+            clamped = r.clamped[:, cols].any(1)
+            at_a_clamp = clamped[1:] | clamped[:-1]
+            assert step[at_a_clamp].max(initial=0.0) <= 1.5, (name, side)
+            assert step.max() < 3.0, (name, side)
+            per_frame_steps.append(np.abs(np.diff(per_frame[:, cols], axis=0)).max())
+        assert _pepper_errors_mm(r, r.q) <= _pepper_errors_mm(r, per_frame) + 8.0, name
+    assert max(per_frame_steps) > 4.0  # without the weights, the yaw flips from limit to limit
+
+
 @pytest.mark.parametrize("agent", AGENTS)
 @pytest.mark.parametrize("name", ["dance_a", "dance_b"])
 def test_the_retargeted_elbow_and_wrist_paths_correlate_with_the_clip_own(agent, name):
