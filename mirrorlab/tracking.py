@@ -382,8 +382,8 @@ gave lags of 4, 3, 3, 2, 2 and mean potentials of 0.0295, 0.0287, 0.0287, 0.0294
 HUMANOID_LEAD = 4
 """frames the humanoid's tracking policy leads its target by, :func:`choose_lead`'s pick (a test
 checks it): on 30 validation sequences of the torso's random movement (seed 12, never reported) at n = 1, leads of
-0, 2, 3, 4, 5, 6 frames gave 50.7, 77.0, 83.4, 85.7, 84.5, 80.6 % of frames under 0.1 and mean potentials of 0.1073,
-0.0778, 0.0699, 0.0677, 0.0708, 0.0772 m and lags of 3, 1, 1, 0, 0, 0: 4 is the smallest mean of those
+0, 2, 3, 4, 5, 6 frames gave 54.3, 81.4, 86.0, 87.4, 86.7, 82.3 % of frames under 0.1, mean potentials of 0.1037,
+0.0733, 0.0653, 0.0637, 0.0677, 0.0752 m and lags of 3, 1, 1, 0, 0, 0: 4 is the smallest mean of those
 lagging at most :data:`LAG_BOUND` frames"""
 TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/last.pt", None),
                      ("reacher", "tracking", "reacher-tracking/last.pt", None),
