@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from mirrorlab import dance, motion, tracking
+from mirrorlab import dance, motion, pepper_retarget, tracking
 from mirrorlab.envs import get_agent
 from mirrorlab.envs.world import PybulletWorld
 from mirrorlab.errors import MirrorlabError
@@ -178,7 +178,7 @@ def test_pepper_retargeting_is_continuous_where_the_limits_leave_the_choice():
         for side in motion.SIDES:
             cols = motion._side_columns(spec, side)
             d, f = (v @ motion.SKELETON_TO_AGENT.T for v in arm.directions(side))
-            _, per_frame[:, cols] = motion.retarget_pepper(d, f, side, spec.ranges[cols], spec.start_pose[cols[2]],
+            _, per_frame[:, cols] = pepper_retarget.retarget_pepper(d, f, side, spec.ranges[cols], spec.start_pose[cols[2]],
                                                            continuity=0.0, overspeed=0.0)
             step = np.abs(np.diff(r.q[:, cols], axis=0)).max(1)
             clamped = r.clamped[:, cols].any(1)
