@@ -224,9 +224,12 @@ def retrain(tasks: list[Task], jobs: int = 1, ray: str | None = None, progress: 
     bar = Progress(tasks, progress)
     try:
         todo = []
+        unused = _unused_datasets(tasks)
         for task in tasks:
             if is_done(task):
                 bar.finish(task, "finished before, skipped")
+            elif task.id in unused:
+                bar.finish(task, "not needed (every stage that reads it is finished), skipped")
             else:
                 todo.append(task)
         if todo:
@@ -236,6 +239,18 @@ def retrain(tasks: list[Task], jobs: int = 1, ray: str | None = None, progress: 
         if main:
             signal.signal(signal.SIGTERM, old_handler)
     return tasks
+
+
+def _unused_datasets(tasks: list[Task]) -> set[str]:
+    """The ids of the unfinished dataset stages that every stage reading them has finished without: a dataset
+    is an intermediate that no table evaluates, and a copy of ``runs/`` may keep the networks but not their
+    images (hundreds of MB), so it is made again only for a stage that still needs it."""
+    readers: dict[str, list[Task]] = {}
+    for task in tasks:
+        for need in task.needs:
+            readers.setdefault(need, []).append(task)
+    return {t.id for t in tasks if t.command == "dataset" and not is_done(t) and readers.get(t.id)
+            and all(is_done(r) for r in readers[t.id])}
 
 
 def _failed(task: Task, code: int) -> MirrorlabError:

@@ -216,3 +216,20 @@ def test_ship_never_overwrites_a_folder_another_run_made(tmp_path):
     (tmp_path / "data/tiny-a/run.json").write_text(json.dumps({"env": "reacher"}))  # made by hand, no recipe
     with pytest.raises(MirrorlabError, match="did not make.*rename that folder"):
         ship(tmp_path / "runs", tmp_path / "data", recipes)
+
+
+def test_a_dataset_every_reader_has_finished_without_is_not_made_again(tmp_path, capsys):
+    """A copy of runs/ keeps the understanding network but not its images: the dataset is not remade for it."""
+    from mirrorlab.retrain import _jsonable
+
+    recipes = {"tiny-u": Recipe("tiny-u", (Stage("dataset", "dataset", {"env": "reacher", "train": 64, "val": 32}),
+                                           Stage("network", "understand", {"epochs": 1}, {"dataset": "dataset"})),
+                                seeds=(0,))}
+    dataset, network = plan(runs=tmp_path, recipes=recipes)
+    network.folder.mkdir(parents=True)
+    (network.folder / DONE_FILE).write_text(json.dumps({"spec": _jsonable(network.spec())}))
+    retrain([dataset, network], progress=False, poll_s=0.2)
+    assert not (dataset.folder / DONE_FILE).exists()  # nothing ran
+    out = capsys.readouterr().out
+    assert "not needed (every stage that reads it is finished), skipped: tiny-u/seed0/dataset" in out
+    assert "finished before, skipped: tiny-u/seed0/network" in out
