@@ -71,6 +71,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mirrorlab.arms import (GEOMETRY, KEY_POINT_SIDES, PEPPER_ELBOW_OFFSET, PEPPER_ELBOW_TILT,  # noqa: F401
+                            PEPPER_FOREARM, ArmGeometry, _wrap, humanoid_fk, pepper_fk, rot_x, rot_y, rot_z)
 from mirrorlab.errors import MirrorlabError
 
 FRAME_SIZE = 44
@@ -187,24 +189,6 @@ def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:
     w0 = np.where(near, 1 - u, np.sin((1 - u) * theta) / np.where(near, 1, sin))
     w1 = np.where(near, u, np.sin(u * theta) / np.where(near, 1, sin))
     return quat_normalize(w0 * q0 + w1 * q1)
-
-
-def rot_x(a) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
-
-
-def rot_y(a) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
-
-
-def rot_z(a) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
 
 
 # --- the human's arms ----------------------------------------------------------
@@ -395,63 +379,7 @@ def resample(clip: Clip, speed: float = 1.0, dt: float = 1 / 60, cycles: int = 1
                    (1 - u) * f0[:, LEFT_ELBOW] + u * f1[:, LEFT_ELBOW], agent_t)
 
 
-# --- the agents' arms ----------------------------------------------------------
-@dataclass(frozen=True)
-class ArmGeometry:
-    """One agent arm's kinematics as retargeting needs them (the agents' frame, metres).
-
-    ``shoulder``: the shoulder joints' common point; ``upper``: shoulder to
-    elbow; ``forearm``: elbow to wrist (the key points' frames). The numbers are
-    the model files' (``assets/humanoid.urdf``, ``assets/pepper.urdf``); a
-    test holds them to pybullet's forward kinematics.
-    """
-
-    shoulder: tuple[float, float, float]
-    upper: float
-    forearm: float
-
-
-# Pepper's bicep -> elbow offset (LElbowYaw's origin; y negated on the right) and
-# the elbow frame's tilt (that origin's rpy pitch, -0.157079 rad): the model file's
-PEPPER_ELBOW_OFFSET = (0.1812, 0.015, 0.00013)
-PEPPER_ELBOW_TILT = 0.157079
-PEPPER_FOREARM = 0.15
-"""elbow roll axis to the wrist yaw joint (LWristYaw's origin)"""
-
-GEOMETRY = {
-    "humanoid": {"right": ArmGeometry((0.0, -0.17, 0.0), 0.28, 0.25),
-                 "left": ArmGeometry((0.0, 0.17, 0.0), 0.28, 0.25)},
-    "pepper": {side: ArmGeometry((-0.057, sign * 0.14974, 0.08682),
-                                 float(np.linalg.norm(PEPPER_ELBOW_OFFSET)), PEPPER_FOREARM)
-               for side, sign in (("left", 1.0), ("right", -1.0))},
-}
-"""agent -> arm side -> its :class:`ArmGeometry`"""
-
-KEY_POINT_SIDES = {"humanoid": ("right", "right", "left", "left"), "pepper": ("left", "left", "right", "right")}
-"""the side of each of the agent's 4 key points (elbow, wrist, elbow, wrist), in its key-point order"""
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    """Angles into (-pi, pi]."""
-    return np.pi - np.mod(np.pi - a, 2 * np.pi)
-
-
-def humanoid_fk(q: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray]:
-    """(elbow, wrist) positions (T, 3) of the humanoid torso's arm ``side`` at angles ``q`` (T, 3):
-    shoulder pitch, roll and elbow (radians), the agents' frame.
-
-    The model file's chain: pitch about -y, then roll about -x (right) or +x
-    (left), then the elbow about -y; at zero the arm hangs along -z.
-    """
-    g = GEOMETRY["humanoid"][side]
-    sign = 1.0 if side == "left" else -1.0
-    r = rot_y(-q[:, 0]) @ rot_x(sign * q[:, 1])
-    down = np.array([0.0, 0.0, -1.0])
-    elbow = np.asarray(g.shoulder) + g.upper * (r @ down)
-    wrist = elbow + g.forearm * np.einsum("tij,tj->ti", r @ rot_y(-q[:, 2]), np.broadcast_to(down, (len(q), 3)))
-    return elbow, wrist
-
-
+# --- the agents' arms (their kinematics: mirrorlab.arms) ----------------------
 TORSO_CONTINUITY = 0.002
 """m^2 per rad^2: what a change of the torso's shoulder angles from the previous frame costs in
 :func:`retarget_humanoid`, against the squared elbow and wrist distances (m^2): a 1 rad jump is
@@ -528,24 +456,6 @@ def retarget_humanoid(upper: np.ndarray, forearm: np.ndarray, elbow: np.ndarray,
         _, raw_out[t], out[t] = best
         previous = out[t]
     return raw_out, out
-
-
-def pepper_fk(q: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray]:
-    """(elbow, wrist) positions (T, 3) of Pepper's arm ``side`` at angles ``q`` (T, 4 or more):
-    ShoulderPitch, ShoulderRoll, ElbowYaw, ElbowRoll (radians), in the torso's frame.
-
-    The model file's chain: pitch about y, roll about z (the bicep), the elbow
-    at ``PEPPER_ELBOW_OFFSET`` in the bicep's frame, its frame pitched by
-    ``-PEPPER_ELBOW_TILT``, then ElbowYaw about x and ElbowRoll about z; the
-    wrist 0.15 m along the forearm's x. At zero the arm points forward (+x).
-    """
-    g = GEOMETRY["pepper"][side]
-    sign = 1.0 if side == "left" else -1.0
-    offset = np.array([PEPPER_ELBOW_OFFSET[0], sign * PEPPER_ELBOW_OFFSET[1], PEPPER_ELBOW_OFFSET[2]])
-    b = rot_y(q[:, 0]) @ rot_z(q[:, 1])
-    elbow = np.asarray(g.shoulder) + b @ offset
-    f = b @ rot_y(np.full(len(q), -PEPPER_ELBOW_TILT)) @ rot_x(q[:, 2]) @ rot_z(q[:, 3])
-    return elbow, elbow + PEPPER_FOREARM * f[:, :, 0]
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from mirrorlab.motion import GEOMETRY, PEPPER_ELBOW_OFFSET, PEPPER_ELBOW_TILT, _wrap, pepper_fk, rot_y, rot_z
+from mirrorlab.arms import GEOMETRY, PEPPER_ELBOW_OFFSET, PEPPER_ELBOW_TILT, _wrap, pepper_fk, rot_y, rot_z
 
 PEPPER_CONTINUITY = 0.002
 """m^2 per rad^2: what a change of Pepper's arm angles from one frame to the next costs in :func:`retarget_pepper`,

@@ -1,0 +1,126 @@
+"""What a body allows on a clip, without learning: controllers that know their body and the clip.
+
+A dance's numbers mix two limits: what the policy learned, and what the body can do at all. These
+controllers measure the second. Each reads what no policy reads (the joint angles, the clip's next
+frames, the actuator's law) and is scored by the dance's own measures (:func:`mirrorlab.tracking.summary`
+from frame :data:`mirrorlab.dance.DANCE_SKIP` on, against the same one-frame-behind baseline), so a goal
+that even they miss asks more of the body, or of the targets, than of the policy (docs/dance.md).
+
+- :func:`torso_ceiling`: the humanoid torso under computed torque. Its joints are torque driven (16 N m,
+  viscous damping 4 N m s/rad: a free joint runs at most 4 rad/s), so a clip asking faster is out of reach.
+- :class:`CommandFollower`: Pepper's gain-1 command follower. Its joints are position controlled, the
+  command moving by at most 5 % of a joint's range and 10 % of its max speed per frame (the thesis's
+  ``changeAngles``); the follower sends, each frame, the action that moves the command onto the target.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from mirrorlab import dance, tracking
+
+
+def torso_ceiling(clip: str, speed: float = 1.0, cycles: int = 2, time_constant: float = 1.0) -> dict:
+    """The humanoid torso following ``clip`` at ``speed`` under computed torque; the dance's measures.
+
+    Each frame t (0.0165 s), with the joints at ``q``, ``dq`` and the clip's target ``g_t`` (rad), the
+    controller asks for the acceleration ``w^2 (g_t - q) + 2 w (v_t - dq)``, ``w = 1 / (time_constant *
+    frame)``, ``v_t`` the clip's own joint speed there (its frames t - 1 and t + 1: the controller knows
+    the clip's future), turns it into torques by the model's inverse dynamics (pybullet's
+    ``calculateInverseDynamics``: gravity and the arms' inertia) plus the actuator's damping ``4 dq``, and
+    sends them as one action for the frame, ``clip(torque / 16, -1, 1)``, as the env takes it. It starts
+    on the clip's first pose, at rest: a ceiling, not a policy's result.
+
+    Returns :func:`mirrorlab.tracking.summary`'s measures, the one-frame-behind baseline's, and what the
+    clip asks: the mean and 95th percentile of its joints' speed (rad/s) and the fraction of frames where
+    one driven joint is asked past the body's free speed.
+    """
+    from mirrorlab.envs import get_agent
+    from mirrorlab.envs.world import PybulletWorld
+
+    spec = get_agent("humanoid")
+    frame = spec.physics.timestep * spec.physics.frame_skip
+    act, w = spec.actuator, 1.0 / (time_constant * frame)
+    _, r = dance.clip_sequence(clip, "humanoid", speed, cycles)
+    g = r.q.astype(np.float32).astype(np.float64)  # what the env shows: a sequence file holds float32
+    world = PybulletWorld(spec)
+    try:
+        world.set_pose(g[0])
+        q_out = np.empty_like(g)
+        for t in range(len(g)):
+            q, dq = world.joint_state()
+            v = (g[min(t + 1, len(g) - 1)] - g[max(t - 1, 0)]) / (2 * frame)
+            acc = w * w * (g[t] - q) + 2 * w * (v - dq)
+            torque = np.array(world.c.calculateInverseDynamics(world.body, q.tolist(), dq.tolist(), acc.tolist()))
+            act.frame(world, np.clip((torque + act.damping * dq) / act.scale, -1.0, 1.0), spec.physics.frame_skip)
+            q_out[t] = world.joint_state()[0]
+    finally:
+        world.close()
+    target_points = dance.body_key_points("humanoid", g)
+    points = dance.body_key_points("humanoid", q_out)
+    k = dance.DANCE_SKIP
+    asked = np.abs(np.diff(g[:, r.driven], axis=0)) / frame
+    free_speed = act.scale / act.damping
+    return {"clip": clip, "speed": speed, "cycles": cycles, "time_constant_frames": time_constant,
+            **tracking.summary(q_out[k:], g[k:], points[k:], target_points[k:],
+                               dance.features("humanoid", q_out, points)[k:],
+                               dance.features("humanoid", g, target_points)[k:], joints=r.driven),
+            "one_frame_behind": dance.behind_baseline(r, 1, target_points, start=k),
+            "clip_joint_speed": {"mean": round(float(asked.mean()), 2), "p95": round(float(np.percentile(asked, 95)), 2),
+                                 "beyond_free_speed": round(float((asked > free_speed).any(1).mean()), 4),
+                                 "free_speed": free_speed}}
+
+
+class CommandFollower:
+    """Pepper's gain-1 command follower, a stand-in policy for :func:`mirrorlab.dance.follow` (or
+    :func:`mirrorlab.tracking.evaluate_moving`): it keeps its own copy of the commanded angles (from the
+    measured ones at its first frame) and sends the action that moves the command onto the target shown,
+
+        a = clip((g - c) / (step_fraction * (high - low)), -1, 1),   c <- clip(c + reach-limited step, low, high),
+
+    as :class:`mirrorlab.envs.actuators.IncrementalAngleActuator` executes it (units: rad, fractions).
+    One follower follows one sequence: make a new one for each."""
+
+    obs_keys = ("state", "target_state")
+
+    def __init__(self, step_fraction: float | None = None, speed_fraction: float | None = None):
+        from mirrorlab.envs import get_agent
+
+        spec = get_agent("pepper")
+        self.low, self.high = spec.ranges[:, 0], spec.ranges[:, 1]
+        self.step = (step_fraction or spec.actuator.step_fraction) * (self.high - self.low)
+        self.reach = ((speed_fraction or spec.actuator.speed_fraction) * np.asarray(spec.actuator.max_speeds)
+                      * spec.physics.timestep * spec.physics.frame_skip)
+        self.command: np.ndarray | None = None
+
+    @torch.no_grad()
+    def act(self, obs: dict[str, torch.Tensor], deterministic: bool = True) -> torch.Tensor:
+        state = obs["state"].double().numpy()
+        target = obs["target_state"].double().numpy()
+        n = len(self.low)
+        if self.command is None:
+            self.command = state[:, :n].copy()
+        action = np.clip((target - self.command) / self.step, -1.0, 1.0)
+        self.command = np.clip(self.command + np.clip(action * self.step, -self.reach, self.reach), self.low, self.high)
+        return torch.from_numpy(action)
+
+
+def faster_pepper(step_fraction: float, speed_fraction: float):
+    """A context in which Pepper's envs take ``step_fraction`` of a joint's range per frame at most, at
+    ``speed_fraction`` of its max speed (the thesis's: 0.05 and 0.1): what a faster command allows."""
+    import contextlib
+    import dataclasses
+
+    import mirrorlab.envs.pepper as pepper_env
+
+    @contextlib.contextmanager
+    def swapped():
+        spec = pepper_env.PEPPER
+        actuator = dataclasses.replace(spec.actuator, step_fraction=step_fraction, speed_fraction=speed_fraction)
+        pepper_env.PEPPER = dataclasses.replace(spec, actuator=actuator)
+        try:
+            yield
+        finally:
+            pepper_env.PEPPER = spec
+
+    return swapped()
