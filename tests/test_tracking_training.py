@@ -127,10 +127,11 @@ def test_the_tracking_recipe_plans_from_the_modular_policy_on_moving_targets():
 
     check_recipes(RECIPES)
     recipe = RECIPES["reacher-tracking"]
-    assert recipe.seeds == (0, 1, 2) and recipe.checkpoint == "last.pt"
+    assert recipe.seeds == (0,) and recipe.checkpoint == "last.pt"  # Table 10 reads seed 0
     tasks = plan(only=["reacher-modular", "reacher-tracking"], runs="/nonexistent-runs")
     ids = [t.id for t in tasks]
-    for seed in (0, 1, 2):
+    assert [i for i in ids if i.startswith("reacher-tracking/")] == ["reacher-tracking/seed0/policy"]
+    for seed in (0,):
         task = next(t for t in tasks if t.id == f"reacher-tracking/seed{seed}/policy")
         assert task.needs == (f"reacher-modular/seed{seed}/policy",)
         assert ids.index(task.needs[0]) < ids.index(task.id)
