@@ -475,16 +475,55 @@ def recipe_cpu_s(runs: Path, recipe, seed: int) -> float | None:
     return round(total, 1)
 
 
+def file_sha256(path: Path) -> str:
+    """The SHA-256 of a file's bytes, hex."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _earlier_results(out: Path, seed: int) -> dict[str, dict]:
+    """The rows an earlier :func:`evaluate_runs` wrote to ``out/results.json`` at the same evaluation seed, by
+    title ({} when there are none)."""
+    path = out / "results.json"
+    if not path.exists():
+        return {}
+    earlier = json.loads(path.read_text())
+    return {r["title"]: r for r in earlier.get("rows", [])} if earlier.get("eval_seed") == seed else {}
+
+
+def _same_evaluation(entry: dict, row, sha: str, understanding_sha: str | None, ckpt_meta: tuple) -> bool:
+    """Whether an earlier row's ``entry`` evaluated this checkpoint (and understanding network) as ``row`` asks.
+    An entry from before checksums were recorded counts when its checkpoint's git commit and frames match."""
+    if entry.get("attempted") != row.poses or entry.get("targets", "ground-truth") != row.targets:
+        return False
+    if "checkpoint_sha256" in entry:
+        return entry["checkpoint_sha256"] == sha and entry.get("understanding_sha256") == understanding_sha
+    return (entry.get("git_commit"), entry.get("trained_frames")) == ckpt_meta
+
+
 def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int | None = None, seed: int = 2026,
                   out: str | Path | None = None, progress: bool = True) -> list[dict]:
     """Evaluate every row of ``rows`` (default :data:`mirrorlab.recipes.ROWS`) on each seed its recipe
     was retrained on under ``runs``; write ``results.md`` and ``results.json`` to ``out`` (default:
-    ``runs``). A seed whose result is not finished yet is left out of its row, and said so."""
+    ``runs``). A seed whose result is not finished yet is left out of its row, and said so.
+
+    A row and seed that ``out/results.json`` already holds for the same checkpoint file (its SHA-256, and the
+    understanding network's), poses and evaluation seed is taken from there, not evaluated again: a retrain
+    resumed for one more seed evaluates that seed only. The rows of ``results.json`` outside ``rows`` are kept."""
+    import torch
+
     from statistics import mean
 
     from mirrorlab.recipes import RECIPES, ROWS, UNDERSTANDING, recipe_env, seeds_of, stage_folder
 
     rows, recipes, runs = ROWS if rows is None else rows, recipes or RECIPES, Path(runs)
+    out = Path(out or runs)
+    earlier = _earlier_results(out, seed)
     results = []
     for row in rows:
         recipe = recipes[row.recipe]
@@ -499,18 +538,35 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
             if row.targets == "understand":
                 reader = recipes[UNDERSTANDING[recipe_env(recipe)]]
                 understanding = stage_folder(runs, reader.name, s, reader.result.name) / reader.checkpoint
+            sha = file_sha256(path)
+            understanding_sha = file_sha256(understanding) if understanding is not None else None
+            meta = torch.load(path, map_location="cpu", weights_only=True)
+            before = next((e for e in earlier.get(row.title, {}).get("seeds", []) if e["training_seed"] == s), None)
+            if before is not None and _same_evaluation(before, row, sha, understanding_sha,
+                                                       (meta["git_commit"], meta["frames"])):
+                if progress:
+                    print(f"== {row.title}, seed {s}: evaluated before, kept")
+                entries.append({**before, "checkpoint_sha256": sha,
+                                **({"understanding_sha256": understanding_sha} if understanding_sha else {})})
+                continue
             if progress:
                 print(f"== {row.title}, seed {s}")
             _, ckpt, _, summary, _ = evaluate_row(row, path, understanding, seed, progress=progress)
             entry = {"training_seed": s, **summary, "checkpoint": in_repo(path), "trained_frames": ckpt["frames"],
-                     "cpu_s": recipe_cpu_s(runs, recipe, s), "git_commit": ckpt["git_commit"]}
+                     "cpu_s": recipe_cpu_s(runs, recipe, s), "git_commit": ckpt["git_commit"],
+                     "checkpoint_sha256": sha, **({"understanding_sha256": understanding_sha} if understanding_sha else {})}
             entries.append(entry)
         rates = [e["success_rate"] for e in entries]
         results.append({"table": row.table, "title": row.title, "recipe": row.recipe, "thesis": row.thesis,
                         "targets": row.targets, "poses": row.poses, "seeds": entries, "missing_seeds": missing,
                         "mean": round(mean(rates), 4) if rates else None,
                         "min": min(rates, default=None), "max": max(rates, default=None)})
-    out = Path(out or runs)
+    chosen = {r["title"] for r in results}
+    kept = [r for title, r in earlier.items() if title not in chosen]  # rows another --only evaluated
+    # the tables' own order; rows of no table (a test's) keep the order results.json had, new ones go last
+    order = {r.title: i for i, r in enumerate(ROWS)}
+    order.update({t: len(ROWS) + i for i, t in enumerate(earlier) if t not in order})
+    results = sorted(results + kept, key=lambda r: order.get(r["title"], len(order)))
     out.mkdir(parents=True, exist_ok=True)
     md = seeds_markdown(results, seed)
     atomic_write_text(out / "results.md", md)

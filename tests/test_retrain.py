@@ -233,3 +233,28 @@ def test_a_dataset_every_reader_has_finished_without_is_not_made_again(tmp_path,
     out = capsys.readouterr().out
     assert "not needed (every stage that reads it is finished), skipped: tiny-u/seed0/dataset" in out
     assert "finished before, skipped: tiny-u/seed0/network" in out
+
+
+def test_a_row_evaluated_before_is_kept_and_a_changed_checkpoint_is_evaluated_again(tmp_path, monkeypatch):
+    """evaluate_runs reuses results.json's entry for the same checkpoint file; other rows of it are kept."""
+    import mirrorlab.reproduce as reproduce
+    from mirrorlab.recipes import Row
+
+    recipes = tiny_recipes()
+    retrain(plan(runs=tmp_path, recipes=recipes), progress=False, poll_s=0.2)
+    row_a, row_b = Row("8", "tiny a", "tiny-a", "-", poses=4), Row("8", "tiny b", "tiny-b", "-", poses=4)
+    first = reproduce.evaluate_runs(tmp_path, rows=[row_a, row_b], recipes=recipes, seed=7, progress=False)
+    calls = []
+    real = reproduce.evaluate_row
+    monkeypatch.setattr(reproduce, "evaluate_row", lambda row, *a, **k: calls.append(row.title) or real(row, *a, **k))
+    again = reproduce.evaluate_runs(tmp_path, rows=[row_b], recipes=recipes, seed=7, progress=False)
+    assert calls == []  # nothing evaluated again
+    assert [r["title"] for r in again] == ["tiny a", "tiny b"] and again == json.loads(json.dumps(first))
+    ckpt = tmp_path / "tiny-b/seed0/policy" / recipes["tiny-b"].checkpoint
+    saved = torch.load(ckpt, weights_only=True)
+    saved["frames"] += 1  # another checkpoint file
+    torch.save(saved, ckpt)
+    reproduce.evaluate_runs(tmp_path, rows=[row_b], recipes=recipes, seed=7, progress=False)
+    assert calls == ["tiny b"]
+    reproduce.evaluate_runs(tmp_path, rows=[row_b], recipes=recipes, seed=8, progress=False)  # another eval seed
+    assert calls == ["tiny b", "tiny b"]
