@@ -2,7 +2,7 @@
 
 A dance's numbers mix two limits: what the policy learned, and what the body can do at all. These
 controllers measure the second. Each reads what no policy reads (the joint angles, the clip's next
-frames, the actuator's law) and is scored by the dance's own measures (:func:`mirrorlab.tracking.summary`
+frames, the actuator's law) and is scored by the dance's own measures (:func:`mirrorlab.dance.score`
 from frame :data:`mirrorlab.dance.DANCE_SKIP` on, against the same one-frame-behind baseline), so a goal
 that even they miss asks more of the body, or of the targets, than of the policy (docs/dance.md).
 
@@ -14,10 +14,13 @@ that even they miss asks more of the body, or of the targets, than of the policy
 """
 from __future__ import annotations
 
+import contextlib
+import dataclasses
+
 import numpy as np
 import torch
 
-from mirrorlab import dance, tracking
+from mirrorlab import dance
 
 
 def torso_ceiling(clip: str, speed: float = 1.0, cycles: int = 2, time_constant: float = 1.0) -> dict:
@@ -31,7 +34,7 @@ def torso_ceiling(clip: str, speed: float = 1.0, cycles: int = 2, time_constant:
     sends them as one action for the frame, ``clip(torque / 16, -1, 1)``, as the env takes it. It starts
     on the clip's first pose, at rest: a ceiling, not a policy's result.
 
-    Returns :func:`mirrorlab.tracking.summary`'s measures, the one-frame-behind baseline's, and what the
+    Returns :func:`mirrorlab.dance.score`'s measures (the one-frame-behind baseline's among them) and what the
     clip asks: the mean and 95th percentile of its joints' speed (rad/s) and the fraction of frames where
     one driven joint is asked past the body's free speed.
     """
@@ -56,16 +59,10 @@ def torso_ceiling(clip: str, speed: float = 1.0, cycles: int = 2, time_constant:
             q_out[t] = world.joint_state()[0]
     finally:
         world.close()
-    target_points = dance.body_key_points("humanoid", g)
-    points = dance.body_key_points("humanoid", q_out)
-    k = dance.DANCE_SKIP
     asked = np.abs(np.diff(g[:, r.driven], axis=0)) / frame
     free_speed = act.scale / act.damping
     return {"clip": clip, "speed": speed, "cycles": cycles, "time_constant_frames": time_constant,
-            **tracking.summary(q_out[k:], g[k:], points[k:], target_points[k:],
-                               dance.features("humanoid", q_out, points)[k:],
-                               dance.features("humanoid", g, target_points)[k:], joints=r.driven),
-            "one_frame_behind": dance.behind_baseline(r, 1, target_points, start=k),
+            **dance.score(r, q_out, g),
             "clip_joint_speed": {"mean": round(float(asked.mean()), 2), "p95": round(float(np.percentile(asked, 95)), 2),
                                  "beyond_free_speed": round(float((asked > free_speed).any(1).mean()), 4),
                                  "free_speed": free_speed}}
@@ -105,22 +102,16 @@ class CommandFollower:
         return torch.from_numpy(action)
 
 
+@contextlib.contextmanager
 def faster_pepper(step_fraction: float, speed_fraction: float):
     """A context in which Pepper's envs take ``step_fraction`` of a joint's range per frame at most, at
     ``speed_fraction`` of its max speed (the thesis's: 0.05 and 0.1): what a faster command allows."""
-    import contextlib
-    import dataclasses
-
     import mirrorlab.envs.pepper as pepper_env
 
-    @contextlib.contextmanager
-    def swapped():
-        spec = pepper_env.PEPPER
-        actuator = dataclasses.replace(spec.actuator, step_fraction=step_fraction, speed_fraction=speed_fraction)
-        pepper_env.PEPPER = dataclasses.replace(spec, actuator=actuator)
-        try:
-            yield
-        finally:
-            pepper_env.PEPPER = spec
-
-    return swapped()
+    spec = pepper_env.PEPPER
+    actuator = dataclasses.replace(spec.actuator, step_fraction=step_fraction, speed_fraction=speed_fraction)
+    pepper_env.PEPPER = dataclasses.replace(spec, actuator=actuator)
+    try:
+        yield
+    finally:
+        pepper_env.PEPPER = spec

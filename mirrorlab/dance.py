@@ -11,6 +11,8 @@
   own scale (pybullet's 0.25), wrists relative to the shoulders;
 - :func:`demands`: per joint, how often the clip asks for more than the limits
   and how fast it asks a joint to move.
+- :func:`score`: the dance's measures of a body's path against its targets
+  (:func:`follow` scores a policy with it, :mod:`mirrorlab.ceiling` a controller).
 """
 from __future__ import annotations
 
@@ -208,22 +210,29 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
         result = evaluate_moving(policy, agent, ckpt["env_kwargs"], moving=1, sequences=1, sequence_set=path,
                                  seed=seed, targets=targets, understanding=understanding,
                                  render_size=size if video else None, on_frame=on_frame, wrap=mirror)
-    q, target_points = result.q[0], body_key_points(agent, q_target)
-    points = body_key_points(agent, q)
-    k = DANCE_SKIP
-    f_agent, f_target = features(agent, q, points), features(agent, q_target, target_points)
-    out = {"clip": clip, "env": agent, "speed": speed, "cycles": cycles, "frames": len(q), "scored_from": k + 1,
-           "targets": targets, **({"lead_frames": lead} if lead is not None else {}),
-           **tracking.summary(q[k:], q_target[k:], points[k:], target_points[k:], f_agent[k:], f_target[k:],
-                              joints=r.driven),
-           "elbow_vs_human_mm": round(tracking.position_error_mm(points[k:, [0, 2]], r.key_points[k:, [0, 2]]), 1),
-           "wrist_vs_human_mm": round(tracking.position_error_mm(points[k:, [1, 3]], r.key_points[k:, [1, 3]]), 1)}
-    shown = dataclasses.replace(r, q=q_target)  # the targets as the env showed them
-    out["one_frame_behind"] = behind_baseline(shown, 1, body=target_points, start=k)
+    q = result.q[0]
+    out = {"clip": clip, "env": agent, "speed": speed, "cycles": cycles, "frames": len(q), "scored_from": DANCE_SKIP + 1,
+           "targets": targets, **({"lead_frames": lead} if lead is not None else {}), **score(r, q, q_target)}
     if video:
         write_video(pictures, video, fps=1.0 / float(np.diff(r.times).mean()) if len(r.times) > 1 else 20.0)
         out["video"] = str(video)
     return out
+
+
+def score(r: motion.Retargeted, q: np.ndarray, q_target: np.ndarray) -> dict:
+    """The dance's measures of a body that moved through ``q`` (T, n_joints) after being shown ``q_target``
+    (T, n_joints, rad: ``r.q`` as the env showed it), over the frames after :data:`DANCE_SKIP`:
+    :func:`mirrorlab.tracking.summary`'s, the elbow and wrist error against the human (mm), and the
+    one-frame-behind baseline on the same frames (``one_frame_behind``)."""
+    agent, k = r.agent, DANCE_SKIP
+    target_points, points = body_key_points(agent, q_target), body_key_points(agent, q)
+    f_agent, f_target = features(agent, q, points), features(agent, q_target, target_points)
+    shown = dataclasses.replace(r, q=q_target)
+    return {**tracking.summary(q[k:], q_target[k:], points[k:], target_points[k:], f_agent[k:], f_target[k:],
+                               joints=r.driven),
+            "elbow_vs_human_mm": round(tracking.position_error_mm(points[k:, [0, 2]], r.key_points[k:, [0, 2]]), 1),
+            "wrist_vs_human_mm": round(tracking.position_error_mm(points[k:, [1, 3]], r.key_points[k:, [1, 3]]), 1),
+            "one_frame_behind": behind_baseline(shown, 1, body=target_points, start=k)}
 
 
 def held_still(policy, ckpt: dict, clip: str, every: int = 4, seed: int = 2026) -> dict:

@@ -496,14 +496,18 @@ def _earlier_results(out: Path, seed: int) -> dict[str, dict]:
     return {r["title"]: r for r in earlier.get("rows", [])} if earlier.get("eval_seed") == seed else {}
 
 
-def _same_evaluation(entry: dict, row, sha: str, understanding_sha: str | None, ckpt_meta: tuple) -> bool:
-    """Whether an earlier row's ``entry`` evaluated this checkpoint (and understanding network) as ``row`` asks.
-    An entry from before checksums were recorded counts when its checkpoint's git commit and frames match."""
+def _same_evaluation(entry: dict, row, fingerprint: dict, checkpoint: Path) -> bool:
+    """Whether an earlier row's ``entry`` evaluated this checkpoint (and understanding network: their
+    ``fingerprint``) as ``row`` asks. An entry from before checksums were recorded counts when its checkpoint's
+    git commit and frames match."""
+    import torch
+
     if entry.get("attempted") != row.poses or entry.get("targets", "ground-truth") != row.targets:
         return False
     if "checkpoint_sha256" in entry:
-        return entry["checkpoint_sha256"] == sha and entry.get("understanding_sha256") == understanding_sha
-    return (entry.get("git_commit"), entry.get("trained_frames")) == ckpt_meta
+        return all(entry.get(k) == fingerprint.get(k) for k in ("checkpoint_sha256", "understanding_sha256"))
+    meta = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    return (entry.get("git_commit"), entry.get("trained_frames")) == (meta["git_commit"], meta["frames"])
 
 
 def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int | None = None, seed: int = 2026,
@@ -515,8 +519,6 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
     A row and seed that ``out/results.json`` already holds for the same checkpoint file (its SHA-256, and the
     understanding network's), poses and evaluation seed is taken from there, not evaluated again: a retrain
     resumed for one more seed evaluates that seed only. The rows of ``results.json`` outside ``rows`` are kept."""
-    import torch
-
     from statistics import mean
 
     from mirrorlab.recipes import RECIPES, ROWS, UNDERSTANDING, recipe_env, seeds_of, stage_folder
@@ -538,23 +540,19 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
             if row.targets == "understand":
                 reader = recipes[UNDERSTANDING[recipe_env(recipe)]]
                 understanding = stage_folder(runs, reader.name, s, reader.result.name) / reader.checkpoint
-            sha = file_sha256(path)
-            understanding_sha = file_sha256(understanding) if understanding is not None else None
-            meta = torch.load(path, map_location="cpu", weights_only=True)
+            fingerprint = {"checkpoint_sha256": file_sha256(path),
+                           **({"understanding_sha256": file_sha256(understanding)} if understanding else {})}
             before = next((e for e in earlier.get(row.title, {}).get("seeds", []) if e["training_seed"] == s), None)
-            if before is not None and _same_evaluation(before, row, sha, understanding_sha,
-                                                       (meta["git_commit"], meta["frames"])):
+            if before is not None and _same_evaluation(before, row, fingerprint, path):
                 if progress:
                     print(f"== {row.title}, seed {s}: evaluated before, kept")
-                entries.append({**before, "checkpoint_sha256": sha,
-                                **({"understanding_sha256": understanding_sha} if understanding_sha else {})})
+                entries.append({**before, **fingerprint})
                 continue
             if progress:
                 print(f"== {row.title}, seed {s}")
             _, ckpt, _, summary, _ = evaluate_row(row, path, understanding, seed, progress=progress)
             entry = {"training_seed": s, **summary, "checkpoint": in_repo(path), "trained_frames": ckpt["frames"],
-                     "cpu_s": recipe_cpu_s(runs, recipe, s), "git_commit": ckpt["git_commit"],
-                     "checkpoint_sha256": sha, **({"understanding_sha256": understanding_sha} if understanding_sha else {})}
+                     "cpu_s": recipe_cpu_s(runs, recipe, s), "git_commit": ckpt["git_commit"], **fingerprint}
             entries.append(entry)
         rates = [e["success_rate"] for e in entries]
         results.append({"table": row.table, "title": row.title, "recipe": row.recipe, "thesis": row.thesis,
