@@ -363,7 +363,9 @@ def _check_evaluate(a) -> None:
 
 def _check_lead(a, ckpt: dict) -> None:
     """--lead needs a policy that reads the target's velocity: checked on the checkpoint, before any env."""
-    if a.lead is not None and ckpt.get("approach") != "tracking":
+    from mirrorlab.networks import TRACKING_APPROACHES
+
+    if a.lead is not None and ckpt.get("approach") not in TRACKING_APPROACHES:
         raise MirrorlabError(f"--lead needs a tracking policy, one that reads target_velocity; {a.checkpoint} is "
                              f"{ckpt.get('approach')}: give a policy trained with --approach tracking, or leave --lead out")
 

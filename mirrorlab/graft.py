@@ -53,6 +53,7 @@ from mirrorlab.auxiliary import HEAD
 from mirrorlab.checkpoint import load_checkpoint
 from mirrorlab.errors import MirrorlabError
 from mirrorlab.loaders import load_pixel_reader
+from mirrorlab.networks import TRACKING_APPROACHES
 from mirrorlab.policies import load_weights
 
 
@@ -170,7 +171,7 @@ def graft_tracking(policy, ckpt: dict, path) -> None:
     """
     theirs = ckpt["policy"]
     ours = policy.state_dict()
-    _check_keys(ours, theirs, path, ours_only=("norms.target_velocity.",))
+    _check_keys(ours, theirs, path, ours_only=("norms.target_velocity.", "norms.target_history."))
     grown = {}
     for key, value in theirs.items():
         target = ours[key]
@@ -211,7 +212,7 @@ def start_from(policy, path: str | Path, env: str, approach: str, init_pixels: s
         load_weights(policy, start, path)
     elif start["approach"] == "modular" and approach == "semi-modular":
         graft_coordination(policy, start, path)
-    elif start["approach"] == "modular" and approach == "tracking":
+    elif start["approach"] == "modular" and approach in TRACKING_APPROACHES:
         graft_tracking(policy, start, path)
     elif start["approach"] == "modular" and approach == "combined":
         if not init_pixels or getattr(policy, HEAD, None) is None:

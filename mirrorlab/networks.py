@@ -9,7 +9,8 @@ environment renders only what the network looks at.
 - combined: :class:`PixelPolicyNet` on (image, target image, state): only what
   is known at test time;
 - tracking (mirrorlab's, for moving targets): :class:`TrackingNet`, the modular
-  network that also reads the target's velocity.
+  network that also reads the target's velocity; tracking-history: :class:`HistoryTrackingNet`,
+  which reads the target's last states as well.
 
 The understanding CNN is in ``understanding.py``.
 """
@@ -99,6 +100,26 @@ class TrackingNet(CoordinationNet):
 
     def __init__(self, state_dim: int, target_dim: int, action_dim: int, **kwargs):
         super().__init__(state_dim, target_dim, action_dim, extra_dim=target_dim, **kwargs)
+
+
+class HistoryTrackingNet(CoordinationNet):
+    """The tracking network reading the target's recent past too: cat(state, target_state,
+    target_velocity, target_history) -> the same two tanh layers and heads.
+
+    ``target_history`` (B, HISTORY_FRAMES * target_dim) holds the target states of the last
+    :data:`mirrorlab.moving.HISTORY_FRAMES` frames, the current one first. Its differences are the
+    velocity of each of the last frames, and their differences the target's acceleration: at a new
+    pose every frame that tells the torque the target's own body is under, which the velocity
+    alone (one difference) does not. With ``hidden=256`` it has 5 * target_dim * 256 parameters more
+    than Table 5's modular row: reacher 74,499.
+    """
+
+    obs_keys = ("state", "target_state", "target_velocity", "target_history")
+
+    def __init__(self, state_dim: int, target_dim: int, action_dim: int, **kwargs):
+        from mirrorlab.moving import HISTORY_FRAMES
+
+        super().__init__(state_dim, target_dim, action_dim, extra_dim=target_dim * (1 + HISTORY_FRAMES), **kwargs)
 
 
 class PixelPolicyNet(nn.Module):
@@ -213,8 +234,11 @@ class CombinedNet(PixelPolicyNet):
 
 APPROACHES = {"modular": CoordinationNet, "semi-modular": SemiModularNet, "combined": CombinedNet}
 """the thesis's three approaches (section 3.5, Table 5): approach name -> network class"""
-BEYOND_THESIS = {"tracking": TrackingNet}
-"""mirrorlab's approaches beyond the thesis's: the tracking network for moving targets"""
+BEYOND_THESIS = {"tracking": TrackingNet, "tracking-history": HistoryTrackingNet}
+"""mirrorlab's approaches beyond the thesis's: the tracking networks for moving targets"""
+TRACKING_APPROACHES = tuple(BEYOND_THESIS)
+"""the approaches that read the target's velocity (a lead, ``teacher_still`` and a graft from a modular run
+work on each)"""
 NETWORKS = {**APPROACHES, **BEYOND_THESIS}
 """every approach a policy can be built with: approach name -> network class"""
 
@@ -231,7 +255,7 @@ def make_network(approach: str, obs_space: gym.spaces.Dict, action_space: gym.sp
     state_dim = obs_space["state"].shape[0]
     # the target state's size is the pose features' size, whether or not it is observed
     target_dim = state_dim - action_space.shape[0]
-    if approach not in ("modular", "tracking"):
+    if approach != "modular" and approach not in TRACKING_APPROACHES:
         kwargs["image_size"] = obs_space["image"].shape[-1]
     return cls(state_dim, target_dim, action_space.shape[0], **kwargs)
 

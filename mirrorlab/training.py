@@ -30,7 +30,7 @@ from mirrorlab.evaluation import evaluate_poses
 from mirrorlab.graft import init_pixels, scale_action_mean, start_from
 from mirrorlab.kickstart import TeacherLoss, load_teacher
 from mirrorlab.moving import training_env_kwargs
-from mirrorlab.networks import NETWORKS, PixelPolicyNet
+from mirrorlab.networks import NETWORKS, TRACKING_APPROACHES, PixelPolicyNet
 from mirrorlab.policies import build_policy
 from mirrorlab.ppo import PPO, Policy, act_on
 from mirrorlab.rewards import get_reward
@@ -140,7 +140,7 @@ def check_settings(settings: Settings, approach: str) -> None:
         raise MirrorlabError("a teacher needs a weight: add --set teacher_coef=1 (or another positive number)")
     if ext.teacher_still and not ext.teacher:
         raise MirrorlabError("teacher_still needs a teacher: add --set teacher=PATH (a still-target run's checkpoint)")
-    if ext.teacher_still and approach != "tracking":
+    if ext.teacher_still and approach not in TRACKING_APPROACHES:
         raise MirrorlabError(f"teacher_still teaches on the frames whose target is still, which only a tracking "
                              f"network sees (its target_velocity): use --approach tracking, or leave it out")
 

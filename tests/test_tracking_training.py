@@ -62,33 +62,37 @@ def test_moving_reaches_the_training_envs_only_and_the_log_tracks(tmp_path, monk
     assert 0.0 <= row["test_tracking_under"] <= 1.0 and 0 <= row["test_tracking_lag"] <= 30
 
 
-def test_a_tracking_policy_grown_from_a_modular_one_acts_as_it_whatever_the_velocity():
+@pytest.mark.parametrize("approach", ["tracking", "tracking-history"])
+def test_a_tracking_policy_grown_from_a_modular_one_acts_as_it_whatever_the_velocity(approach):
     from mirrorlab import envs as mirror_envs
-    from mirrorlab.networks import TrackingNet
+    from mirrorlab.networks import NETWORKS
     from mirrorlab.settings import Settings
     from mirrorlab.graft import start_from
     from mirrorlab.loaders import load_policy
     from mirrorlab.policies import build_policy
 
     static, ckpt = load_policy(STATIC)
-    env = mirror_envs.make("reacher", obs_keys=TrackingNet.obs_keys)
-    grown = build_policy("tracking", env.observation_space, env.action_space, Settings.from_flat(ckpt["ppo"]))
+    env = mirror_envs.make("reacher", obs_keys=NETWORKS[approach].obs_keys)
+    grown = build_policy(approach, env.observation_space, env.action_space, Settings.from_flat(ckpt["ppo"]))
     before = {k: v.clone() for k, v in grown.state_dict().items()}
-    start_from(grown, STATIC, "reacher", "tracking")
+    start_from(grown, STATIC, "reacher", approach)
     grown.eval()
     obs, _ = env.reset(seed=3)
     env.close()
     batch = {k: torch.as_tensor(v)[None].repeat(5, 1) for k, v in obs.items()}
-    batch["target_velocity"] = torch.randn(5, 4, generator=torch.Generator().manual_seed(0))
+    g = torch.Generator().manual_seed(0)
+    batch["target_velocity"] = torch.randn(5, 4, generator=g)  # any motion: the new columns start at zero
+    if "target_history" in batch:
+        batch["target_history"] = torch.randn(5, 16, generator=g)
     with torch.no_grad():
         ours = grown(batch)[0]
         theirs = static({k: batch[k] for k in ("state", "target_state")})[0]
     torch.testing.assert_close(ours, theirs, rtol=0, atol=1e-6)
     assert not torch.equal(before["net.trunk.0.weight"], grown.state_dict()["net.trunk.0.weight"])
     with pytest.raises(MirrorlabError, match="other network settings"):
-        small = build_policy("tracking", env.observation_space, env.action_space,
+        small = build_policy(approach, env.observation_space, env.action_space,
                              Settings.from_flat({**ckpt["ppo"], "separate_critic": False}))
-        start_from(small, STATIC, "reacher", "tracking")
+        start_from(small, STATIC, "reacher", approach)
 
 
 def test_a_short_tracking_training_run_through_train_lowers_the_mean_potential_at_n_1(tmp_path):
