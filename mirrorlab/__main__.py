@@ -210,7 +210,8 @@ def _add_clip(sub):
 def _add_dance(sub):
     p = sub.add_parser("dance", help="a trained policy follows a motion-capture clip retargeted onto its agent")
     p.add_argument("checkpoint", help="a humanoid or Pepper policy (best.pt or last.pt)")
-    p.add_argument("--clip", default="dance_a", help="a clip's name (dance_a, dance_b, walk, ...; see the clip command)")
+    p.add_argument("--clip", default="dance_a", help="a clip's name (dance_a, dance_b, walk, ...; see the clip "
+                                                     "command), or all: every clip in the folder, one row each")
     p.add_argument("--speed", type=real(above=0), default=1.0, help="speed factor (1: the clip's own; 0.5: half speed)")
     p.add_argument("--cycles", type=whole(1, "cycles"), default=2, help="times the clip is played (2)")
     p.add_argument("--targets", default="ground-truth",
@@ -229,9 +230,12 @@ def cmd_dance(a) -> int:
     from mirrorlab.evaluation import TARGET_SOURCES
     from mirrorlab.loaders import load_policy
 
+    clips = motion.clip_names() if a.clip == "all" else [a.clip]
     with flag("--clip"):
-        motion.load_clip(a.clip)
+        motion.load_clip(clips[0])
     choose("--targets", a.targets, TARGET_SOURCES, "target source")
+    if a.video and len(clips) > 1:
+        raise MirrorlabError("--video writes one clip: give --clip NAME with it, not --clip all")
     if a.video:
         writable("--video", a.video, suffixes=(".mp4", ".gif"))
     ckpt = load_checkpoint(a.checkpoint)
@@ -245,6 +249,8 @@ def cmd_dance(a) -> int:
             dance.human_understanding(ckpt["env"], a.understanding)
     _check_lead(a, ckpt)
     policy, ckpt = load_policy(a.checkpoint)
+    if len(clips) > 1:
+        return _dance_every_clip(a, policy, ckpt, clips)
     summary = dance.follow(policy, ckpt, a.clip, speed=a.speed, cycles=a.cycles, seed=a.seed, targets=a.targets,
                            understanding=a.understanding, video=a.video, lead=a.lead)
     if a.json:
@@ -254,6 +260,30 @@ def cmd_dance(a) -> int:
             if isinstance(value, dict):
                 value = ", ".join(f"{k} {v}" for k, v in value.items())
             print(f"{key:<20}  {value}")
+    return 0
+
+
+def _dance_every_clip(a, policy, ckpt: dict, clips: list[str]) -> int:
+    """``dance --clip all``: every clip's measures, a row each (a Markdown table, or a JSON list). A clip that
+    does not loop (getup_*, backflip, ...) is played once."""
+    from tqdm import tqdm
+
+    from mirrorlab import dance, motion
+
+    rows = [dance.follow(policy, ckpt, clip, speed=a.speed, seed=a.seed, targets=a.targets,
+                         cycles=a.cycles if motion.load_clip(clip).loop == "wrap" else 1,
+                         understanding=a.understanding, lead=a.lead)
+            for clip in tqdm(clips, desc="clips", unit="clip", disable=a.json)]
+    if a.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print("| clip | cycles | frames | joint rad | elbow mm | wrist mm | wrist vs human mm | lag | within the threshold "
+          "| one frame behind: wrist mm |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['clip']} | {r['cycles']} | {r['frames']} | {r['joint_error_rad']:.3f} | {r['elbow_error_mm']:.1f} | "
+              f"{r['wrist_error_mm']:.1f} | {r['wrist_vs_human_mm']:.1f} | {r['lag_frames']} | "
+              f"{100 * r['within_threshold']:.1f} % | {r['one_frame_behind']['wrist_error_mm']:.1f} |")
     return 0
 
 

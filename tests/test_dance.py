@@ -82,6 +82,27 @@ def test_bad_input_is_one_line(args, words):
     assert p.returncode == 2 and words in error_line(p.stderr) and "\n" not in error_line(p.stderr)
 
 
+def test_clip_all_gives_a_row_per_clip_each_as_the_clip_alone(monkeypatch, capsys):
+    """``dance --clip all``: one row per clip of the folder, each what ``follow`` gives for that clip; a clip that
+    does not loop is played once. Two clips here (one looping, one not), in-process so the folder can be cut."""
+    from mirrorlab.__main__ import main
+
+    monkeypatch.setattr(motion, "clip_names", lambda: ["getup_faceup", "walk"])
+    assert main(["dance", str(HUMANOID), "--clip", "all", "--speed", "0.5", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    policy, ckpt = load_policy(HUMANOID)
+    assert [r["clip"] for r in rows] == ["getup_faceup", "walk"] and [r["cycles"] for r in rows] == [1, 2]
+    assert rows[1] == json.loads(json.dumps(dance.follow(policy, ckpt, "walk", speed=0.5, cycles=2)))
+    assert main(["dance", str(HUMANOID), "--clip", "all", "--speed", "0.5"]) == 0
+    table = capsys.readouterr().out.strip().splitlines()
+    assert len(table) == 4 and table[3].startswith("| walk | 2 |") and f"| {rows[1]['wrist_error_mm']:.1f} |" in table[3]
+
+
+def test_clip_all_writes_no_video():
+    p = run_cli("dance", HUMANOID, "--clip", "all", "--video", "out.mp4")
+    assert p.returncode == 2 and "--video writes one clip" in error_line(p.stderr)
+
+
 def test_a_reacher_policy_cannot_dance():
     p = run_cli("dance", DATA / "reacher-tracking" / "last.pt")
     assert p.returncode == 2 and "a clip's arms go onto humanoid or pepper" in error_line(p.stderr)
