@@ -197,20 +197,25 @@ PEPPER_THESIS = (
            about="Table 6, run 2: random targets, velocity reward, the thesis's frames"),
 )
 
-# the dance's understanding network: pictures of the human in the torso's mirror, mimicking the poses the torso
+# the dance's understanding networks: pictures of the human in the agent's mirror, mimicking the poses the agent
 # visits under random movement (never a clip), labelled with the pose the human shows, retargeted
-HUMANOID_HUMAN_UNDERSTANDING = Recipe(
-    "humanoid-human-understanding",
-    (Stage("dataset", "dataset", {"env": "humanoid", "source": "human", "train": 100_000, "val": 20_000,
-                                  "workers": 1}),
-     Stage("network", "understand", {"epochs": 10}, {"dataset": "dataset"})),
-    seeds=(0,),
-    about="the dance's understanding network: the human in the humanoid torso's mirror, in the torso's own poses")
+def _human_understanding(agent: str, body: str) -> Recipe:
+    return Recipe(
+        f"{agent}-human-understanding",
+        (Stage("dataset", "dataset", {"env": agent, "source": "human", "train": 100_000, "val": 20_000,
+                                      "workers": 1}),
+         Stage("network", "understand", {"epochs": 10}, {"dataset": "dataset"})),
+        seeds=(0,),
+        about=f"the dance's understanding network: the human in {body}'s mirror, in {body}'s own poses")
+
+
+HUMANOID_HUMAN_UNDERSTANDING = _human_understanding("humanoid", "the humanoid torso")
+PEPPER_HUMAN_UNDERSTANDING = _human_understanding("pepper", "Pepper")
 
 RECIPES: dict[str, Recipe] = {r.name: r for r in (
     REACHER_UNDERSTANDING, REACHER_TARGET_READER, REACHER_MODULAR, REACHER_SEMI_MODULAR, REACHER_COMBINED,
     REACHER_TRACKING, HUMANOID_TAUGHT, HUMANOID_TRACKING, PEPPER_RANDOM, PEPPER_TRACKING, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS,
-    HUMANOID_HUMAN_UNDERSTANDING)}
+    HUMANOID_HUMAN_UNDERSTANDING, PEPPER_HUMAN_UNDERSTANDING)}
 """every recipe, by name"""
 
 
