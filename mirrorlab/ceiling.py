@@ -6,8 +6,9 @@ frames, the actuator's law) and is scored by the dance's own measures (:func:`mi
 from frame :data:`mirrorlab.dance.DANCE_SKIP` on, against the same one-frame-behind baseline), so a goal
 that even they miss asks more of the body, or of the targets, than of the policy (docs/dance.md).
 
-- :func:`torso_ceiling`: the humanoid torso under computed torque. Its joints are torque driven (16 N m,
-  viscous damping 4 N m s/rad: a free joint runs at most 4 rad/s), so a clip asking faster is out of reach.
+- :func:`torso_ceiling`: the humanoid torso under computed torque on a clip. Its joints are torque driven
+  (16 N m, viscous damping 4 N m s/rad: a free joint runs at most 4 rad/s), so a clip asking faster is out
+  of reach. :func:`torso_tracking_ceiling`: the same controller on the random-movement sequences of Table 10.
 - :class:`CommandFollower`: Pepper's gain-1 command follower. Its joints are position controlled, the
   command moving by at most 5 % of a joint's range and 10 % of its max speed per frame (the thesis's
   ``changeAngles``); the follower sends, each frame, the action that moves the command onto the target.
@@ -23,49 +24,90 @@ import torch
 from mirrorlab import dance
 
 
-def torso_ceiling(clip: str, speed: float = 1.0, cycles: int = 2, time_constant: float = 1.0) -> dict:
-    """The humanoid torso following ``clip`` at ``speed`` under computed torque; the dance's measures.
+def computed_torque(g: np.ndarray, time_constant: float = 1.0, knows_next: bool = True) -> np.ndarray:
+    """The torso's joints (T, 6, rad) under computed torque along the joint targets ``g`` (T, 6, rad), one
+    target a frame, from ``g[0]`` at rest.
 
-    Each frame t (0.0165 s), with the joints at ``q``, ``dq`` and the clip's target ``g_t`` (rad), the
-    controller asks for the acceleration ``w^2 (g_t - q) + 2 w (v_t - dq)``, ``w = 1 / (time_constant *
-    frame)``, ``v_t`` the clip's own joint speed there (its frames t - 1 and t + 1: the controller knows
-    the clip's future), turns it into torques by the model's inverse dynamics (pybullet's
-    ``calculateInverseDynamics``: gravity and the arms' inertia) plus the actuator's damping ``4 dq``, and
-    sends them as one action for the frame, ``clip(torque / 16, -1, 1)``, as the env takes it. It starts
-    on the clip's first pose, at rest: a ceiling, not a policy's result.
-
-    Returns :func:`mirrorlab.dance.score`'s measures (the one-frame-behind baseline's among them) and what the
-    clip asks: the mean and 95th percentile of its joints' speed (rad/s) and the fraction of frames where
-    one driven joint is asked past the body's free speed.
-    """
+    Each frame t (0.0165 s), with the joints at ``q``, ``dq``, the controller asks for the acceleration
+    ``w^2 (g_t - q) + 2 w (v_t - dq)``, ``w = 1 / (time_constant * frame)``, with ``v_t`` the target's joint
+    speed: from its frames t - 1 and t + 1 (``knows_next``: it knows the future), or from t - 1 and t (what
+    a tracking policy's ``target_velocity`` tells it). It turns that into torques by the model's inverse
+    dynamics (pybullet's ``calculateInverseDynamics``: gravity and the arms' inertia) plus the actuator's
+    damping ``4 dq``, and sends them as one action for the frame, ``clip(torque / 16, -1, 1)``, as the env
+    takes it."""
     from mirrorlab.envs import get_agent
     from mirrorlab.envs.world import PybulletWorld
 
     spec = get_agent("humanoid")
     frame = spec.physics.timestep * spec.physics.frame_skip
     act, w = spec.actuator, 1.0 / (time_constant * frame)
-    _, r = dance.clip_sequence(clip, "humanoid", speed, cycles)
-    g = r.q.astype(np.float32).astype(np.float64)  # what the env shows: a sequence file holds float32
     world = PybulletWorld(spec)
     try:
         world.set_pose(g[0])
         q_out = np.empty_like(g)
         for t in range(len(g)):
             q, dq = world.joint_state()
-            v = (g[min(t + 1, len(g) - 1)] - g[max(t - 1, 0)]) / (2 * frame)
+            ahead = g[min(t + 1, len(g) - 1)] if knows_next else g[t]
+            v = (ahead - g[max(t - 1, 0)]) / ((2 if knows_next else 1) * frame)
             acc = w * w * (g[t] - q) + 2 * w * (v - dq)
             torque = np.array(world.c.calculateInverseDynamics(world.body, q.tolist(), dq.tolist(), acc.tolist()))
             act.frame(world, np.clip((torque + act.damping * dq) / act.scale, -1.0, 1.0), spec.physics.frame_skip)
             q_out[t] = world.joint_state()[0]
     finally:
         world.close()
+    return q_out
+
+
+def torso_ceiling(clip: str, speed: float = 1.0, cycles: int = 2, time_constant: float = 1.0) -> dict:
+    """The humanoid torso following ``clip`` at ``speed`` under :func:`computed_torque`, knowing the clip's
+    next frame, from the clip's first pose at rest (a ceiling, not a policy's result); the dance's measures.
+
+    Returns :func:`mirrorlab.dance.score`'s measures (the one-frame-behind baseline's among them) and what the
+    clip asks: the mean and 95th percentile of its joints' speed (rad/s) and the fraction of frames where
+    one driven joint is asked past the body's free speed.
+    """
+    from mirrorlab.envs import get_agent
+
+    spec = get_agent("humanoid")
+    frame = spec.physics.timestep * spec.physics.frame_skip
+    _, r = dance.clip_sequence(clip, "humanoid", speed, cycles)
+    g = r.q.astype(np.float32).astype(np.float64)  # what the env shows: a sequence file holds float32
+    q_out = computed_torque(g, time_constant)
     asked = np.abs(np.diff(g[:, r.driven], axis=0)) / frame
-    free_speed = act.scale / act.damping
+    free_speed = spec.actuator.scale / spec.actuator.damping
     return {"clip": clip, "speed": speed, "cycles": cycles, "time_constant_frames": time_constant,
             **dance.score(r, q_out, g),
             "clip_joint_speed": {"mean": round(float(asked.mean()), 2), "p95": round(float(np.percentile(asked, 95)), 2),
                                  "beyond_free_speed": round(float((asked > free_speed).any(1).mean()), 4),
                                  "free_speed": free_speed}}
+
+
+def torso_tracking_ceiling(sequences: int = 100, sequence_set="test", time_constant: float = 1.0,
+                           threshold: float = 0.1) -> dict:
+    """What the torso's body allows on moving targets: :func:`computed_torque` along each of the first
+    ``sequences`` random-movement sequences of ``sequence_set`` (a pool name or a file) at n = 1, reading
+    only what a tracking policy reads (the target now and its last change, ``knows_next=False``), from
+    each sequence's first pose at rest. Scored as Table 10 scores a policy (:mod:`mirrorlab.tracking`:
+    the pose features' distance, after the first frames): the fraction of frames under ``threshold``, the
+    mean potential (m) and the lag (frames)."""
+    from mirrorlab import tracking
+    from mirrorlab.envs import get_agent
+    from mirrorlab.sequences import sequence_pool
+
+    spec = get_agent("humanoid")
+    pool = sequence_pool(spec, sequence_set)
+    agent, target = [], []
+    for s in range(min(sequences, len(pool))):
+        g = pool.q[s].astype(np.float64)
+        q = computed_torque(g, time_constant, knows_next=False)
+        agent.append(dance.features("humanoid", q, dance.body_key_points("humanoid", q)))
+        target.append(dance.features("humanoid", g, dance.body_key_points("humanoid", g)))
+    agent, target = np.array(agent), np.array(target)
+    potential = tracking.distance(agent, target)
+    return {"sequences": len(agent), "time_constant_frames": time_constant,
+            "fraction_under_threshold": round(tracking.fraction_under(potential, threshold), 4),
+            "mean_potential": round(tracking.mean_potential(potential), 4),
+            "lag_frames": tracking.lag(agent, target)}
 
 
 class CommandFollower:

@@ -46,3 +46,17 @@ def test_the_torso_under_computed_torque_follows_a_slow_clip_closer_than_a_fast_
     assert slow["wrist_error_mm"] < 0.5 * fast["wrist_error_mm"]
     assert fast["wrist_error_mm"] > fast["one_frame_behind"]["wrist_error_mm"]
     assert np.isfinite(slow["joint_error_rad"]) and slow["lag_frames"] <= 2
+
+
+def test_the_torso_under_computed_torque_follows_its_own_random_movement_at_n_1():
+    """Reading only what a tracker reads (the target now and its last change), the controller keeps under the
+    threshold on the test sequences at a new pose every frame, with no lag: the torso's body allows Table 10's
+    goal; and told a target that jumps, it only starts after the jump (it does not read the future)."""
+    c = ceiling.torso_tracking_ceiling(sequences=3)
+    assert c["sequences"] == 3 and c["fraction_under_threshold"] >= 0.99 and c["lag_frames"] == 0
+    assert c["mean_potential"] < 0.05
+    g = np.zeros((30, 6))
+    g[10:, 0] = 0.5  # the first joint's target steps at frame 10
+    q = ceiling.computed_torque(g, knows_next=False)
+    assert np.abs(q[:10, 0]).max() < 1e-6 and q[-1, 0] > 0.2  # still until the jump, then on its way
+    assert abs(ceiling.computed_torque(g, knows_next=True)[9, 0]) > 1e-3  # knowing the next frame, it leaves early
