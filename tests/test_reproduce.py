@@ -28,7 +28,8 @@ def test_table_8_has_the_five_reacher_rows():
 
 
 SHIPPED = sorted({r.recipe for r in ROWS} | {"reacher-understanding", "reacher-tracking", "humanoid-tracking",
-                                             "pepper-tracking", "humanoid-human-understanding"})
+                                             "pepper-tracking", "humanoid-human-understanding",
+                                             "pepper-human-understanding"})
 
 
 @pytest.mark.parametrize("name", SHIPPED)
