@@ -40,7 +40,6 @@ def computed_torque(g: np.ndarray, time_constant: float = 1.0, knows_next: bool 
 
     spec = get_agent("humanoid")
     frame = spec.physics.timestep * spec.physics.frame_skip
-    act, w = spec.actuator, 1.0 / (time_constant * frame)
     world = PybulletWorld(spec)
     try:
         world.set_pose(g[0])
@@ -49,13 +48,26 @@ def computed_torque(g: np.ndarray, time_constant: float = 1.0, knows_next: bool 
             q, dq = world.joint_state()
             ahead = g[min(t + 1, len(g) - 1)] if knows_next else g[t]
             v = (ahead - g[max(t - 1, 0)]) / ((2 if knows_next else 1) * frame)
-            acc = w * w * (g[t] - q) + 2 * w * (v - dq)
-            torque = np.array(world.c.calculateInverseDynamics(world.body, q.tolist(), dq.tolist(), acc.tolist()))
-            act.frame(world, np.clip((torque + act.damping * dq) / act.scale, -1.0, 1.0), spec.physics.frame_skip)
+            spec.actuator.frame(world, torque_action(world, q, dq, g[t], v, time_constant), spec.physics.frame_skip)
             q_out[t] = world.joint_state()[0]
     finally:
         world.close()
     return q_out
+
+
+def torque_action(world, q: np.ndarray, dq: np.ndarray, g: np.ndarray, v: np.ndarray | float = 0.0,
+                  time_constant: float = 1.0) -> np.ndarray:
+    """The torso's computed-torque action (6,), in the env's units ([-1, 1], times 16 N m): the torques that
+    give the acceleration ``w^2 (g - q) + 2 w (v - dq)`` (rad/s^2, ``w = 1 / (time_constant * frame)``) at
+    joint angles ``q`` (rad) and speeds ``dq`` (rad/s), by the model's inverse dynamics in ``world`` (a
+    :class:`mirrorlab.envs.world.PybulletWorld` of the torso: it reads only the model, not the world's
+    state), plus the actuator's damping, clipped as the env clips an action."""
+    spec = world.agent
+    w = 1.0 / (time_constant * spec.physics.timestep * spec.physics.frame_skip)
+    acc = w * w * (np.asarray(g) - q) + 2 * w * (v - np.asarray(dq))
+    torque = np.array(world.c.calculateInverseDynamics(world.body, list(map(float, q)), list(map(float, dq)),
+                                                       list(map(float, acc))))
+    return np.clip((torque + spec.actuator.damping * np.asarray(dq)) / spec.actuator.scale, -1.0, 1.0)
 
 
 def torso_ceiling(clip: str, speed: float = 1.0, cycles: int = 2, time_constant: float = 1.0) -> dict:

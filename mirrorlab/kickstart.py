@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from mirrorlab import envs as mirror_envs
@@ -50,6 +51,41 @@ class JointSpaceTeacher(torch.nn.Module):
         return (out[0].clamp(-1.0, 1.0), *out[1:])
 
 
+COMPUTED_TORQUE = "computed-torque"
+"""the ``teacher`` setting's name for :class:`ComputedTorqueTeacher` (every other value is a checkpoint)"""
+
+
+class ComputedTorqueTeacher(torch.nn.Module):
+    """The humanoid torso's computed-torque controller as a teacher (``--set teacher=computed-torque``): the
+    action that brings the joints onto the target's joint angles within about a frame, by the model's
+    inverse dynamics (:func:`mirrorlab.ceiling.torque_action`, no target speed: it reads the one frame).
+    On the torso's random movement at a new pose every frame it is under the threshold on every frame
+    (docs/moving.md); no network, nothing trained, the mirror's knowledge of the target and the body's of
+    itself (the privileged keys). Its value output is zero: only action means are taught.
+
+    Input: ``joint_state`` (B, 12: joint angles, rad, then speeds, rad/s), ``target_joints`` (B, 6, rad).
+    Output: action means (B, 6) in [-1, 1], value (B,) zeros."""
+
+    obs_keys = ("joint_state", "target_joints")
+
+    def __init__(self, time_constant: float = 1.0):
+        super().__init__()
+        from mirrorlab.envs import get_agent
+        from mirrorlab.envs.world import PybulletWorld
+
+        self.world, self.time_constant = PybulletWorld(get_agent("humanoid")), float(time_constant)
+
+    def forward(self, obs: dict[str, torch.Tensor], **kwargs):
+        from mirrorlab.ceiling import torque_action
+
+        state = obs["joint_state"].detach().double().cpu().numpy()
+        target = obs["target_joints"].detach().double().cpu().numpy()
+        n = target.shape[1]
+        action = [torque_action(self.world, s[:n], s[n:], g, 0.0, self.time_constant) for s, g in zip(state, target)]
+        mean = torch.as_tensor(np.array(action), dtype=obs["target_joints"].dtype, device=obs["target_joints"].device)
+        return mean, torch.zeros(len(mean), dtype=mean.dtype, device=mean.device)
+
+
 def env_features(env: str, env_kwargs: dict) -> str:
     """What a run's state is made of: its ``features`` override, else the agent's own."""
     return env_kwargs.get("features") or mirror_envs.get_agent(env).features
@@ -58,7 +94,13 @@ def env_features(env: str, env_kwargs: dict) -> str:
 def load_teacher(path: str | Path, env: str, features: str | None = None) -> torch.nn.Module:
     """The teacher of the ``teacher`` setting: a state-only policy trained on ``env``, on the
     student's features (a plain :class:`Policy`) or, for a key-point student, on joint angles
-    (wrapped in :class:`JointSpaceTeacher`). Frozen, in eval mode."""
+    (wrapped in :class:`JointSpaceTeacher`); or, named :data:`COMPUTED_TORQUE`, the torso's
+    :class:`ComputedTorqueTeacher`. Frozen, in eval mode."""
+    if str(path) == COMPUTED_TORQUE:
+        if env != "humanoid":
+            raise MirrorlabError(f"teacher {COMPUTED_TORQUE} is the humanoid torso's controller, not {env}'s: give a "
+                                 f"checkpoint of a {env} run")
+        return ComputedTorqueTeacher().eval()
     teacher, ckpt = load_policy(path, {"env": env})
     if issubclass(NETWORKS[ckpt["approach"]], PixelPolicyNet):
         raise MirrorlabError(f"teacher {path} is a {ckpt['approach']} policy: a teacher must read states, not "

@@ -27,6 +27,7 @@ from pathlib import Path
 
 from mirrorlab.checkpoint import atomic_write_text, git_commit
 from mirrorlab.errors import MirrorlabError
+from mirrorlab.kickstart import COMPUTED_TORQUE
 from mirrorlab.paths import REPO
 from mirrorlab.recipes import Task
 
@@ -89,7 +90,7 @@ def run_stage(folder: str | Path) -> Path:
                                  f"here: on a Ray cluster the runs folder must be a filesystem every node shares")
     for key in ("init_policy", "init_pixels", "teacher"):
         path = settings.get("overrides", {}).get(key)
-        if path and not Path(path).exists():
+        if path and not Path(path).exists() and not (key == "teacher" and path == COMPUTED_TORQUE):
             raise MirrorlabError(f"{spec['recipe']}/{spec['stage']}: its {key} {path} is not here: on a Ray "
                                  f"cluster the runs folder must be a filesystem every node shares")
     command = (f"python -m mirrorlab reproduce --retrain --only {spec['recipe']} (recipe {spec['recipe']}, "

@@ -97,6 +97,16 @@ def checkpoint_or_none(text: str) -> str:
     return text
 
 
+def teacher_or_none(text: str) -> str:
+    """A teacher: a checkpoint file, the torso's ``computed-torque`` controller, or "" for none."""
+    from mirrorlab.kickstart import COMPUTED_TORQUE
+
+    if text and text != COMPUTED_TORQUE and not Path(text).is_file():
+        raise BadValue(f"{text} is not a file: give a checkpoint (a run's best.pt), {COMPUTED_TORQUE} (the "
+                       f"humanoid torso's controller), or nothing for none")
+    return text
+
+
 @contextmanager
 def flag(name: str):
     """Attribute a :class:`MirrorlabError` raised inside to the flag ``name``:
@@ -156,7 +166,7 @@ def ppo_settings() -> dict:
         "learned_std": boolean, "obs_norm": boolean, "zero_at_target": boolean, "init_action_gain": positive,
         "init_policy": checkpoint_or_none, "init_pixels": checkpoint_or_none, "hidden": count,
         "separate_critic": boolean, "ortho_init": boolean, "reward_scale": positive,
-        "bootstrap_truncation": boolean, "aux_target_coef": weight, "teacher": checkpoint_or_none,
+        "bootstrap_truncation": boolean, "aux_target_coef": weight, "teacher": teacher_or_none,
         "teacher_coef": weight, "teacher_still": boolean, "vector": one_of("vector mode", VECTOR_MODES), "test_every": count,
         "test_episodes": count, "test_poses": whole(0), "retry_missed": real(least=0, below=1),
         "train_episode_frames": whole(0), "best_by": one_of("best_by", BEST_BY), "moving": parse_moving,
