@@ -271,3 +271,41 @@ def test_zero_at_target_lets_a_short_pepper_run_reach_poses_the_plain_one_does_n
         outcome[zero] = evaluate_poses(policy, "pepper", ckpt["env_kwargs"], poses=20, seed=10001)
     assert outcome[True].reached >= 5 and outcome[False].reached <= 1, {z: r.reached for z, r in outcome.items()}
     assert outcome[True].summary()["median_final_potential"] < 0.2 < outcome[False].summary()["median_final_potential"]
+
+
+def test_the_computed_torque_teacher_is_the_ceilings_controller_on_the_privileged_keys(tmp_path, capsys):
+    """teacher=computed-torque: the torso's controller (mirrorlab.ceiling.torque_action, no target speed) on
+    each frame's joint_state and target_joints, in the env's action units; from the joint angles of a frame to
+    a target a little away it pushes towards the target; another agent's run refuses it in one line."""
+    from mirrorlab.ceiling import torque_action
+    from mirrorlab.envs import make
+    from mirrorlab.errors import MirrorlabError
+    from mirrorlab.kickstart import COMPUTED_TORQUE, load_teacher
+    from mirrorlab.ppo import obs_to_tensors
+
+    keys = ("joint_state", "target_joints")
+    env, rng, batch = make("humanoid", obs_keys=keys), np.random.default_rng(0), []
+    obs, _ = env.reset(seed=0)
+    for _ in range(40):
+        batch.append(obs)
+        obs, *_ = env.step(rng.uniform(-1, 1, 6))
+    env.close()
+    x = obs_to_tensors({k: np.stack([o[k] for o in batch]) for k in keys}, keys, "cpu")
+    teacher = load_teacher(COMPUTED_TORQUE, "humanoid")
+    mean, value = teacher(x)
+    assert mean.shape == (40, 6) and torch.equal(value, torch.zeros(40)) and mean.abs().max() <= 1.0
+    s, g = x["joint_state"][7].double().numpy(), x["target_joints"][7].double().numpy()
+    np.testing.assert_allclose(mean[7].numpy(), torque_action(teacher.world, s[:6], s[6:], g), rtol=0, atol=1e-6)
+    # at rest, a target 0.05 rad up on every joint: the teacher's torque beyond what holds the pose points there
+    hold = torque_action(teacher.world, s[:6], np.zeros(6), s[:6])
+    push = torque_action(teacher.world, s[:6], np.zeros(6), s[:6] + 0.05)
+    assert (push > hold).all()
+    with pytest.raises(MirrorlabError, match="humanoid torso's controller, not reacher's"):
+        load_teacher(COMPUTED_TORQUE, "reacher")
+    from mirrorlab.__main__ import main
+
+    # on the command line, a teacher file that is not there names the choice
+    assert main(["train", "--env", "humanoid", "--frames", "512", "--set", "teacher=no/such.pt", "--out",
+                 str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "computed-torque" in err and not (tmp_path / "x").exists()
