@@ -143,8 +143,8 @@ REACHER_TRACKING = Recipe(
 HUMANOID_TRACKING = Recipe(
     "humanoid-tracking",
     (Stage("policy", "train", _train("humanoid", 2_000_000, "tracking", reward="velocity-distance",
-                                     **REACHER_TRACKING_SETTINGS, **STILL_TEACHER),
-           {"init_policy": "humanoid-modular/policy/best.pt", "teacher": "humanoid-modular/policy/best.pt"}),),
+                                     **REACHER_TRACKING_SETTINGS, teacher="computed-torque", teacher_coef=10.0),
+           {"init_policy": "humanoid-modular/policy/best.pt"}),),
     checkpoint="last.pt", seeds=(0,),
     about="Table 10's humanoid tracking row: the humanoid row's policy grown to read the target's velocity, trained "
           "on moving targets")
