@@ -142,7 +142,7 @@ REACHER_TRACKING = Recipe(
 # 0.1, still rising as the learning rate reached zero (docs/experiments.md, "The torso's tracker, longer")
 HUMANOID_TRACKING = Recipe(
     "humanoid-tracking",
-    (Stage("policy", "train", _train("humanoid", 2_000_000, "tracking", reward="velocity-distance",
+    (Stage("policy", "train", _train("humanoid", 500_000, "tracking", reward="velocity-distance",
                                      **REACHER_TRACKING_SETTINGS, teacher="computed-torque", teacher_coef=10.0),
            {"init_policy": "humanoid-modular/policy/best.pt"}),),
     checkpoint="last.pt", seeds=(0,),
