@@ -137,9 +137,13 @@ REACHER_TRACKING = Recipe(
     checkpoint="last.pt", seeds=(0,),
     about="Table 10's tracking rows: the modular policy grown to read the target's velocity, trained on "
           "moving targets")
-# the humanoid's tracking network: the same graft, teacher and training from the humanoid row's policy, for twice
-# the frames: in 1M frames its periodic tracking test (n = 1, no lead) rose steadily, 21 % -> 39 % of frames under
-# 0.1, still rising as the learning rate reached zero (docs/experiments.md, "The torso's tracker, longer")
+# the humanoid's tracking network: the same graft from the humanoid row's policy, kickstarted on every frame by the
+# torso's computed-torque controller (teacher=computed-torque, mirrorlab.kickstart.ComputedTorqueTeacher: its own
+# model's inverse dynamics, reading the body's joint angles and the target's), which is under 0.1 on every frame of
+# the random movement at n = 1 (mirrorlab.ceiling.torso_tracking_ceiling). Taught on still frames by the key-point
+# policy, as the reacher's tracker is, the torso's rose from 21 % to 45 % of its periodic n = 1 frames under 0.1 in 2M
+# frames; taught by the controller, to 95 % in 250k (docs/experiments.md, "The torso's tracker, taught by computed
+# torque")
 HUMANOID_TRACKING = Recipe(
     "humanoid-tracking",
     (Stage("policy", "train", _train("humanoid", 500_000, "tracking", reward="velocity-distance",
@@ -147,7 +151,7 @@ HUMANOID_TRACKING = Recipe(
            {"init_policy": "humanoid-modular/policy/best.pt"}),),
     checkpoint="last.pt", seeds=(0,),
     about="Table 10's humanoid tracking row: the humanoid row's policy grown to read the target's velocity, trained "
-          "on moving targets")
+          "on moving targets, kickstarted by the torso's computed-torque controller")
 # Pepper's tracker: its still-target policy points the right way but closes a gap about ten times too slowly to
 # be at a target moving every frame (position control reaches a commanded angle within the frame, so a gain-1
 # controller is). The still-target policy with its actions times 1, 3 and 10 was under 0.1 rad on 0, 11 and 90 %

@@ -379,12 +379,12 @@ TRACKING_LEAD = 3
 (a test checks it): on the 30 validation sequences (seed 12, never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames
 gave lags of 4, 3, 3, 2, 2 and mean potentials of 0.0295, 0.0287, 0.0287, 0.0294, 0.0309 m: 3 and 4 lag at most
 :data:`LAG_BOUND` frames, and 3 has the smaller mean (docs/decisions.md, "Tracking")"""
-HUMANOID_LEAD = 4
+HUMANOID_LEAD = 1
 """frames the humanoid's tracking policy leads its target by, :func:`choose_lead`'s pick (a test
 checks it): on 30 validation sequences of the torso's random movement (seed 12, never reported) at n = 1, leads of
-0, 2, 3, 4, 5, 6 frames gave 54.3, 81.4, 86.0, 87.4, 86.7, 82.3 % of frames under 0.1, mean potentials of 0.1037,
-0.0733, 0.0653, 0.0637, 0.0677, 0.0752 m and lags of 3, 1, 1, 0, 0, 0: 4 is the smallest mean of those
-lagging at most :data:`LAG_BOUND` frames"""
+0, 1, 2, 3, 4, 5, 6 frames gave 98.6, 98.8, 98.9, 98.1, 90.0, 70.7, 51.6 % of frames under 0.1, mean potentials of
+0.0399, 0.0213, 0.0287, 0.0480, 0.0675, 0.0856, 0.1020 m and lags of 1, 0, 0, 0, 0, 0, 0: 1 is the smallest mean of
+those lagging at most :data:`LAG_BOUND` frames"""
 TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/last.pt", None),
                      ("reacher", "tracking", "reacher-tracking/last.pt", None),
                      ("reacher", f"tracking, leading by {TRACKING_LEAD} frames", "reacher-tracking/last.pt",

@@ -51,7 +51,7 @@ def test_table_10_has_the_led_rows_and_their_command_prints_them(capsys):
     assert float(printed["mean_potential"]) == pytest.approx(result["mean_potential"])
 
 
-@pytest.mark.parametrize("agent, leads", [("reacher", (0, 1, 2, 3, 4)), ("humanoid", (0, 2, 3, 4, 5, 6))])
+@pytest.mark.parametrize("agent, leads", [("reacher", (0, 1, 2, 3, 4)), ("humanoid", (0, 1, 2, 3, 4, 5, 6))])
 def test_each_shipped_trackers_lead_is_what_the_rule_picks_on_validation(agent, leads):
     """TRACKING_LEAD and HUMANOID_LEAD are choose_lead's pick for the shipped trackers (validation sequences,
     never the reported ones): a tracker retrained and shipped without its lead re-chosen fails here."""
