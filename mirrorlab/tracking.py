@@ -391,7 +391,8 @@ TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/
                       TRACKING_LEAD),
                      ("humanoid", "static (Table 8's humanoid row)", "humanoid-modular/best.pt", None),
                      ("humanoid", "tracking", "humanoid-tracking/last.pt", None),
-                     ("humanoid", f"tracking, leading by {HUMANOID_LEAD} frames", "humanoid-tracking/last.pt",
+                     ("humanoid", f"tracking, leading by {HUMANOID_LEAD} frame{'s' * (HUMANOID_LEAD != 1)}",
+                      "humanoid-tracking/last.pt",
                       HUMANOID_LEAD),
                      ("pepper", "static (mean zero at the target)", "pepper-random/best.pt", None),
                      ("pepper", "tracking", "pepper-tracking/last.pt", None))
