@@ -74,6 +74,13 @@ class ComputedTorqueTeacher(torch.nn.Module):
         from mirrorlab.envs.world import PybulletWorld
 
         self.world, self.time_constant = PybulletWorld(get_agent("humanoid")), float(time_constant)
+        # PPO asks for the same rollout frames once per epoch; the controller is a pure function of a frame,
+        # and one inverse-dynamics call (~17 us) costs more than looking a frame up, so each frame's action is
+        # kept until the memo holds a few rollouts' worth
+        self._memo: dict[bytes, np.ndarray] = {}
+
+    MEMO_FRAMES = 16_384
+    """frames whose actions are kept (the tuned preset's rollout is 2,048)"""
 
     def forward(self, obs: dict[str, torch.Tensor], **kwargs):
         from mirrorlab.ceiling import torque_action
@@ -81,8 +88,15 @@ class ComputedTorqueTeacher(torch.nn.Module):
         state = obs["joint_state"].detach().double().cpu().numpy()
         target = obs["target_joints"].detach().double().cpu().numpy()
         n = target.shape[1]
-        action = [torque_action(self.world, s[:n], s[n:], g, 0.0, self.time_constant) for s, g in zip(state, target)]
-        mean = torch.as_tensor(np.array(action), dtype=obs["target_joints"].dtype, device=obs["target_joints"].device)
+        action = np.empty_like(target)
+        for i, (s, g) in enumerate(zip(state, target)):
+            key = s.tobytes() + g.tobytes()
+            if key not in self._memo:
+                if len(self._memo) >= self.MEMO_FRAMES:
+                    self._memo.clear()
+                self._memo[key] = torque_action(self.world, s[:n], s[n:], g, 0.0, self.time_constant)
+            action[i] = self._memo[key]
+        mean = torch.as_tensor(action, dtype=obs["target_joints"].dtype, device=obs["target_joints"].device)
         return mean, torch.zeros(len(mean), dtype=mean.dtype, device=mean.device)
 
 

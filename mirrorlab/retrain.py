@@ -27,7 +27,6 @@ from pathlib import Path
 
 from mirrorlab.checkpoint import atomic_write_text, git_commit
 from mirrorlab.errors import MirrorlabError
-from mirrorlab.kickstart import COMPUTED_TORQUE
 from mirrorlab.paths import REPO
 from mirrorlab.recipes import Task
 
@@ -88,6 +87,8 @@ def run_stage(folder: str | Path) -> Path:
         if key in settings and not (Path(settings[key]) / "dataset.json").exists():
             raise MirrorlabError(f"{spec['recipe']}/{spec['stage']}: its dataset {settings[key]} is not finished "
                                  f"here: on a Ray cluster the runs folder must be a filesystem every node shares")
+    from mirrorlab.kickstart import COMPUTED_TORQUE  # a teacher that is a name, not a file
+
     for key in ("init_policy", "init_pixels", "teacher"):
         path = settings.get("overrides", {}).get(key)
         if path and not Path(path).exists() and not (key == "teacher" and path == COMPUTED_TORQUE):

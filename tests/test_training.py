@@ -201,6 +201,20 @@ def test_a_teacher_pulls_the_combined_policy_towards_its_actions(tmp_path, monke
     assert policy.obs_keys == ("state", "image", "target_image") and ckpt["ppo"]["teacher"] == teacher
 
 
+def _humanoid_random_movement(keys: tuple[str, ...], frames: int) -> dict[str, torch.Tensor]:
+    """The humanoid's observations ``keys`` over ``frames`` frames of uniform random actions (seed 0), as a batch."""
+    from mirrorlab.envs import make
+    from mirrorlab.ppo import obs_to_tensors
+
+    env, rng, batch = make("humanoid", obs_keys=keys), np.random.default_rng(0), []
+    obs, _ = env.reset(seed=0)
+    for _ in range(frames):
+        batch.append(obs)
+        obs, *_ = env.step(rng.uniform(-1, 1, 6))
+    env.close()
+    return obs_to_tensors({k: np.stack([o[k] for o in batch]) for k in keys}, keys, "cpu")
+
+
 def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch):
     """Learning by cheating: a humanoid teacher trained on joint angles (train --features
     joint_angles) kickstarts the key-point policy through the privileged keys. After 4096 frames
@@ -209,9 +223,7 @@ def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch
     1.06; after 2048 frames 0.70 against 0.81, too close to tell); the student's checkpoint is the
     thesis's plain modular network."""
     import mirrorlab.training as training
-    from mirrorlab.envs import make
     from mirrorlab.errors import MirrorlabError
-    from mirrorlab.ppo import obs_to_tensors
 
     torch.set_num_threads(1)
     made = []
@@ -220,14 +232,7 @@ def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch
     teacher_path = str(DATA / "humanoid-modular" / "teacher" / "best.pt")
     assert load_checkpoint(teacher_path)["env_kwargs"]["features"] == "joint_angles"
     # states from random movement, with the privileged keys the teacher reads
-    keys = ("state", "target_state", "joint_state", "target_joints")
-    env, rng, batch = make("humanoid", obs_keys=keys), np.random.default_rng(0), []
-    obs, _ = env.reset(seed=0)
-    for _ in range(300):
-        batch.append(obs)
-        obs, *_ = env.step(rng.uniform(-1, 1, 6))
-    env.close()
-    x = obs_to_tensors({k: np.stack([o[k] for o in batch]) for k in keys}, keys, "cpu")
+    x = _humanoid_random_movement(("state", "target_state", "joint_state", "target_joints"), 300)
     teacher = training.load_teacher(teacher_path, "humanoid")
     with torch.no_grad():
         wanted = teacher(x)[0]
@@ -278,19 +283,10 @@ def test_the_computed_torque_teacher_is_the_ceilings_controller_on_the_privilege
     each frame's joint_state and target_joints, in the env's action units; from the joint angles of a frame to
     a target a little away it pushes towards the target; another agent's run refuses it in one line."""
     from mirrorlab.ceiling import torque_action
-    from mirrorlab.envs import make
     from mirrorlab.errors import MirrorlabError
     from mirrorlab.kickstart import COMPUTED_TORQUE, load_teacher
-    from mirrorlab.ppo import obs_to_tensors
 
-    keys = ("joint_state", "target_joints")
-    env, rng, batch = make("humanoid", obs_keys=keys), np.random.default_rng(0), []
-    obs, _ = env.reset(seed=0)
-    for _ in range(40):
-        batch.append(obs)
-        obs, *_ = env.step(rng.uniform(-1, 1, 6))
-    env.close()
-    x = obs_to_tensors({k: np.stack([o[k] for o in batch]) for k in keys}, keys, "cpu")
+    x = _humanoid_random_movement(("joint_state", "target_joints"), 40)
     teacher = load_teacher(COMPUTED_TORQUE, "humanoid")
     mean, value = teacher(x)
     assert mean.shape == (40, 6) and torch.equal(value, torch.zeros(40)) and mean.abs().max() <= 1.0
