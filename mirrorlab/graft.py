@@ -38,7 +38,8 @@ target the modular policy was trained on.)
 
 Tracking (:func:`graft_tracking`). The tracking network reads the modular one's inputs
 and the target's velocity after them: the same growth as the semi-modular one, the
-velocity columns zero, so it starts as the modular policy on a moving target.
+velocity columns zero, so it starts as the modular policy on a moving target. The residual tracking
+network (:func:`graft_residual`) holds the modular actor as its frozen still-target part.
 
 No parameter is added or removed: the networks are Table 5's (the tracking network's
 count is its own, :class:`mirrorlab.networks.TrackingNet`).
@@ -186,6 +187,40 @@ def graft_tracking(policy, ckpt: dict, path) -> None:
     policy.load_state_dict({**ours, **grown})
 
 
+def graft_residual(policy, ckpt: dict, path) -> None:
+    """Put the modular checkpoint ``ckpt`` (loaded from ``path``) into a residual tracking policy
+    (:class:`mirrorlab.networks.ResidualTrackingNet`) as its frozen still-target part: the modular actor's
+    trunk and mean head into ``net.base``, its critic grown as :func:`graft_tracking` grows it (velocity
+    columns zero), its action spread and observation statistics as they are. The correction keeps its
+    random trunk and zero head, so the policy starts as the modular one, and stays it on a still target.
+
+    Shapes: the modular actor's first layer is (hidden, state_dim + target_dim), its critic's too; the
+    residual critic's (hidden, state_dim + 2 target_dim)."""
+    theirs = ckpt["policy"]
+    ours = policy.state_dict()
+    if "net.critic_trunk.0.weight" not in theirs:
+        raise MirrorlabError(f"init_policy {path} has no separate critic: a tracking-residual run grows from a "
+                             f"modular run trained with separate_critic=true")
+    moved = {}
+    for key, value in theirs.items():
+        if key.startswith(("net.trunk.", "net.mean.")):
+            key = "net.base." + key[len("net."):]
+        elif key == "net.critic_trunk.0.weight":
+            extra = ours[key].shape[1] - value.shape[1]
+            value = torch.cat([value, torch.zeros(value.shape[0], extra, dtype=value.dtype)], dim=1)
+        if key not in ours:
+            raise MirrorlabError(f"init_policy {path} is a modular policy with other network settings ({key}): "
+                                 f"start from one trained with this run's learned_std and obs_norm")
+        if ours[key].shape != value.shape:
+            raise _shape_error(path, key, value, ours[key])
+        moved[key] = value
+    missing = [k for k in ours if k not in moved and not k.startswith(("net.trunk.", "net.mean.", "norms.target_velocity."))]
+    if missing:
+        raise MirrorlabError(f"init_policy {path} is a modular policy with other network settings ({missing[0]}): "
+                             f"start from one trained with this run's learned_std and obs_norm")
+    policy.load_state_dict({**ours, **moved})
+
+
 def init_pixels(policy, path: str | Path, env: str, image_size: int) -> None:
     """Start a pixel policy's convolutions (and the combined network's auxiliary read-out)
     from a pretrained :class:`mirrorlab.understanding.PixelReader` (``understand --network pixels``)."""
@@ -212,6 +247,8 @@ def start_from(policy, path: str | Path, env: str, approach: str, init_pixels: s
         load_weights(policy, start, path)
     elif start["approach"] == "modular" and approach == "semi-modular":
         graft_coordination(policy, start, path)
+    elif start["approach"] == "modular" and approach == "tracking-residual":
+        graft_residual(policy, start, path)
     elif start["approach"] == "modular" and approach in TRACKING_APPROACHES:
         graft_tracking(policy, start, path)
     elif start["approach"] == "modular" and approach == "combined":

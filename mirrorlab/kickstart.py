@@ -13,6 +13,7 @@ humanoid's key-point student (:class:`JointSpaceTeacher`, learning by cheating).
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -100,6 +101,38 @@ class ComputedTorqueTeacher(torch.nn.Module):
         return mean, torch.zeros(len(mean), dtype=mean.dtype, device=mean.device)
 
 
+class ArmatureTeacher(torch.nn.Module):
+    """The reacher's controller as a teacher (``teacher=computed-torque`` on the reacher), its counterpart of
+    :class:`ComputedTorqueTeacher`: each joint is an exact first-order system
+    (:class:`mirrorlab.envs.actuators.ArmatureActuator`: speed ``w`` approached at rate ``k`` = damping /
+    armature), so the action that puts a joint on the target's angle at the frame's end solves
+    ``q + w T + (dq - w)(1 - e^(-kT)) / k = g`` for ``w``, clipped to [-1, 1]; the angle gap is taken the
+    shorter way round. No network, nothing trained.
+
+    Input: ``joint_state`` (B, 4: angles, rad, then speeds, rad/s), ``target_joints`` (B, 2, rad).
+    Output: action means (B, 2) in [-1, 1], value (B,) zeros."""
+
+    obs_keys = ("joint_state", "target_joints")
+
+    def __init__(self):
+        super().__init__()
+        spec = mirror_envs.get_agent("reacher")
+        act = spec.actuator
+        self.T = spec.physics.frame_skip * spec.physics.timestep  # s, one frame
+        k = act.damping / act.armature
+        self.c = (1.0 - math.exp(-k * self.T)) / k  # s: how much of the speed change a frame moves the angle
+        self.gain = act.damping / act.scale  # action units per rad/s of the speed it drives towards
+
+    def forward(self, obs: dict[str, torch.Tensor], **kwargs):
+        state, target = obs["joint_state"].double(), obs["target_joints"].double()
+        n = target.shape[1]
+        q, dq = state[:, :n], state[:, n:]
+        gap = torch.remainder(target - q + math.pi, 2 * math.pi) - math.pi
+        w = (gap - dq * self.c) / (self.T - self.c)
+        mean = (w * self.gain).clamp(-1.0, 1.0).to(obs["target_joints"].dtype)
+        return mean, torch.zeros(len(mean), dtype=mean.dtype, device=mean.device)
+
+
 def env_features(env: str, env_kwargs: dict) -> str:
     """What a run's state is made of: its ``features`` override, else the agent's own."""
     return env_kwargs.get("features") or mirror_envs.get_agent(env).features
@@ -109,11 +142,13 @@ def load_teacher(path: str | Path, env: str, features: str | None = None) -> tor
     """The teacher of the ``teacher`` setting: a state-only policy trained on ``env``, on the
     student's features (a plain :class:`Policy`) or, for a key-point student, on joint angles
     (wrapped in :class:`JointSpaceTeacher`); or, named :data:`COMPUTED_TORQUE`, the torso's
-    :class:`ComputedTorqueTeacher`. Frozen, in eval mode."""
+    :class:`ComputedTorqueTeacher` or the reacher's :class:`ArmatureTeacher`. Frozen, in eval mode."""
     if str(path) == COMPUTED_TORQUE:
+        if env == "reacher":
+            return ArmatureTeacher().eval()
         if env != "humanoid":
-            raise MirrorlabError(f"teacher {COMPUTED_TORQUE} is the humanoid torso's controller, not {env}'s: give a "
-                                 f"checkpoint of a {env} run")
+            raise MirrorlabError(f"teacher {COMPUTED_TORQUE} is the torso's and the reacher's controller, not "
+                                 f"{env}'s: give a checkpoint of a {env} run")
         return ComputedTorqueTeacher().eval()
     teacher, ckpt = load_policy(path, {"env": env})
     if issubclass(NETWORKS[ckpt["approach"]], PixelPolicyNet):

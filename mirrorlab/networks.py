@@ -10,7 +10,8 @@ environment renders only what the network looks at.
   is known at test time;
 - tracking (mirrorlab's, for moving targets): :class:`TrackingNet`, the modular
   network that also reads the target's velocity; tracking-history: :class:`HistoryTrackingNet`,
-  which reads the target's last states as well.
+  which reads the target's last states as well; tracking-residual: :class:`ResidualTrackingNet`, the
+  still-target policy frozen plus a correction that is zero on a still target.
 
 The understanding CNN is in ``understanding.py``.
 """
@@ -120,6 +121,67 @@ class HistoryTrackingNet(CoordinationNet):
         from mirrorlab.moving import HISTORY_FRAMES
 
         super().__init__(state_dim, target_dim, action_dim, extra_dim=target_dim * (1 + HISTORY_FRAMES), **kwargs)
+
+
+class ResidualTrackingNet(nn.Module):
+    """The residual tracking network: the still-target policy, frozen, plus a correction that only the
+    target's motion can switch on.
+
+        mu(s, g, v) = mu_static(s, g) + r(s, g, v) - r(s, g, 0)
+
+    ``mu_static`` is a coordination network (:class:`CoordinationNet`'s trunk and mean head) holding the
+    modular policy it is grafted from, its weights frozen; ``r`` is a trainable two-layer tanh network on
+    cat(state, target_state, target_velocity) with a linear head. On a still target (``v = 0``) the two
+    ``r`` terms cancel exactly, so the network *is* the still-target policy and keeps its still-pose count
+    by construction; on a moving one the correction learns what the velocity asks for. The critic reads all
+    three inputs, as :class:`TrackingNet`'s does. Why: a tracker trained on moving frames alone (taught by
+    the armature controller) follows closer, but a shared network then forgets still poses
+    (docs/experiments.md); here nothing it learns can reach them.
+
+    The still-target part's input statistics must stay the ones it was trained under, so the policy keeps
+    them fixed (``frozen_norms``), and a zero velocity must reach the network as zero, so it is scaled, not
+    centred (``uncentred_norms``).
+
+    Input: ``state`` (B, state_dim), ``target_state`` (B, target_dim), ``target_velocity`` (B, target_dim).
+    Output: action mean (B, action_dim), value (B,). Trainable parameters with ``hidden=256`` (the frozen
+    part is not counted): reacher 140,035.
+    """
+
+    obs_keys = ("state", "target_state", "target_velocity")
+    frozen_norms = ("state", "target_state")
+    """observation statistics that training leaves as grafted (:meth:`mirrorlab.ppo.Policy.update_norms`)"""
+    uncentred_norms = ("target_velocity",)
+    """inputs normalised by scale alone (:class:`mirrorlab.ppo.RunningNorm`), so that a still target's zero
+    velocity reaches the network as zero"""
+
+    def __init__(self, state_dim: int, target_dim: int, action_dim: int, hidden: int = 256,
+                 separate_critic: bool = True, ortho_init: bool = True):
+        super().__init__()
+        if not separate_critic:
+            raise MirrorlabError("approach 'tracking-residual' needs separate_critic=true: its still-target "
+                                 "part is frozen, so the critic cannot share its trunk")
+        self.base = CoordinationNet(state_dim, target_dim, action_dim, hidden)
+        del self.base.value  # the still-target part acts; it has no value
+        for p in self.base.parameters():
+            p.requires_grad_(False)
+        in_dim = state_dim + 2 * target_dim
+        self.trunk, self.critic_trunk = mlp(in_dim, hidden), mlp(in_dim, hidden)
+        self.mean, self.value = nn.Linear(hidden, action_dim), nn.Linear(hidden, 1)
+        # the correction's trunk is random (a copy of the still part's would give it zero gradient), its head
+        # zero: the network starts exactly as the still-target policy
+        orthogonal_init(self.trunk, math.sqrt(2))
+        orthogonal_init(self.critic_trunk, math.sqrt(2))
+        orthogonal_init(self.value, 1.0)
+        nn.init.zeros_(self.mean.weight)
+        nn.init.zeros_(self.mean.bias)
+
+    def forward(self, obs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        s, g, v = obs["state"], obs["target_state"], obs["target_velocity"]
+        still = self.base.mean(self.base.trunk(torch.cat([s, g], dim=-1)))
+        moving = self.mean(self.trunk(torch.cat([s, g, v], dim=-1)))
+        at_rest = self.mean(self.trunk(torch.cat([s, g, torch.zeros_like(v)], dim=-1)))
+        value = self.value(self.critic_trunk(torch.cat([s, g, v], dim=-1))).squeeze(-1)
+        return still + moving - at_rest, value
 
 
 class PixelPolicyNet(nn.Module):
@@ -234,7 +296,8 @@ class CombinedNet(PixelPolicyNet):
 
 APPROACHES = {"modular": CoordinationNet, "semi-modular": SemiModularNet, "combined": CombinedNet}
 """the thesis's three approaches (section 3.5, Table 5): approach name -> network class"""
-BEYOND_THESIS = {"tracking": TrackingNet, "tracking-history": HistoryTrackingNet}
+BEYOND_THESIS = {"tracking": TrackingNet, "tracking-history": HistoryTrackingNet,
+                 "tracking-residual": ResidualTrackingNet}
 """mirrorlab's approaches beyond the thesis's: the tracking networks for moving targets"""
 TRACKING_APPROACHES = tuple(BEYOND_THESIS)
 """the approaches that read the target's velocity (a lead, ``teacher_still`` and a graft from a modular run

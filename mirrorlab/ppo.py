@@ -126,15 +126,20 @@ def gaussian_log_prob(actions: torch.Tensor, mean: torch.Tensor, log_std: torch.
 
 
 class RunningNorm(nn.Module):
-    """(x - mean) / std, clipped to +-10, with statistics merged batch by batch (Chan et al.)."""
+    """(x - mean) / std, clipped to +-10, with statistics merged batch by batch (Chan et al.).
+    ``centred=False``: x / rms (rms^2 = var + mean^2), which keeps zero at zero (a still target's velocity,
+    :class:`mirrorlab.networks.ResidualTrackingNet`); the statistics are the same either way."""
 
-    def __init__(self, shape: tuple[int, ...]):
+    def __init__(self, shape: tuple[int, ...], centred: bool = True):
         super().__init__()
         self.register_buffer("mean", torch.zeros(shape))
         self.register_buffer("var", torch.ones(shape))
         self.register_buffer("count", torch.tensor(1e-4))
+        self.centred = centred
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if not self.centred:
+            return torch.clamp(x / torch.sqrt(self.var + self.mean ** 2 + 1e-8), -10.0, 10.0)
         return torch.clamp((x - self.mean) / torch.sqrt(self.var + 1e-8), -10.0, 10.0)
 
     @torch.no_grad()
@@ -174,7 +179,9 @@ class Policy(nn.Module):
             self.log_std = nn.Parameter(log_std)
         else:
             self.register_buffer("log_std", log_std)
-        self.norms = nn.ModuleDict({k: RunningNorm(s) for k, s in (obs_norm_shapes or {}).items()})
+        uncentred = getattr(net, "uncentred_norms", ())  # inputs whose zero must stay zero
+        self.norms = nn.ModuleDict({k: RunningNorm(s, centred=k not in uncentred)
+                                    for k, s in (obs_norm_shapes or {}).items()})
 
     def normalise(self, obs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         if not self.norms:
@@ -182,8 +189,10 @@ class Policy(nn.Module):
         return {k: (self.norms[k](v) if k in self.norms else v) for k, v in obs.items()}
 
     def update_norms(self, obs: dict[str, torch.Tensor]) -> None:
+        frozen = getattr(self.net, "frozen_norms", ())  # a frozen part's inputs keep the statistics it knows
         for k, norm in self.norms.items():
-            norm.update(obs[k])
+            if k not in frozen:
+                norm.update(obs[k])
 
     def forward(self, obs: dict[str, torch.Tensor], **kwargs):
         """(action mean (B, A), value (B,), ...): the network's outputs on the normalised observations."""

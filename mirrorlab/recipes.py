@@ -125,25 +125,31 @@ REACHER_COMBINED = Recipe(
 # velocity-distance: on a moving target the velocity reward pays a follower k frames behind as much as a tracker
 # (mirrorlab.rewards), and its run kept the static policy's lag (9 frames at n = 1 through 150k frames)
 REACHER_TRACKING_SETTINGS = dict(lr=1e-4, gamma=0.99, moving=MOVING_SCHEDULE)
-# the static policy it grows from also teaches it, on the frames whose target is still only (teacher_still): trained
-# on sequences alone the tracker forgot far still poses (278 of 300 validation poses against its start's 294); so
-# taught, 299 of 300, and more frames under 0.1 at n = 1 too (docs/experiments.md, "The tracker's still poses")
-STILL_TEACHER = dict(teacher_coef=10.0, teacher_still=True)
+# the reacher's tracker is the residual tracking network (approach tracking-residual,
+# mirrorlab.networks.ResidualTrackingNet): the modular policy, frozen, plus a correction that a still target's zero
+# velocity cancels, so its still-pose count is the modular policy's by construction. Kickstarted on every frame by
+# the reacher's own controller (teacher=computed-torque, mirrorlab.kickstart.ArmatureTeacher: the action that puts
+# each joint on the target's angle within the frame), on moving episodes only (still ones teach the correction
+# nothing). Taught so, the tracking network of the shared weights followed closer but forgot still poses (228 of 300
+# validation poses), and taught by the modular policy on still frames it lagged 3 frames behind
+# (docs/experiments.md, "The reacher's tracker, residual")
+RESIDUAL_MOVING = tuple(n for n in MOVING_SCHEDULE if n != float("inf"))
 REACHER_TRACKING = Recipe(
     "reacher-tracking",
-    (Stage("policy", "train", _train("reacher", 1_000_000, "tracking", reward="velocity-distance",
-                                     **REACHER_TRACKING_SETTINGS, **STILL_TEACHER),
-           {"init_policy": "reacher-modular/policy/last.pt", "teacher": "reacher-modular/policy/last.pt"}),),
+    (Stage("policy", "train", _train("reacher", 1_000_000, "tracking-residual", reward="velocity-distance",
+                                     lr=3e-4, gamma=0.99, moving=RESIDUAL_MOVING, teacher="computed-torque",
+                                     teacher_coef=10.0),
+           {"init_policy": "reacher-modular/policy/last.pt"}),),
     checkpoint="last.pt", seeds=(0,),
-    about="Table 10's tracking rows: the modular policy grown to read the target's velocity, trained on "
-          "moving targets")
+    about="Table 10's tracking rows: the modular policy, frozen, plus a correction that reads the target's "
+          "velocity, trained on moving targets, kickstarted by the reacher's controller")
 # the humanoid's tracking network: the same graft from the humanoid row's policy, kickstarted on every frame by the
 # torso's computed-torque controller (teacher=computed-torque, mirrorlab.kickstart.ComputedTorqueTeacher: its own
 # model's inverse dynamics, reading the body's joint angles and the target's), which is under 0.1 on every frame of
 # the random movement at n = 1 (mirrorlab.ceiling.torso_tracking_ceiling). Taught on still frames by the key-point
-# policy, as the reacher's tracker is, the torso's rose from 21 % to 45 % of its periodic n = 1 frames under 0.1 in 2M
-# frames; taught by the controller, to 95 % in 250k (docs/experiments.md, "The torso's tracker, taught by computed
-# torque")
+# policy, as the reacher's tracker once was, the torso's rose from 21 % to 45 % of its periodic n = 1 frames under
+# 0.1 in 2M frames; taught by the controller, to 95 % in 250k (docs/experiments.md, "The torso's tracker, taught by
+# computed torque")
 HUMANOID_TRACKING = Recipe(
     "humanoid-tracking",
     (Stage("policy", "train", _train("humanoid", 500_000, "tracking", reward="velocity-distance",

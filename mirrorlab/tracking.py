@@ -374,11 +374,12 @@ def choose_lead(policy, env: str, env_kwargs: dict, leads,
     return leads[best], swept
 
 
-TRACKING_LEAD = 3
+TRACKING_LEAD = 0
 """frames the reacher's tracking policy leads its target by in Table 10, :func:`choose_lead`'s pick
 (a test checks it): on the 30 validation sequences (seed 12, never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames
-gave lags of 4, 3, 3, 2, 2 and mean potentials of 0.0295, 0.0287, 0.0287, 0.0294, 0.0309 m: 3 and 4 lag at most
-:data:`LAG_BOUND` frames, and 3 has the smaller mean (docs/decisions.md, "Tracking")"""
+gave lags of 2, 1, 1, 1, 1 and mean potentials of 0.0188, 0.0195, 0.0212, 0.0250, 0.0279 m: every lead lags at most
+:data:`LAG_BOUND` frames, and 0 has the smallest mean, so the residual tracker is not led (docs/decisions.md,
+"Tracking")"""
 HUMANOID_LEAD = 1
 """frames the humanoid's tracking policy leads its target by, :func:`choose_lead`'s pick (a test
 checks it): on 30 validation sequences of the torso's random movement (seed 12, never reported) at n = 1, leads of
@@ -387,8 +388,8 @@ checks it): on 30 validation sequences of the torso's random movement (seed 12, 
 those lagging at most :data:`LAG_BOUND` frames"""
 TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/last.pt", None),
                      ("reacher", "tracking", "reacher-tracking/last.pt", None),
-                     ("reacher", f"tracking, leading by {TRACKING_LEAD} frames", "reacher-tracking/last.pt",
-                      TRACKING_LEAD),
+                     *((("reacher", f"tracking, leading by {TRACKING_LEAD} frame{'s' * (TRACKING_LEAD != 1)}",
+                         "reacher-tracking/last.pt", TRACKING_LEAD),) if TRACKING_LEAD else ()),
                      ("humanoid", "static (Table 8's humanoid row)", "humanoid-modular/best.pt", None),
                      ("humanoid", "tracking", "humanoid-tracking/last.pt", None),
                      ("humanoid", f"tracking, leading by {HUMANOID_LEAD} frame{'s' * (HUMANOID_LEAD != 1)}",
@@ -396,7 +397,8 @@ TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/
                       HUMANOID_LEAD),
                      ("pepper", "static (mean zero at the target)", "pepper-random/best.pt", None),
                      ("pepper", "tracking", "pepper-tracking/last.pt", None))
-"""the policies Table 10 compares: (agent, title, checkpoint under data/, lead in frames or None)"""
+"""the policies Table 10 compares: (agent, title, checkpoint under data/, lead in frames or None); a tracker whose
+rule picks no lead has no led row"""
 
 
 def _rows():

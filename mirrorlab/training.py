@@ -138,6 +138,9 @@ def check_settings(settings: Settings, approach: str) -> None:
         raise MirrorlabError("teacher_coef needs a teacher: add --set teacher=PATH (a modular run's checkpoint)")
     if ext.teacher and ext.teacher_coef <= 0:
         raise MirrorlabError("a teacher needs a weight: add --set teacher_coef=1 (or another positive number)")
+    if approach == "tracking-residual" and not ext.init_policy:
+        raise MirrorlabError("approach tracking-residual grows from a still-target policy, which it keeps frozen: "
+                             "add --set init_policy=PATH (a modular run's checkpoint)")
     if ext.teacher_still and not ext.teacher:
         raise MirrorlabError("teacher_still needs a teacher: add --set teacher=PATH (a still-target run's checkpoint)")
     if ext.teacher_still and approach not in TRACKING_APPROACHES:

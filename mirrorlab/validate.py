@@ -103,7 +103,7 @@ def teacher_or_none(text: str) -> str:
 
     if text and text != COMPUTED_TORQUE and not Path(text).is_file():
         raise BadValue(f"{text} is not a file: give a checkpoint (a run's best.pt), {COMPUTED_TORQUE} (the "
-                       f"humanoid torso's controller), or nothing for none")
+                       f"torso's or the reacher's controller), or nothing for none")
     return text
 
 

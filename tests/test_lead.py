@@ -7,7 +7,7 @@ from mirrorlab.errors import MirrorlabError
 from mirrorlab.lead import Lead
 from mirrorlab.loaders import load_policy
 from mirrorlab.paths import DATA
-from mirrorlab.tracking import TABLE_10, TRACKING_LEAD, TrackingRow, table_10
+from mirrorlab.tracking import HUMANOID_LEAD, TABLE_10, TRACKING_LEAD, TrackingRow, table_10
 
 TRACKER = DATA / "reacher-tracking" / "last.pt"
 
@@ -41,8 +41,12 @@ def test_table_10_has_the_led_rows_and_their_command_prints_them(capsys):
     from mirrorlab.__main__ import main
 
     led = [r for r in TABLE_10 if r.lead is not None and r.checkpoint == "reacher-tracking/last.pt"]
-    assert {(r.moving, r.targets) for r in led} == {(n, t) for n in (10, 3, 1) for t in ("ground-truth", "understand")}
+    # the reacher's tracker has led rows only where the rule leads it at all
+    every = {(n, t) for n in (10, 3, 1) for t in ("ground-truth", "understand")}
+    assert {(r.moving, r.targets) for r in led} == (every if TRACKING_LEAD else set())
     assert all(r.lead == TRACKING_LEAD for r in led)
+    humanoid = [r for r in TABLE_10 if r.lead is not None and r.checkpoint == "humanoid-tracking/last.pt"]
+    assert {r.moving for r in humanoid} == {10, 3, 1} and all(r.lead == HUMANOID_LEAD for r in humanoid)
     [result] = table_10([TrackingRow("led", "reacher-tracking/last.pt", 1, sequences=2, lead=2)])
     assert result["command"].endswith("--sequences 2 --seed 1 --lead 2")
     assert main(result["command"].split()[3:]) == 0
@@ -55,7 +59,7 @@ def test_table_10_has_the_led_rows_and_their_command_prints_them(capsys):
 def test_each_shipped_trackers_lead_is_what_the_rule_picks_on_validation(agent, leads):
     """TRACKING_LEAD and HUMANOID_LEAD are choose_lead's pick for the shipped trackers (validation sequences,
     never the reported ones): a tracker retrained and shipped without its lead re-chosen fails here."""
-    from mirrorlab.tracking import HUMANOID_LEAD, choose_lead
+    from mirrorlab.tracking import choose_lead
 
     policy, ckpt = load_policy(DATA / f"{agent}-tracking" / "last.pt")
     chosen, swept = choose_lead(policy, agent, ckpt["env_kwargs"], list(leads))

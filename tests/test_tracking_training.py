@@ -141,10 +141,12 @@ def test_the_tracking_recipe_plans_from_the_modular_policy_on_moving_targets():
         assert ids.index(task.needs[0]) < ids.index(task.id)
         overrides = task.settings["overrides"]
         assert overrides["init_policy"] == f"/nonexistent-runs/reacher-modular/seed{seed}/policy/last.pt"
-        assert task.settings["approach"] == "tracking" and overrides["moving"] == MOVING_SCHEDULE
+        # moving episodes only: on a still one the residual network's correction is zero and learns nothing
+        assert task.settings["approach"] == "tracking-residual" and overrides["moving"] == (30, 10, 3, 1)
+        assert overrides["teacher"] == "computed-torque"  # the reacher's controller, on every frame
         assert task.settings["reward"] == "velocity-distance" and task.settings["frames"] == 1_000_000
         assert set(overrides) <= set(ppo_settings())  # every setting is one train takes
-        assert training_env_kwargs(overrides["moving"], overrides.get("retry_missed", 0.0))["moving"] == MOVING_SCHEDULE
+        assert training_env_kwargs(overrides["moving"], overrides.get("retry_missed", 0.0))["moving"] == (30, 10, 3, 1)
     with pytest.raises(MirrorlabError, match="add --only reacher-modular"):
         plan(only=["reacher-tracking"], runs="/nonexistent-runs")
 
@@ -190,4 +192,35 @@ def test_a_still_only_teacher_teaches_on_still_frames_alone(tmp_path):
         train(frames=512, out=tmp_path / "x", progress=False,
               overrides={**SMALL, "teacher": str(DATA / "reacher-modular" / "last.pt"), "teacher_coef": 1.0,
                          "teacher_still": True})
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_residual_tracker_stays_the_still_target_policy_on_a_still_target_through_training(tmp_path):
+    """approach tracking-residual: the modular policy frozen plus a correction that a zero velocity cancels.
+    After a short run taught by the reacher's controller on targets moving every frame, it acts exactly as the
+    modular policy on any still target (float64), its still part's input statistics unchanged, and
+    differently on a moving one; without a policy to grow from it is refused in one line."""
+    from mirrorlab.loaders import load_policy
+
+    torch.set_num_threads(1)
+    overrides = {**SMALL, "init_policy": STATIC, "teacher": "computed-torque", "teacher_coef": 10.0,
+                 "moving": 1, "lr": 1e-3}
+    out = train(approach="tracking-residual", frames=2048, seed=0, out=tmp_path / "run", progress=False,
+                overrides=overrides)
+    residual, _ = load_policy(out / "last.pt")
+    static, _ = load_policy(STATIC)
+    residual, static = residual.double().eval(), static.double().eval()
+    g = torch.Generator().manual_seed(0)
+    s, t = torch.randn(64, 6, generator=g, dtype=torch.float64), torch.randn(64, 4, generator=g, dtype=torch.float64)
+    with torch.no_grad():
+        still = residual({"state": s, "target_state": t, "target_velocity": torch.zeros(64, 4, dtype=torch.float64)})[0]
+        moving = residual({"state": s, "target_state": t,
+                           "target_velocity": 0.01 * torch.randn(64, 4, generator=g, dtype=torch.float64)})[0]
+        theirs = static({"state": s, "target_state": t})[0]
+    torch.testing.assert_close(still, theirs, rtol=0, atol=1e-12)
+    assert (moving - theirs).abs().max() > 1e-4
+    for key in ("mean", "var"):
+        assert torch.equal(residual.norms["state"].__getattr__(key), static.norms["state"].__getattr__(key))
+    with pytest.raises(MirrorlabError, match="tracking-residual grows from a still-target policy"):
+        train(approach="tracking-residual", frames=512, out=tmp_path / "x", progress=False, overrides=SMALL)
     assert not (tmp_path / "x").exists()

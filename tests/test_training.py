@@ -215,6 +215,29 @@ def _humanoid_random_movement(keys: tuple[str, ...], frames: int) -> dict[str, t
     return obs_to_tensors({k: np.stack([o[k] for o in batch]) for k in keys}, keys, "cpu")
 
 
+def test_the_reacher_s_computed_torque_teacher_inverts_one_frame_of_its_physics():
+    """teacher=computed-torque on the reacher (ArmatureTeacher): given the joint angles a frame of random
+    actions led to as the target, it returns the action that was taken (the armature's exact solution)."""
+    from mirrorlab.envs import make
+    from mirrorlab.kickstart import COMPUTED_TORQUE, ArmatureTeacher, load_teacher
+
+    teacher = load_teacher(COMPUTED_TORQUE, "reacher")
+    assert isinstance(teacher, ArmatureTeacher)
+    env, rng = make("reacher", obs_keys=("state", "joint_state")), np.random.default_rng(4)
+    obs, _ = env.reset(seed=4)
+    before, after, taken = [], [], []
+    for _ in range(60):
+        action = rng.uniform(-0.9, 0.9, 2)
+        new, *_ = env.step(action)
+        before.append(obs["joint_state"]), after.append(new["joint_state"][:2]), taken.append(action)
+        obs = new
+    env.close()
+    x = {"joint_state": torch.as_tensor(np.stack(before)), "target_joints": torch.as_tensor(np.stack(after))}
+    mean, value = teacher(x)
+    np.testing.assert_allclose(mean.numpy(), np.stack(taken), atol=2e-3)
+    assert torch.equal(value, torch.zeros(60, dtype=value.dtype))
+
+
 def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch):
     """Learning by cheating: a humanoid teacher trained on joint angles (train --features
     joint_angles) kickstarts the key-point policy through the privileged keys. After 4096 frames
@@ -281,7 +304,7 @@ def test_zero_at_target_lets_a_short_pepper_run_reach_poses_the_plain_one_does_n
 def test_the_computed_torque_teacher_is_the_ceilings_controller_on_the_privileged_keys(tmp_path, capsys):
     """teacher=computed-torque: the torso's controller (mirrorlab.ceiling.torque_action, no target speed) on
     each frame's joint_state and target_joints, in the env's action units; from the joint angles of a frame to
-    a target a little away it pushes towards the target; another agent's run refuses it in one line."""
+    a target a little away it pushes towards the target; Pepper's run refuses it in one line."""
     from mirrorlab.ceiling import torque_action
     from mirrorlab.errors import MirrorlabError
     from mirrorlab.kickstart import COMPUTED_TORQUE, load_teacher
@@ -296,8 +319,8 @@ def test_the_computed_torque_teacher_is_the_ceilings_controller_on_the_privilege
     hold = torque_action(teacher.world, s[:6], np.zeros(6), s[:6])
     push = torque_action(teacher.world, s[:6], np.zeros(6), s[:6] + 0.05)
     assert (push > hold).all()
-    with pytest.raises(MirrorlabError, match="humanoid torso's controller, not reacher's"):
-        load_teacher(COMPUTED_TORQUE, "reacher")
+    with pytest.raises(MirrorlabError, match="the torso's and the reacher's controller, not pepper's"):
+        load_teacher(COMPUTED_TORQUE, "pepper")
     from mirrorlab.__main__ import main
 
     # on the command line, a teacher file that is not there names the choice
