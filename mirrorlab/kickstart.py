@@ -133,6 +133,31 @@ class ArmatureTeacher(torch.nn.Module):
         return mean, torch.zeros(len(mean), dtype=mean.dtype, device=mean.device)
 
 
+class ProportionalTeacher(torch.nn.Module):
+    """Pepper's controller as a teacher (``teacher=computed-torque`` on Pepper), its counterpart of
+    :class:`ComputedTorqueTeacher`: Pepper's joints are position-controlled, at a commanded angle within the
+    frame when the step is within reach, so the action that closes the whole gap in one frame is the gain-1
+    proportional one, ``a = clip((g - q) / (step_fraction * (high - low)), -1, 1)``
+    (:class:`mirrorlab.envs.actuators.IncrementalAngleActuator`). No network, nothing trained.
+
+    Input: ``joint_state`` (B, 24: angles, rad, then speeds, rad/s), ``target_joints`` (B, 12, rad).
+    Output: action means (B, 12) in [-1, 1], value (B,) zeros."""
+
+    obs_keys = ("joint_state", "target_joints")
+
+    def __init__(self):
+        super().__init__()
+        spec = mirror_envs.get_agent("pepper")
+        ranges = torch.as_tensor(spec.ranges, dtype=torch.float64)
+        self.register_buffer("step", spec.actuator.step_fraction * (ranges[:, 1] - ranges[:, 0]))  # rad at |a| = 1
+
+    def forward(self, obs: dict[str, torch.Tensor], **kwargs):
+        target = obs["target_joints"]
+        q = obs["joint_state"][:, :target.shape[1]]
+        mean = ((target.double() - q.double()) / self.step).clamp(-1.0, 1.0).to(target.dtype)
+        return mean, torch.zeros(len(mean), dtype=mean.dtype, device=mean.device)
+
+
 def env_features(env: str, env_kwargs: dict) -> str:
     """What a run's state is made of: its ``features`` override, else the agent's own."""
     return env_kwargs.get("features") or mirror_envs.get_agent(env).features
@@ -142,14 +167,14 @@ def load_teacher(path: str | Path, env: str, features: str | None = None) -> tor
     """The teacher of the ``teacher`` setting: a state-only policy trained on ``env``, on the
     student's features (a plain :class:`Policy`) or, for a key-point student, on joint angles
     (wrapped in :class:`JointSpaceTeacher`); or, named :data:`COMPUTED_TORQUE`, the torso's
-    :class:`ComputedTorqueTeacher` or the reacher's :class:`ArmatureTeacher`. Frozen, in eval mode."""
+    :class:`ComputedTorqueTeacher`, the reacher's :class:`ArmatureTeacher` or Pepper's
+    :class:`ProportionalTeacher`. Frozen, in eval mode."""
     if str(path) == COMPUTED_TORQUE:
-        if env == "reacher":
-            return ArmatureTeacher().eval()
-        if env != "humanoid":
-            raise MirrorlabError(f"teacher {COMPUTED_TORQUE} is the torso's and the reacher's controller, not "
-                                 f"{env}'s: give a checkpoint of a {env} run")
-        return ComputedTorqueTeacher().eval()
+        controllers = {"reacher": ArmatureTeacher, "humanoid": ComputedTorqueTeacher, "pepper": ProportionalTeacher}
+        if env not in controllers:
+            raise MirrorlabError(f"teacher {COMPUTED_TORQUE} is the reacher's, the torso's or Pepper's controller, "
+                                 f"not {env}'s: give a checkpoint of a {env} run")
+        return controllers[env]().eval()
     teacher, ckpt = load_policy(path, {"env": env})
     if issubclass(NETWORKS[ckpt["approach"]], PixelPolicyNet):
         raise MirrorlabError(f"teacher {path} is a {ckpt['approach']} policy: a teacher must read states, not "

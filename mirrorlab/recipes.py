@@ -160,18 +160,20 @@ HUMANOID_TRACKING = Recipe(
           "on moving targets, kickstarted by the torso's computed-torque controller")
 # Pepper's tracker: its still-target policy points the right way but closes a gap about ten times too slowly to
 # be at a target moving every frame (position control reaches a commanded angle within the frame, so a gain-1
-# controller is). The still-target policy with its actions times 1, 3 and 10 was under 0.1 rad on 0, 11 and 90 %
-# of the frames of 10 validation sequences (seed 12) at n = 1, so the tracker starts ten times faster
-# (init_action_gain) and PPO trains on from there (docs/experiments.md, "What Pepper's n = 1 allows")
-PEPPER_ACTION_GAIN = 10.0
+# controller is). So it is the reacher's design: the residual tracking network holding pepper-random's policy
+# (frozen, the mean still zero at the target), kickstarted on every frame by that gain-1 controller
+# (teacher=computed-torque on Pepper, mirrorlab.kickstart.ProportionalTeacher), moving episodes only. Grown with its
+# action mean times 10 (init_action_gain) and trained on, the former tracker held 997 of the 1,000 still poses its
+# start holds (docs/experiments.md, "Pepper's tracker, residual")
 PEPPER_TRACKING = Recipe(
     "pepper-tracking",
-    (Stage("policy", "train", _train("pepper", 300_000, "tracking", reward="velocity-distance", zero_at_target=True,
-                                     lr=1e-4, moving=MOVING_SCHEDULE, init_action_gain=PEPPER_ACTION_GAIN),
+    (Stage("policy", "train", _train("pepper", 100_000, "tracking-residual", reward="velocity-distance",
+                                     zero_at_target=True, lr=3e-4, moving=RESIDUAL_MOVING, teacher="computed-torque",
+                                     teacher_coef=10.0),
            {"init_policy": "pepper-random/policy/best.pt"}),),
     checkpoint="last.pt", seeds=(0,),
-    about="Table 10's Pepper tracking row: the random-pose policy grown to read the target's velocity, started ten "
-          "times faster, trained on moving targets")
+    about="Table 10's Pepper tracking row: the random-pose policy, frozen, plus a correction that reads the "
+          "target's velocity, trained on moving targets, kickstarted by Pepper's gain-1 controller")
 HUMANOID_TAUGHT = Recipe(
     "humanoid-modular",
     (Stage("teacher", "train", _train("humanoid", 1_000_000, features="joint_angles", best_by="poses",

@@ -98,12 +98,12 @@ def checkpoint_or_none(text: str) -> str:
 
 
 def teacher_or_none(text: str) -> str:
-    """A teacher: a checkpoint file, the torso's ``computed-torque`` controller, or "" for none."""
+    """A teacher: a checkpoint file, the agent's own ``computed-torque`` controller, or "" for none."""
     from mirrorlab.kickstart import COMPUTED_TORQUE
 
     if text and text != COMPUTED_TORQUE and not Path(text).is_file():
         raise BadValue(f"{text} is not a file: give a checkpoint (a run's best.pt), {COMPUTED_TORQUE} (the "
-                       f"torso's or the reacher's controller), or nothing for none")
+                       f"agent's own controller), or nothing for none")
     return text
 
 

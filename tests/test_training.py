@@ -238,6 +238,28 @@ def test_the_reacher_s_computed_torque_teacher_inverts_one_frame_of_its_physics(
     assert torch.equal(value, torch.zeros(60, dtype=value.dtype))
 
 
+def test_pepper_s_computed_torque_teacher_closes_the_whole_gap_in_one_frame():
+    """teacher=computed-torque on Pepper (ProportionalTeacher): the gain-1 action (g - q) / (5 % of each joint's
+    range), clipped; from a pose to a target within a frame's step the env puts the joints on the target."""
+    from mirrorlab.envs import get_agent, make
+    from mirrorlab.kickstart import COMPUTED_TORQUE, ProportionalTeacher, load_teacher
+
+    teacher = load_teacher(COMPUTED_TORQUE, "pepper")
+    assert isinstance(teacher, ProportionalTeacher)
+    spec = get_agent("pepper")
+    step = 0.05 * (spec.ranges[:, 1] - spec.ranges[:, 0])
+    env = make("pepper", obs_keys=("state", "joint_state"))
+    obs, _ = env.reset(seed=2)
+    q = obs["joint_state"][:12].astype(np.float64)
+    g = np.clip(q + np.random.default_rng(2).uniform(-0.02, 0.02, 12), spec.ranges[:, 0], spec.ranges[:, 1])
+    x = {"joint_state": torch.as_tensor(obs["joint_state"])[None], "target_joints": torch.as_tensor(g)[None]}
+    mean, value = teacher(x)
+    np.testing.assert_allclose(mean[0].numpy(), np.clip((g - q) / step, -1, 1), rtol=0, atol=1e-6)
+    assert value.shape == (1,)
+    far = {**x, "target_joints": torch.as_tensor(spec.ranges[:, 1])[None]}
+    assert teacher(far)[0].abs().max() <= 1.0  # clipped as the actuator clips an action
+
+
 def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch):
     """Learning by cheating: a humanoid teacher trained on joint angles (train --features
     joint_angles) kickstarts the key-point policy through the privileged keys. After 4096 frames
@@ -304,7 +326,7 @@ def test_zero_at_target_lets_a_short_pepper_run_reach_poses_the_plain_one_does_n
 def test_the_computed_torque_teacher_is_the_ceilings_controller_on_the_privileged_keys(tmp_path, capsys):
     """teacher=computed-torque: the torso's controller (mirrorlab.ceiling.torque_action, no target speed) on
     each frame's joint_state and target_joints, in the env's action units; from the joint angles of a frame to
-    a target a little away it pushes towards the target; Pepper's run refuses it in one line."""
+    a target a little away it pushes towards the target; an agent without a controller is refused in one line."""
     from mirrorlab.ceiling import torque_action
     from mirrorlab.errors import MirrorlabError
     from mirrorlab.kickstart import COMPUTED_TORQUE, load_teacher
@@ -319,8 +341,8 @@ def test_the_computed_torque_teacher_is_the_ceilings_controller_on_the_privilege
     hold = torque_action(teacher.world, s[:6], np.zeros(6), s[:6])
     push = torque_action(teacher.world, s[:6], np.zeros(6), s[:6] + 0.05)
     assert (push > hold).all()
-    with pytest.raises(MirrorlabError, match="the torso's and the reacher's controller, not pepper's"):
-        load_teacher(COMPUTED_TORQUE, "pepper")
+    with pytest.raises(MirrorlabError, match="or Pepper's controller, not walker's"):
+        load_teacher(COMPUTED_TORQUE, "walker")
     from mirrorlab.__main__ import main
 
     # on the command line, a teacher file that is not there names the choice
