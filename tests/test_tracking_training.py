@@ -224,3 +224,26 @@ def test_a_residual_tracker_stays_the_still_target_policy_on_a_still_target_thro
     with pytest.raises(MirrorlabError, match="tracking-residual grows from a still-target policy"):
         train(approach="tracking-residual", frames=512, out=tmp_path / "x", progress=False, overrides=SMALL)
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("agent, static", [("reacher", "reacher-modular/last.pt"), ("pepper", "pepper-random/best.pt")])
+def test_each_shipped_residual_tracker_is_its_still_target_policy_on_a_still_target(agent, static):
+    """The shipped reacher and Pepper trackers (tracking-residual) hold the still-target policies they grew from:
+    on any still target they act exactly as those (float64; Pepper's with its mean zero at the target), so their
+    still-pose counts are those policies' own."""
+    from mirrorlab.loaders import load_policy
+
+    tracker, ckpt = load_policy(DATA / f"{agent}-tracking" / "last.pt")
+    still, _ = load_policy(DATA / static)
+    assert ckpt["approach"] == "tracking-residual"
+    tracker, still = tracker.double().eval(), still.double().eval()
+    state_dim, target_dim = tracker.norms["state"].mean.shape[0], tracker.norms["target_state"].mean.shape[0]
+    g = torch.Generator().manual_seed(1)
+    s = torch.randn(32, state_dim, generator=g, dtype=torch.float64) * 0.3
+    t = torch.randn(32, target_dim, generator=g, dtype=torch.float64) * 0.3
+    with torch.no_grad():
+        ours = tracker({"state": s, "target_state": t, "target_velocity": torch.zeros_like(t)})[0]
+        moving = tracker({"state": s, "target_state": t, "target_velocity": 0.02 + torch.zeros_like(t)})[0]
+        theirs = still({"state": s, "target_state": t})[0]
+    torch.testing.assert_close(ours, theirs, rtol=0, atol=1e-12)
+    assert (moving - theirs).abs().max() > 1e-3  # the correction is there on a moving target
