@@ -53,10 +53,33 @@ class JointSpaceTeacher(torch.nn.Module):
 
 
 COMPUTED_TORQUE = "computed-torque"
-"""the ``teacher`` setting's name for :class:`ComputedTorqueTeacher` (every other value is a checkpoint)"""
+"""the ``teacher`` setting's name for the agent's own :class:`ControllerTeacher` (every other value is a checkpoint)"""
 
 
-class ComputedTorqueTeacher(torch.nn.Module):
+class ControllerTeacher(torch.nn.Module):
+    """An agent's own controller as a teacher (``teacher=computed-torque``): no network, nothing trained; it reads
+    the privileged keys, the body's joint angles and speeds and the target's joint angles. A subclass gives
+    :meth:`action`; its value output is zero, since only action means are taught.
+
+    Input: ``joint_state`` (B, 2n: angles, rad, then speeds, rad/s), ``target_joints`` (B, n, rad).
+    Output: action means (B, n) in [-1, 1], value (B,) zeros."""
+
+    obs_keys = ("joint_state", "target_joints")
+
+    def action(self, q: torch.Tensor, dq: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
+        """The action (B, n) at joint angles ``q``, speeds ``dq`` and target ``g`` (B, n each, float64)."""
+        raise NotImplementedError
+
+    def forward(self, obs: dict[str, torch.Tensor], **kwargs):
+        target = obs["target_joints"]
+        state = obs["joint_state"].detach().double()
+        n = target.shape[1]
+        mean = self.action(state[:, :n], state[:, n:], target.detach().double()).clamp(-1.0, 1.0)
+        mean = mean.to(dtype=target.dtype, device=target.device)
+        return mean, torch.zeros(len(mean), dtype=mean.dtype, device=mean.device)
+
+
+class ComputedTorqueTeacher(ControllerTeacher):
     """The humanoid torso's computed-torque controller as a teacher (``--set teacher=computed-torque``): the
     action that brings the joints onto the target's joint angles within about a frame, by the model's
     inverse dynamics (:func:`mirrorlab.ceiling.torque_action`, no target speed: it reads the one frame).
@@ -66,8 +89,6 @@ class ComputedTorqueTeacher(torch.nn.Module):
 
     Input: ``joint_state`` (B, 12: joint angles, rad, then speeds, rad/s), ``target_joints`` (B, 6, rad).
     Output: action means (B, 6) in [-1, 1], value (B,) zeros."""
-
-    obs_keys = ("joint_state", "target_joints")
 
     def __init__(self, time_constant: float = 1.0):
         super().__init__()
@@ -83,25 +104,22 @@ class ComputedTorqueTeacher(torch.nn.Module):
     MEMO_FRAMES = 16_384
     """frames whose actions are kept (the tuned preset's rollout is 2,048)"""
 
-    def forward(self, obs: dict[str, torch.Tensor], **kwargs):
+    def action(self, q: torch.Tensor, dq: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
         from mirrorlab.ceiling import torque_action
 
-        state = obs["joint_state"].detach().double().cpu().numpy()
-        target = obs["target_joints"].detach().double().cpu().numpy()
-        n = target.shape[1]
-        action = np.empty_like(target)
-        for i, (s, g) in enumerate(zip(state, target)):
-            key = s.tobytes() + g.tobytes()
+        q, dq, g = (x.cpu().numpy() for x in (q, dq, g))
+        action = np.empty_like(g)
+        for i in range(len(g)):
+            key = q[i].tobytes() + dq[i].tobytes() + g[i].tobytes()
             if key not in self._memo:
                 if len(self._memo) >= self.MEMO_FRAMES:
                     self._memo.clear()
-                self._memo[key] = torque_action(self.world, s[:n], s[n:], g, 0.0, self.time_constant)
+                self._memo[key] = torque_action(self.world, q[i], dq[i], g[i], 0.0, self.time_constant)
             action[i] = self._memo[key]
-        mean = torch.as_tensor(action, dtype=obs["target_joints"].dtype, device=obs["target_joints"].device)
-        return mean, torch.zeros(len(mean), dtype=mean.dtype, device=mean.device)
+        return torch.from_numpy(action)
 
 
-class ArmatureTeacher(torch.nn.Module):
+class ArmatureTeacher(ControllerTeacher):
     """The reacher's controller as a teacher (``teacher=computed-torque`` on the reacher), its counterpart of
     :class:`ComputedTorqueTeacher`: each joint is an exact first-order system
     (:class:`mirrorlab.envs.actuators.ArmatureActuator`: speed ``w`` approached at rate ``k`` = damping /
@@ -112,8 +130,6 @@ class ArmatureTeacher(torch.nn.Module):
     Input: ``joint_state`` (B, 4: angles, rad, then speeds, rad/s), ``target_joints`` (B, 2, rad).
     Output: action means (B, 2) in [-1, 1], value (B,) zeros."""
 
-    obs_keys = ("joint_state", "target_joints")
-
     def __init__(self):
         super().__init__()
         spec = mirror_envs.get_agent("reacher")
@@ -123,17 +139,13 @@ class ArmatureTeacher(torch.nn.Module):
         self.c = (1.0 - math.exp(-k * self.T)) / k  # s: how much of the speed change a frame moves the angle
         self.gain = act.damping / act.scale  # action units per rad/s of the speed it drives towards
 
-    def forward(self, obs: dict[str, torch.Tensor], **kwargs):
-        state, target = obs["joint_state"].double(), obs["target_joints"].double()
-        n = target.shape[1]
-        q, dq = state[:, :n], state[:, n:]
-        gap = torch.remainder(target - q + math.pi, 2 * math.pi) - math.pi
-        w = (gap - dq * self.c) / (self.T - self.c)
-        mean = (w * self.gain).clamp(-1.0, 1.0).to(obs["target_joints"].dtype)
-        return mean, torch.zeros(len(mean), dtype=mean.dtype, device=mean.device)
+    def action(self, q: torch.Tensor, dq: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
+        gap = torch.remainder(g - q + math.pi, 2 * math.pi) - math.pi
+        w = (gap - dq * self.c) / (self.T - self.c)  # rad/s: the speed to drive towards
+        return w * self.gain
 
 
-class ProportionalTeacher(torch.nn.Module):
+class ProportionalTeacher(ControllerTeacher):
     """Pepper's controller as a teacher (``teacher=computed-torque`` on Pepper), its counterpart of
     :class:`ComputedTorqueTeacher`: Pepper's joints are position-controlled, at a commanded angle within the
     frame when the step is within reach, so the action that closes the whole gap in one frame is the gain-1
@@ -143,19 +155,14 @@ class ProportionalTeacher(torch.nn.Module):
     Input: ``joint_state`` (B, 24: angles, rad, then speeds, rad/s), ``target_joints`` (B, 12, rad).
     Output: action means (B, 12) in [-1, 1], value (B,) zeros."""
 
-    obs_keys = ("joint_state", "target_joints")
-
     def __init__(self):
         super().__init__()
         spec = mirror_envs.get_agent("pepper")
         ranges = torch.as_tensor(spec.ranges, dtype=torch.float64)
         self.register_buffer("step", spec.actuator.step_fraction * (ranges[:, 1] - ranges[:, 0]))  # rad at |a| = 1
 
-    def forward(self, obs: dict[str, torch.Tensor], **kwargs):
-        target = obs["target_joints"]
-        q = obs["joint_state"][:, :target.shape[1]]
-        mean = ((target.double() - q.double()) / self.step).clamp(-1.0, 1.0).to(target.dtype)
-        return mean, torch.zeros(len(mean), dtype=mean.dtype, device=mean.device)
+    def action(self, q: torch.Tensor, dq: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
+        return (g - q) / self.step
 
 
 def env_features(env: str, env_kwargs: dict) -> str:

@@ -220,7 +220,7 @@ def test_a_residual_tracker_stays_the_still_target_policy_on_a_still_target_thro
     torch.testing.assert_close(still, theirs, rtol=0, atol=1e-12)
     assert (moving - theirs).abs().max() > 1e-4
     for key in ("mean", "var"):
-        assert torch.equal(residual.norms["state"].__getattr__(key), static.norms["state"].__getattr__(key))
+        assert torch.equal(getattr(residual.norms["state"], key), getattr(static.norms["state"], key))
     with pytest.raises(MirrorlabError, match="tracking-residual grows from a still-target policy"):
         train(approach="tracking-residual", frames=512, out=tmp_path / "x", progress=False, overrides=SMALL)
     assert not (tmp_path / "x").exists()
