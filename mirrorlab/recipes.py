@@ -174,14 +174,18 @@ PEPPER_TRACKING = Recipe(
     checkpoint="last.pt", seeds=(0,),
     about="Table 10's Pepper tracking row: the random-pose policy, frozen, plus a correction that reads the "
           "target's velocity, trained on moving targets, kickstarted by Pepper's gain-1 controller")
+# the humanoid row: the key-point policy from scratch, kickstarted on every frame by the torso's computed-torque
+# controller (teacher=computed-torque, mirrorlab.kickstart.ComputedTorqueTeacher: its own model's inverse dynamics,
+# reading the privileged joint angles of the body and the target), which walks around the joint limits where the
+# key-point reward alone leads into dead ends. It replaced a two-stage recipe whose teacher was a policy learned in
+# joint space (1M frames) first: 875 of 900 validation poses on seeds 0-2 both ways, at a quarter of the CPU
+# (docs/experiments.md, "The humanoid row taught by computed torque")
 HUMANOID_TAUGHT = Recipe(
     "humanoid-modular",
-    (Stage("teacher", "train", _train("humanoid", 1_000_000, features="joint_angles", best_by="poses",
-                                      test_poses=100)),
-     Stage("policy", "train", _train("humanoid", 1_000_000, teacher_coef=10.0, best_by="poses", test_poses=100),
-           {"teacher": "teacher/best.pt"})),
-    about="Table 8's humanoid row: a joint-space teacher kickstarts the key-point policy (learning by cheating)",
-    also_ships=("teacher/best.pt", "teacher/log.csv"))
+    (Stage("policy", "train", _train("humanoid", 1_000_000, teacher="computed-torque", teacher_coef=10.0,
+                                     best_by="poses", test_poses=100)),),
+    about="Table 8's humanoid row: the key-point policy kickstarted by the torso's computed-torque controller "
+          "(learning by cheating: the teacher reads joint angles and the body's model)")
 PEPPER_RANDOM = Recipe(
     "pepper-random",
     (Stage("policy", "train", _train("pepper", 500_000, zero_at_target=True, best_by="poses", test_poses=100)),),
