@@ -11,6 +11,9 @@ seeds of the training seconds and frames at the first score of 95 % or more, and
   lambda 0.9, 2x256 tanh actor and critic, observation normalisation);
 - ``mirrorlab-fast``: the ``fast`` preset, tuned for wall-clock time (``mirrorlab/settings.py``: 2x128 tanh layers,
   16 envs x 128 steps);
+- ``mirrorlab-taught``: the ``fast`` preset kickstarted by the reacher's own controller (``teacher=computed-torque``,
+  :class:`mirrorlab.kickstart.ArmatureTeacher`, weight :data:`TEACHER_COEF`): it reads the privileged joint angles of
+  the body and the target in training only, and the policy it trains acts on the same state as every other;
 - ``sb3-tuned``: SB3's PPO with the tuned preset's settings (the same sizes, epochs, minibatch, gamma,
   lambda, learning rate, clip, gradient norm, networks) and VecNormalize on the observations;
 - ``sb3-defaults``: SB3's PPO with its defaults (``PPO("MultiInputPolicy", env)``, 8 envs).
@@ -40,7 +43,7 @@ from mirrorlab.evaluation import evaluate_poses
 
 OBS = ("state", "target_state")
 TEST_SEED, FINAL_SEED = 10_000, 10_001
-CONTENDERS = ("mirrorlab-tuned", "mirrorlab-fast", "sb3-tuned", "sb3-defaults")
+CONTENDERS = ("mirrorlab-tuned", "mirrorlab-fast", "mirrorlab-taught", "sb3-tuned", "sb3-defaults")
 
 
 def machine() -> dict:
@@ -85,8 +88,16 @@ def score(policy, poses: int, seed: int) -> float:
                           seed=seed, exact=False).success_rate
 
 
-def run_mirrorlab(preset: str, seed: int, frames: int, every: int, poses: int) -> tuple[list, object]:
-    """Scores [(frames, training seconds, rate)] of mirrorlab's PPO with ``preset``, and the final policy."""
+TEACHER_COEF = 10.0
+"""the weight of the ``mirrorlab-taught`` contender's kickstarting loss"""
+
+
+def run_mirrorlab(preset: str, seed: int, frames: int, every: int, poses: int,
+                  taught: bool = False) -> tuple[list, object]:
+    """Scores [(frames, training seconds, rate)] of mirrorlab's PPO with ``preset``, and the final policy;
+    ``taught``: kickstarted by the reacher's own controller (``teacher=computed-torque``,
+    :class:`mirrorlab.kickstart.ArmatureTeacher`), which reads the privileged joint angles in training only."""
+    from mirrorlab.kickstart import TeacherLoss, load_teacher
     from mirrorlab.ppo import PPO
     from mirrorlab.settings import get_preset
     from mirrorlab.policies import build_policy
@@ -94,9 +105,12 @@ def run_mirrorlab(preset: str, seed: int, frames: int, every: int, poses: int) -
 
     torch.manual_seed(seed)
     config = get_preset(preset, vector="sync")
-    envs = make_envs("reacher", config.num_envs, config.vector, obs_keys=OBS, reward="velocity", targets="visited")
+    teacher = load_teacher("computed-torque", "reacher") if taught else None
+    keys = OBS + (tuple(teacher.obs_keys) if taught else ())
+    envs = make_envs("reacher", config.num_envs, config.vector, obs_keys=keys, reward="velocity", targets="visited")
     policy = build_policy("modular", envs.single_observation_space, envs.single_action_space, config)
-    ppo = PPO(envs, policy, config.ppo, total_frames=frames, seed=seed, device=torch.device("cpu"))
+    losses = (TeacherLoss(teacher, TEACHER_COEF),) if taught else ()
+    ppo = PPO(envs, policy, config.ppo, total_frames=frames, seed=seed, device=torch.device("cpu"), losses=losses)
     ppo.reset_envs(seed)
     scores, clock, next_score = [], Clock(), every
 
@@ -193,7 +207,9 @@ def run_one(job: tuple[str, int, int, int, int, int]) -> dict:
     """One contender on one training seed: its scores, the first 95 %, and the final score."""
     name, seed, frames, every, poses, final_poses = job
     torch.set_num_threads(1)
-    if name.startswith("mirrorlab"):
+    if name == "mirrorlab-taught":
+        scores, policy = run_mirrorlab("fast", seed, frames, every, poses, taught=True)
+    elif name.startswith("mirrorlab"):
         scores, policy = run_mirrorlab(name.split("-", 1)[1], seed, frames, every, poses)
     else:
         scores, policy = run_sb3(name, seed, frames, every, poses)

@@ -6,7 +6,8 @@ checkout's code and under a base commit (in a temporary git worktree), the same 
 - ``modular``: the reacher's modular recipe (gamma 0.99, 200-frame training episodes, missed targets retried);
 - ``semi``: the semi-modular graft, kickstarted by the modular policy;
 - ``combined``: the combined graft through the target reader, with the teacher and the auxiliary read-out;
-- ``hteacher`` / ``humanoid``: the humanoid's joint-space teacher, and a key-point student it teaches;
+- ``hteacher`` / ``humanoid``: a humanoid policy on joint angles, and the key-point policy the torso's
+  computed-torque controller teaches;
 - ``pepper``: Pepper with the mean zero at the target;
 - ``thesis``: the thesis preset,
 
@@ -46,7 +47,7 @@ CASES = {
                      overrides={**BASE, "best_by": "poses"}),
     "humanoid": dict(env="humanoid", approach="modular", frames=2048,
                      overrides={**BASE, "teacher_coef": 10.0, "best_by": "poses",
-                                "teacher": f"{DATA}/humanoid-modular/teacher/best.pt"}),
+                                "teacher": "computed-torque"}),
     "pepper": dict(env="pepper", approach="modular", frames=2048,
                    overrides={**BASE, "zero_at_target": True, "best_by": "poses"}),
     "thesis": dict(env="reacher", approach="modular", preset="thesis", frames=2048,

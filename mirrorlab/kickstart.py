@@ -5,11 +5,13 @@ itself (as in DAgger):
 
     L = L_PPO + teacher_coef * mean ||mu_student(s) - mu_teacher(s)||^2   (actions in [-1, 1] units).
 
-The teacher is mirrorlab's own policy, trained in the mirror: no human label. It may read what the
-student cannot (the true target state, or the body's joint angles): the training envs then observe
-that too, and acting never reads it. Two uses: a modular teacher for the pixel networks, which
-must otherwise learn to see their target from the reward alone; and a joint-space teacher for the
-humanoid's key-point student (:class:`JointSpaceTeacher`, learning by cheating).
+The teacher is mirrorlab's own: a policy trained in the mirror, or the agent's own controller, built from its
+model (:class:`ControllerTeacher`); no human label. It may read what the student cannot (the true target state,
+or the body's joint angles): the training envs then observe that too, and acting never reads it. Its uses: a
+modular teacher for the pixel networks, which must otherwise learn to see their target from the reward alone;
+the agent's controller (``teacher=computed-torque``) for the humanoid's key-point student and for every tracker
+(learning by cheating); and a policy trained on joint angles for a key-point student
+(:class:`JointSpaceTeacher`).
 """
 from __future__ import annotations
 

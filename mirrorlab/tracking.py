@@ -383,8 +383,8 @@ gave lags of 2, 1, 1, 1, 1 and mean potentials of 0.0188, 0.0195, 0.0212, 0.0250
 HUMANOID_LEAD = 1
 """frames the humanoid's tracking policy leads its target by, :func:`choose_lead`'s pick (a test
 checks it): on 30 validation sequences of the torso's random movement (seed 12, never reported) at n = 1, leads of
-0, 1, 2, 3, 4, 5, 6 frames gave 98.6, 98.8, 98.9, 98.1, 90.0, 70.7, 51.6 % of frames under 0.1, mean potentials of
-0.0399, 0.0213, 0.0287, 0.0480, 0.0675, 0.0856, 0.1020 m and lags of 1, 0, 0, 0, 0, 0, 0: 1 is the smallest mean of
+0, 1, 2, 3, 4, 5, 6 frames gave 97.7, 98.3, 98.2, 97.4, 88.5, 69.3, 49.8 % of frames under 0.1, mean potentials of
+0.0437, 0.0241, 0.0300, 0.0492, 0.0695, 0.0880, 0.1054 m and lags of 1, 0, 0, 0, 0, 0, 0: 1 is the smallest mean of
 those lagging at most :data:`LAG_BOUND` frames"""
 TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/last.pt", None),
                      ("reacher", "tracking", "reacher-tracking/last.pt", None),

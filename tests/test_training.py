@@ -184,9 +184,6 @@ def test_a_teacher_pulls_the_combined_policy_towards_its_actions(tmp_path, monke
     teacher (which reads the true target state) on the states the student visits."""
     import mirrorlab.training as training
 
-    made = []
-    real = training.make_envs
-    monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
     teacher = str(DATA / "reacher-modular" / "last.pt")
     small = {**SMALL, "rollout_steps": 128, "epochs": 8, "test_every": 10**9, "lr": 1e-3,
              "anneal_lr": False}
@@ -264,17 +261,20 @@ def test_a_joint_space_teacher_teaches_a_key_point_student(tmp_path, monkeypatch
     """Learning by cheating: a humanoid teacher trained on joint angles (train --features
     joint_angles) kickstarts the key-point policy through the privileged keys. After 4096 frames
     the taught student acts more like the teacher, on states neither has trained on, than the same
-    run without the teacher (measured with the shipped teacher, one torch thread: MSE 0.25 against
-    1.06; after 2048 frames 0.70 against 0.81, too close to tell); the student's checkpoint is the
-    thesis's plain modular network."""
+    run without the teacher (the teacher trained 2048 frames here, one torch thread: MSE 0.008 against
+    0.22); the student's checkpoint is the thesis's plain modular network."""
     import mirrorlab.training as training
     from mirrorlab.errors import MirrorlabError
 
     torch.set_num_threads(1)
+    # a joint-space teacher of its own: any fixed policy on joint angles teaches, and a trained one acts unlike a
+    # fresh student's initialisation
+    teacher_path = str(train(env="humanoid", frames=2048, out=tmp_path / "teacher", progress=False,
+                             features="joint_angles", overrides={**SMALL, "test_every": 10**9, "lr": 1e-3,
+                                                                 "anneal_lr": False}) / "last.pt")
     made = []
     real = training.make_envs
     monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
-    teacher_path = str(DATA / "humanoid-modular" / "teacher" / "best.pt")
     assert load_checkpoint(teacher_path)["env_kwargs"]["features"] == "joint_angles"
     # states from random movement, with the privileged keys the teacher reads
     x = _humanoid_random_movement(("state", "target_state", "joint_state", "target_joints"), 300)
