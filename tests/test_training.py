@@ -184,6 +184,9 @@ def test_a_teacher_pulls_the_combined_policy_towards_its_actions(tmp_path, monke
     teacher (which reads the true target state) on the states the student visits."""
     import mirrorlab.training as training
 
+    made = []
+    real = training.make_envs
+    monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
     teacher = str(DATA / "reacher-modular" / "last.pt")
     small = {**SMALL, "rollout_steps": 128, "epochs": 8, "test_every": 10**9, "lr": 1e-3,
              "anneal_lr": False}
