@@ -12,7 +12,7 @@ seeds of the training seconds and frames at the first score of 95 % or more, and
 - ``mirrorlab-fast``: the ``fast`` preset, tuned for wall-clock time (``mirrorlab/settings.py``: 2x128 tanh layers,
   16 envs x 128 steps);
 - ``mirrorlab-taught``: the ``fast`` preset kickstarted by the reacher's own controller (``teacher=computed-torque``,
-  :class:`mirrorlab.kickstart.ArmatureTeacher`, weight :data:`TEACHER_COEF`): it reads the privileged joint angles of
+  :class:`mirrorlab.kickstart.ArmatureTeacher`, weight 10; :data:`MIRRORLAB`): it reads the privileged joint angles of
   the body and the target in training only, and the policy it trains acts on the same state as every other;
 - ``sb3-tuned``: SB3's PPO with the tuned preset's settings (the same sizes, epochs, minibatch, gamma,
   lambda, learning rate, clip, gradient norm, networks) and VecNormalize on the observations;
@@ -88,29 +88,29 @@ def score(policy, poses: int, seed: int) -> float:
                           seed=seed, exact=False).success_rate
 
 
-TEACHER_COEF = 10.0
-"""the weight of the ``mirrorlab-taught`` contender's kickstarting loss"""
+MIRRORLAB = {"mirrorlab-tuned": ("tuned", {}), "mirrorlab-fast": ("fast", {}),
+             "mirrorlab-taught": ("fast", {"teacher": "computed-torque", "teacher_coef": 10.0})}
+"""each mirrorlab contender's preset and the settings it changes (``train --set`` names)"""
 
 
-def run_mirrorlab(preset: str, seed: int, frames: int, every: int, poses: int,
-                  taught: bool = False) -> tuple[list, object]:
-    """Scores [(frames, training seconds, rate)] of mirrorlab's PPO with ``preset``, and the final policy;
-    ``taught``: kickstarted by the reacher's own controller (``teacher=computed-torque``,
-    :class:`mirrorlab.kickstart.ArmatureTeacher`), which reads the privileged joint angles in training only."""
-    from mirrorlab.kickstart import TeacherLoss, load_teacher
+def run_mirrorlab(preset: str, seed: int, frames: int, every: int, poses: int, **settings) -> tuple[list, object]:
+    """Scores [(frames, training seconds, rate)] of mirrorlab's PPO with ``preset`` and ``settings``, and the final
+    policy. A ``teacher`` (``computed-torque``: :class:`mirrorlab.kickstart.ArmatureTeacher`) is wired as ``train``
+    wires it: the training envs observe what it reads, and its loss joins PPO's."""
+    from mirrorlab.kickstart import load_teacher
     from mirrorlab.ppo import PPO
     from mirrorlab.settings import get_preset
     from mirrorlab.policies import build_policy
-    from mirrorlab.training import make_envs
+    from mirrorlab.training import extra_losses, make_envs, train_obs_keys
 
     torch.manual_seed(seed)
-    config = get_preset(preset, vector="sync")
-    teacher = load_teacher("computed-torque", "reacher") if taught else None
-    keys = OBS + (tuple(teacher.obs_keys) if taught else ())
+    config = get_preset(preset, vector="sync", **settings)
+    teacher = load_teacher(config.extensions.teacher, "reacher") if config.extensions.teacher else None
+    keys = train_obs_keys("modular", config, teacher.obs_keys if teacher is not None else None)
     envs = make_envs("reacher", config.num_envs, config.vector, obs_keys=keys, reward="velocity", targets="visited")
     policy = build_policy("modular", envs.single_observation_space, envs.single_action_space, config)
-    losses = (TeacherLoss(teacher, TEACHER_COEF),) if taught else ()
-    ppo = PPO(envs, policy, config.ppo, total_frames=frames, seed=seed, device=torch.device("cpu"), losses=losses)
+    ppo = PPO(envs, policy, config.ppo, total_frames=frames, seed=seed, device=torch.device("cpu"),
+              losses=extra_losses(policy, config, teacher))
     ppo.reset_envs(seed)
     scores, clock, next_score = [], Clock(), every
 
@@ -207,10 +207,9 @@ def run_one(job: tuple[str, int, int, int, int, int]) -> dict:
     """One contender on one training seed: its scores, the first 95 %, and the final score."""
     name, seed, frames, every, poses, final_poses = job
     torch.set_num_threads(1)
-    if name == "mirrorlab-taught":
-        scores, policy = run_mirrorlab("fast", seed, frames, every, poses, taught=True)
-    elif name.startswith("mirrorlab"):
-        scores, policy = run_mirrorlab(name.split("-", 1)[1], seed, frames, every, poses)
+    if name in MIRRORLAB:
+        preset, settings = MIRRORLAB[name]
+        scores, policy = run_mirrorlab(preset, seed, frames, every, poses, **settings)
     else:
         scores, policy = run_sb3(name, seed, frames, every, poses)
     f95, s95 = first_at(scores)

@@ -26,7 +26,8 @@ def test_the_taught_contender_is_kickstarted_by_the_reacher_controller_and_acts_
     monkeypatch.setattr(kickstart.TeacherLoss, "__call__", spy)
     for taught in (True, False):
         seen.clear()
-        scores, policy = race.run_mirrorlab("fast", 3, 4096, 2048, 2, taught=taught)
+        preset, settings = race.MIRRORLAB["mirrorlab-taught" if taught else "mirrorlab-fast"]
+        scores, policy = race.run_mirrorlab(preset, 3, 4096, 2048, 2, **settings)
         assert [s[0] for s in scores] == [2048, 4096]
         assert policy.obs_keys == ("state", "target_state")
         if taught:
