@@ -103,11 +103,17 @@ REACHER_TARGET_READER = Recipe(
     (Stage("reader", "understand", {"network": "target-pixels", "epochs": 3, "batch": 256, "lr": 5e-4},
            {"dataset": "reacher-understanding/dataset"}),),
     about="the combined network's convolutions and a read-out of the target pose, for its graft")
+# Table 8's modular policy is kickstarted on every frame by the reacher's own controller (teacher=computed-torque,
+# mirrorlab.kickstart.ArmatureTeacher: the action that puts each joint on the target's angle within the frame, read
+# from the privileged joint angles in training only; the policy acts on the state alone). Taught so, it reached 300
+# and 299 of 300 validation poses on the choosing seeds 11 and 12 in half the frames, where the reward alone left a
+# training seed at 97 % (docs/experiments.md, "The modular reacher taught by its controller")
 REACHER_MODULAR = Recipe(
     "reacher-modular",
-    (Stage("policy", "train", _train("reacher", 2_000_000, **REACHER_POLICY)),),
+    (Stage("policy", "train", _train("reacher", 1_000_000, **REACHER_POLICY, teacher="computed-torque",
+                                     teacher_coef=10.0)),),
     checkpoint="last.pt",
-    about="Table 8's modular rows (ground truth and understanding)")
+    about="Table 8's modular rows (ground truth and understanding): kickstarted by the reacher's controller")
 REACHER_SEMI_MODULAR = Recipe(
     "reacher-semi-modular",
     (Stage("policy", "train", _train("reacher", 200_000, "semi-modular", **PIXEL_FINETUNE),
@@ -201,9 +207,9 @@ HUMANOID_REWARDS = tuple(
     _reward(f"humanoid-{reward}", "humanoid", reward, 1_000_000, f"the humanoid's reward comparison: {reward}")
     for reward in ("velocity", "velocity-costs", "absolute"))
 REACHER_REWARDS = tuple(
-    _reward(f"reacher-{reward}", "reacher", reward, 2_000_000, f"Table 7: the modular recipe with the {reward} "
-            f"reward", **REACHER_POLICY) for reward in ("absolute", "velocity-costs"))
-"""Table 7's other rows (its velocity row is :data:`REACHER_MODULAR`)"""
+    _reward(f"reacher-{reward}", "reacher", reward, 2_000_000, f"Table 7: the modular recipe's settings, untaught, "
+            f"with the {reward} reward", **REACHER_POLICY) for reward in ("velocity", "absolute", "velocity-costs"))
+"""Table 7's rows: the reward alone decides, so no teacher (Table 8's modular policy is taught by a controller)"""
 PEPPER_THESIS = (
     Recipe("pepper-run0", (Stage("policy", "train", _train("pepper", 300_000, reward="absolute", targets="hurray")),),
            seeds=(0,), about="Table 6, run 0: the static hurray target, absolute reward, the thesis's frames"),
@@ -437,7 +443,7 @@ ROWS = [
     Row("8", "Humanoid, velocity reward with movement cost", "humanoid-velocity-costs", "0/34 (0.0 %)", poses=100),
     Row("8", "Humanoid, absolute reward", "humanoid-absolute", "0/34 (0.0 %)", poses=100),
     Row("7", "Reacher, absolute reward", "reacher-absolute", "video only", poses=100),
-    Row("7", "Reacher, velocity reward", "reacher-modular", "chosen: the most useful in the videos", poses=100),
+    Row("7", "Reacher, velocity reward", "reacher-velocity", "chosen: the most useful in the videos", poses=100),
     Row("7", "Reacher, velocity reward with costs", "reacher-velocity-costs", "video only", poses=100),
     Row("6", "run 0: absolute reward, static hurray target", "pepper-run0", "300,000 frames, 6.5 h: not reported as "
         "reached", poses=100, hurray=10),

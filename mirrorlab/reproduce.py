@@ -398,7 +398,7 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     jobs.append(("gif", "Table 10's GIF", tracking_figure, (data, figures)))
     # the 1,000-pose rows first, the slowest (pictures, Pepper) before the others
     by_poses = sorted(shipped, key=lambda r: (-r.poses, r.targets == "ground-truth", "pepper" not in r.recipe))
-    # a result evaluated by two rows (Table 7's velocity row is Table 8's modular one) draws its figures once,
+    # a result evaluated by two rows (Table 8's ground-truth and understanding rows) draws its figures once,
     # in the first row's job: two jobs must not write one file
     first = {}
     for r in shipped:
