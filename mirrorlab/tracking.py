@@ -374,12 +374,11 @@ def choose_lead(policy, env: str, env_kwargs: dict, leads,
     return leads[best], swept
 
 
-TRACKING_LEAD = 0
+TRACKING_LEAD = 1
 """frames the reacher's tracking policy leads its target by in Table 10, :func:`choose_lead`'s pick
 (a test checks it): on the 30 validation sequences (seed 12, never reported) at n = 1 leads of 0, 1, 2, 3, 4 frames
-gave lags of 2, 1, 1, 1, 1 and mean potentials of 0.0188, 0.0195, 0.0212, 0.0250, 0.0279 m: every lead lags at most
-:data:`LAG_BOUND` frames, and 0 has the smallest mean, so the residual tracker is not led (docs/decisions.md,
-"Tracking")"""
+gave lags of 2, 2, 1, 1, 0 and mean potentials of 0.0212, 0.0204, 0.0213, 0.0240, 0.0279 m: every lead lags at most
+:data:`LAG_BOUND` frames, and 1 has the smallest mean (docs/decisions.md, "Tracking")"""
 HUMANOID_LEAD = 1
 """frames the humanoid's tracking policy leads its target by, :func:`choose_lead`'s pick (a test
 checks it): on 30 validation sequences of the torso's random movement (seed 12, never reported) at n = 1, leads of
