@@ -385,7 +385,9 @@ checks it): on 30 validation sequences of the torso's random movement (seed 12, 
 0, 1, 2, 3, 4, 5, 6 frames gave 97.7, 98.3, 98.2, 97.4, 88.5, 69.3, 49.8 % of frames under 0.1, mean potentials of
 0.0437, 0.0241, 0.0300, 0.0492, 0.0695, 0.0880, 0.1054 m and lags of 1, 0, 0, 0, 0, 0, 0: 1 is the smallest mean of
 those lagging at most :data:`LAG_BOUND` frames"""
-TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/last.pt", None),
+TABLE_10_POLICIES = (("reacher", "static, the reward alone (Table 7's velocity run)", "reacher-velocity/best.pt", None),
+                     ("reacher", "static modular (Table 8's, taught by its controller)", "reacher-modular/last.pt",
+                      None),
                      ("reacher", "tracking", "reacher-tracking/last.pt", None),
                      *((("reacher", f"tracking, leading by {TRACKING_LEAD} frame{'s' * (TRACKING_LEAD != 1)}",
                          "reacher-tracking/last.pt", TRACKING_LEAD),) if TRACKING_LEAD else ()),
@@ -397,7 +399,9 @@ TABLE_10_POLICIES = (("reacher", "static modular (Table 8's)", "reacher-modular/
                      ("pepper", "static (mean zero at the target)", "pepper-random/best.pt", None),
                      ("pepper", "tracking", "pepper-tracking/last.pt", None))
 """the policies Table 10 compares: (agent, title, checkpoint under data/, lead in frames or None); a tracker whose
-rule picks no lead has no led row"""
+rule picks no lead has no led row. The reacher's still-target policy is there twice: as the thesis trained it (the
+reward alone) and as Table 8's row is trained (kickstarted by the controller that closes the gap within a frame,
+which makes it follow a moving target too)"""
 
 
 def _rows():
