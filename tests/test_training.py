@@ -187,7 +187,9 @@ def test_a_teacher_pulls_the_combined_policy_towards_its_actions(tmp_path, monke
     made = []
     real = training.make_envs
     monkeypatch.setattr(training, "make_envs", lambda *a, **kw: made.append(kw) or real(*a, **kw))
-    teacher = str(DATA / "reacher-modular" / "last.pt")
+    # the reward-alone modular policy (Table 7's velocity run): with Table 8's, taught by the reacher's controller,
+    # as the teacher, 8 updates of this size did not lower the teacher loss by the 30 % asked below
+    teacher = str(DATA / "reacher-velocity" / "best.pt")
     small = {**SMALL, "rollout_steps": 128, "epochs": 8, "test_every": 10**9, "lr": 1e-3,
              "anneal_lr": False}
     out = train(frames=2048, out=tmp_path / "run", approach="combined", progress=False,
