@@ -92,6 +92,10 @@ REACHER_POLICY = dict(gamma=0.99, train_episode_frames=200, retry_missed=0.8)
 # the pixel networks grow from the modular policy (mirrorlab.graft) and are kickstarted by it
 PIXEL_FINETUNE = dict(epochs=5, gamma=0.99, retry_missed=0.5, lr=5e-5, teacher_coef=1.0, best_by="poses",
                       test_poses=100)
+# 100k frames: at 200k, every seed's periodic test (100 poses of seed 10000) read 99-100 % from the first test on
+# (51k frames), and five of the six best.pt files were from 100k frames or fewer (docs/experiments.md, "The
+# pixel rows at 100k frames")
+PIXEL_FRAMES = 100_000
 
 REACHER_UNDERSTANDING = Recipe(
     "reacher-understanding",
@@ -116,12 +120,12 @@ REACHER_MODULAR = Recipe(
     about="Table 8's modular rows (ground truth and understanding): kickstarted by the reacher's controller")
 REACHER_SEMI_MODULAR = Recipe(
     "reacher-semi-modular",
-    (Stage("policy", "train", _train("reacher", 200_000, "semi-modular", **PIXEL_FINETUNE),
+    (Stage("policy", "train", _train("reacher", PIXEL_FRAMES, "semi-modular", **PIXEL_FINETUNE),
            {"init_policy": "reacher-modular/policy/last.pt", "teacher": "reacher-modular/policy/last.pt"}),),
     about="Table 8's semi-modular rows: the modular policy grafted in, its pixel columns zero, then PPO")
 REACHER_COMBINED = Recipe(
     "reacher-combined",
-    (Stage("policy", "train", _train("reacher", 200_000, "combined", **PIXEL_FINETUNE),
+    (Stage("policy", "train", _train("reacher", PIXEL_FRAMES, "combined", **PIXEL_FINETUNE),
            {"init_policy": "reacher-modular/policy/last.pt", "init_pixels": "reacher-target-reader/reader/best.pt",
             "teacher": "reacher-modular/policy/last.pt"}),),
     about="Table 8's combined row: the modular policy acting on the target reader's guess, then PPO")
@@ -203,11 +207,14 @@ def _reward(name: str, env: str, reward: str, frames: int, about: str, **overrid
                   about=about)
 
 
+# the reward comparisons run half the frames of the recipes they were cut from (the humanoid's 1M, the reacher's
+# 2M): they ask which reward learns, and each run's periodic test had settled by then (the humanoid's velocity
+# run at 95 % from 51k frames, its absolute run from 301k; the reacher's velocity run first at 95 % at 901k)
 HUMANOID_REWARDS = tuple(
-    _reward(f"humanoid-{reward}", "humanoid", reward, 1_000_000, f"the humanoid's reward comparison: {reward}")
+    _reward(f"humanoid-{reward}", "humanoid", reward, 500_000, f"the humanoid's reward comparison: {reward}")
     for reward in ("velocity", "velocity-costs", "absolute"))
 REACHER_REWARDS = tuple(
-    _reward(f"reacher-{reward}", "reacher", reward, 2_000_000, f"Table 7: the modular recipe's settings, untaught, "
+    _reward(f"reacher-{reward}", "reacher", reward, 1_000_000, f"Table 7: the modular recipe's settings, untaught, "
             f"with the {reward} reward", **REACHER_POLICY) for reward in ("velocity", "absolute", "velocity-costs"))
 """Table 7's rows: the reward alone decides, so no teacher (Table 8's modular policy is taught by a controller)"""
 PEPPER_THESIS = (
