@@ -132,15 +132,19 @@ def tracking_figure(data: Path, figures: Path) -> None:
 
 def table_10_group(data: Path, rows, at_most: int | None = None) -> list[dict]:
     """Some of Table 10's rows (:func:`mirrorlab.tracking.table_10`), for one job of ``reproduce``."""
+    from mirrorlab.envs.mirror import shared_target_pictures
     from mirrorlab.tracking import TABLE_10_SEED, table_10
 
-    return table_10(rows, data=data, seed=TABLE_10_SEED, at_most=at_most)
+    with shared_target_pictures():  # the group's policies follow the same sequences: one picture per target pose
+        return table_10(rows, data=data, seed=TABLE_10_SEED, at_most=at_most)
 
 
 def _run_job(job):
-    """(index, fn(*args)) for a job (index, fn, args) of ``reproduce``'s pool."""
+    """(index, fn(*args), seconds it took) for a job (index, fn, args) of ``reproduce``'s pool."""
     i, fn, args = job
-    return i, fn(*args)
+    t0 = time.perf_counter()
+    result = fn(*args)
+    return i, result, time.perf_counter() - t0
 
 
 def _one_thread() -> None:
@@ -408,10 +412,10 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     out: list = [None] * len(jobs)
     t0 = time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(max(1, workers), initializer=_one_thread) as pool:
-        for k, (i, result) in enumerate(pool.imap_unordered(_run_job, [(i, fn, args) for i, (_, _, fn, args)
-                                                                       in enumerate(jobs)])):
+        for k, (i, result, seconds) in enumerate(pool.imap_unordered(
+                _run_job, [(i, fn, args) for i, (_, _, fn, args) in enumerate(jobs)])):
             out[i] = result
-            print(f"[{k + 1}/{len(jobs)}, {time.perf_counter() - t0:.0f} s] {jobs[i][1]}", flush=True)
+            print(f"[{k + 1}/{len(jobs)}, {time.perf_counter() - t0:.0f} s] {jobs[i][1]} ({seconds:.0f} s)", flush=True)
     done = {(r["title"], r["targets"]): r for (kind, _, _, _), r in zip(jobs, out) if kind == "row"}
     results = [done[(r.title, r.targets)] for r in shipped]  # in the tables' order
     order = {(row.title, row.targets, row.moving): i for i, row in enumerate(rows_10)}

@@ -123,12 +123,15 @@ def run_stage(folder: str | Path) -> Path:
 
 
 def _total_cpu(folder: Path, command: str, this_process: float) -> float:
-    """The CPU seconds behind a finished stage, over every process that worked on it: a training run
-    counts them in its checkpoint (across resumes); other commands are counted by this process."""
-    if command == "train":
+    """The CPU seconds behind a finished stage, over every process that worked on it: a training run and an
+    understanding network count them in their checkpoint (across resumes); a dataset, made in one go, is
+    counted by this process."""
+    if command in ("train", "understand"):
         import torch
 
-        return round(float(torch.load(folder / "last.pt", weights_only=True, map_location="cpu")["cpu_s"]), 1)
+        ckpt = torch.load(folder / "last.pt", weights_only=True, map_location="cpu")
+        if "cpu_s" in ckpt:  # an understanding network trained before its checkpoints counted CPU has none
+            return round(float(ckpt["cpu_s"]), 1)
     return round(this_process, 1)
 
 

@@ -335,6 +335,10 @@ TABLE_10_SEED = 1
 """the agents' start poses in Table 10 (the test sequences are the test pool's first)"""
 TABLE_10_SEQUENCES = {1: 100, 3: 10, 10: 3}
 """test sequences per rate (a sequence is 300 poses, each shown n frames): 30,000, 9,000 and 9,000 frames a row"""
+TABLE_10_UNDERSTOOD_SEQUENCES = {1: 30, 3: 10, 10: 3}
+"""the same on understood targets: 9,000 frames at every rate. Every target picture is read by the float64
+understanding network, and n = 1 shows a new one every frame: 100 sequences made that group of rows the
+longest job of ``make reproduce`` (168 s of its 657)"""
 LEAD_VALIDATION_SEED = 12
 """the seed of the random movement recorded as the lead's validation sequences (never trained on or reported)"""
 LEAD_VALIDATION_SEQUENCES = 30
@@ -411,7 +415,8 @@ def _rows():
             if targets == "understand" and agent != "reacher":
                 continue  # the understanding networks of the humanoid and Pepper are not made yet
             for n in (10, 3, 1):
-                rows.append(TrackingRow(f"{agent}, {title}", ckpt, n, targets, TABLE_10_SEQUENCES[n], lead))
+                counts = TABLE_10_SEQUENCES if targets == "ground-truth" else TABLE_10_UNDERSTOOD_SEQUENCES
+                rows.append(TrackingRow(f"{agent}, {title}", ckpt, n, targets, counts[n], lead))
     return tuple(rows)
 
 

@@ -91,7 +91,7 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     from tqdm import tqdm
 
     from mirrorlab.envs import get_agent
-    from mirrorlab.training import device
+    from mirrorlab.training import cpu_seconds, device
 
     if epochs < 1 or batch < 1 or not lr > 0:
         raise MirrorlabError(f"--epochs {epochs} --batch {batch} --lr {lr}: all must be positive")
@@ -118,18 +118,19 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     val_partners = np.random.default_rng(seed).permutation(len(val_split.states)) if pairs else None
     opt = torch.optim.Adam(net.parameters(), lr=lr)
     generator = torch.Generator().manual_seed(seed)
-    epoch, best_val, elapsed0 = 0, math.inf, 0.0
+    epoch, best_val, elapsed0, cpu0 = 0, math.inf, 0.0, 0.0
     if ckpt is not None:
         net.load_state_dict(ckpt["network"])
         opt.load_state_dict(ckpt["optimizer"])
         generator.set_state(ckpt["rng"])
         epoch, best_val, elapsed0 = ckpt["epoch"], ckpt["best_val_mse"], ckpt["time_s"]
+        cpu0 = ckpt.get("cpu_s", 0.0)  # the CPU of the runs before this resume (absent in older checkpoints)
     log = folder.start(record, log_columns(agent), "epoch", epoch)
     images = torch.from_numpy(train_split.images)  # uint8 until the network
     states = torch.from_numpy(train_split.states)
     n = len(states)
     commit = git_commit()
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), cpu_seconds()
 
     def checkpoint(extra: dict) -> dict:
         return {"format": FORMAT, "version": VERSION, "kind": kind, "env": meta["env"],
@@ -137,6 +138,7 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
                 "dataset_seed": meta["seed"], "source": meta.get("source", "self"), "epoch": epoch, "settings": settings,
                 **({"maps": list(net.maps), "reads": net.reads} if pairs else {}),
                 "time_s": elapsed0 + time.perf_counter() - start,
+                "cpu_s": cpu0 + cpu_seconds() - cpu_start,  # over every resume, as train's checkpoints count it
                 "network": {k: v.detach().cpu() for k, v in net.state_dict().items()},
                 "command": command, "git_commit": commit, **({"recipe": recipe} if recipe else {}), **extra}
 

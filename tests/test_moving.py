@@ -92,6 +92,32 @@ def test_the_target_advances_exactly_every_n_frames_and_the_agent_is_never_reset
     env.close()
 
 
+def test_a_shared_target_picture_is_the_picture_a_render_makes():
+    """Inside shared_target_pictures a second env shown the same moving target gets the first one's pictures,
+    and they equal what rendering the pose gives; outside it nothing is kept."""
+    from mirrorlab.envs import mirror
+
+    def pictures(env, k=12):
+        obs, _ = env.reset(seed=0, options={"sequence": 3, "sequence_start": 0})
+        out = [obs["target_image"]]
+        for _ in range(k):
+            obs, *_ = env.step(np.zeros(2))
+            out.append(obs["target_image"])
+        return out
+
+    keys = ("state", "target_state", "target_image")
+    fresh = pictures(mirror_envs.make("reacher", moving=1, sequences="test", obs_keys=keys).unwrapped)
+    with mirror.shared_target_pictures():
+        first = pictures(mirror_envs.make("reacher", moving=1, sequences="test", obs_keys=keys).unwrapped)
+        assert len(mirror._PICTURES) == 13  # the first pose and the 12 it moved on to, one picture each
+        again = pictures(mirror_envs.make("reacher", moving=1, sequences="test", obs_keys=keys).unwrapped)
+    assert mirror._PICTURES is None
+    for a, b, c in zip(fresh, first, again):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a, c)
+    assert not np.array_equal(fresh[0], fresh[-1])  # the target moved: the pictures are of different poses
+
+
 def test_a_still_target_never_moves_and_the_sequence_end_holds():
     env = mirror_envs.make("reacher", moving=math.inf, sequences="test", episode_frames=30).unwrapped
     env.reset(seed=0, options={"sequence": 1, "sequence_start": 100})

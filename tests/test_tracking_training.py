@@ -161,7 +161,8 @@ def test_table_10_rows_give_what_their_command_prints(capsys):
         (c, n, t) for c in reacher for n in (10, 3, 1) for t in ("ground-truth", "understand")} | {
         (c, n, "ground-truth") for c in others for n in (10, 3, 1)}
     assert all(r.sequences * r.moving * 300 <= 30_000 for r in TABLE_10)  # every row's frames bounded
-    assert all(r.sequences == 100 for r in TABLE_10 if r.moving == 1)  # the headline rate on 100
+    # the headline rate on 100 sequences; on understood targets every rate on 9,000 frames
+    assert all(r.sequences == (100 if r.targets == "ground-truth" else 30) for r in TABLE_10 if r.moving == 1)
     [result] = table_10([TrackingRow("static", "reacher-modular/last.pt", 3, sequences=1)])
     assert result["command"] == "python -m mirrorlab evaluate data/reacher-modular/last.pt --moving 3 " \
                                 "--sequences 1 --seed 1"

@@ -67,9 +67,12 @@ def test_short_understanding_training_lowers_validation_loss(small_dataset, tmp_
     net, ckpt = load_understanding(out / "best.pt", env="reacher", image_size=40)
     assert ckpt["val_mse"] == min(r["val_mse"] for r in rows)
     assert torch.load(out / "best.pt", weights_only=True)["kind"] == "understanding"
-    # resume: two more epochs continue the log
+    before = torch.load(out / "last.pt", weights_only=True)["cpu_s"]
+    assert before > 0
+    # resume: two more epochs continue the log, and the CPU count goes on from the first run's
     train_understanding(small_dataset, out, epochs=6, batch=64, lr=1e-3, progress=False, resume=True)
     assert [r["epoch"] for r in read_log(out / "log.csv")] == [1, 2, 3, 4, 5, 6]
+    assert torch.load(out / "last.pt", weights_only=True)["cpu_s"] > before
 
 
 def test_dataset_of_wrong_agent_or_size_and_incomplete_dataset_give_one_line_errors(small_dataset, tmp_path):

@@ -30,10 +30,11 @@ own movement (:mod:`mirrorlab.sequences`), advancing to the sequence's next pose
 frames, without a reset, for any agent.
 
 Images are rendered only when their key is asked for, and the target image
-only once per target.
+only once per target (inside :func:`shared_target_pictures`, once per target pose in the process).
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -53,6 +54,25 @@ OBS_KEYS = ("state", "target_state", "image", "target_image")
 PRIVILEGED_KEYS = ("joint_state", "target_joints")
 FEATURES = ("key_points", "joint_angles")
 TARGET_SAMPLING = ("visited", "balanced", "uniform")
+
+_PICTURES: dict | None = None
+"""(agent, picture side, target pose bytes) -> its target picture, while :func:`shared_target_pictures` is on"""
+PICTURE_MEMO_LIMIT = 50_000
+"""pictures the memo keeps at most (50,000 of 40x40 RGB: 240 MB); past it, pictures are rendered as usual"""
+
+
+@contextlib.contextmanager
+def shared_target_pictures():
+    """Within the block, every env of the process renders a target pose's picture once: the next env shown
+    the same pose (another policy following the same test sequences) gets a copy. A picture is the
+    mirror's body at the pose, photographed by a fixed camera, so the copy is the picture a render
+    would make. Table 10's understood rows use it: four policies follow the same 34,000 target poses."""
+    global _PICTURES
+    outer, _PICTURES = _PICTURES, ({} if _PICTURES is None else _PICTURES)
+    try:
+        yield
+    finally:
+        _PICTURES = outer
 
 
 class MirrorEnv(gym.Env):
@@ -300,6 +320,20 @@ class MirrorEnv(gym.Env):
         self.mirror.close()
 
     # --- helpers ------------------------------------------------------------
+    def _target_picture(self) -> np.ndarray:
+        """The mirror's picture at the target pose, (3, H, W) uint8: rendered, or the process's copy
+        (:func:`shared_target_pictures`; only for the plain pybullet mirror, whose picture is its pose's)."""
+        memo = _PICTURES
+        if memo is None or type(self.mirror) is not PybulletWorld:
+            return self.mirror.render(self.image_size)
+        key = (self.agent.name, self.image_size, self.target_q.tobytes())
+        picture = memo.get(key)
+        if picture is None:
+            picture = self.mirror.render(self.image_size)
+            if len(memo) < PICTURE_MEMO_LIMIT:
+                memo[key] = picture
+        return picture
+
     def _check_action(self, action) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
@@ -321,7 +355,7 @@ class MirrorEnv(gym.Env):
             obs["image"] = self.world.render(self.image_size)
         if "target_image" in self.obs_keys:
             if self._target_image is None:
-                self._target_image = self.mirror.render(self.image_size)
+                self._target_image = self._target_picture()
             obs["target_image"] = self._target_image.copy()
         if "joint_state" in self.obs_keys:
             q, qd = self.world.joint_state()
