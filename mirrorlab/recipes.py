@@ -207,14 +207,14 @@ def _reward(name: str, env: str, reward: str, frames: int, about: str, **overrid
                   about=about)
 
 
-# the reward comparisons run half the frames of the recipes they were cut from (the humanoid's 1M, the reacher's
-# 2M): they ask which reward learns, and each run's periodic test had settled by then (the humanoid's velocity
-# run at 95 % from 51k frames, its absolute run from 301k; the reacher's velocity run first at 95 % at 901k)
+# the humanoid's reward comparison runs 500k frames, half its former 1M: its velocity run's periodic test (40
+# poses) read 92.5-97.5 % from 51k frames on, the same at 500k as at 1M. Table 7 keeps its 2M: at 1M the reacher's
+# velocity run reached 80 of the 100 test poses against 99 at 2M (docs/experiments.md, "Fewer frames")
 HUMANOID_REWARDS = tuple(
     _reward(f"humanoid-{reward}", "humanoid", reward, 500_000, f"the humanoid's reward comparison: {reward}")
     for reward in ("velocity", "velocity-costs", "absolute"))
 REACHER_REWARDS = tuple(
-    _reward(f"reacher-{reward}", "reacher", reward, 1_000_000, f"Table 7: the modular recipe's settings, untaught, "
+    _reward(f"reacher-{reward}", "reacher", reward, 2_000_000, f"Table 7: the modular recipe's settings, untaught, "
             f"with the {reward} reward", **REACHER_POLICY) for reward in ("velocity", "absolute", "velocity-costs"))
 """Table 7's rows: the reward alone decides, so no teacher (Table 8's modular policy is taught by a controller)"""
 PEPPER_THESIS = (
