@@ -434,6 +434,11 @@ class Row:
     """tries at Pepper's hurray pose (Table 6), besides the random poses"""
 
 
+STATIC_TARGET_POSES = 20
+"""random test poses for Table 6's runs 0 and 1, which trained on the hurray pose alone: what they were made for is
+the hurray column; the random poses only show that nothing else was learned (none of 100 reached, every one of them
+tried for the full 300 frames of Pepper's physics: about 5 % of ``make reproduce``'s CPU for two zeros)"""
+
 UNDERSTANDING = {"reacher": "reacher-understanding"}
 """the recipe of each agent's understanding network"""
 
@@ -453,9 +458,9 @@ ROWS = [
     Row("7", "Reacher, velocity reward", "reacher-velocity", "chosen: the most useful in the videos", poses=100),
     Row("7", "Reacher, velocity reward with costs", "reacher-velocity-costs", "video only", poses=100),
     Row("6", "run 0: absolute reward, static hurray target", "pepper-run0", "300,000 frames, 6.5 h: not reported as "
-        "reached", poses=100, hurray=10),
+        "reached", poses=STATIC_TARGET_POSES, hurray=10),
     Row("6", "run 1: velocity reward, static hurray target", "pepper-run1", "550,000 frames, 11.5 h: reached "
-        "approximately, oscillating", poses=100, hurray=10),
+        "approximately, oscillating", poses=STATIC_TARGET_POSES, hurray=10),
     Row("6", "run 2: velocity reward, random targets", "pepper-run2", "800,000 frames, 16.0 h: never reached; "
         "hovered at a potential of about 1", poses=100, hurray=10),
     Row("6", "random poses: the action mean zero at the target", "pepper-random", "(never reached random poses)",
