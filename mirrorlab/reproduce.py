@@ -570,7 +570,7 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
     order.update({t: len(ROWS) + i for i, t in enumerate(earlier) if t not in order})
     results = sorted(results + kept, key=lambda r: order.get(r["title"], len(order)))
     out.mkdir(parents=True, exist_ok=True)
-    md = seeds_markdown(results, seed)
+    md = seeds_markdown(results, seed) + cpu_markdown(runs, recipes)
     atomic_write_text(out / "results.md", md)
     atomic_write_text(out / "results.json", json.dumps({"eval_seed": seed, "rows": results}, indent=2) + "\n")
     if progress:
@@ -594,6 +594,28 @@ def _by_table(results: list[dict]):
 
 def _percent(rate) -> str:
     return "-" if rate is None else f"{100 * rate:.1f} %"
+
+
+def cpu_markdown(runs: Path, recipes) -> str:
+    """Every recipe's own CPU time on training seed 0 under ``runs`` (the retrain's budget, one line per recipe)
+    and their sum; a recipe not finished there is listed as such and left out of the sum."""
+    from mirrorlab.recipes import recipe_frames
+
+    lines = ["", "## CPU time on training seed 0, every recipe", "",
+             "The recipe's own stages (a stage resumed after a kill counts every process that worked on it).", "",
+             "| recipe | frames | CPU h |", "|---|---|---|"]
+    total, finished = 0.0, 0
+    for name, recipe in recipes.items():
+        if 0 not in recipe.seeds:
+            continue
+        cpu = recipe_cpu_s(runs, recipe, 0)
+        finished += cpu is not None
+        total += cpu or 0.0
+        frames = recipe_frames(recipe)  # 0: no PPO stage (an understanding network)
+        lines.append(f"| `{name}` | {f'{frames:,}' if frames else '-'} | "
+                     f"{'not finished' if cpu is None else _cpu_hours(cpu)} |")
+    lines.append(f"| the {finished} finished | | {_cpu_hours(total)} |")
+    return "\n".join(lines) + "\n"
 
 
 def seeds_markdown(results: list[dict], seed: int) -> str:

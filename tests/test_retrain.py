@@ -184,6 +184,11 @@ def test_written_tables_equal_what_evaluate_prints(tmp_path, cli):
             assert seed0[key] == printed[key], key
     md = (tmp_path / "results.md").read_text()
     assert f"| tiny b | `tiny-b` | - | {written[0]['seeds'][0]['reached']}/4 |" in md
+    # the CPU budget: every recipe's seed-0 CPU, from its stage.json, and their sum
+    cpu = {r: json.loads((tmp_path / r / "seed0/policy/stage.json").read_text())["cpu_s_total"] for r in recipes}
+    for r, seconds in cpu.items():
+        assert f"| `{r}` | {recipes[r].stages[0].settings['frames']:,} | {seconds / 3600:.2f} |" in md
+    assert f"| the 2 finished | | {sum(cpu.values()) / 3600:.2f} |" in md
 
 
 def test_ship_copies_seed_0s_results_into_data(tmp_path):
