@@ -94,7 +94,7 @@ PIXEL_FINETUNE = dict(epochs=5, gamma=0.99, retry_missed=0.5, lr=5e-5, teacher_c
                       test_poses=100)
 # 100k frames: at 200k, every seed's periodic test (100 poses of seed 10000) read 99-100 % from the first test on
 # (51k frames), and five of the six best.pt files were from 100k frames or fewer (docs/experiments.md, "The
-# pixel rows at 100k frames")
+# retrain's CPU budget", "Fewer frames")
 PIXEL_FRAMES = 100_000
 
 REACHER_UNDERSTANDING = Recipe(

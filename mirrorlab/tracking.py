@@ -411,11 +411,11 @@ which makes it follow a moving target too)"""
 def _rows():
     rows = []
     for targets in ("ground-truth", "understand"):
+        counts = TABLE_10_SEQUENCES if targets == "ground-truth" else TABLE_10_UNDERSTOOD_SEQUENCES
         for agent, title, ckpt, lead in TABLE_10_POLICIES:
             if targets == "understand" and agent != "reacher":
                 continue  # the understanding networks of the humanoid and Pepper are not made yet
             for n in (10, 3, 1):
-                counts = TABLE_10_SEQUENCES if targets == "ground-truth" else TABLE_10_UNDERSTOOD_SEQUENCES
                 rows.append(TrackingRow(f"{agent}, {title}", ckpt, n, targets, counts[n], lead))
     return tuple(rows)
 
