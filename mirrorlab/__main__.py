@@ -120,6 +120,8 @@ def _add_understand(sub):
     p.add_argument("--epochs", type=whole(1, "epochs"), default=20)
     p.add_argument("--batch", type=whole(1, "pictures"), default=1024, help="minibatch size (1024, the thesis)")
     p.add_argument("--lr", type=real(above=0), default=3e-4, help="Adam learning rate (3e-4, the thesis)")
+    p.add_argument("--anneal", action="store_true",
+                   help="take the learning rate linearly from --lr to 0 over the run (the recipes do)")
     p.add_argument("--seed", type=SEED, default=0)
     p.add_argument("--out", required=True, help="run folder (log.csv, last.pt, best.pt)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
@@ -549,7 +551,8 @@ def cmd_understand(a) -> int:
         read_meta(a.dataset)
     writable("--out", a.out, "folder")
     out = train_understanding(a.dataset, a.out, epochs=a.epochs, batch=a.batch, lr=a.lr, seed=a.seed,
-                              resume=a.resume, progress=not a.no_progress, network=a.network)
+                              resume=a.resume, progress=not a.no_progress, network=a.network,
+                              anneal=a.anneal)
     print(f"done: {out}/best.pt (lowest validation error), {out}/last.pt, {out}/log.csv")
     return 0
 

@@ -97,11 +97,17 @@ PIXEL_FINETUNE = dict(epochs=5, gamma=0.99, retry_missed=0.5, lr=5e-5, teacher_c
 # retrain's CPU budget", "Fewer frames")
 PIXEL_FRAMES = 100_000
 
+# the understanding networks' schedule: minibatches of 256 and the learning rate annealed from 1e-3 to 0 over 3
+# epochs. The thesis's (minibatches of 1024, 3e-4 throughout) took 12 epochs to 6.8 mm of mean validation error on
+# the reacher; this one reaches 6.0 mm in 3, a quarter of the CPU (docs/decisions.md, "The understanding networks'
+# schedule")
+UNDERSTANDING_SCHEDULE = {"epochs": 3, "batch": 256, "lr": 1e-3, "anneal": True}
+
 REACHER_UNDERSTANDING = Recipe(
     "reacher-understanding",
     (Stage("dataset", "dataset", {"env": "reacher", "train": 200_000, "val": 100_000, "workers": 1}),
-     Stage("network", "understand", {"epochs": 12}, {"dataset": "dataset"})),
-    about="the understanding network: the agent's own pictures and poses, 12 epochs (thesis 3.7)")
+     Stage("network", "understand", UNDERSTANDING_SCHEDULE, {"dataset": "dataset"})),
+    about="the understanding network: the agent's own pictures and poses (thesis 3.7), 3 annealed epochs")
 REACHER_TARGET_READER = Recipe(
     "reacher-target-reader",
     (Stage("reader", "understand", {"network": "target-pixels", "epochs": 3, "batch": 256, "lr": 5e-4},
@@ -196,9 +202,11 @@ HUMANOID_TAUGHT = Recipe(
                                      best_by="poses", test_poses=100)),),
     about="Table 8's humanoid row: the key-point policy kickstarted by the torso's computed-torque controller "
           "(learning by cheating: the teacher reads joint angles and the body's model)")
+# 150k frames: at 500k, the periodic test (100 poses of seed 10000) read 100 % from its first test (51k frames) on
+# (docs/experiments.md, "The retrain's CPU budget", "Fewer frames")
 PEPPER_RANDOM = Recipe(
     "pepper-random",
-    (Stage("policy", "train", _train("pepper", 500_000, zero_at_target=True, best_by="poses", test_poses=100)),),
+    (Stage("policy", "train", _train("pepper", 150_000, zero_at_target=True, best_by="poses", test_poses=100)),),
     about="Pepper on random poses: the action mean made zero at the target")
 
 
@@ -233,7 +241,7 @@ def _human_understanding(agent: str, body: str) -> Recipe:
         f"{agent}-human-understanding",
         (Stage("dataset", "dataset", {"env": agent, "source": "human", "train": 100_000, "val": 20_000,
                                       "workers": 1}),
-         Stage("network", "understand", {"epochs": 10}, {"dataset": "dataset"})),
+         Stage("network", "understand", UNDERSTANDING_SCHEDULE, {"dataset": "dataset"})),
         seeds=(0,),
         about=f"the dance's understanding network: the human in {body}'s mirror, in {body}'s own poses")
 

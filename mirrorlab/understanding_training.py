@@ -1,7 +1,10 @@
 """The ``understand`` command: training the understanding network, supervised (thesis 3.7).
 
 MSE between the predicted and the true target state, Adam (lr 3e-4), minibatches
-of 1024, as the thesis. After every epoch the whole validation split is scored;
+of 1024, as the thesis; ``anneal=True`` takes the learning rate linearly from ``lr``
+to 0 over the run's minibatch steps, as PPO's ``anneal_lr`` does (mirrorlab's recipes
+use it: a quarter of the thesis's epochs to the same error, docs/decisions.md,
+"The understanding networks' schedule"). After every epoch the whole validation split is scored;
 the checkpoint with the lowest validation MSE is kept as ``best.pt``. The error
 is also reported the way a person reads it: the mean distance in metres between
 each predicted key point and the true one (radians per joint for agents whose
@@ -84,7 +87,8 @@ def log_columns(agent) -> list[str]:
 
 def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, batch: int = 1024,
                         lr: float = 3e-4, seed: int = 0, resume: bool = False, progress: bool = True,
-                        command: str | None = None, network: str = "understanding", recipe: dict | None = None) -> Path:
+                        command: str | None = None, network: str = "understanding", recipe: dict | None = None,
+                        anneal: bool = False) -> Path:
     """Train the understanding network (or, ``network="pixels"``, the pixel reader) on
     ``dataset``; returns the run folder ``out``. ``recipe``: the task of :mod:`mirrorlab.recipes`
     that runs this training, recorded in run.json and the checkpoints."""
@@ -105,7 +109,8 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     folder = RunFolder(out, resume, {"kind": kind, "env": meta["env"]})
     ckpt = folder.resumed
     command = command or command_line()
-    settings = {"dataset": str(dataset), "epochs": epochs, "batch": batch, "lr": lr, "seed": seed, "network": network}
+    settings = {"dataset": str(dataset), "epochs": epochs, "batch": batch, "lr": lr, "seed": seed, "network": network,
+                **({"anneal": True} if anneal else {})}
     record = {**settings, "dataset_meta": meta, "command": command, "git_commit": git_commit(),
               **({"recipe": recipe} if recipe else {})}
 
@@ -129,6 +134,7 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     images = torch.from_numpy(train_split.images)  # uint8 until the network
     states = torch.from_numpy(train_split.states)
     n = len(states)
+    steps_per_epoch, total_steps = math.ceil(n / batch), epochs * math.ceil(n / batch)
     commit = git_commit()
     start, cpu_start = time.perf_counter(), cpu_seconds()
 
@@ -151,7 +157,10 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
                 order = torch.randperm(n, generator=generator)
                 partner = torch.randperm(n, generator=generator) if pairs else None
                 total, count = 0.0, 0
-                for i in range(0, n, batch):
+                for step, i in enumerate(range(0, n, batch), start=epoch * steps_per_epoch):
+                    if anneal:  # from the step count alone, so a resumed run goes on with the same rates
+                        for group in opt.param_groups:
+                            group["lr"] = lr * (1.0 - step / total_steps)
                     idx = order[i:i + batch]
                     if pairs:
                         jdx = partner[i:i + batch]

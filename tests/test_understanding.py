@@ -75,6 +75,37 @@ def test_short_understanding_training_lowers_validation_loss(small_dataset, tmp_
     assert torch.load(out / "last.pt", weights_only=True)["cpu_s"] > before
 
 
+def test_an_annealed_run_ends_near_zero_and_resumes_on_the_same_rates(small_dataset, tmp_path, monkeypatch):
+    import mirrorlab.understanding_training as ut
+
+    whole = ut.train_understanding(small_dataset, tmp_path / "whole", epochs=2, batch=100, lr=1e-3, anneal=True,
+                                   progress=False)
+    last = torch.load(whole / "last.pt", weights_only=True)
+    # 12 steps of 100 pictures: the last one ran at 1/12 of the rate
+    assert last["optimizer"]["param_groups"][0]["lr"] == pytest.approx(1e-3 / 12)
+    assert last["settings"]["anneal"] is True
+
+    # killed in the second epoch's validation, then resumed: the same weights as the run in one go
+    real_predict, calls = ut.predict, []
+
+    def dies_on_the_second_epoch(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real_predict(*args, **kwargs)
+
+    monkeypatch.setattr(ut, "predict", dies_on_the_second_epoch)
+    with pytest.raises(KeyboardInterrupt):
+        ut.train_understanding(small_dataset, tmp_path / "killed", epochs=2, batch=100, lr=1e-3, anneal=True,
+                               progress=False)
+    monkeypatch.setattr(ut, "predict", real_predict)
+    resumed = ut.train_understanding(small_dataset, tmp_path / "killed", epochs=2, batch=100, lr=1e-3, anneal=True,
+                                     progress=False, resume=True)
+    a = torch.load(whole / "last.pt", weights_only=True)["network"]
+    b = torch.load(resumed / "last.pt", weights_only=True)["network"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
 def test_dataset_of_wrong_agent_or_size_and_incomplete_dataset_give_one_line_errors(small_dataset, tmp_path):
     with pytest.raises(MirrorlabError, match="has 40-pixel images, not 32"):
         load_split(small_dataset, "train", expect_image_size=32)
