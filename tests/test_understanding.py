@@ -135,9 +135,10 @@ def test_cli_dataset_and_understand(cli, tmp_path):
     ds = tmp_path / "ds"
     p = cli("dataset", "--env", "reacher", "--train", 300, "--val", 100, "--seed", 1, "--out", ds)
     assert p.returncode == 0, p.stderr
-    p = cli("understand", "--dataset", ds, "--epochs", 1, "--batch", 100, "--out", tmp_path / "u", "--no-progress")
+    p = cli("understand", "--dataset", ds, "--epochs", 1, "--batch", 100, "--anneal", "--out", tmp_path / "u",
+            "--no-progress")
     assert p.returncode == 0, p.stderr
-    assert (tmp_path / "u" / "best.pt").exists()
+    assert torch.load(tmp_path / "u" / "best.pt", weights_only=True)["settings"]["anneal"] is True
     p = cli("understand", "--dataset", tmp_path / "nothing", "--epochs", 1, "--out", tmp_path / "v")
     assert p.returncode == 2 and error_line(p.stderr).count("\n") == 0
     assert "does not exist" in p.stderr
