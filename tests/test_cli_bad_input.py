@@ -116,6 +116,7 @@ TABLE = [
     ("understand", "--out", ["{file}"]),
     ("understand", "--resume", SWITCH + [("--resume",)]),
     ("understand", "--network", NAME),
+    ("understand", "--anneal", SWITCH),
     ("understand", "--no-progress", SWITCH),
     ("poses", "--env", NAME),
     ("poses", "--n", COUNT),
