@@ -4,10 +4,10 @@ Evaluates one shipped checkpoint (default: the semi-modular row's) exactly (floa
 poses three ways, alternating for ``--rounds`` rounds on this machine in this run, one torch thread:
 
 - ``one at a time``: ``lanes=1``, torch's own convolutions, the target convolved every frame;
-- ``lanes, torch convolutions``: :data:`~mirrorlab.evaluation.PIXEL_LANES` poses side by side, the
+- ``lanes, torch convolutions``: :data:`~mirrorlab.evaluation.still.PIXEL_LANES` poses side by side, the
   convolutions as before;
 - ``lanes, shortcuts``: the default: the wide float64 convolutions as one matrix product
-  (:func:`mirrorlab.understanding.im2col_conv2d`) and each target's part of the first convolution kept
+  (:func:`mirrorlab.learning.understanding.im2col_conv2d`) and each target's part of the first convolution kept
   while its pose is tried (``PixelPolicyNet.target_memo``).
 
 It reports the median seconds of each, the ratios, and whether all three reached every pose at the
@@ -28,10 +28,12 @@ from unittest import mock
 
 import torch
 
-from mirrorlab import networks, understanding
-from mirrorlab.evaluation import PIXEL_LANES, evaluate_poses
-from mirrorlab.loaders import load_policy
-from mirrorlab.paths import DATA
+from mirrorlab.learning import networks
+
+from mirrorlab.learning import understanding
+from mirrorlab.evaluation.still import PIXEL_LANES, evaluate_poses
+from mirrorlab.learning.loaders import load_policy
+from mirrorlab.core.paths import DATA
 
 
 @contextlib.contextmanager

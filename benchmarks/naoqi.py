@@ -39,15 +39,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from mirrorlab.checkpoint import atomic_write_text
+from mirrorlab.core.checkpoint import atomic_write_text
 from mirrorlab.envs import make
 from mirrorlab.envs.pepper import JOINTS, STAND_INIT
-from mirrorlab.evaluation import evaluate_poses
+from mirrorlab.evaluation.still import evaluate_poses
 from mirrorlab.naoqi import import_qi
 from mirrorlab.naoqi.server import PepperServer
-from mirrorlab.paths import DATA
-from mirrorlab.ppo import obs_to_tensors
-from mirrorlab.loaders import load_policy
+from mirrorlab.core.paths import DATA
+from mirrorlab.learning.ppo import obs_to_tensors
+from mirrorlab.learning.loaders import load_policy
 
 ROOT = Path(__file__).resolve().parent.parent
 POLICY = DATA / "pepper-random" / "best.pt"

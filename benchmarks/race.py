@@ -9,10 +9,10 @@ seeds of the training seconds and frames at the first score of 95 % or more, and
 
 - ``mirrorlab-tuned``: ``train --preset tuned`` (8 envs x 256 steps, 10 epochs, minibatch 256, gamma 0.95,
   lambda 0.9, 2x256 tanh actor and critic, observation normalisation);
-- ``mirrorlab-fast``: the ``fast`` preset, tuned for wall-clock time (``mirrorlab/settings.py``: 2x128 tanh layers,
+- ``mirrorlab-fast``: the ``fast`` preset, tuned for wall-clock time (``mirrorlab/learning/settings.py``: 2x128 tanh layers,
   16 envs x 128 steps);
 - ``mirrorlab-taught``: the ``fast`` preset kickstarted by the reacher's own controller (``teacher=computed-torque``,
-  :class:`mirrorlab.kickstart.ArmatureTeacher`, weight 10; :data:`MIRRORLAB`): it reads the privileged joint angles of
+  :class:`mirrorlab.training.kickstart.ArmatureTeacher`, weight 10; :data:`MIRRORLAB`): it reads the privileged joint angles of
   the body and the target in training only, and the policy it trains acts on the same state as every other;
 - ``sb3-tuned``: SB3's PPO with the tuned preset's settings (the same sizes, epochs, minibatch, gamma,
   lambda, learning rate, clip, gradient norm, networks) and VecNormalize on the observations;
@@ -38,8 +38,8 @@ import numpy as np
 import torch
 
 import mirrorlab  # noqa: F401  (registers the envs)
-from mirrorlab.checkpoint import atomic_write_text
-from mirrorlab.evaluation import evaluate_poses
+from mirrorlab.core.checkpoint import atomic_write_text
+from mirrorlab.evaluation.still import evaluate_poses
 
 OBS = ("state", "target_state")
 TEST_SEED, FINAL_SEED = 10_000, 10_001
@@ -95,13 +95,13 @@ MIRRORLAB = {"mirrorlab-tuned": ("tuned", {}), "mirrorlab-fast": ("fast", {}),
 
 def run_mirrorlab(preset: str, seed: int, frames: int, every: int, poses: int, **settings) -> tuple[list, object]:
     """Scores [(frames, training seconds, rate)] of mirrorlab's PPO with ``preset`` and ``settings``, and the final
-    policy. A ``teacher`` (``computed-torque``: :class:`mirrorlab.kickstart.ArmatureTeacher`) is wired as ``train``
+    policy. A ``teacher`` (``computed-torque``: :class:`mirrorlab.training.kickstart.ArmatureTeacher`) is wired as ``train``
     wires it: the training envs observe what it reads, and its loss joins PPO's."""
-    from mirrorlab.kickstart import load_teacher
-    from mirrorlab.ppo import PPO
-    from mirrorlab.settings import get_preset
-    from mirrorlab.policies import build_policy
-    from mirrorlab.training import extra_losses, make_envs, train_obs_keys
+    from mirrorlab.training.kickstart import load_teacher
+    from mirrorlab.learning.ppo import PPO
+    from mirrorlab.learning.settings import get_preset
+    from mirrorlab.learning.policies import build_policy
+    from mirrorlab.training.loop import extra_losses, make_envs, train_obs_keys
 
     torch.manual_seed(seed)
     config = get_preset(preset, vector="sync", **settings)
@@ -163,7 +163,7 @@ def run_sb3(kind: str, seed: int, frames: int, every: int, poses: int) -> tuple[
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from mirrorlab.settings import get_preset
+    from mirrorlab.learning.settings import get_preset
 
     envs = make_vec_env(lambda: gym.make("mirrorlab/Reacher-v0", obs_keys=OBS), n_envs=8, seed=seed,
                         vec_env_cls=DummyVecEnv)

@@ -60,7 +60,7 @@ def run_cases(out: Path, names: list[str]) -> None:
     """Train each case into ``out/<case>`` with the mirrorlab on ``sys.path`` (this process's)."""
     import torch
 
-    from mirrorlab.training import train
+    from mirrorlab.training.loop import train
 
     torch.set_num_threads(1)
     for name in names:

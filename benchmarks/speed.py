@@ -21,7 +21,7 @@ possible" ratios: a target above them cannot be met by implementation alone.
 
 ``--approaches`` adds a second table: training frames per second of every
 approach (modular, semi-modular, combined) with the settings its shipped
-result was trained with (its recipe's, ``mirrorlab.recipes``), on all cores (2 torch
+result was trained with (its recipe's, ``mirrorlab.results.recipes``), on all cores (2 torch
 threads on the 2-core machine), with the env-only speed with and without images.
 
 ``--precision`` times the semi-modular approach's training (its shipped settings,
@@ -43,11 +43,11 @@ import numpy as np
 import torch
 
 import mirrorlab  # noqa: F401  (registers the envs)
-from mirrorlab.checkpoint import atomic_write_text
-from mirrorlab.ppo import PPO
-from mirrorlab.settings import get_preset
-from mirrorlab.policies import build_policy
-from mirrorlab.training import extra_losses, make_envs
+from mirrorlab.core.checkpoint import atomic_write_text
+from mirrorlab.learning.ppo import PPO
+from mirrorlab.learning.settings import get_preset
+from mirrorlab.learning.policies import build_policy
+from mirrorlab.training.loop import extra_losses, make_envs
 
 OBS = ("state", "target_state")
 
@@ -133,7 +133,7 @@ def sb3_ppo(config, frames: int, vector: str) -> float:
 
 def approach_ppo(approach: str, overrides: dict, frames: int) -> float:
     """Training frames per second of one approach, with its shipped run's PPO settings."""
-    from mirrorlab.training import train_obs_keys
+    from mirrorlab.training.loop import train_obs_keys
 
     config = get_preset("tuned", **overrides)
     return _timed_learn(approach, config, frames, config.vector, train_obs_keys(approach, config))
@@ -142,7 +142,7 @@ def approach_ppo(approach: str, overrides: dict, frames: int) -> float:
 def shipped_overrides(approach: str) -> dict:
     """The PPO overrides of the recipe behind Table 8's ``approach`` row (``reacher-<approach>``), without the
     checkpoints it starts from or learns from: those change what is learned, not what a frame costs."""
-    from mirrorlab.recipes import RECIPES
+    from mirrorlab.results.recipes import RECIPES
 
     overrides = dict(RECIPES[f"reacher-{approach}"].result.settings["overrides"])
     return {k: v for k, v in overrides.items() if k not in ("init_policy", "init_pixels", "teacher", "teacher_coef")}
@@ -196,7 +196,7 @@ def precision_table(frames: int, rounds: int) -> dict:
     """Semi-modular training frames/s with float32 and with bfloat16 convolutions, alternating."""
     import os
 
-    from mirrorlab import understanding
+    from mirrorlab.learning import understanding
 
     def measure(setting: str) -> float:
         os.environ["MIRRORLAB_BF16"] = setting

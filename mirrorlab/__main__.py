@@ -25,8 +25,8 @@ import json
 import re
 import sys
 
-from mirrorlab.errors import MirrorlabError, unknown_name
-from mirrorlab.validate import SEED, choose, existing, flag, parse_overrides, real, whole, writable
+from mirrorlab.core.errors import MirrorlabError, unknown_name
+from mirrorlab.cli.validate import SEED, choose, existing, flag, parse_overrides, real, whole, writable
 
 POSES = whole(1, "poses")
 FRAMES = whole(1, "frames")
@@ -82,7 +82,7 @@ def _add_evaluate(sub):
                    help="with --moving: test (default, never trained on), train, or a .npz sequence file")
     p.add_argument("--lead", type=real(least=0), default=None, metavar="K",
                    help="with --moving: a tracking policy acts on its target led K frames along the target's "
-                        "velocity (g + K v; mirrorlab.lead)")
+                        "velocity (g + K v; mirrorlab.evaluation.lead)")
 
 
 def _add_poses(sub):
@@ -227,10 +227,11 @@ def _add_dance(sub):
 
 
 def cmd_dance(a) -> int:
-    from mirrorlab import dance, motion
-    from mirrorlab.checkpoint import load_checkpoint
-    from mirrorlab.evaluation import TARGET_SOURCES
-    from mirrorlab.loaders import load_policy
+    from mirrorlab.dance import perform as dance
+    from mirrorlab.human import motion
+    from mirrorlab.core.checkpoint import load_checkpoint
+    from mirrorlab.evaluation.still import TARGET_SOURCES
+    from mirrorlab.learning.loaders import load_policy
 
     clips = motion.clip_names() if a.clip == "all" else [a.clip]
     with flag("--clip"):
@@ -270,8 +271,10 @@ def _dance_every_clip(a, policy, ckpt: dict, clips: list[str]) -> int:
     does not loop (getup_*, backflip, ...) is played once."""
     from tqdm import tqdm
 
-    from mirrorlab import dance, motion
+    from mirrorlab.dance import perform as dance
 
+
+    from mirrorlab.human import motion
     rows = [dance.follow(policy, ckpt, clip, speed=a.speed, seed=a.seed, targets=a.targets,
                          cycles=a.cycles if motion.load_clip(clip).loop == "wrap" else 1,
                          understanding=a.understanding, lead=a.lead)
@@ -290,7 +293,8 @@ def _dance_every_clip(a, policy, ckpt: dict, clips: list[str]) -> int:
 
 
 def cmd_clip(a) -> int:
-    from mirrorlab import dance, motion
+    from mirrorlab.dance import perform as dance
+    from mirrorlab.human import motion
     from mirrorlab.envs import get_agent
 
     with flag("clip"):
@@ -329,9 +333,9 @@ def cmd_clip(a) -> int:
 def cmd_train(a) -> int:
     from mirrorlab.envs import get_agent
     from mirrorlab.envs.mirror import FEATURES, TARGET_SAMPLING
-    from mirrorlab.settings import PRESETS
-    from mirrorlab.rewards import BEYOND_THESIS, REWARDS
-    from mirrorlab.training import APPROACHES, train
+    from mirrorlab.learning.settings import PRESETS
+    from mirrorlab.envs.rewards import BEYOND_THESIS, REWARDS
+    from mirrorlab.training.loop import APPROACHES, train
 
     with flag("--env"):
         agent = get_agent(a.env)
@@ -356,10 +360,10 @@ def cmd_train(a) -> int:
 
 def _check_evaluate(a) -> None:
     """The evaluate flags, checked on the checkpoint's metadata before its policy (and any env) is made."""
-    from mirrorlab.checkpoint import load_checkpoint
+    from mirrorlab.core.checkpoint import load_checkpoint
     from mirrorlab.envs import get_agent
-    from mirrorlab.evaluation import POTENTIALS, TARGET_SOURCES, understanding_checkpoint
-    from mirrorlab.poses import POOL_SEEDS, PoseSet
+    from mirrorlab.evaluation.still import POTENTIALS, TARGET_SOURCES, understanding_checkpoint
+    from mirrorlab.envs.poses import POOL_SEEDS, PoseSet
 
     if a.hold > a.max_frames:
         raise MirrorlabError(f"--hold: {a.hold} frames can never fit in --max-frames {a.max_frames}: "
@@ -385,7 +389,7 @@ def _check_evaluate(a) -> None:
     else:  # FILE.npz only names the choice: a path ending in .npz is read above
         choose("--pose-set", a.pose_set, (*POOL_SEEDS, *agent.named_poses, "FILE.npz"), "pose set")
     if a.targets == "understand":
-        from mirrorlab.loaders import load_understanding
+        from mirrorlab.learning.loaders import load_understanding
 
         with flag("--targets"):
             path = understanding_checkpoint(ckpt["env"], a.understanding)
@@ -395,7 +399,7 @@ def _check_evaluate(a) -> None:
 
 def _check_lead(a, ckpt: dict) -> None:
     """--lead needs a policy that reads the target's velocity: checked on the checkpoint, before any env."""
-    from mirrorlab.networks import TRACKING_APPROACHES
+    from mirrorlab.learning.networks import TRACKING_APPROACHES
 
     if a.lead is not None and ckpt.get("approach") not in TRACKING_APPROACHES:
         raise MirrorlabError(f"--lead needs a tracking policy, one that reads target_velocity; {a.checkpoint} is "
@@ -404,7 +408,7 @@ def _check_lead(a, ckpt: dict) -> None:
 
 def _check_moving(a, agent) -> None:
     """--moving's flags: the pose protocol's flags refused with it, its own refused without it."""
-    from mirrorlab.sequences import SEQUENCE_SEEDS, SequenceSet, sequence_pool
+    from mirrorlab.envs.sequences import SEQUENCE_SEEDS, SequenceSet, sequence_pool
 
     if a.moving is None:
         for name, value in (("--sequences", a.sequences), ("--sequence-set", a.sequence_set), ("--lead", a.lead)):
@@ -431,10 +435,10 @@ def _check_moving(a, agent) -> None:
 
 def _evaluate_moving(a, policy, ckpt) -> dict:
     """``evaluate --moving N``: the tracking metrics (and --trace, --plot) of ``policy``."""
-    from mirrorlab.tracking import evaluate_moving
+    from mirrorlab.evaluation.tracking import evaluate_moving
 
     if a.lead is not None:
-        from mirrorlab.lead import Lead
+        from mirrorlab.evaluation.lead import Lead
 
         policy = Lead(policy, a.lead)
     result = evaluate_moving(policy, ckpt["env"], ckpt["env_kwargs"], moving=a.moving, sequences=a.sequences,
@@ -444,9 +448,9 @@ def _evaluate_moving(a, policy, ckpt) -> dict:
     if a.trace:
         result.save_trace(a.trace)
     if a.plot:
-        from mirrorlab.plots import tracking_plot
+        from mirrorlab.results.plots import tracking_plot
 
-        from mirrorlab.kickstart import env_features
+        from mirrorlab.training.kickstart import env_features
 
         unit = "rad" if env_features(ckpt["env"], ckpt["env_kwargs"]) == "joint_angles" else "m"
         tracking_plot(result, a.plot, title=f"{ckpt['env']} {ckpt['approach']}: a new target every {a.moving} "
@@ -455,8 +459,8 @@ def _evaluate_moving(a, policy, ckpt) -> dict:
 
 
 def cmd_evaluate(a) -> int:
-    from mirrorlab.evaluation import evaluate_poses
-    from mirrorlab.loaders import load_policy
+    from mirrorlab.evaluation.still import evaluate_poses
+    from mirrorlab.learning.loaders import load_policy
 
     _check_evaluate(a)
     policy, ckpt = load_policy(a.checkpoint)
@@ -474,7 +478,7 @@ def cmd_evaluate(a) -> int:
     if a.trace:
         result.save_trace(a.trace)
     if a.plot:
-        from mirrorlab.plots import potential_plot
+        from mirrorlab.results.plots import potential_plot
 
         potential_plot(result, a.plot, title=f"{ckpt['env']} {ckpt['approach']}: potential per pose")
     _print_summary(summary, a.json)
@@ -492,14 +496,14 @@ def _print_summary(summary: dict, as_json: bool) -> None:
 
 def cmd_poses(a) -> int:
     from mirrorlab.envs import get_agent
-    from mirrorlab.poses import make_named_pool, pool_path, random_movement
+    from mirrorlab.envs.poses import make_named_pool, pool_path, random_movement
 
     with flag("--env"):
         agent = get_agent(a.env)
     if a.out:
         writable("--out", a.out, suffixes=(".npz",))  # what --pose-set reads
     if a.sequences:
-        from mirrorlab.sequences import make_named_sequences, sequence_path
+        from mirrorlab.envs.sequences import make_named_sequences, sequence_path
 
         if a.pool:
             raise MirrorlabError("--sequences: writes a sequence pool, --pool a pose pool: give one of them")
@@ -519,16 +523,16 @@ def cmd_poses(a) -> int:
 
 
 def cmd_dataset(a) -> int:
-    from mirrorlab.dataset import make_dataset
+    from mirrorlab.training.dataset import make_dataset
     from mirrorlab.envs import get_agent
 
-    from mirrorlab.dataset import SOURCES
+    from mirrorlab.training.dataset import SOURCES
 
     with flag("--env"):
         get_agent(a.env)
     choose("--source", a.source, SOURCES, "picture source")
     if a.source == "human":
-        from mirrorlab import motion
+        from mirrorlab.human import motion
 
         if get_agent(a.env).name not in motion.GEOMETRY:
             raise MirrorlabError(f"--source human: {a.env} has no arms for a human to mimic: use --env humanoid "
@@ -542,9 +546,9 @@ def cmd_dataset(a) -> int:
 
 
 def cmd_understand(a) -> int:
-    from mirrorlab.dataset import read_meta
-    from mirrorlab.understanding import KINDS
-    from mirrorlab.understanding_training import train_understanding
+    from mirrorlab.training.dataset import read_meta
+    from mirrorlab.learning.understanding import KINDS
+    from mirrorlab.training.understanding_training import train_understanding
 
     choose("--network", a.network, KINDS)
     with flag("--dataset"):
@@ -558,7 +562,7 @@ def cmd_understand(a) -> int:
 
 
 def cmd_reproduce(a) -> int:
-    from mirrorlab.errors import MirrorlabError
+    from mirrorlab.core.errors import MirrorlabError
 
     if not a.retrain:
         given = [f for f, v in (("--only", a.only), ("--seeds", a.seeds), ("--ray", a.ray)) if v is not None]
@@ -566,7 +570,7 @@ def cmd_reproduce(a) -> int:
                                  ("--no-progress", a.no_progress), ("--ship", a.ship)) if v]
         if given:
             raise MirrorlabError(f"{given[0]} is for retraining: add --retrain")
-        from mirrorlab.reproduce import reproduce
+        from mirrorlab.results.reproduce import reproduce
 
         if a.data:
             existing("--data", a.data, "folder", "give the folder of shipped runs (default: the checkout's data/)")
@@ -574,8 +578,8 @@ def cmd_reproduce(a) -> int:
             writable("--figures", a.figures, "folder")
         reproduce(data=a.data, figures=a.figures, poses=a.poses, seed=a.seed, hurray_tries=a.hurray_tries)
         return 0
-    from mirrorlab.recipes import RECIPES, plan
-    from mirrorlab.retrain import check_ray_address, describe, retrain
+    from mirrorlab.results.recipes import RECIPES, plan
+    from mirrorlab.results.retrain import check_ray_address, describe, retrain
 
     for name in a.only or []:
         if name not in RECIPES:
@@ -588,8 +592,8 @@ def cmd_reproduce(a) -> int:
         print(describe(tasks))
         return 0
     retrain(tasks, jobs=a.jobs, ray=a.ray, progress=not a.no_progress)
-    from mirrorlab.recipes import ROWS
-    from mirrorlab.reproduce import evaluate_runs
+    from mirrorlab.results.recipes import ROWS
+    from mirrorlab.results.reproduce import evaluate_runs
 
     chosen = [r for r in ROWS if a.only is None or r.recipe in a.only]
     if chosen:
@@ -600,8 +604,8 @@ def cmd_reproduce(a) -> int:
         print(f"all {len(tasks)} stages finished under {a.runs}/; no row of the pose tables reads "
               f"{', '.join(a.only)}: nothing to evaluate")
     if a.ship:
-        from mirrorlab.paths import DATA
-        from mirrorlab.retrain import ship
+        from mirrorlab.core.paths import DATA
+        from mirrorlab.results.retrain import ship
 
         shipped = ship(a.runs, a.data or DATA, {n: r for n, r in RECIPES.items() if a.only is None or n in a.only})
         print(f"shipped seed 0 of {len(shipped)} recipes into {a.data or DATA}/: {', '.join(p.name for p in shipped)}")
@@ -609,8 +613,8 @@ def cmd_reproduce(a) -> int:
 
 
 def cmd_student_copy(a) -> int:
-    from mirrorlab.paths import REPO
-    from mirrorlab.student import make_student_copy
+    from mirrorlab.core.paths import REPO
+    from mirrorlab.course.student import make_student_copy
 
     if a.notebooks:
         existing("--notebooks", a.notebooks, "folder", "give the folder of the course's .ipynb notebooks")
@@ -621,7 +625,7 @@ def cmd_student_copy(a) -> int:
 
 def cmd_serve_pepper(a) -> int:
     from mirrorlab.naoqi.server import serve
-    from mirrorlab.validate import naoqi_url
+    from mirrorlab.cli.validate import naoqi_url
 
     naoqi_url("--listen", a.listen)
 
@@ -638,23 +642,23 @@ def cmd_serve_pepper(a) -> int:
 def cmd_drive(a) -> int:
     import os
 
-    from mirrorlab.errors import MirrorlabError
+    from mirrorlab.core.errors import MirrorlabError
     from mirrorlab.naoqi.drive import drive, emergency_rest
 
-    from mirrorlab.validate import naoqi_url
+    from mirrorlab.cli.validate import naoqi_url
 
     naoqi_url("--url", a.url)
     if a.user is not None and not a.user.strip():
         raise MirrorlabError("--user: an empty login: give the robot's login (nao on NAOqi 2.9), or leave it out")
     if a.clip:
-        from mirrorlab.motion import load_clip
+        from mirrorlab.human.motion import load_clip
 
         with flag("--clip"):
             load_clip(a.clip)
     if a.camera and not a.camera.isdigit() and "://" not in a.camera:
         existing("--camera", a.camera, "file", "give a device index (0), a stream URL or an existing video file")
     if a.checkpoint and not a.rest:
-        from mirrorlab.checkpoint import load_checkpoint
+        from mirrorlab.core.checkpoint import load_checkpoint
         from mirrorlab.envs import get_agent
 
         existing("checkpoint", a.checkpoint, "file", "give a Pepper policy's best.pt")

@@ -31,7 +31,7 @@ def error_line(stderr: str) -> str:
 
 def rejects(check, wrong, words: str, name: str | None = None) -> str:
     """Feed ``wrong`` to an exercise's ``check``; assert it fails with one sentence containing ``words``."""
-    from mirrorlab.exercises import ExerciseFailed
+    from mirrorlab.course.exercises import ExerciseFailed
 
     if name and callable(wrong):
         wrong.__name__ = name  # as the learner's function would be called

@@ -67,4 +67,4 @@ def test_ppo_knows_nothing_of_the_extensions():
     for word in ("teacher", "aux", "zero_at_target", "at_target", "graft", "init_pixels", "init_policy",
                  "retry_missed", "episode_frames", "best_by", "test_every", "vector"):
         assert word not in code, f"ppo.py's code mentions {word!r}: it belongs in its extension's module"
-    assert not (_imports()["mirrorlab.ppo"] - {"mirrorlab.errors"}), "ppo.py imports mirrorlab modules"
+    assert not (_imports()["mirrorlab.learning.ppo"] - {"mirrorlab.core.errors"}), "ppo.py imports mirrorlab modules"

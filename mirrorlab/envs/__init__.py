@@ -7,7 +7,7 @@ from __future__ import annotations
 import gymnasium as gym
 
 from mirrorlab.envs.body import AgentSpec
-from mirrorlab.errors import unknown_name
+from mirrorlab.core.errors import unknown_name
 
 ENVS = {"reacher": "mirrorlab/Reacher-v0", "pepper": "mirrorlab/Pepper-v0",
         "humanoid": "mirrorlab/Humanoid-v0"}

@@ -111,7 +111,7 @@ class HumanoidEnv(MirrorEnv):
     ## Rewards
 
     From the potential D, the Euclidean distance (m) between the agent's 12
-    key-point coordinates and the target's (see ``mirrorlab.rewards``):
+    key-point coordinates and the target's (see ``mirrorlab.envs.rewards``):
 
     | reward | r_t |
     |---|---|

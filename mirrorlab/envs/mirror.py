@@ -13,12 +13,12 @@ Observation (a ``gymnasium.spaces.Dict``, any subset of these keys):
 - ``target_image``: uint8 (3, H, W) RGB picture of the target
 
 Two privileged keys, never produced unless asked for: what a teacher trained in
-joint space reads while a key-point student learns (the ``teacher`` setting, :mod:`mirrorlab.kickstart`):
+joint space reads while a key-point student learns (the ``teacher`` setting, :mod:`mirrorlab.training.kickstart`):
 
 - ``joint_state``:   float32 (2 n_joints,) joint angles (rad), then joint speeds (rad/s)
 - ``target_joints``: float32 (n_joints,) the target pose's joint angles (rad)
 
-Two tracking keys, also only when asked for (:mod:`mirrorlab.moving`'s :class:`TargetMotion`;
+Two tracking keys, also only when asked for (:mod:`mirrorlab.envs.moving`'s :class:`TargetMotion`;
 zero velocity for a still target):
 
 - ``target_velocity``: float32 (feature_dim,) the target's last two distinct states
@@ -26,7 +26,7 @@ zero velocity for a still target):
 - ``target_history``:  float32 (HISTORY_FRAMES * feature_dim,) the target states of the last frames
 
 Moving targets (``moving=n``): the target is a sequence of connected poses of the agent's
-own movement (:mod:`mirrorlab.sequences`), advancing to the sequence's next pose every n
+own movement (:mod:`mirrorlab.envs.sequences`), advancing to the sequence's next pose every n
 frames, without a reset, for any agent.
 
 Images are rendered only when their key is asked for, and the target image
@@ -45,10 +45,10 @@ import numpy as np
 
 from mirrorlab.envs.body import AgentSpec
 from mirrorlab.envs.world import PybulletWorld
-from mirrorlab.errors import MirrorlabError, unknown_name
-from mirrorlab.moving import HISTORY_FRAMES, TRACKING_KEYS, TargetMotion, check_moving
-from mirrorlab.poses import balanced_weights, pose_pool
-from mirrorlab.rewards import REWARDS, get_reward
+from mirrorlab.core.errors import MirrorlabError, unknown_name
+from mirrorlab.envs.moving import HISTORY_FRAMES, TRACKING_KEYS, TargetMotion, check_moving
+from mirrorlab.envs.poses import balanced_weights, pose_pool
+from mirrorlab.envs.rewards import REWARDS, get_reward
 
 OBS_KEYS = ("state", "target_state", "image", "target_image")
 PRIVILEGED_KEYS = ("joint_state", "target_joints")
@@ -84,7 +84,7 @@ class MirrorEnv(gym.Env):
         targets: "visited" (default: poses the agent visited under random
             movement, as the thesis code did), "balanced" (the same poses, the
             rarely visited ones drawn more often: see
-            :func:`mirrorlab.poses.balanced_weights`), "uniform" (joint angles uniform
+            :func:`mirrorlab.envs.poses.balanced_weights`), "uniform" (joint angles uniform
             within the ranges) or the name of one of the agent's
             ``named_poses`` (a static target, e.g. Pepper's "hurray").
         poses: for "visited": "train" (default), "test", or a ``.npz`` pose file.
@@ -103,7 +103,7 @@ class MirrorEnv(gym.Env):
             the frames n each pose of a sequence is shown (1: a new pose every frame;
             ``math.inf``: a still target, one pose of a sequence), or a tuple of rates
             from which each episode draws its own (training:
-            :data:`mirrorlab.moving.MOVING_SCHEDULE`). The episode starts with pose
+            :data:`mirrorlab.envs.moving.MOVING_SCHEDULE`). The episode starts with pose
             ``sequence_start`` of a sequence and the target advances exactly every n
             frames, never resetting the agent; after the sequence's last pose the target
             stays. ``reset`` options ``sequence`` (index), ``moving`` (n) and
@@ -197,7 +197,7 @@ class MirrorEnv(gym.Env):
         # moving targets: the sequences, this episode's sequence, its rate n and the pose shown
         self.sequences = None
         if self.moving is not None:
-            from mirrorlab.sequences import sequence_pool
+            from mirrorlab.envs.sequences import sequence_pool
 
             self.sequences = sequence_pool(agent, sequences)
         self.sequence, self.rate, self.target_index = 0, math.inf, 0
@@ -256,7 +256,7 @@ class MirrorEnv(gym.Env):
 
     def retarget(self, q: np.ndarray):
         """Make pose ``q`` (radians) the target of the episode just reset, before its first step
-        (:class:`mirrorlab.curricula.RetryMissed` uses it); returns (observation, info) as ``reset`` does."""
+        (:class:`mirrorlab.training.curricula.RetryMissed` uses it); returns (observation, info) as ``reset`` does."""
         self.set_target(q)
         self.motion.reset(self.target_features)
         self._frame = 0

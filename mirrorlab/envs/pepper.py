@@ -8,7 +8,7 @@ from __future__ import annotations
 from mirrorlab.envs.mirror import OBS_KEYS, MirrorEnv
 from mirrorlab.envs.pepper_body import (  # noqa: F401  (Pepper's numbers, read from here too)
     ARM, HURRAY, HURRAY_THESIS, JOINT_RANGES, JOINTS, MAX_SPEEDS, PEPPER, STAND_INIT)
-from mirrorlab.errors import MirrorlabError, unknown_name
+from mirrorlab.core.errors import MirrorlabError, unknown_name
 
 BACKENDS = ("pybullet", "naoqi")
 """where Pepper's body is: simulated here (pybullet), or whatever answers NAOqi at a URL"""
@@ -66,7 +66,7 @@ class PepperEnv(MirrorEnv):
     ## Rewards
 
     From the potential D, the Euclidean distance (rad) between the agent's
-    12 joint angles and the target's (see ``mirrorlab.rewards``):
+    12 joint angles and the target's (see ``mirrorlab.envs.rewards``):
 
     | reward | r_t |
     |---|---|
@@ -83,7 +83,7 @@ class PepperEnv(MirrorEnv):
     | targets | the target |
     |---|---|
     | "visited" (default) | a pose the arms visited under random movement (the ``poses`` pool) |
-    | "balanced" | the same pool, rarely visited poses drawn more often (``mirrorlab.poses.balanced_weights``) |
+    | "balanced" | the same pool, rarely visited poses drawn more often (``mirrorlab.envs.poses.balanced_weights``) |
     | "uniform" | joint angles uniform within the limits (the thesis's random Pepper targets) |
     | "hurray" | the thesis's static target, arms raised (``HURRAY``; Table 6's runs 0 and 1) |
 

@@ -67,7 +67,7 @@ class ReacherEnv(MirrorEnv):
     ## Rewards
 
     From the potential D, the Euclidean distance (m) between the agent's key
-    points and the target's (see ``mirrorlab.rewards``):
+    points and the target's (see ``mirrorlab.envs.rewards``):
 
     | reward | r_t |
     |---|---|
@@ -109,7 +109,7 @@ class ReacherEnv(MirrorEnv):
         agent = REACHER
         if armature is not None and armature != REACHER.actuator.armature:
             if armature <= 0:
-                from mirrorlab.errors import MirrorlabError
+                from mirrorlab.core.errors import MirrorlabError
 
                 raise MirrorlabError(f"armature {armature} must be a positive inertia in kg m^2 (the thesis used 1.0)")
             agent = dataclasses.replace(REACHER, actuator=dataclasses.replace(REACHER.actuator, armature=armature))

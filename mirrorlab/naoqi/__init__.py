@@ -25,7 +25,7 @@ def import_qi():
 
     A missing ``qi`` becomes a one-line error.
     """
-    from mirrorlab.errors import MirrorlabError
+    from mirrorlab.core.errors import MirrorlabError
 
     try:
         import qi

@@ -48,7 +48,7 @@ import weakref
 import numpy as np
 
 from mirrorlab.envs.body import AgentSpec
-from mirrorlab.errors import MirrorlabError
+from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.naoqi import DEFAULT_URL, import_qi
 from mirrorlab.naoqi.joints import posture_time
 

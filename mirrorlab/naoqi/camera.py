@@ -15,7 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from mirrorlab.errors import MirrorlabError
+from mirrorlab.core.errors import MirrorlabError
 
 
 def to_observation(rgb: np.ndarray, size: int, crop: tuple[int, int, int, int] | None = None) -> np.ndarray:

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from mirrorlab.errors import MirrorlabError, unknown_name
+from mirrorlab.core.errors import MirrorlabError, unknown_name
 from mirrorlab.naoqi import DEFAULT_URL
 
 REPORT_EVERY = 20
@@ -23,7 +23,7 @@ def drive(checkpoint, url: str = DEFAULT_URL, pose: str = "hurray", clip: str | 
           camera=None, crop=None, timeout: float = 5.0, user: str | None = None, password: str | None = None,
           threshold: float = 0.1, hold: int = 50, report=print, speed: float = 0.5) -> dict:
     """Run the policy in ``checkpoint`` on the robot at ``url`` towards ``pose``, or along the dance
-    ``clip`` retargeted onto Pepper at ``speed`` (:mod:`mirrorlab.motion`: a new target every 0.05 s
+    ``clip`` retargeted onto Pepper at ``speed`` (:mod:`mirrorlab.human.motion`: a new target every 0.05 s
     frame, the clip played once); a summary dict.
 
     The summary: the final potential (rad), the frame at which the potential
@@ -38,8 +38,8 @@ def drive(checkpoint, url: str = DEFAULT_URL, pose: str = "hurray", clip: str | 
     if clip is not None:
         import tempfile
 
-        from mirrorlab import motion
-        from mirrorlab.sequences import SequenceSet
+        from mirrorlab.human import motion
+        from mirrorlab.envs.sequences import SequenceSet
 
         targets = motion.clip_targets(clip, "pepper", speed=speed)
         folder = tempfile.mkdtemp(prefix="mirrorlab-clip-")
@@ -54,8 +54,8 @@ def drive(checkpoint, url: str = DEFAULT_URL, pose: str = "hurray", clip: str | 
     import torch
 
     from mirrorlab import envs
-    from mirrorlab.ppo import obs_to_tensors
-    from mirrorlab.loaders import load_policy
+    from mirrorlab.learning.ppo import obs_to_tensors
+    from mirrorlab.learning.loaders import load_policy
 
     policy, ckpt = load_policy(checkpoint)
     if ckpt["env"] != "pepper":

@@ -54,7 +54,7 @@ import numpy as np
 
 from mirrorlab.envs.pepper_body import JOINTS, PEPPER
 from mirrorlab.envs.world import PybulletWorld, pybullet
-from mirrorlab.errors import MirrorlabError
+from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.naoqi import DEFAULT_URL, import_qi
 from mirrorlab.naoqi.joints import (BODY, CHAINS, HELD_POSE, LIMITS, POSTURES, REST, STIFFNESS_CHAINS, NaoqiArgumentError,
                                     check_fraction, clip_to_limits, keyframes, per_joint, posture_time,

@@ -1,0 +1,166 @@
+"""Checks for chapter 10, three network approaches (thesis 3.5, Table 5).
+
+| exercise | the learner writes |
+|---|---|
+| ``split_first_conv(image, target, weight, bias)`` | conv(cat(image, target)) computed as conv(image) + conv(target), with the weights split (the stacked picture is never convolved) |
+| ``kickstart_loss(student_mean, teacher, obs)`` | kickstarting's loss: the mean squared gap between the student's action means and the teacher's, no gradient into the teacher |
+| ``read_through(w_target, mu, sigma, read_w, read_b)`` | a combined network's first-layer pixel columns and bias shift that put a linear read-out of the target where the modular layer reads the target state (``mirrorlab.training.graft``) |
+
+The references are torch's ``conv2d`` on the stacked picture, the teacher loss of
+``PPO.update`` and :func:`mirrorlab.training.graft.compose_readout`; the answers may not use them.
+``REFERENCE`` holds correct answers (the tests feed them to the checks).
+"""
+from __future__ import annotations
+
+import torch
+from torch.nn import functional as F
+
+from mirrorlab.training import graft as _graft
+from mirrorlab.course.exercises import KEEP_INPUTS, Rules, call, expect_answer, fail, passed
+
+
+def _no_stacked_conv(op, args, kwargs):
+    weight = args[1] if len(args) > 1 else kwargs.get("weight")
+    if op == "conv2d" and getattr(weight, "ndim", 0) == 4 and weight.shape[1] == 6:
+        return ("split_first_conv convolves the stacked 6-channel picture, which is the computation to avoid: "
+                "convolve the image with weight[:, :3] and the target with weight[:, 3:], then add")
+    return None
+
+
+SPLIT_RULES = Rules(forbidden={n: "convolve the image and the target separately, each with its own three channels of "
+                                  "the kernel" for n in ("cat", "concat", "concatenate", "stack", "hstack", "vstack")},
+                    required={"conv2d": "split_first_conv does not call F.conv2d: compute the two convolutions with it"},
+                    watch=_no_stacked_conv)
+READ_RULES = Rules(forbidden_objects=((_graft.compose_readout, "write the two products yourself"),))
+
+
+def reference_split_first_conv(image, target, weight, bias):
+    c = image.shape[1]
+    return F.conv2d(image, weight[:, :c], bias, stride=2) + F.conv2d(target, weight[:, c:], None, stride=2)
+
+
+def check_split_first_conv(fn) -> None:
+    gen = torch.Generator().manual_seed(10)
+    image, target = torch.rand(3, 3, 40, 40, generator=gen), torch.rand(3, 3, 40, 40, generator=gen)
+    weight, bias = torch.randn(64, 6, 5, 5, generator=gen), torch.randn(64, generator=gen)
+    want = F.conv2d(torch.cat([image, target], dim=1), weight, bias, stride=2)
+    got = call(fn, image, target, weight, bias, name="split_first_conv", rules=SPLIT_RULES)
+    if not isinstance(got, torch.Tensor):
+        fail(f"split_first_conv should return a tensor, not a {type(got).__name__}")
+    wrong = [
+        (F.conv2d(image, weight[:, :3], bias, stride=2) + F.conv2d(target, weight[:, 3:], bias, stride=2),
+         "the bias is added twice: give it to only one of the two convolutions"),
+        (F.conv2d(image, weight[:, :3], bias, stride=2) + F.conv2d(target, weight[:, :3], None, stride=2),
+         "the target needs its own weights: channels 3-5 of the kernel (weight[:, 3:])"),
+        (F.conv2d(image, weight[:, :3], bias) + F.conv2d(target, weight[:, 3:]),
+         "the thesis's convolutions have stride 2"),
+    ]
+    if got.shape != want.shape:
+        if got.shape[-1] == 36:
+            fail("the thesis's convolutions have stride 2 (40 -> 18), not 1")
+        fail(f"split_first_conv returned shape {tuple(got.shape)}, expected {tuple(want.shape)}")
+    expect_answer(got, want, "split_first_conv(...)", wrong, rtol=1e-4, atol=1e-4)
+    passed("split_first_conv", "the target's half can be computed once per target")
+
+
+def _teacher_and_batch(seed: int):
+    from mirrorlab.learning.networks import CoordinationNet
+    from mirrorlab.learning.ppo import Policy
+
+    torch.manual_seed(seed)
+    teacher = Policy(CoordinationNet(6, 4, 2, hidden=16), 2, std=0.5, learned_std=False)
+    g = torch.Generator().manual_seed(seed)
+    obs = {"state": torch.randn(12, 6, generator=g), "target_state": torch.randn(12, 4, generator=g)}
+    student_mean = (torch.randn(12, 2, generator=g) * 0.3).requires_grad_(True)
+    return teacher, obs, student_mean
+
+
+def check_kickstart_loss(fn) -> None:
+    """``fn(student_mean (B, A), teacher, obs)`` -> scalar: mean((student_mean - teacher's mean)^2), as PPO.update."""
+    for seed in (0, 1):
+        teacher, obs, student_mean = _teacher_and_batch(seed)
+        before = [p.detach().clone() for p in teacher.parameters()]
+        got = call(fn, student_mean, teacher, obs, name="kickstart_loss", rules=KEEP_INPUTS)
+        if not isinstance(got, torch.Tensor) or got.numel() != 1:
+            fail("kickstart_loss should return one number as a torch tensor (the mean over samples and action "
+                 "dimensions), so that autograd can take its gradient")
+        with torch.no_grad():
+            teacher_mean = teacher(obs)[0]
+        gap = student_mean.detach() - teacher_mean
+        expect_answer(got.reshape(()), (gap ** 2).mean(), "kickstart_loss", [
+            ((gap ** 2).sum(), "kickstart_loss sums the squared gaps: take the mean, as the PPO losses do"),
+            ((gap ** 2).sum(-1).mean(), "kickstart_loss sums over the action dimensions: PPO.update's teacher loss "
+                                        "averages over them too, ((student - teacher)^2).mean()"),
+            (gap.abs().mean(), "kickstart_loss takes absolute gaps: the teacher loss is the mean squared gap"),
+            (gap.mean() ** 2, "kickstart_loss squares the mean gap: square each gap first, then average"),
+        ])
+        if not got.requires_grad:
+            fail("no gradient reaches student_mean: compute the loss from the student_mean tensor itself "
+                 "(no .detach(), .item() or numpy)")
+        got.reshape(()).backward()
+        if any(p.grad is not None and p.grad.abs().max() > 0 for p in teacher.parameters()):
+            fail("gradient flows into the teacher: compute its action means under torch.no_grad(), the teacher is "
+                 "fixed and only the student learns")
+        if not all(torch.equal(a, b.detach()) for a, b in zip(before, teacher.parameters())):
+            fail("kickstart_loss changed the teacher's weights: it only reads them")
+        if student_mean.grad is None or not torch.allclose(student_mean.grad, 2 * gap / gap.numel(), atol=1e-7):
+            fail("the gradient of kickstart_loss with respect to student_mean is not 2 (student - teacher) / (B A): "
+                 "the teacher's means must enter as constants")
+    passed("kickstart_loss", "the teacher loss of PPO.update, its gradient reaching the student only")
+
+
+def _reference_kickstart_loss(student_mean, teacher, obs):
+    with torch.no_grad():
+        teacher_mean, _ = teacher(obs)
+    return ((student_mean - teacher_mean) ** 2).mean()
+
+
+def reference_read_through(w_target, mu, sigma, read_w, read_b):
+    from mirrorlab.training.graft import compose_readout
+
+    return compose_readout(w_target, mu, sigma, read_w, read_b)
+
+
+def _written_read_through(w_target, mu, sigma, read_w, read_b):
+    scaled = w_target / sigma
+    return scaled @ read_w, scaled @ (read_b - mu)
+
+
+def check_read_through(fn) -> None:
+    gen = torch.Generator().manual_seed(11)
+    w_target, read_w = torch.randn(256, 4, generator=gen), torch.randn(4, 128, generator=gen) * 0.01
+    mu, sigma, read_b = torch.randn(4, generator=gen) * 0.05, torch.rand(4, generator=gen) * 0.2 + 0.1, torch.randn(4, generator=gen) * 0.1
+    got = call(fn, w_target, mu, sigma, read_w, read_b, name="read_through", rules=READ_RULES)
+    if not (isinstance(got, (tuple, list)) and len(got) == 2 and all(isinstance(g, torch.Tensor) for g in got)):
+        fail("read_through should return two tensors: (pixel columns (256, 128), bias shift (256,))")
+    columns, shift = got
+    if tuple(columns.shape) != (256, 128) or tuple(shift.shape) != (256,):
+        fail(f"read_through returned shapes {tuple(columns.shape)} and {tuple(shift.shape)}, expected (256, 128) "
+             f"and (256,): the columns are (hidden, pixel_dim), one per pixel feature")
+    # compare what the grafted layer computes on some pixel features: that is what must be right
+    features = torch.rand(5, 128, generator=gen)
+    scaled = w_target / sigma
+
+    def out(cols, b):
+        return features @ cols.T + b
+
+    wrong = [
+        (out(w_target @ read_w, w_target @ (read_b - mu)),
+         "the modular layer reads the normalised target (t - mu) / sigma: divide its columns by sigma"),
+        (out(scaled @ read_w, scaled @ read_b), "the normalisation takes off mu: the bias shift is (w / sigma) @ (read_b - mu)"),
+        (out(scaled @ read_w, torch.zeros(256)),
+         "the read-out's bias and the normalisation's mean make a constant: it goes into the bias shift"),
+    ]
+    want = out(*reference_read_through(w_target, mu, sigma, read_w, read_b))
+    expect_answer(out(columns, shift), want, "the grafted layer's output on pixel features", wrong,
+                  rtol=1e-4, atol=1e-4)
+    passed("read_through", "the combined network now acts on what its reader sees, as the modular one on the state")
+
+
+REFERENCE = {"split_first_conv": reference_split_first_conv, "kickstart_loss": _reference_kickstart_loss,
+             "read_through": _written_read_through}
+"""exercise name -> a correct answer"""
+
+CHECKS = {"split_first_conv": check_split_first_conv, "kickstart_loss": check_kickstart_loss,
+          "read_through": check_read_through}
+"""exercise name -> its check"""

@@ -1,0 +1,477 @@
+"""Recipes: how every result is made, from scratch, as plain data.
+
+A :class:`Recipe` is one result (a policy, an understanding network) and the
+stages that make it. A :class:`Stage` is one call of a mirrorlab command
+(``train``, ``dataset`` or ``understand``) with its settings. A stage may use
+what another stage made, of its own recipe or of another: a dataset, a
+teacher, a policy to graft from. Those uses are written as references,
+
+- ``"dataset"``: the folder of this recipe's stage ``dataset``;
+- ``"policy/last.pt"``: a file in it;
+- ``"reacher-modular/policy/last.pt"``: a file of another recipe's stage,
+
+and :func:`plan` resolves them to the run folders of one training seed:
+``RUNS/<recipe>/seed<k>/<stage>/``. Every stage starts from nothing but its
+settings and its inputs; no stage and no checkpoint is chosen by looking at a
+result. A recipe's result is one fixed file of its last stage
+(:attr:`Recipe.checkpoint`): ``best.pt`` is picked during training by the
+periodic pose test (seed 10000 of the test pool, never a reported seed), and
+``last.pt`` is the end of training.
+
+``python -m mirrorlab reproduce --retrain`` runs the stages in dependency
+order (:mod:`mirrorlab.results.retrain`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mirrorlab.core.errors import MirrorlabError, unknown_name
+from mirrorlab.envs.moving import MOVING_SCHEDULE
+
+COMMANDS = ("train", "dataset", "understand")
+"""what a stage can run (the functions behind the CLI commands of the same names)"""
+SEEDS = (0, 1, 2)
+"""the training seeds of the headline recipes"""
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One command of a recipe, with its settings and the outputs of other stages it uses."""
+
+    name: str
+    """its folder in the recipe's run (``policy``, ``teacher``, ``dataset``...)"""
+    command: str
+    """one of :data:`COMMANDS`"""
+    settings: dict
+    """keyword arguments of the command's function; ``train``'s PPO settings go in ``overrides``.
+    The seed is not here: it is the plan's"""
+    inputs: dict = field(default_factory=dict)
+    """setting name -> reference (see the module docstring); ``train``'s ``init_policy``,
+    ``init_pixels`` and ``teacher`` go into its ``overrides``"""
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """One result and the stages that make it, in order (a stage may use only those before it)."""
+
+    name: str
+    """the result's name: its folder under runs/ and, shipped, under data/"""
+    stages: tuple[Stage, ...]
+    checkpoint: str = "best.pt"
+    """the result: this file of the last stage"""
+    seeds: tuple[int, ...] = SEEDS
+    """the training seeds it is made on"""
+    about: str = ""
+    """one line: what it is and why it is made this way"""
+    also_ships: tuple[str, ...] = ()
+    """files of its other stages that ``--ship`` puts into ``data/<recipe>/<stage>/`` too ("teacher/best.pt"):
+    the ones a chapter or a test reads besides the result"""
+
+    @property
+    def result(self) -> Stage:
+        return self.stages[-1]
+
+
+# --- the recipes --------------------------------------------------------------------------------------------
+
+def _train(env: str, frames: int, approach: str = "modular", reward: str = "velocity", targets: str = "visited",
+           features: str | None = None, **overrides) -> dict:
+    """``train``'s settings: the tuned preset, one process (``vector=sync``: stepping the envs in the
+    training process keeps a stage on the one core its job was given)."""
+    settings = {"env": env, "approach": approach, "preset": "tuned", "frames": frames, "reward": reward,
+                "targets": targets, "overrides": {"vector": "sync", **overrides}}
+    if features:
+        settings["features"] = features
+    return settings
+
+
+# what the fine-tune chains found for the reacher, in one run: 200-frame training episodes (a target not
+# reached in time counts as missed) with missed targets retried, and a longer horizon (gamma 0.99)
+REACHER_POLICY = dict(gamma=0.99, train_episode_frames=200, retry_missed=0.8)
+# the pixel networks grow from the modular policy (mirrorlab.training.graft) and are kickstarted by it
+PIXEL_FINETUNE = dict(epochs=5, gamma=0.99, retry_missed=0.5, lr=5e-5, teacher_coef=1.0, best_by="poses",
+                      test_poses=100)
+# 100k frames: at 200k, every seed's periodic test (100 poses of seed 10000) read 99-100 % from the first test on
+# (51k frames), and five of the six best.pt files were from 100k frames or fewer (docs/experiments.md, "The
+# retrain's CPU budget", "Fewer frames")
+PIXEL_FRAMES = 100_000
+
+# the understanding networks' schedule: minibatches of 256 and the learning rate annealed from 1e-3 to 0 over 3
+# epochs. The thesis's (minibatches of 1024, 3e-4 throughout) took 12 epochs to 6.8 mm of mean validation error on
+# the reacher; this one reaches 6.0 mm in 3, a quarter of the CPU (docs/decisions.md, "The understanding networks'
+# schedule")
+UNDERSTANDING_SCHEDULE = {"epochs": 3, "batch": 256, "lr": 1e-3, "anneal": True}
+
+REACHER_UNDERSTANDING = Recipe(
+    "reacher-understanding",
+    (Stage("dataset", "dataset", {"env": "reacher", "train": 200_000, "val": 100_000, "workers": 1}),
+     Stage("network", "understand", UNDERSTANDING_SCHEDULE, {"dataset": "dataset"})),
+    about="the understanding network: the agent's own pictures and poses (thesis 3.7), 3 annealed epochs")
+REACHER_TARGET_READER = Recipe(
+    "reacher-target-reader",
+    (Stage("reader", "understand", {"network": "target-pixels", "epochs": 3, "batch": 256, "lr": 5e-4},
+           {"dataset": "reacher-understanding/dataset"}),),
+    about="the combined network's convolutions and a read-out of the target pose, for its graft")
+# Table 8's modular policy is kickstarted on every frame by the reacher's own controller (teacher=computed-torque,
+# mirrorlab.training.kickstart.ArmatureTeacher: the action that puts each joint on the target's angle within the frame, read
+# from the privileged joint angles in training only; the policy acts on the state alone). Taught so, it reached 300
+# and 299 of 300 validation poses on the choosing seeds 11 and 12 in half the frames, where the reward alone left a
+# training seed at 97 % (docs/experiments.md, "The modular reacher taught by its controller")
+REACHER_MODULAR = Recipe(
+    "reacher-modular",
+    (Stage("policy", "train", _train("reacher", 1_000_000, **REACHER_POLICY, teacher="computed-torque",
+                                     teacher_coef=10.0)),),
+    checkpoint="last.pt",
+    about="Table 8's modular rows (ground truth and understanding): kickstarted by the reacher's controller")
+REACHER_SEMI_MODULAR = Recipe(
+    "reacher-semi-modular",
+    (Stage("policy", "train", _train("reacher", PIXEL_FRAMES, "semi-modular", **PIXEL_FINETUNE),
+           {"init_policy": "reacher-modular/policy/last.pt", "teacher": "reacher-modular/policy/last.pt"}),),
+    about="Table 8's semi-modular rows: the modular policy grafted in, its pixel columns zero, then PPO")
+REACHER_COMBINED = Recipe(
+    "reacher-combined",
+    (Stage("policy", "train", _train("reacher", PIXEL_FRAMES, "combined", **PIXEL_FINETUNE),
+           {"init_policy": "reacher-modular/policy/last.pt", "init_pixels": "reacher-target-reader/reader/best.pt",
+            "teacher": "reacher-modular/policy/last.pt"}),),
+    about="Table 8's combined row: the modular policy acting on the target reader's guess, then PPO")
+# the tracking network grown from the modular policy (its target-velocity columns zero, mirrorlab.training.graft), then
+# PPO on moving targets: every episode a train-pool sequence at a rate drawn from MOVING_SCHEDULE (still to a
+# new pose every frame); full 300-frame episodes, no retries (a still-target curriculum). The reward is
+# velocity-distance: on a moving target the velocity reward pays a follower k frames behind as much as a tracker
+# (mirrorlab.envs.rewards), and its run kept the static policy's lag (9 frames at n = 1 through 150k frames)
+REACHER_TRACKING_SETTINGS = dict(lr=1e-4, gamma=0.99, moving=MOVING_SCHEDULE)
+# the reacher's tracker is the residual tracking network (approach tracking-residual,
+# mirrorlab.learning.networks.ResidualTrackingNet): the modular policy, frozen, plus a correction that a still target's zero
+# velocity cancels, so its still-pose count is the modular policy's by construction. Kickstarted on every frame by
+# the reacher's own controller (teacher=computed-torque, mirrorlab.training.kickstart.ArmatureTeacher: the action that puts
+# each joint on the target's angle within the frame), on moving episodes only (still ones teach the correction
+# nothing). Taught so, the tracking network of the shared weights followed closer but forgot still poses (228 of 300
+# validation poses), and taught by the modular policy on still frames it lagged 3 frames behind
+# (docs/experiments.md, "The reacher's tracker, residual")
+RESIDUAL_MOVING = tuple(n for n in MOVING_SCHEDULE if n != float("inf"))
+REACHER_TRACKING = Recipe(
+    "reacher-tracking",
+    (Stage("policy", "train", _train("reacher", 1_000_000, "tracking-residual", reward="velocity-distance",
+                                     lr=3e-4, gamma=0.99, moving=RESIDUAL_MOVING, teacher="computed-torque",
+                                     teacher_coef=10.0),
+           {"init_policy": "reacher-modular/policy/last.pt"}),),
+    checkpoint="last.pt", seeds=(0,),
+    about="Table 10's tracking rows: the modular policy, frozen, plus a correction that reads the target's "
+          "velocity, trained on moving targets, kickstarted by the reacher's controller")
+# the humanoid's tracking network: the same graft from the humanoid row's policy, kickstarted on every frame by the
+# torso's computed-torque controller (teacher=computed-torque, mirrorlab.training.kickstart.ComputedTorqueTeacher: its own
+# model's inverse dynamics, reading the body's joint angles and the target's), which is under 0.1 on every frame of
+# the random movement at n = 1 (mirrorlab.control.ceiling.torso_tracking_ceiling). Taught on still frames by the key-point
+# policy, as the reacher's tracker once was, the torso's rose from 21 % to 45 % of its periodic n = 1 frames under
+# 0.1 in 2M frames; taught by the controller, to 95 % in 250k (docs/experiments.md, "The torso's tracker, taught by
+# computed torque")
+HUMANOID_TRACKING = Recipe(
+    "humanoid-tracking",
+    (Stage("policy", "train", _train("humanoid", 500_000, "tracking", reward="velocity-distance",
+                                     **REACHER_TRACKING_SETTINGS, teacher="computed-torque", teacher_coef=10.0),
+           {"init_policy": "humanoid-modular/policy/best.pt"}),),
+    checkpoint="last.pt", seeds=(0,),
+    about="Table 10's humanoid tracking row: the humanoid row's policy grown to read the target's velocity, trained "
+          "on moving targets, kickstarted by the torso's computed-torque controller")
+# Pepper's tracker: its still-target policy points the right way but closes a gap about ten times too slowly to
+# be at a target moving every frame (position control reaches a commanded angle within the frame, so a gain-1
+# controller is). So it is the reacher's design: the residual tracking network holding pepper-random's policy
+# (frozen, the mean still zero at the target), kickstarted on every frame by that gain-1 controller
+# (teacher=computed-torque on Pepper, mirrorlab.training.kickstart.ProportionalTeacher), moving episodes only. Grown with its
+# action mean times 10 (init_action_gain) and trained on, the former tracker held 997 of the 1,000 still poses its
+# start holds (docs/experiments.md, "Pepper's tracker, residual")
+PEPPER_TRACKING = Recipe(
+    "pepper-tracking",
+    (Stage("policy", "train", _train("pepper", 100_000, "tracking-residual", reward="velocity-distance",
+                                     zero_at_target=True, lr=3e-4, moving=RESIDUAL_MOVING, teacher="computed-torque",
+                                     teacher_coef=10.0),
+           {"init_policy": "pepper-random/policy/best.pt"}),),
+    checkpoint="last.pt", seeds=(0,),
+    about="Table 10's Pepper tracking row: the random-pose policy, frozen, plus a correction that reads the "
+          "target's velocity, trained on moving targets, kickstarted by Pepper's gain-1 controller")
+# the humanoid row: the key-point policy from scratch, kickstarted on every frame by the torso's computed-torque
+# controller (teacher=computed-torque, mirrorlab.training.kickstart.ComputedTorqueTeacher: its own model's inverse dynamics,
+# reading the privileged joint angles of the body and the target), which walks around the joint limits where the
+# key-point reward alone leads into dead ends. It replaced a two-stage recipe whose teacher was a policy learned in
+# joint space (1M frames) first: 875 of 900 validation poses on seeds 0-2 both ways, at a quarter of the CPU
+# (docs/experiments.md, "The humanoid row taught by computed torque")
+HUMANOID_TAUGHT = Recipe(
+    "humanoid-modular",
+    (Stage("policy", "train", _train("humanoid", 1_000_000, teacher="computed-torque", teacher_coef=10.0,
+                                     best_by="poses", test_poses=100)),),
+    about="Table 8's humanoid row: the key-point policy kickstarted by the torso's computed-torque controller "
+          "(learning by cheating: the teacher reads joint angles and the body's model)")
+# 150k frames: at 500k, the periodic test (100 poses of seed 10000) read 100 % from its first test (51k frames) on
+# (docs/experiments.md, "The retrain's CPU budget", "Fewer frames")
+PEPPER_RANDOM = Recipe(
+    "pepper-random",
+    (Stage("policy", "train", _train("pepper", 150_000, zero_at_target=True, best_by="poses", test_poses=100)),),
+    about="Pepper on random poses: the action mean made zero at the target")
+
+
+def _reward(name: str, env: str, reward: str, frames: int, about: str, **overrides) -> Recipe:
+    return Recipe(name, (Stage("policy", "train", _train(env, frames, reward=reward, **overrides)),), seeds=(0,),
+                  about=about)
+
+
+# the humanoid's reward comparison runs 500k frames, half its former 1M: its velocity run's periodic test (40
+# poses) read 92.5-97.5 % from 51k frames on, the same at 500k as at 1M. Table 7 keeps its 2M: at 1M the reacher's
+# velocity run reached 80 of the 100 test poses against 99 at 2M (docs/experiments.md, "Fewer frames")
+HUMANOID_REWARDS = tuple(
+    _reward(f"humanoid-{reward}", "humanoid", reward, 500_000, f"the humanoid's reward comparison: {reward}")
+    for reward in ("velocity", "velocity-costs", "absolute"))
+REACHER_REWARDS = tuple(
+    _reward(f"reacher-{reward}", "reacher", reward, 2_000_000, f"Table 7: the modular recipe's settings, untaught, "
+            f"with the {reward} reward", **REACHER_POLICY) for reward in ("velocity", "absolute", "velocity-costs"))
+"""Table 7's rows: the reward alone decides, so no teacher (Table 8's modular policy is taught by a controller)"""
+PEPPER_THESIS = (
+    Recipe("pepper-run0", (Stage("policy", "train", _train("pepper", 300_000, reward="absolute", targets="hurray")),),
+           seeds=(0,), about="Table 6, run 0: the static hurray target, absolute reward, the thesis's frames"),
+    Recipe("pepper-run1", (Stage("policy", "train", _train("pepper", 550_000, targets="hurray")),), seeds=(0,),
+           about="Table 6, run 1: the static hurray target, velocity reward, the thesis's frames"),
+    Recipe("pepper-run2", (Stage("policy", "train", _train("pepper", 800_000)),), seeds=(0,),
+           about="Table 6, run 2: random targets, velocity reward, the thesis's frames"),
+)
+
+# the dance's understanding networks: pictures of the human in the agent's mirror, mimicking the poses the agent
+# visits under random movement (never a clip), labelled with the pose the human shows, retargeted
+def _human_understanding(agent: str, body: str) -> Recipe:
+    return Recipe(
+        f"{agent}-human-understanding",
+        (Stage("dataset", "dataset", {"env": agent, "source": "human", "train": 100_000, "val": 20_000,
+                                      "workers": 1}),
+         Stage("network", "understand", UNDERSTANDING_SCHEDULE, {"dataset": "dataset"})),
+        seeds=(0,),
+        about=f"the dance's understanding network: the human in {body}'s mirror, in {body}'s own poses")
+
+
+HUMANOID_HUMAN_UNDERSTANDING = _human_understanding("humanoid", "the humanoid torso")
+PEPPER_HUMAN_UNDERSTANDING = _human_understanding("pepper", "Pepper")
+
+RECIPES: dict[str, Recipe] = {r.name: r for r in (
+    REACHER_UNDERSTANDING, REACHER_TARGET_READER, REACHER_MODULAR, REACHER_SEMI_MODULAR, REACHER_COMBINED,
+    REACHER_TRACKING, HUMANOID_TAUGHT, HUMANOID_TRACKING, PEPPER_RANDOM, PEPPER_TRACKING, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS,
+    HUMANOID_HUMAN_UNDERSTANDING, PEPPER_HUMAN_UNDERSTANDING)}
+"""every recipe, by name"""
+
+
+# --- plans: recipes resolved for seeds ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Task:
+    """One stage of one recipe at one seed, with its inputs resolved to paths."""
+
+    recipe: str
+    stage: str
+    seed: int
+    command: str
+    settings: dict
+    """the command's keyword arguments, seed and resolved inputs included (``out`` is :attr:`folder`)"""
+    needs: tuple[str, ...]
+    """the ids of the tasks whose outputs it uses"""
+    folder: Path
+
+    @property
+    def id(self) -> str:
+        return f"{self.recipe}/seed{self.seed}/{self.stage}"
+
+    def spec(self) -> dict:
+        """What the task is, as its ``stage.json`` records it (a finished stage with another spec is stale)."""
+        return {"recipe": self.recipe, "stage": self.stage, "seed": self.seed, "command": self.command,
+                "settings": self.settings}
+
+
+def parse_ref(ref: str, recipe: str) -> tuple[str, str, str]:
+    """(recipe, stage, file) of a reference; the file is "" for the stage's folder."""
+    parts = ref.split("/")
+    if len(parts) == 1:
+        return recipe, parts[0], ""
+    if len(parts) == 2:
+        # "stage/file" inside this recipe, or "recipe/stage" (a folder of another)
+        return (recipe, parts[0], parts[1]) if "." in parts[1] else (parts[0], parts[1], "")
+    if len(parts) == 3:
+        return parts[0], parts[1], parts[2]
+    raise MirrorlabError(f"recipe {recipe}: reference {ref!r} must be STAGE, STAGE/FILE or RECIPE/STAGE/FILE")
+
+
+def check_recipes(recipes: dict[str, Recipe] = RECIPES) -> None:
+    """Every reference names a known recipe and an earlier stage, every command is known, and a
+    recipe's seeds are ones its dependencies are made on; a mistake is a one-line error."""
+    for r in recipes.values():
+        names = [s.name for s in r.stages]
+        if len(set(names)) != len(names):
+            raise MirrorlabError(f"recipe {r.name}: two stages share a name ({', '.join(names)})")
+        for ref in r.also_ships:
+            if ref.count("/") != 1 or ref.split("/")[0] not in names:
+                raise MirrorlabError(f"recipe {r.name}: also_ships {ref!r} must be STAGE/FILE of one of its stages "
+                                     f"({', '.join(names)})")
+        for i, s in enumerate(r.stages):
+            if s.command not in COMMANDS:
+                raise unknown_name(f"command of {r.name}/{s.name}", s.command, COMMANDS)
+            for key, ref in s.inputs.items():
+                dep, stage, _ = parse_ref(ref, r.name)
+                if dep not in recipes:
+                    raise MirrorlabError(f"recipe {r.name}, stage {s.name}: {key} uses unknown recipe {dep!r}")
+                if dep == r.name and stage not in names[:i]:
+                    raise MirrorlabError(f"recipe {r.name}, stage {s.name}: {key} uses stage {stage!r}, which is "
+                                         f"not an earlier stage of the recipe")
+                if dep != r.name and stage not in [t.name for t in recipes[dep].stages]:
+                    raise MirrorlabError(f"recipe {r.name}, stage {s.name}: {key} uses {dep}/{stage}, which "
+                                         f"recipe {dep} does not have")
+                missing = set(r.seeds) - set(recipes[dep].seeds)
+                if missing:
+                    raise MirrorlabError(f"recipe {r.name} is made on seed {min(missing)}, which its dependency "
+                                         f"{dep} is not: give them the same seeds")
+
+
+def dependencies(recipe: Recipe) -> set[str]:
+    """The other recipes whose stages ``recipe`` uses."""
+    return {parse_ref(ref, recipe.name)[0] for s in recipe.stages for ref in s.inputs.values()} - {recipe.name}
+
+
+def recipe_frames(recipe: Recipe, with_dependencies: bool = False, recipes: dict[str, Recipe] | None = None) -> int:
+    """The frames its ``train`` stages run (the dataset stages' pictures are not frames of training);
+    ``with_dependencies``: those of every recipe it builds on too, each counted once."""
+    recipes = {**(recipes or RECIPES), recipe.name: recipe}
+    names, todo = set(), [recipe.name]
+    while todo:  # the recipe and, with dependencies, everything it uses, transitively
+        name = todo.pop()
+        if name not in names:
+            names.add(name)
+            if with_dependencies:
+                todo += sorted(dependencies(recipes[name]))
+    return sum(s.settings.get("frames", 0) for n in names for s in recipes[n].stages if s.command == "train")
+
+
+def recipe_env(recipe: Recipe) -> str:
+    """The agent a recipe's result acts or reads for ("reacher", "humanoid", "pepper")."""
+    return recipe.result.settings.get("env") or recipe.stages[0].settings["env"]
+
+
+def stage_folder(runs: Path, recipe: str, seed: int, stage: str) -> Path:
+    return Path(runs) / recipe / f"seed{seed}" / stage
+
+
+def seeds_of(recipe: Recipe, seeds: int | None) -> tuple[int, ...]:
+    """The seeds ``recipe`` is made on when a plan asks for ``seeds`` (None: the recipe's own; N: the
+    first N of them, at least seed 0)."""
+    if seeds is None:
+        return recipe.seeds
+    if seeds < 1:
+        raise MirrorlabError(f"--seeds {seeds}: give at least 1 (the number of training seeds per recipe)")
+    return recipe.seeds[:seeds]
+
+
+def plan(only: list[str] | None = None, seeds: int | None = None, runs: str | Path = "runs",
+         recipes: dict[str, Recipe] = RECIPES, check_inputs: bool = True) -> list[Task]:
+    """The tasks that make the recipes ``only`` (default: all) on their seeds, in dependency order.
+
+    A stage of a recipe outside ``only`` that a chosen one uses is not added: it must be
+    finished under ``runs`` already, or the plan is a one-line error (add that recipe to ``only``);
+    ``check_inputs=False`` plans without looking (to compare a plan with what a shipped result records).
+    """
+    check_recipes(recipes)
+    for name in only or []:
+        if name not in recipes:
+            raise unknown_name("recipe", name, recipes)
+    chosen = [r for r in recipes.values() if only is None or r.name in only]
+    order, seen = [], set()
+
+    def visit(r: Recipe) -> None:  # dependencies first (depth first), each once
+        if r.name in seen:
+            return
+        seen.add(r.name)
+        for dep in sorted(dependencies(r)):
+            if only is None or dep in only:
+                visit(recipes[dep])
+        order.append(r)
+
+    for r in chosen:
+        visit(r)
+    runs = Path(runs)
+    tasks: list[Task] = []
+    planned = set()
+    for r in order:
+        for seed in seeds_of(r, seeds):
+            for s in r.stages:
+                settings, needs = {**s.settings, "seed": seed}, []
+                overrides = dict(settings.pop("overrides", {}))
+                for key, ref in s.inputs.items():
+                    dep, stage, file = parse_ref(ref, r.name)
+                    folder = stage_folder(runs, dep, seed, stage)
+                    dep_id = f"{dep}/seed{seed}/{stage}"
+                    if check_inputs and dep_id not in planned and not (folder / "stage.json").exists():
+                        raise MirrorlabError(f"recipe {r.name} (seed {seed}) needs {dep_id}, which is neither "
+                                             f"finished under {runs}/ nor in the plan: add --only {dep}")
+                    if dep_id in planned:
+                        needs.append(dep_id)
+                    path = str(folder / file) if file else str(folder)
+                    if s.command == "train":
+                        overrides[key] = path
+                    else:
+                        settings[key] = path
+                if s.command == "train":
+                    settings["overrides"] = overrides
+                task = Task(r.name, s.name, seed, s.command, settings, tuple(dict.fromkeys(needs)),
+                            stage_folder(runs, r.name, seed, s.name))
+                tasks.append(task)
+                planned.add(task.id)
+    # seed by seed (stable, so each seed's tasks keep their dependency order): seed 0's results come first
+    return sorted(tasks, key=lambda t: t.seed)
+
+
+# --- the tables' rows: which recipe's result each evaluates, and how ------------------------------------------
+
+@dataclass(frozen=True)
+class Row:
+    """One row of a results table: a recipe's result, evaluated on every seed it was made on."""
+
+    table: str
+    """"8" (Table 8 and the humanoid's reward comparison), "7" (the rewards) or "6" (Pepper)"""
+    title: str
+    recipe: str
+    thesis: str
+    """the thesis's result, as text (Table 8: "119/123 (96.7 %)")"""
+    targets: str = "ground-truth"
+    """where the target state comes from at test time; "understand" reads it with the recipe's
+    seed of :data:`UNDERSTANDING`"""
+    poses: int = 1000
+    """test poses (1,000 for a headline row: a 1,000-pose rate spreads by about 0.3 points at 99 %)"""
+    hurray: int = 0
+    """tries at Pepper's hurray pose (Table 6), besides the random poses"""
+
+
+STATIC_TARGET_POSES = 20
+"""random test poses for Table 6's runs 0 and 1, which trained on the hurray pose alone: what they were made for is
+the hurray column; the random poses only show that nothing else was learned (none of 100 reached, every one of them
+tried for the full 300 frames of Pepper's physics: about 5 % of ``make reproduce``'s CPU for two zeros)"""
+
+UNDERSTANDING = {"reacher": "reacher-understanding"}
+"""the recipe of each agent's understanding network"""
+
+ROWS = [
+    Row("8", "Reacher, modular, ground-truth target states", "reacher-modular", "119/123 (96.7 %)"),
+    Row("8", "Reacher, modular, understanding-predicted targets", "reacher-modular", "115/121 (95.0 %)",
+        targets="understand"),
+    Row("8", "Reacher, semi-modular, ground truth", "reacher-semi-modular", "94/98 (95.9 %)"),
+    Row("8", "Reacher, semi-modular, understanding", "reacher-semi-modular", "86/91 (94.5 %)", targets="understand"),
+    Row("8", "Reacher, combined", "reacher-combined", "85/95 (89.5 %)"),
+    Row("8", "Humanoid, modular, ground truth (velocity reward, computed-torque teacher)", "humanoid-modular",
+        "0/34 (0.0 %)"),
+    Row("8", "Humanoid, velocity reward (the reward comparison)", "humanoid-velocity", "0/34 (0.0 %)", poses=100),
+    Row("8", "Humanoid, velocity reward with movement cost", "humanoid-velocity-costs", "0/34 (0.0 %)", poses=100),
+    Row("8", "Humanoid, absolute reward", "humanoid-absolute", "0/34 (0.0 %)", poses=100),
+    Row("7", "Reacher, absolute reward", "reacher-absolute", "video only", poses=100),
+    Row("7", "Reacher, velocity reward", "reacher-velocity", "chosen: the most useful in the videos", poses=100),
+    Row("7", "Reacher, velocity reward with costs", "reacher-velocity-costs", "video only", poses=100),
+    Row("6", "run 0: absolute reward, static hurray target", "pepper-run0", "300,000 frames, 6.5 h: not reported as "
+        "reached", poses=STATIC_TARGET_POSES, hurray=10),
+    Row("6", "run 1: velocity reward, static hurray target", "pepper-run1", "550,000 frames, 11.5 h: reached "
+        "approximately, oscillating", poses=STATIC_TARGET_POSES, hurray=10),
+    Row("6", "run 2: velocity reward, random targets", "pepper-run2", "800,000 frames, 16.0 h: never reached; "
+        "hovered at a potential of about 1", poses=100, hurray=10),
+    Row("6", "random poses: the action mean zero at the target", "pepper-random", "(never reached random poses)",
+        hurray=10),
+]
+"""every row of the retrained tables, in the order they are written"""
