@@ -27,6 +27,7 @@ reproduce: $(STAMP)
 # notebooks' stored outputs were made with one thread too; and in float32 (MIRRORLAB_BF16=0): bfloat16
 # convolutions shift printed errors by a tenth of a millimetre, and which one a CPU runs depends on the CPU
 test: $(STAMP)
+	$(BIN)/lint-imports
 	OMP_NUM_THREADS=1 MIRRORLAB_BF16=0 $(BIN)/python -m pytest -n 2 --dist loadscope tests notebooks $(NBVAL)
 
 ## test-fast: the unit tests only, without the notebooks
