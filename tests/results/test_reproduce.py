@@ -12,7 +12,7 @@ from mirrorlab.results.retrain import RECIPE_FILE
 
 
 def test_table_5_counts_match_the_thesis():
-    from mirrorlab.results.reproduce import table_5
+    from mirrorlab.results.tables import table_5
 
     rows = table_5()
     assert len(rows) == len(TABLE_5)
@@ -68,7 +68,7 @@ def test_no_shipped_file_is_left_out_of_git():
 
 
 def test_frames_to_reach_reads_the_first_row_over_the_rate():
-    from mirrorlab.results.reproduce import frames_to_reach
+    from mirrorlab.results.tables import frames_to_reach
 
     rows = [{"frames": 100, "test_poses_reached": math.nan}, {"frames": 200, "test_poses_reached": 0.9},
             {"frames": 300, "test_poses_reached": 0.95}, {"frames": 400, "test_poses_reached": 1.0}]
@@ -142,7 +142,7 @@ def test_a_missing_shipped_result_is_a_one_line_error(tmp_path):
 
 
 def test_compare_counts_names_every_row_that_moved():
-    from mirrorlab.results.reproduce import compare_counts
+    from mirrorlab.results.markdown import compare_counts
 
     def report(reached, hurray=10, rows=("a",)):
         return {"rows": [{"table": "8", "title": n, "reached": reached, "attempted": 100} for n in rows]

@@ -1,0 +1,181 @@
+"""The results' Markdown and JSON: ``results.md`` and ``results.json``, from the rows' dicts.
+
+``make reproduce`` writes :func:`results_markdown` (thesis vs mirrorlab: Tables 8, 7 and 6, Table 5, the
+understanding networks, Table 10, the recipes) to ``figures/``; ``reproduce --retrain`` writes
+:func:`seeds_markdown` (every training seed's count) with the CPU table (:func:`mirrorlab.results.cpu.cpu_markdown`)
+to ``runs/``. :func:`compare_counts` says which counts a new ``results.json`` changes.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from mirrorlab.core.checkpoint import atomic_write_text
+from mirrorlab.evaluation.tracking import SKIP_FRAMES, table_10_markdown
+from mirrorlab.results.cpu import cpu_hours
+from mirrorlab.results.recipes import RECIPES
+
+TABLE_TITLES = {"8": "Table 8: poses reached", "7": "Table 7: the reward functions on the reacher",
+                "6": "Table 6: Pepper"}
+"""the pose tables by their number, in the order results.md gives them"""
+
+
+def _by_table(results: list[dict]):
+    """(table, its title, its rows) for each table of :data:`TABLE_TITLES` that ``results`` has rows of, in order."""
+    for table, title in TABLE_TITLES.items():
+        rows = [r for r in results if r["table"] == table]
+        if rows:
+            yield table, title, rows
+
+
+def _percent(rate) -> str:
+    return "-" if rate is None else f"{100 * rate:.1f} %"
+
+
+def _reads(understanding: dict) -> str:
+    """What an understanding network reads: the agent's own pictures, or the human in its mirror (the dance's)."""
+    return "the human in its mirror" if understanding.get("source") == "human" else "its own body"
+
+
+def _frames(n) -> str:
+    return f"{n:,}" if n is not None else "never"
+
+
+def _count(r: dict) -> str:
+    return f"{r['reached']}/{r['attempted']} ({100 * r['success_rate']:.1f} %)"
+
+
+def rows_markdown(results: list[dict]) -> list[str]:
+    """Tables 8, 7 and 6 (:data:`TABLE_TITLES`): one line per row of :func:`evaluate_shipped`."""
+    lines = []
+    for table, title, rows in _by_table(results):
+        hurray = table == "6"
+        lines += ["", f"## {title}", "",
+                  "| row | thesis | mirrorlab | frames (with what it builds on) | frames to 95 % (training log) | "
+                  "CPU h" + (" | hurray held |" if hurray else " |"), "|---|---|---|---|---|---|" + "---|" * hurray]
+        for r in rows:
+            own, total = r["recipe_frames"], r["frames_with_dependencies"]
+            frames = f"{own:,}" + (f" ({total:,})" if total != own else "")
+            line = (f"| {r['title']} | {r['thesis']} | {_count(r)} | {frames} | {_frames(r['frames_to_95_percent'])} "
+                    f"| {cpu_hours(r['cpu_s'])} |")
+            if hurray:
+                h = r["hurray"]
+                line += f" {h['reached']}/{h['attempted']} (median final potential {h['median_final_potential']} rad) |"
+            lines.append(line)
+    return lines
+
+
+def results_markdown(results: list[dict], seed: int, counts: list[dict], understanding: list[dict],
+                     moving: list[dict] = ()) -> str:
+    """``figures/results.md``: the rows of :func:`mirrorlab.results.tables.evaluate_shipped` (evaluation seed
+    ``seed``), Table 5's parameter ``counts``, the ``understanding`` networks' errors, Table 10's ``moving`` rows
+    and the recipes with their checkpoints' commits."""
+    lines = [
+        "# Results: the thesis vs mirrorlab",
+        "",
+        "Every row is one recipe's result (`mirrorlab/results/recipes.py`), trained from scratch by "
+        "`python -m mirrorlab reproduce --retrain` on training seed 0 and shipped in `data/<recipe>/`. Pose "
+        "evaluation by the thesis code's protocol (Euclidean potential under 0.1 for 50 consecutive frames, at "
+        "most 300 frames per pose, agent reset at each target), on poses from the test pool, evaluation seed "
+        f"{seed} (never used in training or to choose anything), exact (the policies act in float64: the same "
+        "counts on any x86 CPU and thread count). Written by `make reproduce`. Frames: the recipe's own stages, "
+        "and in brackets with the recipes it builds on (a policy it starts from, a teacher, a dataset); CPU h: "
+        "the recipe's own stages on seed 0. Every training seed of the headline recipes, as far as the retrain has got: `runs/results.md`.",
+        *rows_markdown(results),
+        "",
+        "## Table 5: parameters", "", "| network | thesis | mirrorlab |", "|---|---|---|"]
+    for c in counts:
+        lines.append(f"| {c['network']} | {c['thesis']:,} | {c['mirrorlab']:,} |")
+    if understanding:
+        lines += ["", "## Understanding networks: validation error", "",
+                  "| env | reads | epoch kept | mean error per key point | per key point |", "|---|---|---|---|---|"]
+        for u in understanding:
+            scale, unit = (1000, "mm") if u["unit"] == "m" else (1, u["unit"])
+            per = ", ".join(f"{k} {scale * v:.1f} {unit}" for k, v in u["val_errors"].items() if k != "mean")
+            lines.append(f"| {u['env']} | {_reads(u)} | {u['epoch']} | {scale * u['val_errors']['mean']:.1f} {unit} "
+                         f"| {per} |")
+    if moving:
+        lines += table_10_lines(moving)
+    lines += ["", "## The recipes", "",
+              "Each result is remade from scratch by `python -m mirrorlab reproduce --retrain --only RECIPE` (with "
+              "the recipes it builds on, if they are not under `runs/` yet); the commit is its checkpoint's.", ""]
+    commits = {r["recipe"]: r["git_commit"] for r in results}
+    commits.update({u["checkpoint"].split("/")[1]: u["git_commit"] for u in understanding})
+    for name, commit in commits.items():
+        lines.append(f"- `{name}`: {RECIPES[name].about} (commit {commit[:7] if commit else '?'})"
+                     if name in RECIPES else f"- `{name}` (commit {commit[:7] if commit else '?'})")
+    return "\n".join(lines) + "\n"
+
+
+def table_10_lines(results: list[dict]) -> list[str]:
+    return ["", "## Table 10: moving targets", "",
+            "The first test sequences (300 poses of the agent's own random movement, never trained on), a new "
+            "target pose every n frames, agents starting from seed 1, exact. Under 0.1 and the mean potential: "
+            f"frames after each sequence's first {SKIP_FRAMES}; lag: the shift k minimising the mean distance "
+            "between agent(t) and target(t - k); targets reached (n >= 10): under 0.1 within their n frames. "
+            "Units: metres (reacher, humanoid), radians (Pepper). The thesis (Table 10) gave no numbers: the "
+            "still-target policy \"can not follow the targets at all\" at n = 1 and 3, and \"reached the "
+            "targets\" at n = 10.", "", *table_10_markdown(results).rstrip("\n").splitlines(), "",
+            "Each row is printed by `python -m mirrorlab evaluate data/CHECKPOINT --moving N --sequences K --seed 1"
+            " [--targets understand] [--lead K]` (K: the frames the row leads by), with the checkpoints " + ", ".join(
+                f"`data/{c}`" for c in dict.fromkeys(r["checkpoint"] for r in results)) + "."]
+
+
+def seeds_markdown(results: list[dict], seed: int) -> str:
+    """The retrained tables: each seed's count, the mean and the min-max over seeds, and each recipe's CPU time."""
+    width = max((len(r["seeds"]) + len(r["missing_seeds"]) for r in results), default=1)
+    lines = ["# Results: every recipe retrained from scratch", "",
+             f"Written by `python -m mirrorlab reproduce --retrain`. Pose evaluation by the thesis code's protocol, "
+             f"exact (float64), test poses of evaluation seed {seed}; each training seed's count, then the mean "
+             f"and the range over seeds. CPU time: the recipe's own stages on that seed (its dependencies' are "
+             f"theirs), in hours."]
+    for table, title, rows in _by_table(results):
+        hurray = table == "6"
+        lines += ["", f"## {title}", "",
+                  "| row | recipe | thesis | " + " | ".join(f"seed {i}" for i in range(width))
+                  + " | mean | min-max | CPU h (seed 0) |" + (" hurray held |" if hurray else ""),
+                  "|" + "---|" * (6 + width + hurray)]
+        for r in rows:
+            by_seed = {e["training_seed"]: e for e in r["seeds"]}
+            cells = [f"{by_seed[i]['reached']}/{by_seed[i]['attempted']}" if i in by_seed
+                     else ("not yet" if i in r["missing_seeds"] else "") for i in range(width)]
+            span = "-" if r["min"] is None else f"{_percent(r['min'])} - {_percent(r['max'])}"
+            cpu = by_seed.get(0, {}).get("cpu_s")
+            line = (f"| {r['title']} | `{r['recipe']}` | {r['thesis']} | " + " | ".join(cells)
+                    + f" | {_percent(r['mean'])} | {span} | {cpu_hours(cpu)} |")
+            if hurray:
+                line += " " + ", ".join(f"{e['hurray']['reached']}/{e['hurray']['attempted']}" for e in r["seeds"]) + " |"
+            lines.append(line)
+    return "\n".join(lines) + "\n"
+
+
+def compare_counts(old: dict, new: dict) -> list[str]:
+    """The counts (poses reached, hurray held, parameters, Table 10's numbers) of ``new`` results that differ from
+    ``old``'s, row by row, one line each ("row: 99/100 before, 98/100 now"); rows in only one of them are named too."""
+    def counts(report: dict) -> dict:
+        out = {}
+        for r in report.get("rows", []):
+            out[f"Table {r['table']}, {r['title']}"] = f"{r['reached']}/{r['attempted']}"
+            if "hurray" in r:
+                out[f"Table {r['table']}, {r['title']} (hurray)"] = (f"{r['hurray']['reached']}/"
+                                                                     f"{r['hurray']['attempted']}")
+        for r in report.get("table_5", []):
+            out[f"{r['network']} (parameters)"] = f"{r['mirrorlab']:,}"
+        for r in report.get("table_10") or []:
+            out[f"Table 10, {r['title']}, {r['targets']}, n = {r['moving']}"] = (
+                f"{r['fraction_under_threshold']} under the threshold, mean potential {r['mean_potential']}, "
+                f"lag {r['lag_frames']}")
+        return out
+
+    a, b = counts(old), counts(new)
+    lines = [f"{k}: {a[k]} before, {b[k]} now" for k in a if k in b and a[k] != b[k]]
+    lines += [f"{k}: only before ({a[k]})" for k in a if k not in b]
+    lines += [f"{k}: new ({b[k]})" for k in b if k not in a]
+    return lines
+
+
+def write_results(folder: Path, md: str, report: dict) -> None:
+    """``folder/results.md`` (``md``) and ``folder/results.json`` (``report``, indented by 2), each written
+    atomically."""
+    atomic_write_text(folder / "results.md", md)
+    atomic_write_text(folder / "results.json", json.dumps(report, indent=2) + "\n")
