@@ -62,7 +62,7 @@ def test_the_cycle_finder_finds_a_cycle():
 
 
 def test_ppo_knows_nothing_of_the_extensions():
-    source = (PACKAGE / "ppo.py").read_text()
+    source = (PACKAGE / "learning" / "ppo.py").read_text()
     code = re.sub(r'""".*?"""', "", source, flags=re.S)  # the docstrings may name them, the code may not
     for word in ("teacher", "aux", "zero_at_target", "at_target", "graft", "init_pixels", "init_policy",
                  "retry_missed", "episode_frames", "best_by", "test_every", "vector"):

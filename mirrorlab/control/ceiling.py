@@ -1,17 +1,17 @@
-"""What a body allows on a clip, without learning: controllers that know their body and the clip.
+"""What a body allows, without learning: controllers that know their body and its targets.
 
 A dance's numbers mix two limits: what the policy learned, and what the body can do at all. These
-controllers measure the second. Each reads what no policy reads (the joint angles, the clip's next
-frames, the actuator's law) and is scored by the dance's own measures (:func:`mirrorlab.dance.perform.score`
-from frame :data:`mirrorlab.dance.perform.DANCE_SKIP` on, against the same one-frame-behind baseline), so a goal
-that even they miss asks more of the body, or of the targets, than of the policy (docs/dance.md).
+controllers measure the second (:mod:`mirrorlab.dance.ceiling` scores them by the dance's measures), and
+one teaches (``teacher=computed-torque``, :mod:`mirrorlab.training.kickstart`). Each reads what no policy
+reads (the joint angles, the clip's next frames, the actuator's law).
 
-- :func:`torso_ceiling`: the humanoid torso under computed torque on a clip. Its joints are torque driven
-  (16 N m, viscous damping 4 N m s/rad: a free joint runs at most 4 rad/s), so a clip asking faster is out
-  of reach. :func:`torso_tracking_ceiling`: the same controller on the random-movement sequences of Table 10.
+- :func:`computed_torque`, :func:`torque_action`: the humanoid torso under computed torque. Its joints are
+  torque driven (16 N m, viscous damping 4 N m s/rad: a free joint runs at most 4 rad/s), so a target asking
+  faster is out of reach.
 - :class:`CommandFollower`: Pepper's gain-1 command follower. Its joints are position controlled, the
   command moving by at most 5 % of a joint's range and 10 % of its max speed per frame (the thesis's
   ``changeAngles``); the follower sends, each frame, the action that moves the command onto the target.
+  :func:`faster_pepper`: the same body with a faster command.
 """
 from __future__ import annotations
 
@@ -21,7 +21,9 @@ import dataclasses
 import numpy as np
 import torch
 
-from mirrorlab.dance import perform as dance
+import mirrorlab.envs.pepper as pepper_env
+from mirrorlab.envs import get_agent
+from mirrorlab.envs.world import PybulletWorld
 
 
 def computed_torque(g: np.ndarray, time_constant: float = 1.0, knows_next: bool = True) -> np.ndarray:
@@ -35,9 +37,6 @@ def computed_torque(g: np.ndarray, time_constant: float = 1.0, knows_next: bool 
     dynamics (pybullet's ``calculateInverseDynamics``: gravity and the arms' inertia) plus the actuator's
     damping ``4 dq``, and sends them as one action for the frame, ``clip(torque / 16, -1, 1)``, as the env
     takes it."""
-    from mirrorlab.envs import get_agent
-    from mirrorlab.envs.world import PybulletWorld
-
     spec = get_agent("humanoid")
     frame = spec.physics.timestep * spec.physics.frame_skip
     world = PybulletWorld(spec)
@@ -70,58 +69,6 @@ def torque_action(world, q: np.ndarray, dq: np.ndarray, g: np.ndarray, v: np.nda
     return np.clip((torque + spec.actuator.damping * np.asarray(dq)) / spec.actuator.scale, -1.0, 1.0)
 
 
-def torso_ceiling(clip: str, speed: float = 1.0, cycles: int = 2, time_constant: float = 1.0) -> dict:
-    """The humanoid torso following ``clip`` at ``speed`` under :func:`computed_torque`, knowing the clip's
-    next frame, from the clip's first pose at rest (a ceiling, not a policy's result); the dance's measures.
-
-    Returns :func:`mirrorlab.dance.perform.score`'s measures (the one-frame-behind baseline's among them) and what the
-    clip asks: the mean and 95th percentile of its joints' speed (rad/s) and the fraction of frames where
-    one driven joint is asked past the body's free speed.
-    """
-    from mirrorlab.envs import get_agent
-
-    spec = get_agent("humanoid")
-    frame = spec.physics.timestep * spec.physics.frame_skip
-    _, r = dance.clip_sequence(clip, "humanoid", speed, cycles)
-    g = r.q.astype(np.float32).astype(np.float64)  # what the env shows: a sequence file holds float32
-    q_out = computed_torque(g, time_constant)
-    asked = np.abs(np.diff(g[:, r.driven], axis=0)) / frame
-    free_speed = spec.actuator.scale / spec.actuator.damping
-    return {"clip": clip, "speed": speed, "cycles": cycles, "time_constant_frames": time_constant,
-            **dance.score(r, q_out, g),
-            "clip_joint_speed": {"mean": round(float(asked.mean()), 2), "p95": round(float(np.percentile(asked, 95)), 2),
-                                 "beyond_free_speed": round(float((asked > free_speed).any(1).mean()), 4),
-                                 "free_speed": free_speed}}
-
-
-def torso_tracking_ceiling(sequences: int = 100, sequence_set="test", time_constant: float = 1.0,
-                           threshold: float = 0.1) -> dict:
-    """What the torso's body allows on moving targets: :func:`computed_torque` along each of the first
-    ``sequences`` random-movement sequences of ``sequence_set`` (a pool name or a file) at n = 1, reading
-    only what a tracking policy reads (the target now and its last change, ``knows_next=False``), from
-    each sequence's first pose at rest. Scored as Table 10 scores a policy (:mod:`mirrorlab.evaluation.tracking`:
-    the pose features' distance, after the first frames): the fraction of frames under ``threshold``, the
-    mean potential (m) and the lag (frames)."""
-    from mirrorlab.evaluation import tracking
-    from mirrorlab.envs import get_agent
-    from mirrorlab.envs.sequences import sequence_pool
-
-    spec = get_agent("humanoid")
-    pool = sequence_pool(spec, sequence_set)
-    agent, target = [], []
-    for s in range(min(sequences, len(pool))):
-        g = pool.q[s].astype(np.float64)
-        q = computed_torque(g, time_constant, knows_next=False)
-        agent.append(dance.features("humanoid", q, dance.body_key_points("humanoid", q)))
-        target.append(dance.features("humanoid", g, dance.body_key_points("humanoid", g)))
-    agent, target = np.array(agent), np.array(target)
-    potential = tracking.distance(agent, target)
-    return {"sequences": len(agent), "time_constant_frames": time_constant,
-            "fraction_under_threshold": round(tracking.fraction_under(potential, threshold), 4),
-            "mean_potential": round(tracking.mean_potential(potential), 4),
-            "lag_frames": tracking.lag(agent, target)}
-
-
 class CommandFollower:
     """Pepper's gain-1 command follower, a stand-in policy for :func:`mirrorlab.dance.perform.follow` (or
     :func:`mirrorlab.evaluation.tracking.evaluate_moving`): it keeps its own copy of the commanded angles (from the
@@ -135,8 +82,6 @@ class CommandFollower:
     obs_keys = ("state", "target_state")
 
     def __init__(self, step_fraction: float | None = None, speed_fraction: float | None = None):
-        from mirrorlab.envs import get_agent
-
         spec = get_agent("pepper")
         self.low, self.high = spec.ranges[:, 0], spec.ranges[:, 1]
         self.step = (step_fraction or spec.actuator.step_fraction) * (self.high - self.low)
@@ -160,8 +105,6 @@ class CommandFollower:
 def faster_pepper(step_fraction: float, speed_fraction: float):
     """A context in which Pepper's envs take ``step_fraction`` of a joint's range per frame at most, at
     ``speed_fraction`` of its max speed (the thesis's: 0.05 and 0.1): what a faster command allows."""
-    import mirrorlab.envs.pepper as pepper_env
-
     spec = pepper_env.PEPPER
     actuator = dataclasses.replace(spec.actuator, step_fraction=step_fraction, speed_fraction=speed_fraction)
     pepper_env.PEPPER = dataclasses.replace(spec, actuator=actuator)

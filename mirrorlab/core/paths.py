@@ -13,17 +13,6 @@ DATA = Path(os.environ.get("MIRRORLAB_DATA", REPO / "data"))
 FIGURES = REPO / "figures"
 
 
-def shipped(run: str, name: str | None = None) -> Path:
-    """A file of a shipped result, by default the checkpoint the tables evaluate: ``shipped("reacher-modular")``
-    -> data/reacher-modular/last.pt (the recipe's :attr:`~mirrorlab.results.recipes.Recipe.checkpoint`), and
-    ``shipped("reacher-modular", "log.csv")`` -> its training log."""
-    if name is None:
-        from mirrorlab.results.recipes import RECIPES
-
-        name = RECIPES[run].checkpoint if run in RECIPES else "best.pt"
-    return DATA / run / name
-
-
 def in_repo(path: str | Path) -> str:
     """``path`` as results files record it: relative to the checkout when inside it
     (data/reacher-modular/last.pt, the same on every clone), else as given."""

@@ -12,7 +12,7 @@
 - :func:`demands`: per joint, how often the clip asks for more than the limits
   and how fast it asks a joint to move.
 - :func:`score`: the dance's measures of a body's path against its targets
-  (:func:`follow` scores a policy with it, :mod:`mirrorlab.control.ceiling` a controller).
+  (:func:`follow` scores a policy with it, :mod:`mirrorlab.dance.ceiling` a controller).
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ import dataclasses
 
 import numpy as np
 
-from mirrorlab.human import motion
+from mirrorlab.human import arms, clips, motion, skeleton
 
 from mirrorlab.evaluation import tracking
 from mirrorlab.core.errors import MirrorlabError
@@ -92,7 +92,7 @@ def behind_baseline(r: motion.Retargeted, k: int = 1, body: np.ndarray | None = 
     }
 
 
-def human_behind_baseline(clip: motion.Clip, k: int = 1, scale: float = motion.CLIP_SCALE) -> dict:
+def human_behind_baseline(clip: clips.Clip, k: int = 1, scale: float = skeleton.CLIP_SCALE) -> dict:
     """The human itself k key frames behind, at the clip's own frame rate and ``scale``: mean elbow and
     wrist error (mm), each relative to its shoulder (the skeleton's chest frame)."""
     points = clip.arms().key_points(scale)
@@ -110,7 +110,7 @@ def demands(r: motion.Retargeted, joints: tuple[str, ...]) -> dict:
 
     ranges = get_agent(r.agent).ranges
     outside = (r.raw < ranges[:, 0]) | (r.raw > ranges[:, 1])
-    step = np.abs(motion._wrap(np.diff(r.raw, axis=0)))  # a pitch past +-pi wraps: the shorter way round
+    step = np.abs(arms._wrap(np.diff(r.raw, axis=0)))  # a pitch past +-pi wraps: the shorter way round
     out = {}
     for j in np.flatnonzero(r.driven):
         out[joints[j]] = {"outside_limits": round(float(outside[:, j].mean()), 4),
@@ -125,13 +125,13 @@ DANCE_SKIP = 20
 """frames left out of the dance's measures at the start: the agent starts at its start pose, not the clip's first"""
 
 
-def clip_sequence(clip: str, agent: str, speed: float = 1.0, cycles: int = 1) -> tuple[motion.ArmPose, motion.Retargeted]:
+def clip_sequence(clip: str, agent: str, speed: float = 1.0, cycles: int = 1) -> tuple[skeleton.ArmPose, motion.Retargeted]:
     """Clip ``clip`` at ``speed``, ``cycles`` times, every frame of ``agent`` (0.0165 s humanoid, 0.05 s Pepper):
-    the human's arms (:class:`mirrorlab.human.motion.ArmPose`) and their targets in the agent's joint space."""
+    the human's arms (:class:`mirrorlab.human.skeleton.ArmPose`) and their targets in the agent's joint space."""
     from mirrorlab.envs import get_agent
 
     spec = get_agent(agent)
-    arm = motion.resample(motion.load_clip(clip), speed=speed, dt=spec.physics.timestep * spec.physics.frame_skip,
+    arm = clips.resample(clips.load_clip(clip), speed=speed, dt=spec.physics.timestep * spec.physics.frame_skip,
                           cycles=cycles)
     return arm, motion.retarget(arm, spec)
 

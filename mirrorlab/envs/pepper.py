@@ -6,6 +6,7 @@ The body (joint names and order, limits, max speeds, the named postures, the :cl
 from __future__ import annotations
 
 from mirrorlab.envs.mirror import OBS_KEYS, MirrorEnv
+from mirrorlab.envs.world import make_world
 from mirrorlab.envs.pepper_body import (  # noqa: F401  (Pepper's numbers, read from here too)
     ARM, HURRAY, HURRAY_THESIS, JOINT_RANGES, JOINTS, MAX_SPEEDS, PEPPER, STAND_INIT)
 from mirrorlab.core.errors import MirrorlabError, unknown_name
@@ -123,8 +124,10 @@ class PepperEnv(MirrorEnv):
     ``set_pose`` as an interpolated ``setAngles`` (or
     ``ALRobotPosture.goToPosture("StandInit", speed)``) that waits until done,
     and ``render`` as a camera picture of the robot. ``backend="naoqi"`` is
-    that backend (:class:`mirrorlab.naoqi.backend.NaoqiWorld`); the target,
-    mirrorlab's own pose, stays a simulated copy.
+    that backend (:class:`mirrorlab.naoqi.backend.NaoqiWorld`, registered with
+    :func:`mirrorlab.envs.world.register_world` when ``mirrorlab.naoqi`` is
+    imported: the env never imports the robot); the target, mirrorlab's own
+    pose, stays a simulated copy.
     """
 
     def __init__(self, obs_keys: tuple[str, ...] = OBS_KEYS, backend: str = "pybullet", url: str | None = None,
@@ -143,9 +146,4 @@ class PepperEnv(MirrorEnv):
     def _make_world(self, agent):
         if self.backend == "pybullet":
             return super()._make_world(agent)
-        from mirrorlab.naoqi import DEFAULT_URL
-        from mirrorlab.naoqi.backend import NaoqiWorld
-
-        args = dict(self._naoqi_args)
-        args["url"] = args["url"] or DEFAULT_URL
-        return NaoqiWorld(agent, **args)
+        return make_world(self.backend, agent, **self._naoqi_args)  # registered by mirrorlab.naoqi

@@ -10,9 +10,11 @@ from __future__ import annotations
 import functools
 import os
 import sys
+from collections.abc import Callable
 
 import numpy as np
 
+from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.envs.body import AgentSpec
 
 
@@ -199,3 +201,23 @@ class _Client:
 
         setattr(self, name, call)  # cache: later lookups skip __getattr__
         return call
+
+
+# --- the backends: which world a body lives in ---------------------------------------------------------------
+# A backend above the environments (the robot, mirrorlab.naoqi) registers its world here when imported, so the
+# environments choose it by name without importing it.
+
+WORLDS: dict[str, Callable[..., object]] = {"pybullet": PybulletWorld}
+"""backend name -> factory(agent, **the backend's arguments) of the world holding the agent's body"""
+
+
+def register_world(name: str, factory: Callable[..., object]) -> None:
+    """Make ``factory(agent, **kwargs)`` the world of backend ``name`` (``mirrorlab.naoqi`` registers "naoqi")."""
+    WORLDS[name] = factory
+
+
+def make_world(name: str, agent: AgentSpec, **kwargs):
+    """The world of backend ``name`` holding ``agent``'s body, ``kwargs`` passed to its factory."""
+    if name not in WORLDS:
+        raise MirrorlabError(f"the {name} backend is not loaded: import mirrorlab.{name} first, which registers it")
+    return WORLDS[name](agent, **kwargs)

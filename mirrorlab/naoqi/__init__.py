@@ -5,32 +5,26 @@ virtual robot, over ``qi``). This package closes that loop both ways:
 
 | module | what it is |
 |---|---|
+| ``connection`` | the default URL, and ``qi`` imported with its logging silenced |
 | ``joints`` | Pepper's joints as NAOqi names them (chains, limits, postures) and ALMotion's argument conventions |
 | ``server`` | ``serve-pepper``: the pybullet Pepper behind ALMotion, ALRobotPosture and ALVideoDevice on a qi session |
 | ``backend`` | :class:`~mirrorlab.naoqi.backend.NaoqiWorld`, the world of ``Pepper-v0(backend="naoqi", url=...)`` |
 | ``camera`` | the mirror's picture from an opencv source (device index, stream URL, video file), cropped and resized |
 | ``drive`` | ``drive``: a trained Pepper policy run on whatever answers at a URL |
 
+Importing this package registers the naoqi backend with the environments
+(:func:`mirrorlab.envs.world.register_world`): the environments sit below the
+robot and never import it, so ``make("pepper", backend="naoqi", url=...)``
+needs ``import mirrorlab.naoqi`` (or any of its modules) first.
+
 ``qi`` (LibQi's Python bindings, pinned in ``environment.txt``) is imported
-only here and in the modules above, so the rest of mirrorlab never needs it.
+only by :func:`~mirrorlab.naoqi.connection.import_qi`, when a session opens or
+a server starts, so the rest of mirrorlab never needs it.
 """
 from __future__ import annotations
 
-DEFAULT_URL = "tcp://127.0.0.1:9559"
-"""where NAOqi 2.5 listens on a robot (its IP instead of 127.0.0.1), and where ``serve-pepper`` listens by default"""
+from mirrorlab.envs.world import register_world
+from mirrorlab.naoqi.backend import env_world
+from mirrorlab.naoqi.connection import DEFAULT_URL, import_qi  # noqa: F401  (the package's own names, read from here)
 
-
-def import_qi():
-    """``qi`` with its logging silenced (it writes to file descriptor 2, which notebooks capture).
-
-    A missing ``qi`` becomes a one-line error.
-    """
-    from mirrorlab.core.errors import MirrorlabError
-
-    try:
-        import qi
-        import qi.logging
-    except ImportError as e:  # pragma: no cover - qi is pinned in environment.txt
-        raise MirrorlabError(f"the naoqi backend needs the qi package ({e}): pip install qi==3.1.5") from None
-    qi.logging.setLevel(qi.logging.SILENT)
-    return qi
+register_world("naoqi", env_world)

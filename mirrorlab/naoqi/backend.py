@@ -49,7 +49,7 @@ import numpy as np
 
 from mirrorlab.envs.body import AgentSpec
 from mirrorlab.core.errors import MirrorlabError
-from mirrorlab.naoqi import DEFAULT_URL, import_qi
+from mirrorlab.naoqi.connection import DEFAULT_URL, import_qi
 from mirrorlab.naoqi.joints import posture_time
 
 POSTURE_SPEED = 0.5
@@ -375,6 +375,12 @@ class NaoqiWorld:
             if self._shadow is not None:
                 self._shadow.close()
                 self._shadow = None
+
+
+def env_world(agent: AgentSpec, url: str | None = None, **kwargs) -> NaoqiWorld:
+    """The world of ``Pepper-v0(backend="naoqi")``: a :class:`NaoqiWorld` at ``url`` (None: :data:`DEFAULT_URL`),
+    the env's other naoqi arguments passed on (what :func:`mirrorlab.envs.world.make_world` calls)."""
+    return NaoqiWorld(agent, url or DEFAULT_URL, **kwargs)
 
 
 def _first_line(e: BaseException) -> str:

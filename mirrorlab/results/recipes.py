@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mirrorlab.core.errors import MirrorlabError, unknown_name
+from mirrorlab.core.paths import DATA
 from mirrorlab.envs.moving import MOVING_SCHEDULE
 
 COMMANDS = ("train", "dataset", "understand")
@@ -162,7 +163,7 @@ REACHER_TRACKING = Recipe(
 # the humanoid's tracking network: the same graft from the humanoid row's policy, kickstarted on every frame by the
 # torso's computed-torque controller (teacher=computed-torque, mirrorlab.training.kickstart.ComputedTorqueTeacher: its own
 # model's inverse dynamics, reading the body's joint angles and the target's), which is under 0.1 on every frame of
-# the random movement at n = 1 (mirrorlab.control.ceiling.torso_tracking_ceiling). Taught on still frames by the key-point
+# the random movement at n = 1 (mirrorlab.dance.ceiling.torso_tracking_ceiling). Taught on still frames by the key-point
 # policy, as the reacher's tracker once was, the torso's rose from 21 % to 45 % of its periodic n = 1 frames under
 # 0.1 in 2M frames; taught by the controller, to 95 % in 250k (docs/experiments.md, "The torso's tracker, taught by
 # computed torque")
@@ -254,6 +255,15 @@ RECIPES: dict[str, Recipe] = {r.name: r for r in (
     REACHER_TRACKING, HUMANOID_TAUGHT, HUMANOID_TRACKING, PEPPER_RANDOM, PEPPER_TRACKING, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS,
     HUMANOID_HUMAN_UNDERSTANDING, PEPPER_HUMAN_UNDERSTANDING)}
 """every recipe, by name"""
+
+
+def shipped(run: str, name: str | None = None) -> Path:
+    """A file of a shipped result, by default the checkpoint the tables evaluate: ``shipped("reacher-modular")``
+    -> data/reacher-modular/last.pt (the recipe's :attr:`Recipe.checkpoint`), and
+    ``shipped("reacher-modular", "log.csv")`` -> its training log."""
+    if name is None:
+        name = RECIPES[run].checkpoint if run in RECIPES else "best.pt"
+    return DATA / run / name
 
 
 # --- plans: recipes resolved for seeds ------------------------------------------------------------------------

@@ -1,4 +1,5 @@
-"""What a body allows on a clip: the controllers that know their body (mirrorlab.control.ceiling)."""
+"""What a body allows on a clip: the controllers that know their body (mirrorlab.control.ceiling), scored by the
+dance's measures (mirrorlab.dance.ceiling)."""
 import numpy as np
 import pytest
 import torch
@@ -6,6 +7,7 @@ import torch
 from conftest import ROOT
 from mirrorlab.control import ceiling
 from mirrorlab.dance import perform as dance
+from mirrorlab.dance.ceiling import torso_ceiling, torso_tracking_ceiling
 from mirrorlab.envs import get_agent
 
 
@@ -40,8 +42,8 @@ def test_faster_pepper_is_undone_after_its_block():
 
 
 def test_the_torso_under_computed_torque_follows_a_slow_clip_closer_than_a_fast_one():
-    fast = ceiling.torso_ceiling("dance_a", speed=1.0, cycles=1)
-    slow = ceiling.torso_ceiling("dance_a", speed=0.25, cycles=1)
+    fast = torso_ceiling("dance_a", speed=1.0, cycles=1)
+    slow = torso_ceiling("dance_a", speed=0.25, cycles=1)
     assert fast["clip_joint_speed"]["beyond_free_speed"] > 0.5  # dance_a at 1x asks past 4 rad/s on most frames
     assert slow["clip_joint_speed"]["mean"] < fast["clip_joint_speed"]["mean"] / 3
     assert slow["wrist_error_mm"] < 0.5 * fast["wrist_error_mm"]
@@ -53,7 +55,7 @@ def test_the_torso_under_computed_torque_follows_its_own_random_movement_at_n_1(
     """Reading only what a tracker reads (the target now and its last change), the controller keeps under the
     threshold on the test sequences at a new pose every frame, with no lag: the torso's body allows Table 10's
     goal; and told a target that jumps, it only starts after the jump (it does not read the future)."""
-    c = ceiling.torso_tracking_ceiling(sequences=3)
+    c = torso_tracking_ceiling(sequences=3)
     assert c["sequences"] == 3 and c["fraction_under_threshold"] >= 0.99 and c["lag_frames"] == 0
     assert c["mean_potential"] < 0.05
     g = np.zeros((30, 6))
