@@ -331,29 +331,19 @@ def cmd_clip(a) -> int:
 
 
 def cmd_train(a) -> int:
-    from mirrorlab.envs import get_agent
-    from mirrorlab.envs.mirror import FEATURES, TARGET_SAMPLING
-    from mirrorlab.learning.settings import PRESETS
-    from mirrorlab.envs.rewards import BEYOND_THESIS, REWARDS
-    from mirrorlab.training.loop import APPROACHES, train
-
-    with flag("--env"):
-        agent = get_agent(a.env)
-    choose("--approach", a.approach, APPROACHES)
-    choose("--preset", a.preset, PRESETS)
-    choose("--reward", a.reward, {**REWARDS, **BEYOND_THESIS})
-    choose("--targets", a.targets, (*TARGET_SAMPLING, *agent.named_poses), "target sampling")
-    if a.features is not None:
-        choose("--features", a.features, FEATURES)
-        if a.features == "key_points" and not agent.key_points:
-            raise MirrorlabError(f"--features: {a.env} has no key points: use --features joint_angles (or leave it out)")
-    writable("--out", a.out, "folder")
     import torch
 
+    from mirrorlab.training.loop import train
+    from mirrorlab.training.spec import BadChoice, RunSpec
+
+    try:
+        spec = RunSpec.build(env=a.env, approach=a.approach, preset=a.preset, frames=a.frames, seed=a.seed,
+                             out=writable("--out", a.out, "folder"), resume=a.resume, reward=a.reward,
+                             targets=a.targets, overrides=parse_overrides(a.set), features=a.features)
+    except BadChoice as e:
+        raise MirrorlabError(f"--{e.field}: {e}") from None
     torch.set_num_threads(a.threads)
-    out = train(env=a.env, approach=a.approach, preset=a.preset, frames=a.frames, seed=a.seed, out=a.out,
-                resume=a.resume, reward=a.reward, targets=a.targets, overrides=parse_overrides(a.set),
-                progress=not a.no_progress, features=a.features)
+    out = train(spec, progress=not a.no_progress)
     print(f"done: {out}/best.pt (best test), {out}/last.pt, {out}/log.csv")
     return 0
 

@@ -21,6 +21,10 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from mirrorlab.core.errors import MirrorlabError, unknown_name
+from mirrorlab.envs.moving import parse_moving
+from mirrorlab.training.kickstart import COMPUTED_TORQUE
+from mirrorlab.training.loop import VECTOR_MODES
+from mirrorlab.training.spec import BEST_BY
 
 SEED_MAX = 2**32 - 1
 """the largest seed numpy's global generator takes (``np.random.seed``)"""
@@ -99,8 +103,6 @@ def checkpoint_or_none(text: str) -> str:
 
 def teacher_or_none(text: str) -> str:
     """A teacher: a checkpoint file, the agent's own ``computed-torque`` controller, or "" for none."""
-    from mirrorlab.training.kickstart import COMPUTED_TORQUE
-
     if text and text != COMPUTED_TORQUE and not Path(text).is_file():
         raise BadValue(f"{text} is not a file: give a checkpoint (a run's best.pt), {COMPUTED_TORQUE} (the "
                        f"agent's own controller), or nothing for none")
@@ -153,9 +155,6 @@ def ppo_settings() -> dict:
     (the fields of :class:`mirrorlab.learning.settings.Settings`' configs; the tests hold the two to the same names).
     Bounds are what keeps training meaningful: 0 environments or a NaN learning rate
     crash or train nothing, ``gamma`` above 1 diverges."""
-    from mirrorlab.envs.moving import parse_moving
-    from mirrorlab.training.loop import BEST_BY, VECTOR_MODES
-
     count, positive, weight = whole(1), real(above=0), real(least=0)
     fraction = real(least=0, most=1)
     return {

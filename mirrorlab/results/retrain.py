@@ -18,17 +18,30 @@ README), and each task checks that it sees its inputs.
 """
 from __future__ import annotations
 
+import fcntl
 import json
 import os
+import resource
+import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
+
+import torch
+from tqdm import tqdm
 
 from mirrorlab.core.checkpoint import atomic_write_text, git_commit
 from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.core.paths import REPO
-from mirrorlab.results.recipes import Task
+from mirrorlab.results.recipes import RECIPES, Task, recipe_frames, stage_folder
+from mirrorlab.training.dataset import make_dataset
+from mirrorlab.training.kickstart import COMPUTED_TORQUE
+from mirrorlab.training.loop import train
+from mirrorlab.training.spec import RunSpec
+from mirrorlab.training.understanding_training import train_understanding
 
 TASK_FILE, DONE_FILE, LOG_FILE = "task.json", "stage.json", "stage.log"
 
@@ -68,10 +81,8 @@ def _portable(obj, runs: Path):
 
 def run_stage(folder: str | Path) -> Path:
     """Run the task described by ``folder/task.json`` (``python -m mirrorlab.results.retrain FOLDER``), resuming it
-    when it was interrupted; write ``stage.json`` when it is done."""
-    import fcntl
-    import resource
-
+    when it was interrupted; write ``stage.json`` when it is done. A train stage's settings build the same
+    :class:`~mirrorlab.training.spec.RunSpec` as the ``train`` command, checked before any work."""
     folder = Path(folder)
     if not (folder / TASK_FILE).exists():
         raise MirrorlabError(f"FOLDER {folder} holds no {TASK_FILE}: give a stage folder that reproduce --retrain "
@@ -87,8 +98,6 @@ def run_stage(folder: str | Path) -> Path:
         if key in settings and not (Path(settings[key]) / "dataset.json").exists():
             raise MirrorlabError(f"{spec['recipe']}/{spec['stage']}: its dataset {settings[key]} is not finished "
                                  f"here: on a Ray cluster the runs folder must be a filesystem every node shares")
-    from mirrorlab.training.kickstart import COMPUTED_TORQUE  # a teacher that is a name, not a file
-
     for key in ("init_policy", "init_pixels", "teacher"):
         path = settings.get("overrides", {}).get(key)
         if path and not Path(path).exists() and not (key == "teacher" and path == COMPUTED_TORQUE):
@@ -99,16 +108,10 @@ def run_stage(folder: str | Path) -> Path:
     t0 = time.perf_counter()
     resumed = (folder / "last.pt").exists()
     if spec["command"] == "train":
-        from mirrorlab.training.loop import train
-
-        train(out=folder, resume=resumed, progress=False, command=command, recipe=spec, **settings)
+        train(RunSpec.build(out=folder, resume=resumed, **settings), progress=False, command=command, recipe=spec)
     elif spec["command"] == "understand":
-        from mirrorlab.training.understanding_training import train_understanding
-
         train_understanding(out=folder, resume=resumed, progress=False, command=command, recipe=spec, **settings)
     elif spec["command"] == "dataset":
-        from mirrorlab.training.dataset import make_dataset
-
         make_dataset(out=folder, progress=False, **settings)
     else:
         raise MirrorlabError(f"unknown stage command {spec['command']!r}")
@@ -127,8 +130,6 @@ def _total_cpu(folder: Path, command: str, this_process: float) -> float:
     understanding network count them in their checkpoint (across resumes); a dataset, made in one go, is
     counted by this process."""
     if command in ("train", "understand"):
-        import torch
-
         ckpt = torch.load(folder / "last.pt", weights_only=True, map_location="cpu")
         if "cpu_s" in ckpt:  # an understanding network trained before its checkpoints counted CPU has none
             return round(float(ckpt["cpu_s"]), 1)
@@ -172,8 +173,6 @@ class Progress:
     """The plan's bar (tasks finished) and one bar per running task (frames or epochs)."""
 
     def __init__(self, tasks: list[Task], enabled: bool):
-        from tqdm import tqdm
-
         self.tqdm, self.enabled = tqdm, enabled
         self.plan = tqdm(total=len(tasks), desc="plan", unit="stage", disable=not enabled, position=0,
                          dynamic_ncols=True)
@@ -218,9 +217,6 @@ def retrain(tasks: list[Task], jobs: int = 1, ray: str | None = None, progress: 
     """Run every unfinished task of ``tasks`` (in dependency order, as :func:`mirrorlab.results.recipes.plan`
     gives them); returns the tasks. ``ray``: None for local processes, "local" for a local Ray
     instance, or a cluster's address ("auto", "ray://HOST:10001")."""
-    import signal
-    import threading
-
     if jobs < 1:
         raise MirrorlabError(f"--jobs {jobs}: give at least 1 (stages run at once)")
     # a plain kill (SIGTERM) unwinds like Ctrl-C, so the running stages are stopped, not orphaned
@@ -315,7 +311,7 @@ def _local(todo: list[Task], bar: Progress, jobs: int, poll_s: float, **_) -> No
 def connect_ray(address: str, cpus: int | None = None):
     """``ray.init`` for a local instance ("local") or a cluster's address; an unreachable one is a one-line error."""
     try:
-        import ray
+        import ray  # optional and heavy: only --ray needs it
     except ImportError:
         raise MirrorlabError("--ray needs Ray: pip install -r environment.txt (it pins ray)") from None
     if ray.is_initialized():
@@ -337,8 +333,6 @@ def connect_ray(address: str, cpus: int | None = None):
 def check_ray_address(address: str, timeout_s: float = 5.0) -> None:
     """A HOST:PORT (or ray://HOST:PORT) that no one answers on is a one-line error at once: Ray itself
     retries such an address for a minute or more before it gives up."""
-    import socket
-
     if address in ("local", "auto"):
         return
     host, _, port = address.removeprefix("ray://").rpartition(":")
@@ -389,8 +383,6 @@ def _on_ray(todo: list[Task], bar: Progress, jobs: int, address: str, poll_s: fl
 
 def describe(tasks: list[Task]) -> str:
     """The plan as text: each recipe, then each task, finished or not."""
-    from mirrorlab.results.recipes import RECIPES
-
     lines, width = [], max((len(t.id) for t in tasks), default=0)
     for name in dict.fromkeys(t.recipe for t in tasks):
         r = RECIPES.get(name)
@@ -426,8 +418,6 @@ SHIPPED_FILES = ("log.csv", "run.json", DONE_FILE)
 
 def _check_not_foreign(target: Path, recipe: str) -> None:
     """A data/ folder that holds another run (no recipe in its run.json, or another one) is never overwritten."""
-    import json
-
     record = target / "run.json"
     if not record.exists():
         return
@@ -444,10 +434,6 @@ RECIPE_FILE = "recipe.json"
 def recipe_record(runs: str | Path, recipe, seed: int) -> dict:
     """The :data:`RECIPE_FILE` of ``recipe``'s result at ``seed``: each stage's spec, commit and times (from its
     ``stage.json``), the CPU seconds of them all and the frames they trained."""
-    import json
-
-    from mirrorlab.results.recipes import recipe_frames, stage_folder
-
     stages = []
     for s in recipe.stages:
         done = json.loads((stage_folder(runs, recipe.name, seed, s.name) / DONE_FILE).read_text())

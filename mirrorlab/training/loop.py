@@ -1,17 +1,19 @@
 """The ``train`` command: PPO on a mirror environment, with logs, periodic tests and checkpoints.
 
-The story of :func:`train`: read the settings (a preset and overrides, :mod:`mirrorlab.learning.settings`);
-open the run folder (:class:`mirrorlab.training.runfolder.RunFolder`: run.json, log.csv, last.pt to resume
-from, best.pt); build the training envs with the run's curriculum (:mod:`mirrorlab.training.curricula`) and
-the policy (:func:`mirrorlab.learning.policies.build_policy`), started from other runs' weights where the
-settings say so (:mod:`mirrorlab.training.graft`); hand PPO the extra losses of the extensions in use (the
-auxiliary read-out, :mod:`mirrorlab.learning.auxiliary`; the teacher, :mod:`mirrorlab.training.kickstart`); then after
-every update log a row and save ``last.pt``, and every ``test_every`` frames run the periodic test,
-which keeps the best checkpoint as ``best.pt``.
+The story of :func:`train`: take the run's checked spec (:class:`mirrorlab.training.spec.RunSpec`: the
+env's agent, the settings, a preset and overrides, :mod:`mirrorlab.learning.settings`); open the run folder
+(:class:`mirrorlab.training.runfolder.RunFolder`: run.json, log.csv, last.pt to resume from, best.pt); build
+the training envs with the run's curriculum (:mod:`mirrorlab.training.curricula`) and the policy
+(:func:`mirrorlab.learning.policies.build_policy`), started from other runs' weights where the settings say so
+(:mod:`mirrorlab.training.graft`); hand PPO the extra losses of the extensions in use (the auxiliary read-out,
+:mod:`mirrorlab.learning.auxiliary`; the teacher, :mod:`mirrorlab.training.kickstart`); then after every update
+log a row and save ``last.pt``, and every ``test_every`` frames run the periodic test, which keeps the best
+checkpoint as ``best.pt``.
 """
 from __future__ import annotations
 
 import math
+import resource
 import time
 from pathlib import Path
 
@@ -19,34 +21,30 @@ import gymnasium as gym
 import numpy as np
 import torch
 from gymnasium.vector import AutoresetMode
+from tqdm import tqdm
 
 from mirrorlab import envs as mirror_envs
-from mirrorlab.learning.auxiliary import HEAD, AuxTargetLoss
 from mirrorlab.core.checkpoint import FORMAT, VERSION, command_line, git_commit
-from mirrorlab.training.curricula import training_wrappers
-from mirrorlab.envs.mirror import FEATURES
-from mirrorlab.core.errors import MirrorlabError, unknown_name
-from mirrorlab.evaluation.still import evaluate_poses
-from mirrorlab.training.graft import init_pixels, scale_action_mean, start_from
-from mirrorlab.training.kickstart import TeacherLoss, load_teacher
+from mirrorlab.core.errors import unknown_name
 from mirrorlab.envs.moving import training_env_kwargs
-from mirrorlab.learning.networks import NETWORKS, TRACKING_APPROACHES, PixelPolicyNet
+from mirrorlab.evaluation.still import evaluate_poses
+from mirrorlab.evaluation.tracking import tracking_test
+from mirrorlab.learning.auxiliary import HEAD, AuxTargetLoss
+from mirrorlab.learning.networks import PixelPolicyNet
 from mirrorlab.learning.policies import build_policy
 from mirrorlab.learning.ppo import PPO, Policy, act_on
-from mirrorlab.envs.rewards import get_reward
+from mirrorlab.learning.settings import Settings
+from mirrorlab.training.curricula import training_wrappers
+from mirrorlab.training.graft import init_pixels, scale_action_mean, start_from
+from mirrorlab.training.kickstart import TeacherLoss, load_teacher
 from mirrorlab.training.runfolder import RunFolder
-from mirrorlab.learning.settings import Settings, get_preset
-from mirrorlab.evaluation.tracking import tracking_test
+from mirrorlab.training.spec import APPROACHES, RunSpec
 
-APPROACHES = NETWORKS
-"""every approach ``train`` builds (the thesis's three and mirrorlab's tracking network)"""
 LOG_COLUMNS = [
     "frames", "updates", "time_s", "episode_reward_mean", "episode_reward_std", "episodes",
     "policy_loss", "value_loss", "approx_kl", "clip_fraction", "std", "lr", "steps_per_s", "test_score",
     "aux_loss", "test_poses_reached", "cpu_s", "teacher_loss", "test_tracking_under", "test_tracking_lag",
 ]
-BEST_BY = ("score", "poses")
-"""what can pick best.pt (the ``best_by`` setting)"""
 VECTOR_MODES = ("async", "sync")
 """how the training envs run (the ``vector`` setting): one process each, or all in this one"""
 TEST_SEED = 10_000
@@ -61,8 +59,6 @@ def device() -> torch.device:
 
 def cpu_seconds() -> float:
     """CPU time (user + system, s) of this process and its finished children (async env workers)."""
-    import resource
-
     own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
@@ -118,69 +114,29 @@ def extra_losses(policy: Policy, settings: Settings, teacher=None, device="cpu")
     return tuple(losses)
 
 
-def check_settings(settings: Settings, approach: str) -> None:
-    """One-line errors for settings that do not go together, before any work."""
-    harness, ext = settings.harness, settings.extensions
-    if harness.best_by not in BEST_BY:
-        raise unknown_name("best_by", harness.best_by, BEST_BY)
-    if harness.best_by == "poses" and not harness.test_poses:
-        raise MirrorlabError("best_by=poses needs periodic test poses: set test_poses to a positive number")
-    curriculum = settings.curriculum
-    training_wrappers(curriculum.retry_missed, curriculum.train_episode_frames)  # checks the curriculum's values
-    training_env_kwargs(curriculum.moving, curriculum.retry_missed)  # moving targets: a bad rate is a one-line error
-    if ext.init_pixels and not issubclass(APPROACHES[approach], PixelPolicyNet):
-        raise MirrorlabError(f"init_pixels is for the pixel approaches (semi-modular, combined): the {approach} "
-                             f"network has no convolutions")
-    if ext.init_action_gain != 1.0 and not ext.init_policy:
-        raise MirrorlabError("init_action_gain scales the policy a run starts from: add --set init_policy=PATH, or "
-                             "leave init_action_gain at 1")
-    if ext.teacher_coef > 0 and not ext.teacher:
-        raise MirrorlabError("teacher_coef needs a teacher: add --set teacher=PATH (a modular run's checkpoint)")
-    if ext.teacher and ext.teacher_coef <= 0:
-        raise MirrorlabError("a teacher needs a weight: add --set teacher_coef=1 (or another positive number)")
-    if approach == "tracking-residual" and not ext.init_policy:
-        raise MirrorlabError("approach tracking-residual grows from a still-target policy, which it keeps frozen: "
-                             "add --set init_policy=PATH (a modular run's checkpoint)")
-    if ext.teacher_still and not ext.teacher:
-        raise MirrorlabError("teacher_still needs a teacher: add --set teacher=PATH (a still-target run's checkpoint)")
-    if ext.teacher_still and approach not in TRACKING_APPROACHES:
-        raise MirrorlabError(f"teacher_still teaches on the frames whose target is still, which only a tracking "
-                             f"network sees (its target_velocity): use --approach tracking, or leave it out")
+def train(spec: RunSpec | None = None, *, progress: bool = True, command: str | None = None,
+          recipe: dict | None = None, **choices) -> Path:
+    """Train the run ``spec`` describes with PPO; returns the run folder.
 
-
-def train(env: str = "reacher", approach: str = "modular", preset: str = "tuned", frames: int = 1_000_000,
-          seed: int = 0, out: str | Path = "runs/reacher", resume: bool = False, reward: str = "velocity",
-          targets: str = "visited", overrides: dict | None = None, progress: bool = True,
-          command: str | None = None, features: str | None = None, recipe: dict | None = None) -> Path:
-    """Train ``approach`` on ``env`` with PPO; returns the run folder.
-
-    ``overrides`` replaces settings of the preset by name (``{"lr": 1e-4}``). ``features``
-    ("key_points" or "joint_angles") overrides what the agent's state and target
-    are made of (see :class:`mirrorlab.envs.mirror.MirrorEnv`). With
-    ``resume=True`` an interrupted run in ``out`` continues from ``last.pt``.
-    ``recipe``: the task of :mod:`mirrorlab.results.recipes` that runs this training, recorded in
-    run.json and in every checkpoint.
+    Without a ``spec``, ``choices`` are :meth:`RunSpec.build`'s keyword arguments (``env``, ``approach``,
+    ``preset``, ``frames``, ``seed``, ``out``, ``resume``, ``reward``, ``targets``, ``overrides``,
+    ``features``): ``train(frames=20_480, out="runs/x", overrides={"lr": 1e-4})``. ``overrides`` replaces
+    settings of the preset by name. ``features`` ("key_points" or "joint_angles") overrides what the agent's
+    state and target are made of (see :class:`mirrorlab.envs.mirror.MirrorEnv`). With ``resume=True`` an
+    interrupted run in ``out`` continues from ``last.pt``. ``recipe``: the task of
+    :mod:`mirrorlab.results.recipes` that runs this training, recorded in run.json and in every checkpoint.
     """
-    from tqdm import tqdm
-
-    # 1. the settings, checked before any work
-    mirror_envs.env_id(env)  # one-line error for an unknown env
-    if approach not in APPROACHES:
-        raise unknown_name("approach", approach, APPROACHES)
-    settings = get_preset(preset, **(overrides or {}))
-    check_settings(settings, approach)
-    env_kwargs = {"reward": reward, "targets": targets}
-    if features:  # only when given, so that older runs' env_kwargs (and --resume checks) stay as they were
-        if features not in FEATURES:
-            raise unknown_name("features", features, FEATURES)
-        env_kwargs["features"] = features
-    get_reward(reward)  # one-line error for an unknown reward
-    if frames <= 0:
-        raise MirrorlabError(f"--frames {frames} must be a positive number of frames")
+    # 1. the spec, checked before any work
+    if spec is None:
+        spec = RunSpec.build(**choices)
+    elif choices:
+        raise TypeError(f"train() takes a spec or its choices, not both: {', '.join(choices)}")
+    env, approach, preset, frames, seed = spec.env, spec.approach, spec.preset, spec.frames, spec.seed
+    settings, env_kwargs, features = spec.settings, spec.env_kwargs, spec.features
 
     # 2. the run folder: a new run records its settings; a resumed one reads them from last.pt
-    folder = RunFolder(out, resume, {"env": env, "approach": approach, "preset": preset, "seed": seed,
-                                     "env_kwargs": env_kwargs})
+    folder = RunFolder(spec.out, spec.resume, {"env": env, "approach": approach, "preset": preset, "seed": seed,
+                                               "env_kwargs": env_kwargs})
     ckpt = folder.resumed
     if ckpt is not None:
         settings = Settings.from_flat(ckpt["ppo"])
