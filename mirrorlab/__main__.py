@@ -228,21 +228,22 @@ def _add_dance(sub):
 
 def cmd_dance(a) -> int:
     from mirrorlab.dance import perform as dance
-    from mirrorlab.human import motion
+    from mirrorlab.human.arms import GEOMETRY
+    from mirrorlab.human.clips import clip_names, load_clip
     from mirrorlab.core.checkpoint import load_checkpoint
     from mirrorlab.evaluation.still import TARGET_SOURCES
     from mirrorlab.learning.loaders import load_policy
 
-    clips = motion.clip_names() if a.clip == "all" else [a.clip]
+    clips = clip_names() if a.clip == "all" else [a.clip]
     with flag("--clip"):
-        motion.load_clip(clips[0])
+        load_clip(clips[0])
     choose("--targets", a.targets, TARGET_SOURCES, "target source")
     if a.video and len(clips) > 1:
         raise MirrorlabError("--video writes one clip: give --clip NAME with it, not --clip all")
     if a.video:
         writable("--video", a.video, suffixes=(".mp4", ".gif"))
     ckpt = load_checkpoint(a.checkpoint)
-    if ckpt["env"] not in motion.GEOMETRY:
+    if ckpt["env"] not in GEOMETRY:
         raise MirrorlabError(f"checkpoint {a.checkpoint} is a {ckpt['env']} policy: a clip's arms go onto humanoid or "
                              f"pepper; give one of their policies")
     if a.understanding and a.targets != "understand":
@@ -274,9 +275,9 @@ def _dance_every_clip(a, policy, ckpt: dict, clips: list[str]) -> int:
     from mirrorlab.dance import perform as dance
 
 
-    from mirrorlab.human import motion
+    from mirrorlab.human.clips import load_clip
     rows = [dance.follow(policy, ckpt, clip, speed=a.speed, seed=a.seed, targets=a.targets,
-                         cycles=a.cycles if motion.load_clip(clip).loop == "wrap" else 1,
+                         cycles=a.cycles if load_clip(clip).loop == "wrap" else 1,
                          understanding=a.understanding, lead=a.lead)
             for clip in tqdm(clips, desc="clips", unit="clip", disable=a.json)]
     if a.json:
@@ -295,18 +296,20 @@ def _dance_every_clip(a, policy, ckpt: dict, clips: list[str]) -> int:
 def cmd_clip(a) -> int:
     from mirrorlab.dance import perform as dance
     from mirrorlab.human import motion
+    from mirrorlab.human.arms import GEOMETRY
+    from mirrorlab.human.clips import load_clip, resample
     from mirrorlab.envs import get_agent
 
     with flag("clip"):
-        clip = motion.load_clip(a.clip)
+        clip = load_clip(a.clip)
     with flag("--env"):
         agent = get_agent(a.env)
-        if agent.name not in motion.GEOMETRY:
+        if agent.name not in GEOMETRY:
             raise MirrorlabError(f"{a.env} has no arms to take a clip's: use humanoid or pepper")
     if a.out:
         writable("--out", a.out, suffixes=(".npz",))
     dt = 1.0 / a.hz if a.hz else agent.physics.timestep * agent.physics.frame_skip
-    r = motion.retarget(motion.resample(clip, speed=a.speed, dt=dt), agent)
+    r = motion.retarget(resample(clip, speed=a.speed, dt=dt), agent)
     body = dance.body_key_points(agent.name, r.q)
     summary = {"clip": clip.name, "env": agent.name, "speed": a.speed, "frame_s": round(dt, 6), "frames": len(r.q),
                "seconds": round(float(r.times[-1]), 4), "clip_seconds": round(clip.duration, 4),
@@ -522,9 +525,9 @@ def cmd_dataset(a) -> int:
         get_agent(a.env)
     choose("--source", a.source, SOURCES, "picture source")
     if a.source == "human":
-        from mirrorlab.human import motion
+        from mirrorlab.human.arms import GEOMETRY
 
-        if get_agent(a.env).name not in motion.GEOMETRY:
+        if get_agent(a.env).name not in GEOMETRY:
             raise MirrorlabError(f"--source human: {a.env} has no arms for a human to mimic: use --env humanoid "
                                  f"or pepper")
     writable("--out", a.out, "folder")
@@ -641,7 +644,7 @@ def cmd_drive(a) -> int:
     if a.user is not None and not a.user.strip():
         raise MirrorlabError("--user: an empty login: give the robot's login (nao on NAOqi 2.9), or leave it out")
     if a.clip:
-        from mirrorlab.human.motion import load_clip
+        from mirrorlab.human.clips import load_clip
 
         with flag("--clip"):
             load_clip(a.clip)

@@ -1,6 +1,6 @@
 """The agents' arms as retargeting sees them: rotations, each arm's geometry, and its forward kinematics.
 
-Both retargeting modules build on these (:mod:`mirrorlab.human.motion` for the torso and the clips,
+Both retargeting modules build on these (:mod:`mirrorlab.human.torso_retarget` for the torso,
 :mod:`mirrorlab.human.pepper_retarget` for Pepper), so they live apart from either. Units: metres, radians; the
 agents' frame (x forward, y to the body's left, z up).
 """

@@ -19,9 +19,10 @@ from mirrorlab.human.arms import GEOMETRY, PEPPER_ELBOW_OFFSET, PEPPER_ELBOW_TIL
 
 PEPPER_CONTINUITY = 0.002
 """m^2 per rad^2: what a change of Pepper's arm angles from one frame to the next costs in :func:`retarget_pepper`,
-against the squared elbow and wrist distances (m^2), the torso's :data:`mirrorlab.human.motion.TORSO_CONTINUITY`. It picks, among the
-analytic solutions, the branch a frame takes (a switch of 1 rad is taken where it brings the body about 45 mm
-nearer), and settles the flat directions of a clamped pose (near a straight elbow the yaw hardly moves the wrist)"""
+against the squared elbow and wrist distances (m^2), the torso's
+:data:`mirrorlab.human.torso_retarget.TORSO_CONTINUITY`. It picks, among the analytic solutions, the branch a
+frame takes (a switch of 1 rad is taken where it brings the body about 45 mm nearer), and settles the flat
+directions of a clamped pose (near a straight elbow the yaw hardly moves the wrist)"""
 PEPPER_OVERSPEED = 0.1
 """m^2 per rad^2: what each radian of a frame's step beyond the joint's max speed costs, squared, in
 :func:`retarget_pepper`'s clamped stretches (0.1 rad over costs as much as 32 mm of distance): where a limit

@@ -10,7 +10,7 @@ picture of the human is the same size, framing and background as the agent's
 the one call that turns an arm pose into such a picture.
 
 Placement: the skeleton is y-up, so its base is turned a quarter turn about
-x (:data:`mirrorlab.human.motion.SKELETON_TO_AGENT`) to face the camera (+x) with z
+x (:data:`mirrorlab.human.skeleton.SKELETON_TO_AGENT`) to face the camera (+x) with z
 up; it is scaled so that its upper arm plus forearm is as long as the agent's
 (0.248 for the humanoid torso, close to the clips' own 0.25; 0.155 for
 Pepper); and moved so that the midpoint of its shoulders is the agent's. The
@@ -35,7 +35,7 @@ from contextlib import contextmanager
 import gymnasium as gym
 import numpy as np
 
-from mirrorlab.human import motion
+from mirrorlab.human import arms, quaternions, skeleton
 from mirrorlab.envs.body import AgentSpec
 from mirrorlab.envs.world import PybulletWorld, _Client, pybullet
 
@@ -76,8 +76,8 @@ def _quiet():
 
 def human_scale(agent: AgentSpec) -> float:
     """The skeleton's scale that gives it the agent's arm length (upper arm plus forearm)."""
-    g = motion.GEOMETRY[agent.name]["right"]
-    return (g.upper + g.forearm) / (motion.HUMAN_UPPER_ARM + motion.HUMAN_FOREARM)
+    g = arms.GEOMETRY[agent.name]["right"]
+    return (g.upper + g.forearm) / (skeleton.HUMAN_UPPER_ARM + skeleton.HUMAN_FOREARM)
 
 
 class HumanWorld:
@@ -92,7 +92,7 @@ class HumanWorld:
     def __init__(self, agent: AgentSpec, scale: float | None = None):
         import pybullet_data
 
-        if agent.name not in motion.GEOMETRY:
+        if agent.name not in arms.GEOMETRY:
             from mirrorlab.core.errors import MirrorlabError
 
             raise MirrorlabError(f"{agent.name} has no arms for a human to show: use humanoid or pepper")
@@ -100,9 +100,9 @@ class HumanWorld:
         self.scale = float(human_scale(agent) if scale is None else scale)
         self.cid = pybullet.connect(pybullet.DIRECT)
         c = self.c = _Client(self.cid)
-        geometry = motion.GEOMETRY[agent.name]
+        geometry = arms.GEOMETRY[agent.name]
         mid = (np.asarray(geometry["right"].shoulder) + np.asarray(geometry["left"].shoulder)) / 2
-        base = mid - motion.SKELETON_TO_AGENT @ (self.scale * SKELETON_SHOULDERS)
+        base = mid - skeleton.SKELETON_TO_AGENT @ (self.scale * SKELETON_SHOULDERS)
         with _quiet():
             self.body = c.loadURDF(os.path.join(pybullet_data.getDataPath(), "humanoid", "humanoid.urdf"),
                                    basePosition=base.tolist(), baseOrientation=BASE_ORIENTATION,
@@ -125,10 +125,10 @@ class HumanWorld:
     render = PybulletWorld.render
     project = PybulletWorld.project
 
-    def set_arms(self, arm: motion.ArmPose, t: int = 0) -> None:
+    def set_arms(self, arm: skeleton.ArmPose, t: int = 0) -> None:
         """Pose the skeleton's arms as frame ``t`` of ``arm`` (shoulder quaternions, elbow angles)."""
-        for side, joint, elbow in zip(motion.SIDES, self.shoulder_ids, self.elbow_ids):
-            w, x, y, z = motion.quat_normalize(arm.shoulder(side)[t])
+        for side, joint, elbow in zip(skeleton.SIDES, self.shoulder_ids, self.elbow_ids):
+            w, x, y, z = quaternions.quat_normalize(arm.shoulder(side)[t])
             self.c.resetJointStateMultiDof(self.body, joint, targetValue=[x, y, z, w])  # pybullet: (x, y, z, w)
             self.c.resetJointState(self.body, elbow, float(arm.elbow(side)[t]))
 
@@ -137,7 +137,7 @@ class HumanWorld:
         states = self.c.getLinkStates(self.body, self.link_ids, computeForwardKinematics=1)
         return np.array([s[4] for s in states])
 
-    def picture(self, arm: motion.ArmPose, t: int = 0, size: int = 40) -> np.ndarray:
+    def picture(self, arm: skeleton.ArmPose, t: int = 0, size: int = 40) -> np.ndarray:
         """The camera's picture (3, size, size) uint8 of the human with its arms as frame ``t`` of ``arm``."""
         self.set_arms(arm, t)
         return self.render(size)
@@ -155,7 +155,7 @@ def _world(agent_name: str) -> HumanWorld:
     return HumanWorld(get_agent(agent_name))
 
 
-def human_picture(agent: str, arm: motion.ArmPose, t: int = 0, size: int = 40) -> np.ndarray:
+def human_picture(agent: str, arm: skeleton.ArmPose, t: int = 0, size: int = 40) -> np.ndarray:
     """The human with its arms as frame ``t`` of ``arm``, as ``agent``'s observation picture:
     uint8 (3, size, size), what ``target_image`` holds (one world per agent, kept for the process)."""
     return _world(agent).picture(arm, t, size)
@@ -170,7 +170,7 @@ class HumanInMirror(gym.ObservationWrapper):
     under :class:`mirrorlab.learning.understanding.UnderstoodTargets` (``make_test_env(..., wrap=...)``).
     """
 
-    def __init__(self, env: gym.Env, arm: motion.ArmPose, image_size: int = 40):
+    def __init__(self, env: gym.Env, arm: skeleton.ArmPose, image_size: int = 40):
         super().__init__(env)
         self.arm, self.image_size = arm, int(image_size)
         self.agent = env.unwrapped.agent.name

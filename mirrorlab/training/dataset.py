@@ -126,9 +126,9 @@ def make_dataset(env: str, out: str | Path, train: int, val: int, seed: int, ima
     if source not in SOURCES:
         raise unknown_name("picture source", source, SOURCES)
     if source == "human":
-        from mirrorlab.human import motion
+        from mirrorlab.human.arms import GEOMETRY
 
-        if agent.name not in motion.GEOMETRY:
+        if agent.name not in GEOMETRY:
             raise MirrorlabError(f"--source human: {env} has no arms for a human to mimic: use humanoid or pepper")
     if train < 1 or val < 1:
         raise MirrorlabError(f"dataset sizes --train {train} --val {val}: both must be at least 1")

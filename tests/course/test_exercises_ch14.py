@@ -44,9 +44,9 @@ def test_wrong_answer_gets_its_sentence(name, wrong, words):
 
 
 def test_the_reference_times_are_what_resample_makes():
-    from mirrorlab.human import motion
+    from mirrorlab.human import clips
 
-    clip = motion.load_clip("dance_a")
+    clip = clips.load_clip("dance_a")
     for speed, dt in ((1.0, 1 / 60), (0.5, 0.05), (2.0, 0.0165)):
         assert np.allclose(ch14.reference_agent_times(clip.duration, speed, dt),
-                           motion.resample(clip, speed=speed, dt=dt).times)
+                           clips.resample(clip, speed=speed, dt=dt).times)

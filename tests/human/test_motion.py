@@ -1,5 +1,6 @@
 """Motion-capture clips, retargeting onto the humanoid torso and Pepper, the human in the mirror,
-and the tracking measures (mirrorlab.human.motion, mirrorlab.human.render, mirrorlab.evaluation.tracking, mirrorlab.dance.perform)."""
+and the tracking measures (mirrorlab.human: clips, skeleton, quaternions, motion, torso_retarget, render;
+mirrorlab.evaluation.tracking, mirrorlab.dance.perform)."""
 import json
 
 import numpy as np
@@ -7,7 +8,7 @@ import pytest
 
 from mirrorlab.dance import perform as dance
 
-from mirrorlab.human import motion
+from mirrorlab.human import arms, clips, motion, quaternions, skeleton
 
 from mirrorlab.human import pepper_retarget
 
@@ -19,22 +20,22 @@ from mirrorlab.core.errors import MirrorlabError
 AGENTS = ("humanoid", "pepper")
 
 
-def _arm(upper_r, fore_r, upper_l, fore_l) -> motion.ArmPose:
+def _arm(upper_r, fore_r, upper_l, fore_l) -> skeleton.ArmPose:
     """A one-frame arm pose from its directions in the skeleton's frame (x forward, y up, z right)."""
-    (qr,), (er,) = motion.arm_from_directions(np.array([upper_r]), np.array([fore_r]))
-    (ql,), (el,) = motion.arm_from_directions(np.array([upper_l]), np.array([fore_l]))
-    return motion.ArmPose(qr[None], np.array([er]), ql[None], np.array([el]), np.zeros(1))
+    (qr,), (er,) = skeleton.arm_from_directions(np.array([upper_r]), np.array([fore_r]))
+    (ql,), (el,) = skeleton.arm_from_directions(np.array([upper_l]), np.array([fore_l]))
+    return skeleton.ArmPose(qr[None], np.array([er]), ql[None], np.array([el]), np.zeros(1))
 
 
 def _shoulders(agent):
-    return np.array([motion.GEOMETRY[agent][s].shoulder for s in motion.KEY_POINT_SIDES[agent]])
+    return np.array([arms.GEOMETRY[agent][s].shoulder for s in arms.KEY_POINT_SIDES[agent]])
 
 
 # --- the clips --------------------------------------------------------------------------------
 def test_the_clips_in_the_wheel_load_with_their_documented_lengths():
-    names = motion.clip_names()
+    names = clips.clip_names()
     assert {"dance_a", "dance_b", "walk", "run", "punch", "kick", "backflip"} <= set(names)
-    a, b, walk = motion.load_clip("dance_a"), motion.load_clip("dance_b"), motion.load_clip("walk")
+    a, b, walk = clips.load_clip("dance_a"), clips.load_clip("dance_b"), clips.load_clip("walk")
     assert (len(a.frames), a.loop, round(a.duration, 2)) == (98, "wrap", 1.62)
     assert (len(b.frames), round(b.duration, 2)) == (153, 2.53)
     assert (len(walk.frames), round(walk.frame_time, 4)) == (39, 0.0333)
@@ -42,40 +43,40 @@ def test_the_clips_in_the_wheel_load_with_their_documented_lengths():
 
 @pytest.mark.parametrize("speed, dt", [(1.0, 1 / 60), (0.5, 1 / 60), (0.5, 0.05), (2.0, 0.0165), (0.37, 0.02)])
 def test_time_scaling_keeps_the_clip_duration_over_the_speed(speed, dt):
-    clip = motion.load_clip("dance_a")
-    arm = motion.resample(clip, speed=speed, dt=dt)
+    clip = clips.load_clip("dance_a")
+    arm = clips.resample(clip, speed=speed, dt=dt)
     want = clip.duration / speed
     assert arm.times[-1] <= want + 1e-9 < arm.times[-1] + dt  # the last frame within one frame of the end
     assert np.allclose(np.diff(arm.times), dt)
-    cycles = motion.resample(clip, speed=speed, dt=dt, cycles=3)
+    cycles = clips.resample(clip, speed=speed, dt=dt, cycles=3)
     assert cycles.times[-1] <= 3 * want + 1e-9 < cycles.times[-1] + dt
 
 
 def test_resampling_at_the_clip_own_rate_gives_its_key_frames_and_half_speed_interpolates_them():
-    clip = motion.load_clip("dance_b")  # every frame 0.016666 s
+    clip = clips.load_clip("dance_b")  # every frame 0.016666 s
     keys = clip.arms()
-    same = motion.resample(clip, speed=1.0, dt=clip.frame_time)
+    same = clips.resample(clip, speed=1.0, dt=clip.frame_time)
     assert len(same) == len(keys)
     assert np.allclose(same.right_shoulder, keys.right_shoulder, atol=1e-12)
     assert np.allclose(same.left_elbow, keys.left_elbow, atol=1e-12)
-    half = motion.resample(clip, speed=0.5, dt=clip.frame_time)
+    half = clips.resample(clip, speed=0.5, dt=clip.frame_time)
     assert np.allclose(half.left_elbow[::2], keys.left_elbow, atol=1e-12)  # even frames: key frames
     assert np.allclose(half.left_elbow[1:-1:2], (keys.left_elbow[:-1] + keys.left_elbow[1:]) / 2, atol=1e-12)
-    mid = motion.slerp(keys.right_shoulder[:-1], keys.right_shoulder[1:], 0.5)
+    mid = quaternions.slerp(keys.right_shoulder[:-1], keys.right_shoulder[1:], 0.5)
     assert np.allclose(np.abs(np.sum(half.right_shoulder[1:-1:2] * mid, 1)), 1.0, atol=1e-12)
 
 
 # --- quaternions and retargeting ---------------------------------------------------------------
 def test_a_quaternion_round_trip_on_a_hand_made_pose_is_exact():
-    q = motion.quat_normalize(np.array([[1, 0, 0, 0], [0.3, -0.5, 0.7, 0.1], [0, 1, 0, 0], [0.1, 0.2, -0.9, 0.4],
+    q = quaternions.quat_normalize(np.array([[1, 0, 0, 0], [0.3, -0.5, 0.7, 0.1], [0, 1, 0, 0], [0.1, 0.2, -0.9, 0.4],
                                         [0, 0, 0, 1]], dtype=np.float64))
-    back = motion.matrix_to_quat(motion.quat_to_matrix(q))
+    back = quaternions.matrix_to_quat(quaternions.quat_to_matrix(q))
     assert np.abs(back - q * np.sign(q[:, :1] + 1e-300)).max() < 1e-12
-    r = motion.quat_to_matrix(q)
+    r = quaternions.quat_to_matrix(q)
     assert np.abs(r @ np.swapaxes(r, 1, 2) - np.eye(3)).max() < 1e-12  # rotations
     # (w, x, y, z): a quarter turn about z takes x to y
     quarter = np.array([np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)])
-    assert np.abs(motion.quat_to_matrix(quarter) @ [1, 0, 0] - [0, 1, 0]).max() < 1e-12
+    assert np.abs(quaternions.quat_to_matrix(quarter) @ [1, 0, 0] - [0, 1, 0]).max() < 1e-12
 
 
 @pytest.mark.parametrize("agent, pose", [
@@ -85,12 +86,12 @@ def test_a_quaternion_round_trip_on_a_hand_made_pose_is_exact():
 def test_a_hand_made_agent_pose_through_the_human_and_back_is_exact(agent, pose):
     """Agent angles -> its elbow and wrist directions -> the human's shoulder quaternion and elbow angle ->
     retargeting -> the same angles, to 1e-12."""
-    fk = motion.humanoid_fk if agent == "humanoid" else motion.pepper_fk
+    fk = arms.humanoid_fk if agent == "humanoid" else arms.pepper_fk
     directions = {}
     for side, q in pose.items():
         e, w = fk(np.array([q]), side)
-        s = np.asarray(motion.GEOMETRY[agent][side].shoulder)
-        to_skeleton = motion.SKELETON_TO_AGENT.T
+        s = np.asarray(arms.GEOMETRY[agent][side].shoulder)
+        to_skeleton = skeleton.SKELETON_TO_AGENT.T
         directions[side] = [(to_skeleton @ ((e - s) / np.linalg.norm(e - s))[0]),
                             (to_skeleton @ ((w - e) / np.linalg.norm(w - e))[0])]
     arm = _arm(*directions["right"], *directions["left"])
@@ -112,7 +113,7 @@ def test_the_retargeting_geometry_is_the_model_files(agent):
     spec = get_agent(agent)
     world = PybulletWorld(spec)
     rng = np.random.default_rng(0)
-    fk = motion.humanoid_fk if agent == "humanoid" else motion.pepper_fk
+    fk = arms.humanoid_fk if agent == "humanoid" else arms.pepper_fk
     names = (("shoulder_pitch", "shoulder_roll", "elbow") if agent == "humanoid"
              else ("ShoulderPitch", "ShoulderRoll", "ElbowYaw", "ElbowRoll"))
     for _ in range(20):
@@ -120,7 +121,7 @@ def test_the_retargeting_geometry_is_the_model_files(agent):
         world.set_pose(q)
         got = world.key_points()
         mine = []
-        for side in motion.KEY_POINT_SIDES[agent][::2]:
+        for side in arms.KEY_POINT_SIDES[agent][::2]:
             prefix = f"{side}_" if agent == "humanoid" else side[0].upper()
             e, w = fk(q[None, [spec.joints.index(prefix + n) for n in names]], side)
             mine += [e[0], w[0]]
@@ -133,7 +134,7 @@ def test_retargeting_every_clip_gives_angles_inside_the_limits(agent):
     spec = get_agent(agent)
     low, high = spec.ranges[:, 0], spec.ranges[:, 1]
     asked_beyond = 0
-    for name in motion.clip_names():
+    for name in clips.clip_names():
         r = motion.clip_targets(name, agent, speed=1.0)
         assert r.q.shape == (len(r.times), spec.n_joints)
         assert (r.q >= low).all() and (r.q <= high).all(), name
@@ -155,7 +156,7 @@ def _pepper_errors_mm(r: motion.Retargeted, q: np.ndarray) -> float:
     spec = get_agent("pepper")
     elbows, wrists = [], []
     for side, (e, w) in zip(("left", "right"), ((0, 1), (2, 3))):  # Pepper's key points: left arm first
-        elbow, wrist = motion.pepper_fk(q[:, motion._side_columns(spec, side)], side)
+        elbow, wrist = arms.pepper_fk(q[:, motion._side_columns(spec, side)], side)
         elbows.append(np.linalg.norm(elbow - r.key_points[:, e], axis=1))
         wrists.append(np.linalg.norm(wrist - r.key_points[:, w], axis=1))
     return 1000 * (np.mean(elbows) + np.mean(wrists)) / 2
@@ -177,13 +178,13 @@ def test_pepper_retargeting_is_continuous_where_the_limits_leave_the_choice():
     """
     spec = get_agent("pepper")
     per_frame_steps = []
-    for name in motion.clip_names():
-        arm = motion.resample(motion.load_clip(name), speed=1.0, dt=1 / 60)
+    for name in clips.clip_names():
+        arm = clips.resample(clips.load_clip(name), speed=1.0, dt=1 / 60)
         r = motion.retarget(arm, spec)
         per_frame = r.q.copy()
-        for side in motion.SIDES:
+        for side in skeleton.SIDES:
             cols = motion._side_columns(spec, side)
-            d, f = (v @ motion.SKELETON_TO_AGENT.T for v in arm.directions(side))
+            d, f = (v @ skeleton.SKELETON_TO_AGENT.T for v in arm.directions(side))
             _, per_frame[:, cols] = pepper_retarget.retarget_pepper(d, f, side, spec.ranges[cols], spec.start_pose[cols[2]],
                                                            continuity=0.0, overspeed=0.0)
             step = np.abs(np.diff(r.q[:, cols], axis=0)).max(1)
@@ -201,10 +202,10 @@ def test_pepper_retargeting_is_continuous_where_the_limits_leave_the_choice():
 def test_the_retargeted_elbow_and_wrist_paths_correlate_with_the_clip_own(agent, name):
     """The body's elbows and wrists (pybullet, relative to its shoulders) against the clip's own
     (the skeleton at scale 1, turned into the agents' frame): every coordinate correlates over 0.85."""
-    clip = motion.load_clip(name)
-    arm = motion.resample(clip, speed=1.0, dt=clip.frame_time)
+    clip = clips.load_clip(name)
+    arm = clips.resample(clip, speed=1.0, dt=clip.frame_time)
     body = dance.body_key_points(agent, motion.retarget(arm, agent).q) - _shoulders(agent)
-    human = arm.key_points(1.0) @ motion.SKELETON_TO_AGENT.T  # right elbow, right wrist, left elbow, left wrist
+    human = arm.key_points(1.0) @ skeleton.SKELETON_TO_AGENT.T  # right elbow, right wrist, left elbow, left wrist
     human = human[:, [0, 1, 2, 3] if agent == "humanoid" else [2, 3, 0, 1]]
     for k in range(4):
         for axis in range(3):
@@ -214,10 +215,10 @@ def test_the_retargeted_elbow_and_wrist_paths_correlate_with_the_clip_own(agent,
 # --- the facts the dance starts from ----------------------------------------------------------
 def test_the_clip_facts_hold():
     # the human one key frame behind, wrists relative to the shoulders at pybullet's scale 0.25
-    assert dance.human_behind_baseline(motion.load_clip("dance_a"))["wrist_error_mm"] == pytest.approx(48, abs=1.5)
-    assert dance.human_behind_baseline(motion.load_clip("dance_b"))["wrist_error_mm"] == pytest.approx(24, abs=1.5)
+    assert dance.human_behind_baseline(clips.load_clip("dance_a"))["wrist_error_mm"] == pytest.approx(48, abs=1.5)
+    assert dance.human_behind_baseline(clips.load_clip("dance_b"))["wrist_error_mm"] == pytest.approx(24, abs=1.5)
     # dance_b's elbow bends past Pepper's 1.562 rad on about a fifth of its frames
-    b = motion.load_clip("dance_b").arms()
+    b = clips.load_clip("dance_b").arms()
     for flex in (b.right_elbow, b.left_elbow):
         assert 0.15 < np.mean(flex > 1.56207) < 0.3
     # at 60 Hz dance_a's shoulder roll asks for more per frame than the 5 % action cap's 0.078 rad
@@ -240,7 +241,7 @@ def test_the_human_picture_puts_its_hands_where_the_camera_projects_its_wrists(a
     points = human.key_points()
     # the skeleton's own joints land where numpy's forward kinematics puts them
     rel = np.stack([points[1] - points[0], points[2] - points[0], points[4] - points[3], points[5] - points[3]])
-    assert np.abs(rel - arm.key_points(human.scale)[0] @ motion.SKELETON_TO_AGENT.T).max() < 1e-6
+    assert np.abs(rel - arm.key_points(human.scale)[0] @ skeleton.SKELETON_TO_AGENT.T).max() < 1e-6
     pixels = human.project(points, size)
     r, g, b = img[..., 0], img[..., 1] / np.maximum(img[..., 0], 1), img[..., 2] / np.maximum(img[..., 0], 1)
     masks = {2: (r > 100) & (g < 0.25) & (b < 0.25),  # the right hand: red
@@ -263,7 +264,7 @@ def test_the_human_picture_puts_its_hands_where_the_camera_projects_its_wrists(a
 def test_human_picture_is_the_observation_picture():
     from mirrorlab.human.render import human_picture
 
-    arm = motion.load_clip("dance_a").arms()
+    arm = clips.load_clip("dance_a").arms()
     a, b = human_picture("humanoid", arm, 10), human_picture("humanoid", arm, 40)
     assert a.shape == (3, 40, 40) and a.dtype == np.uint8
     assert np.abs(a.astype(int) - b).sum() > 0  # another pose, another picture
@@ -272,7 +273,7 @@ def test_human_picture_is_the_observation_picture():
 # --- bad input --------------------------------------------------------------------------------
 def test_an_unknown_clip_name_lists_the_clips():
     with pytest.raises(MirrorlabError, match=r"unknown clip 'dance_c': choose one of .*dance_a, dance_b") as e:
-        motion.load_clip("dance_c")
+        clips.load_clip("dance_c")
     assert "\n" not in str(e.value)
 
 
@@ -280,23 +281,23 @@ def test_a_clip_file_that_is_not_json_or_not_a_humanoid_clip_is_refused(tmp_path
     bad = tmp_path / "clip.txt"
     bad.write_text("Loop: wrap\nFrames: 1 2 3\n")
     with pytest.raises(MirrorlabError, match="is not JSON") as e:
-        motion.load_clip(str(bad))
+        clips.load_clip(str(bad))
     assert "\n" not in str(e.value)
     bad.write_text(json.dumps({"Loop": "wrap", "Frames": [[0.1] * 20, [0.0] * 20]}))
     with pytest.raises(MirrorlabError, match="frame 0 has 20 numbers"):
-        motion.load_clip(str(bad))
+        clips.load_clip(str(bad))
     bad.write_text(json.dumps({"Frames": []}))
     with pytest.raises(MirrorlabError, match='no "Loop" and "Frames"'):
-        motion.load_clip(str(bad))
+        clips.load_clip(str(bad))
     with pytest.raises(MirrorlabError, match="does not exist"):
-        motion.load_clip(str(tmp_path / "no-such.txt"))
+        clips.load_clip(str(tmp_path / "no-such.txt"))
 
 
 @pytest.mark.parametrize("speed", [0, -0.5, float("nan"), float("inf"), "abc"])
 def test_a_speed_of_zero_or_below_is_refused(speed):
-    clip = motion.load_clip("walk")
+    clip = clips.load_clip("walk")
     with pytest.raises(MirrorlabError, match="speed") as e:
-        motion.resample(clip, speed=speed)
+        clips.resample(clip, speed=speed)
     assert "\n" not in str(e.value) and "give" in str(e.value)
 
 

@@ -5,8 +5,8 @@
 | ``upper_arm_direction(q)`` | the upper arm's unit direction from a clip's shoulder quaternions (w, x, y, z) |
 | ``agent_times(duration, speed, dt)`` | the agent's frame times that play a clip of ``duration`` s at ``speed`` |
 
-The references are mirrorlab's: :func:`mirrorlab.human.motion.quat_to_matrix` applied to the hanging
-arm :data:`mirrorlab.human.motion.HANG`, and the frame times of :func:`mirrorlab.human.motion.resample`.
+The references are mirrorlab's: :func:`mirrorlab.human.quaternions.quat_to_matrix` applied to the hanging
+arm :data:`mirrorlab.human.skeleton.HANG`, and the frame times of :func:`mirrorlab.human.clips.resample`.
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
@@ -15,17 +15,18 @@ import math
 
 import numpy as np
 
-from mirrorlab.human import motion
+from mirrorlab.human import clips, quaternions, skeleton
 from mirrorlab.course.exercises import Rules, call, expect_answer, fail, passed
 
-DIRECTION_RULES = Rules(forbidden_objects=((motion.quat_to_matrix, "write the rotation of the hanging arm yourself"),
-                                           (motion.ArmPose.directions, "write the rotation yourself")))
-TIMES_RULES = Rules(forbidden_objects=((motion.resample, "count the frames yourself"),))
+DIRECTION_RULES = Rules(forbidden_objects=((quaternions.quat_to_matrix,
+                                            "write the rotation of the hanging arm yourself"),
+                                           (skeleton.ArmPose.directions, "write the rotation yourself")))
+TIMES_RULES = Rules(forbidden_objects=((clips.resample, "count the frames yourself"),))
 
 
 def reference_upper_arm_direction(q):
     """R(q) (0, -1, 0): the hanging arm turned by each unit quaternion (T, 4) -> (T, 3)."""
-    return motion.quat_to_matrix(q) @ motion.HANG
+    return quaternions.quat_to_matrix(q) @ skeleton.HANG
 
 
 def _written_upper_arm_direction(q):
@@ -47,10 +48,10 @@ def check_upper_arm_direction(fn) -> None:
     if np.shape(got) != want.shape:
         fail(f"upper_arm_direction(q) of {len(q)} quaternions should return {len(q)} directions, shape "
              f"({len(q)}, 3), not {np.shape(got)}")
-    r = motion.quat_to_matrix(q)
-    xyzw = motion.quat_to_matrix(np.concatenate([q[:, 1:], q[:, :1]], 1)) @ motion.HANG
+    r = quaternions.quat_to_matrix(q)
+    xyzw = quaternions.quat_to_matrix(np.concatenate([q[:, 1:], q[:, :1]], 1)) @ skeleton.HANG
     wrong = [
-        (np.einsum("tji,j->ti", r, motion.HANG), "that is the inverse rotation (R transposed): turn the hanging arm "
+        (np.einsum("tji,j->ti", r, skeleton.HANG), "that is the inverse rotation (R transposed): turn the hanging arm "
                                                  "by R(q), not by its conjugate"),
         (-want, "the arm hangs along the skeleton's -y (its y is up): start from (0, -1, 0), not (0, 1, 0)"),
         (xyzw, "the clips store quaternions as (w, x, y, z), the scalar first, not (x, y, z, w) as pybullet does"),
@@ -58,11 +59,11 @@ def check_upper_arm_direction(fn) -> None:
     expect_answer(np.asarray(got, dtype=np.float64), want, "upper_arm_direction(q)", wrong, rtol=1e-7, atol=1e-9)
     if not np.allclose(got[0], [0, -1, 0]):
         fail("the identity quaternion (1, 0, 0, 0) leaves the arm hanging, (0, -1, 0)")
-    passed("upper_arm_direction", "agrees with mirrorlab.human.motion on every quaternion")
+    passed("upper_arm_direction", "agrees with mirrorlab.human.skeleton on every quaternion")
 
 
 def reference_agent_times(duration, speed, dt):
-    """k dt for k = 0 .. floor(duration / (speed dt)): the frames :func:`mirrorlab.human.motion.resample` makes."""
+    """k dt for k = 0 .. floor(duration / (speed dt)): the frames :func:`mirrorlab.human.clips.resample` makes."""
     n = int(math.floor(duration / (speed * dt) + 1e-9)) + 1
     return np.arange(n) * dt
 
