@@ -136,7 +136,7 @@ class ResidualTrackingNet(nn.Module):
     by construction; on a moving one the correction learns what the velocity asks for. The critic reads all
     three inputs, as :class:`TrackingNet`'s does. Why: a tracker trained on moving frames alone (taught by
     the armature controller) follows closer, but a shared network then forgets still poses
-    (docs/experiments.md); here nothing it learns can reach them.
+    (docs/experiments.md, "The reacher's tracker, residual"); here nothing it learns can reach them.
 
     The still-target part's input statistics must stay the ones it was trained under, so the policy keeps
     them fixed (``frozen_norms``), and a zero velocity must reach the network as zero, so it is scaled, not

@@ -159,8 +159,8 @@ class Settings:
 
 PRESETS: dict[str, Settings] = {
     "thesis": Settings(),
-    # measured on the reacher (docs/decisions.md, "presets"): gamma 0.95, observation normalisation and
-    # lr 3e-4 each doubled the reach rate on the way from the thesis's values to these
+    # what learns fastest on the reacher, each change measured from the thesis's values (docs/decisions.md,
+    # "Presets"; docs/experiments.md, "PPO and the presets")
     "tuned": Settings(
         ppo=PPOConfig(num_envs=8, rollout_steps=256, epochs=10, minibatch_size=256, gamma=0.95, gae_lambda=0.9,
                       lr=3e-4, anneal_lr=True, adam_eps=1e-5, value_coef=0.5, max_grad_norm=0.5,

@@ -2,10 +2,10 @@
 
 An agent whose zero action holds its pose (Pepper's incremental angles) should not move once it
 is where the target is. A network's mean need not be zero there: Pepper's misses sat still at a
-fixed point 0.03-0.1 rad off their targets, where the mean crossed zero (docs/decisions.md). This
-policy subtracts the mean the network gives when its target is where the agent already is (target
-state := the pose part of its state, target image := its own image), so the action is exactly zero
-at the target, whatever the network's bias. Two passes through the same network: no parameter is
+fixed point 0.03-0.1 rad off their targets, where the mean crossed zero (docs/experiments.md,
+"Pepper's misses and the mean zero at the target"). This policy subtracts the mean the network gives
+when its target is where the agent already is (target state := the pose part of its state, target
+image := its own image), so the action is exactly zero at the target, whatever the network's bias. Two passes through the same network: no parameter is
 added, and Table 5's counts stay exact.
 """
 from __future__ import annotations

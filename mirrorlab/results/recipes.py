@@ -93,15 +93,15 @@ REACHER_POLICY = dict(gamma=0.99, train_episode_frames=200, retry_missed=0.8)
 # the pixel networks grow from the modular policy (mirrorlab.training.graft) and are kickstarted by it
 PIXEL_FINETUNE = dict(epochs=5, gamma=0.99, retry_missed=0.5, lr=5e-5, teacher_coef=1.0, best_by="poses",
                       test_poses=100)
-# 100k frames: at 200k, every seed's periodic test (100 poses of seed 10000) read 99-100 % from the first test on
-# (51k frames), and five of the six best.pt files were from 100k frames or fewer (docs/experiments.md, "The
-# retrain's CPU budget", "Fewer frames")
+# 100k frames: the pixel rows' periodic test is at its top long before, and twice the frames reached about as many
+# poses
+# (docs/experiments.md, "The recipes' settings")
 PIXEL_FRAMES = 100_000
 
 # the understanding networks' schedule: minibatches of 256 and the learning rate annealed from 1e-3 to 0 over 3
-# epochs. The thesis's (minibatches of 1024, 3e-4 throughout) took 12 epochs to 6.8 mm of mean validation error on
-# the reacher; this one reaches 6.0 mm in 3, a quarter of the CPU (docs/decisions.md, "The understanding networks'
-# schedule")
+# epochs, which reads the pictures more closely than the thesis's (minibatches of 1024, 3e-4 throughout) for a
+# quarter of its CPU (docs/decisions.md, "The understanding networks' schedule"; docs/experiments.md, "The
+# recipes' settings")
 UNDERSTANDING_SCHEDULE = {"epochs": 3, "batch": 256, "lr": 1e-3, "anneal": True}
 
 REACHER_UNDERSTANDING = Recipe(
@@ -116,9 +116,8 @@ REACHER_TARGET_READER = Recipe(
     about="the combined network's convolutions and a read-out of the target pose, for its graft")
 # Table 8's modular policy is kickstarted on every frame by the reacher's own controller (teacher=computed-torque,
 # mirrorlab.training.kickstart.ArmatureTeacher: the action that puts each joint on the target's angle within the frame, read
-# from the privileged joint angles in training only; the policy acts on the state alone). Taught so, it reached 300
-# and 299 of 300 validation poses on the choosing seeds 11 and 12 in half the frames, where the reward alone left a
-# training seed at 97 % (docs/experiments.md, "The modular reacher taught by its controller")
+# from the privileged joint angles in training only; the policy acts on the state alone): taught so, it reaches
+# more poses in half the frames than the reward alone (docs/experiments.md, "The recipes' settings")
 REACHER_MODULAR = Recipe(
     "reacher-modular",
     (Stage("policy", "train", _train("reacher", 1_000_000, **REACHER_POLICY, teacher="computed-torque",
@@ -140,16 +139,15 @@ REACHER_COMBINED = Recipe(
 # PPO on moving targets: every episode a train-pool sequence at a rate drawn from MOVING_SCHEDULE (still to a
 # new pose every frame); full 300-frame episodes, no retries (a still-target curriculum). The reward is
 # velocity-distance: on a moving target the velocity reward pays a follower k frames behind as much as a tracker
-# (mirrorlab.envs.rewards), and its run kept the static policy's lag (9 frames at n = 1 through 150k frames)
+# (mirrorlab.envs.rewards), so it cannot teach the lag away (docs/experiments.md, "The recipes' settings")
 REACHER_TRACKING_SETTINGS = dict(lr=1e-4, gamma=0.99, moving=MOVING_SCHEDULE)
 # the reacher's tracker is the residual tracking network (approach tracking-residual,
 # mirrorlab.learning.networks.ResidualTrackingNet): the modular policy, frozen, plus a correction that a still target's zero
 # velocity cancels, so its still-pose count is the modular policy's by construction. Kickstarted on every frame by
 # the reacher's own controller (teacher=computed-torque, mirrorlab.training.kickstart.ArmatureTeacher: the action that puts
 # each joint on the target's angle within the frame), on moving episodes only (still ones teach the correction
-# nothing). Taught so, the tracking network of the shared weights followed closer but forgot still poses (228 of 300
-# validation poses), and taught by the modular policy on still frames it lagged 3 frames behind
-# (docs/experiments.md, "The reacher's tracker, residual")
+# nothing): the controller teaches it to follow, and the frozen part keeps the still poses that one network of
+# shared weights, taught so, forgets (docs/experiments.md, "The recipes' settings")
 RESIDUAL_MOVING = tuple(n for n in MOVING_SCHEDULE if n != float("inf"))
 REACHER_TRACKING = Recipe(
     "reacher-tracking",
@@ -163,10 +161,8 @@ REACHER_TRACKING = Recipe(
 # the humanoid's tracking network: the same graft from the humanoid row's policy, kickstarted on every frame by the
 # torso's computed-torque controller (teacher=computed-torque, mirrorlab.training.kickstart.ComputedTorqueTeacher: its own
 # model's inverse dynamics, reading the body's joint angles and the target's), which is under 0.1 on every frame of
-# the random movement at n = 1 (mirrorlab.dance.ceiling.torso_tracking_ceiling). Taught on still frames by the key-point
-# policy, as the reacher's tracker once was, the torso's rose from 21 % to 45 % of its periodic n = 1 frames under
-# 0.1 in 2M frames; taught by the controller, to 95 % in 250k (docs/experiments.md, "The torso's tracker, taught by
-# computed torque")
+# the random movement at n = 1 (mirrorlab.dance.ceiling.torso_tracking_ceiling): it teaches the torso to follow in
+# far fewer frames than the key-point policy on still frames did (docs/experiments.md, "The recipes' settings")
 HUMANOID_TRACKING = Recipe(
     "humanoid-tracking",
     (Stage("policy", "train", _train("humanoid", 500_000, "tracking", reward="velocity-distance",
@@ -179,9 +175,9 @@ HUMANOID_TRACKING = Recipe(
 # be at a target moving every frame (position control reaches a commanded angle within the frame, so a gain-1
 # controller is). So it is the reacher's design: the residual tracking network holding pepper-random's policy
 # (frozen, the mean still zero at the target), kickstarted on every frame by that gain-1 controller
-# (teacher=computed-torque on Pepper, mirrorlab.training.kickstart.ProportionalTeacher), moving episodes only. Grown with its
-# action mean times 10 (init_action_gain) and trained on, the former tracker held 997 of the 1,000 still poses its
-# start holds (docs/experiments.md, "Pepper's tracker, residual")
+# (teacher=computed-torque on Pepper, mirrorlab.training.kickstart.ProportionalTeacher), moving episodes only: its
+# still poses are its start's by construction, which a tracker grown with a larger action mean did not keep
+# (docs/experiments.md, "The recipes' settings")
 PEPPER_TRACKING = Recipe(
     "pepper-tracking",
     (Stage("policy", "train", _train("pepper", 100_000, "tracking-residual", reward="velocity-distance",
@@ -194,17 +190,16 @@ PEPPER_TRACKING = Recipe(
 # the humanoid row: the key-point policy from scratch, kickstarted on every frame by the torso's computed-torque
 # controller (teacher=computed-torque, mirrorlab.training.kickstart.ComputedTorqueTeacher: its own model's inverse dynamics,
 # reading the privileged joint angles of the body and the target), which walks around the joint limits where the
-# key-point reward alone leads into dead ends. It replaced a two-stage recipe whose teacher was a policy learned in
-# joint space (1M frames) first: 875 of 900 validation poses on seeds 0-2 both ways, at a quarter of the CPU
-# (docs/experiments.md, "The humanoid row taught by computed torque")
+# key-point reward alone leads into dead ends: one stage, with nothing to train first, as good as a teacher learned
+# in joint space (docs/experiments.md, "The recipes' settings")
 HUMANOID_TAUGHT = Recipe(
     "humanoid-modular",
     (Stage("policy", "train", _train("humanoid", 1_000_000, teacher="computed-torque", teacher_coef=10.0,
                                      best_by="poses", test_poses=100)),),
     about="Table 8's humanoid row: the key-point policy kickstarted by the torso's computed-torque controller "
           "(learning by cheating: the teacher reads joint angles and the body's model)")
-# 150k frames: at 500k, the periodic test (100 poses of seed 10000) read 100 % from its first test (51k frames) on
-# (docs/experiments.md, "The retrain's CPU budget", "Fewer frames")
+# 150k frames: the periodic test reads every pose from its first test on, so more frames buy nothing
+# (docs/experiments.md, "The recipes' settings")
 PEPPER_RANDOM = Recipe(
     "pepper-random",
     (Stage("policy", "train", _train("pepper", 150_000, zero_at_target=True, best_by="poses", test_poses=100)),),
@@ -216,9 +211,8 @@ def _reward(name: str, env: str, reward: str, frames: int, about: str, **overrid
                   about=about)
 
 
-# the humanoid's reward comparison runs 500k frames, half its former 1M: its velocity run's periodic test (40
-# poses) read 92.5-97.5 % from 51k frames on, the same at 500k as at 1M. Table 7 keeps its 2M: at 1M the reacher's
-# velocity run reached 80 of the 100 test poses against 99 at 2M (docs/experiments.md, "Fewer frames")
+# the humanoid's reward comparison runs 500k frames, where its counts are those of 1M; Table 7 keeps its 2M, as the
+# reacher's velocity run reaches fewer poses at 1M (docs/experiments.md, "The recipes' settings")
 HUMANOID_REWARDS = tuple(
     _reward(f"humanoid-{reward}", "humanoid", reward, 500_000, f"the humanoid's reward comparison: {reward}")
     for reward in ("velocity", "velocity-costs", "absolute"))
