@@ -7,7 +7,10 @@ virtual robot, over ``qi``). This package closes that loop both ways:
 |---|---|
 | ``connection`` | the default URL, and ``qi`` imported with its logging silenced |
 | ``joints`` | Pepper's joints as NAOqi names them (chains, limits, postures) and ALMotion's argument conventions |
-| ``server`` | ``serve-pepper``: the pybullet Pepper behind ALMotion, ALRobotPosture and ALVideoDevice on a qi session |
+| ``simulated`` | the robot ``serve-pepper`` serves: pybullet's Pepper, its servos, timed motions and clock |
+| ``services`` | ALMotion, ALRobotPosture, ALVideoDevice and MirrorlabSimulation answering for it |
+| ``video`` | ALVideoDevice's conventions (resolutions, colour spaces, the camera), shared with the backend |
+| ``server`` | ``serve-pepper``: those services on a qi session, listening until stopped |
 | ``backend`` | :class:`~mirrorlab.naoqi.backend.NaoqiWorld`, the world of ``Pepper-v0(backend="naoqi", url=...)`` |
 | ``camera`` | the mirror's picture from an opencv source (device index, stream URL, video file), cropped and resized |
 | ``drive`` | ``drive``: a trained Pepper policy run on whatever answers at a URL |

@@ -51,6 +51,7 @@ from mirrorlab.envs.body import AgentSpec
 from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.naoqi.connection import DEFAULT_URL, import_qi
 from mirrorlab.naoqi.joints import posture_time
+from mirrorlab.naoqi.video import MIRROR_CAMERA, RESOLUTIONS
 
 POSTURE_SPEED = 0.5
 """fraction of max speed of the reset's move to StandInit"""
@@ -345,8 +346,6 @@ class NaoqiWorld:
         if not self.served:
             raise MirrorlabError(f"the robot at {self.url} has no camera that sees it: pass camera= (a device index, "
                                  f"a stream URL or a video file of a camera in front of the robot)")
-        from mirrorlab.naoqi.server import MIRROR_CAMERA, RESOLUTIONS
-
         if self._video_handle is None:
             fits = [k for k, (w, h) in sorted(RESOLUTIONS.items(), key=lambda kv: kv[1][1]) if h >= size]
             resolution = fits[0] if fits else 2

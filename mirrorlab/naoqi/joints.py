@@ -3,7 +3,7 @@
 ALMotion takes its ``names`` as one joint ("LShoulderPitch"), a chain ("Head",
 "LArm", "RArm", "Leg", "Body") or a list of either, and its angles as one
 number (for one joint) or a list with one number per joint. The served
-simulator (``server.py``) parses every call with the functions here, so a bad
+simulator (``services.py``) parses every call with the functions here, so a bad
 argument gets the same one-line error whatever the method: an unknown name, a
 list of the wrong length, NaN, or a speed fraction outside (0, 1].
 
