@@ -11,6 +11,10 @@ dicts only. It holds:
 - ``command`` (the command line that trained it) and ``git_commit``;
 - for resuming, in ``last.pt`` only: ``optimizer`` and ``rng`` (torch generator states).
 
+A shipped checkpoint (``data/``) is :func:`slim`: it keeps what evaluation and grafting read (the weights,
+the normalisation statistics inside them, the settings and the provenance) and drops the resume state,
+which only a run folder under ``runs/`` needs.
+
 Files are written atomically (temp file + rename), so a crash while saving
 leaves the previous checkpoint intact.
 """
@@ -31,6 +35,15 @@ from mirrorlab.core.paths import REPO
 
 FORMAT = "mirrorlab-checkpoint"
 VERSION = 1
+RESUME_KEYS = ("optimizer", "rng")
+"""what only resuming a run reads: the optimiser's moments and the random generators' states"""
+
+
+def slim(ckpt: dict) -> dict:
+    """``ckpt`` without :data:`RESUME_KEYS`: what a shipped checkpoint holds. Loading, evaluating and
+    grafting read the same from both; only ``train``'s resume needs the full one (about 2.5 times larger:
+    Adam keeps two moments per weight)."""
+    return {k: v for k, v in ckpt.items() if k not in RESUME_KEYS}
 
 
 def git_commit() -> str:

@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 
 from mirrorlab.results.recipes import recipe_frames, stage_folder
+from mirrorlab.results.ship import RECIPE_FILE, shipped_folder
 
 
 def recipe_cpu_s(runs: Path, recipe, seed: int) -> float | None:
@@ -24,14 +25,22 @@ def recipe_cpu_s(runs: Path, recipe, seed: int) -> float | None:
     return round(total, 1)
 
 
+def shipped_cpu_s(data: Path, recipe, seed: int) -> float | None:
+    """The same from a shipped result's ``recipe.json`` (which copies its stages' records), or None when it does
+    not ship at ``seed``."""
+    made = shipped_folder(data, recipe.name, seed) / RECIPE_FILE
+    return json.loads(made.read_text())["cpu_s"] if made.exists() else None
+
+
 def cpu_hours(seconds) -> str:
     """CPU seconds as hours with two decimals ("-": none recorded)."""
     return "-" if seconds is None else f"{seconds / 3600:.2f}"
 
 
-def cpu_markdown(runs: Path, recipes) -> str:
+def cpu_markdown(runs: Path, recipes, cpu_of=recipe_cpu_s) -> str:
     """Every recipe's own CPU time on training seed 0 under ``runs`` (the retrain's budget, one line per recipe)
-    and their sum; a recipe not finished there is listed as such and left out of the sum."""
+    and their sum; a recipe not finished there is listed as such and left out of the sum. ``cpu_of``:
+    :func:`recipe_cpu_s` (a runs folder) or :func:`shipped_cpu_s` (a data folder)."""
     lines = ["", "## CPU time on training seed 0, every recipe", "",
              "The recipe's own stages (a stage resumed after a kill counts every process that worked on it).", "",
              "| recipe | frames | CPU h |", "|---|---|---|"]
@@ -39,7 +48,7 @@ def cpu_markdown(runs: Path, recipes) -> str:
     for name, recipe in recipes.items():
         if 0 not in recipe.seeds:
             continue
-        cpu = recipe_cpu_s(runs, recipe, 0)
+        cpu = cpu_of(runs, recipe, 0)
         finished += cpu is not None
         total += cpu or 0.0
         frames = recipe_frames(recipe)  # 0: no PPO stage (an understanding network)

@@ -36,7 +36,7 @@ from tqdm import tqdm
 from mirrorlab.core.checkpoint import atomic_write_text, git_commit
 from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.core.paths import REPO
-from mirrorlab.results.recipes import RECIPES, Task, recipe_frames, stage_folder
+from mirrorlab.results.recipes import RECIPES, Task
 from mirrorlab.training.dataset import make_dataset
 from mirrorlab.training.kickstart import COMPUTED_TORQUE
 from mirrorlab.training.loop import train
@@ -410,77 +410,3 @@ if __name__ == "__main__":  # a stage process: python -m mirrorlab.results.retra
         sys.exit(2)
     except KeyboardInterrupt:
         sys.exit(130)
-
-
-SHIPPED_FILES = ("log.csv", "run.json", DONE_FILE)
-"""what a shipped result keeps besides its checkpoint: the log behind its curve and its provenance"""
-
-
-def _check_not_foreign(target: Path, recipe: str) -> None:
-    """A data/ folder that holds another run (no recipe in its run.json, or another one) is never overwritten."""
-    record = target / "run.json"
-    if not record.exists():
-        return
-    made_by = (json.loads(record.read_text()).get("recipe") or {}).get("recipe")
-    if made_by != recipe:
-        raise MirrorlabError(f"{target} holds a run that recipe {recipe} did not make ({'recipe ' + made_by if made_by else 'no recipe'} "
-                             f"in its run.json): rename that folder (and what reads it) before --ship puts {recipe} there")
-
-
-RECIPE_FILE = "recipe.json"
-"""what a shipped result records of the recipe that made it: its stages, their commits, CPU and wall time"""
-
-
-def recipe_record(runs: str | Path, recipe, seed: int) -> dict:
-    """The :data:`RECIPE_FILE` of ``recipe``'s result at ``seed``: each stage's spec, commit and times (from its
-    ``stage.json``), the CPU seconds of them all and the frames they trained."""
-    stages = []
-    for s in recipe.stages:
-        done = json.loads((stage_folder(runs, recipe.name, seed, s.name) / DONE_FILE).read_text())
-        # the paths into the runs folder as a plan of runs="runs" names them, wherever the stages ran
-        settings = json.loads(json.dumps(_portable(done["spec"]["settings"], Path(runs))).replace('"<runs>/', '"runs/'))
-        stages.append({"stage": s.name, "command": s.command, "settings": settings,
-                       "git_commit": done["git_commit"], "cpu_s": done["cpu_s_total"], "wall_s": done["wall_s"]})
-    return {"recipe": recipe.name, "seed": seed, "about": recipe.about, "checkpoint": recipe.checkpoint,
-            "frames": recipe_frames(recipe), "cpu_s": round(sum(s["cpu_s"] for s in stages), 1), "stages": stages,
-            "command": f"python -m mirrorlab reproduce --retrain --only {recipe.name}"}
-
-
-def ship(runs: str | Path, data: str | Path, recipes=None, seed: int = 0) -> list[Path]:
-    """Put each finished recipe's result at ``seed`` from ``runs`` into ``data/<recipe>/``: the
-    checkpoint the tables evaluate, its log, run.json and stage.json, and :data:`RECIPE_FILE`
-    (``reproduce --retrain --ship``). The folder is built beside its place and swapped in whole, so a crash
-    leaves the old one or the new one; a recipe not finished at that seed is left as it is."""
-    import json
-    import shutil
-
-    from mirrorlab.core.checkpoint import atomic_write_text
-    from mirrorlab.results.recipes import RECIPES, stage_folder
-
-    shipped = []
-    for r in (recipes or RECIPES).values():
-        if seed not in r.seeds:
-            continue
-        folder = stage_folder(runs, r.name, seed, r.result.name)
-        if not all((stage_folder(runs, r.name, seed, s.name) / DONE_FILE).exists() for s in r.stages):
-            continue
-        target = Path(data) / r.name
-        _check_not_foreign(target, r.name)
-        fresh, old = target.with_name(f".{r.name}.shipping"), target.with_name(f".{r.name}.old")
-        shutil.rmtree(fresh, ignore_errors=True)
-        fresh.mkdir(parents=True)
-        for name in (r.checkpoint, *SHIPPED_FILES):
-            if (folder / name).exists():
-                shutil.copyfile(folder / name, fresh / name)
-        for ref in r.also_ships:  # "teacher/best.pt": a file of another stage, in a folder of that name
-            stage, file = ref.split("/")
-            (fresh / stage).mkdir(exist_ok=True)
-            shutil.copyfile(stage_folder(runs, r.name, seed, stage) / file, fresh / stage / file)
-        atomic_write_text(fresh / RECIPE_FILE, json.dumps(recipe_record(runs, r, seed), indent=2) + "\n")
-        shutil.rmtree(old, ignore_errors=True)
-        if target.exists():
-            os.replace(target, old)
-        os.replace(fresh, target)
-        shutil.rmtree(old, ignore_errors=True)
-        shipped.append(target)
-    return shipped

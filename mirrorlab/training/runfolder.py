@@ -21,7 +21,7 @@ import os
 from contextlib import contextmanager
 from pathlib import Path
 
-from mirrorlab.core.checkpoint import atomic_save, atomic_write_text, load_checkpoint
+from mirrorlab.core.checkpoint import RESUME_KEYS, atomic_save, atomic_write_text, load_checkpoint
 from mirrorlab.core.errors import MirrorlabError
 
 
@@ -86,6 +86,9 @@ class RunFolder:
             if not self.last.exists():
                 raise MirrorlabError(f"cannot resume: {self.last} does not exist (start the run without --resume)")
             self.resumed = load_checkpoint(self.last, expect)
+            if not all(k in self.resumed for k in RESUME_KEYS):
+                raise MirrorlabError(f"cannot resume: {self.last} is a shipped checkpoint, without the optimiser's "
+                                     f"and the random generators' state: resume the run folder under runs/ that made it")
         elif self.last.exists():
             raise MirrorlabError(f"{self.path} already holds a run: add --resume to continue it, or choose another "
                                  f"--out")

@@ -5,10 +5,11 @@ import math
 import pytest
 import torch
 
+from mirrorlab.core.checkpoint import RESUME_KEYS
 from mirrorlab.results.experiments import TABLE_5
 from mirrorlab.core.paths import DATA
 from mirrorlab.results.recipes import RECIPES, ROWS, plan
-from mirrorlab.results.retrain import RECIPE_FILE
+from mirrorlab.results.ship import RECIPE_FILE, shipped_folder
 
 
 def test_table_5_counts_match_the_thesis():
@@ -32,17 +33,23 @@ SHIPPED = sorted({r.recipe for r in ROWS} | {"reacher-understanding", "reacher-t
                                              "pepper-human-understanding"})
 
 
-@pytest.mark.parametrize("name", SHIPPED)
-def test_every_shipped_result_is_its_recipes_seed_0_as_the_code_says_now(name):
-    """data/<recipe>/ holds what `reproduce --retrain --ship` put there, made by the recipe as it stands: a recipe
-    changed since its result shipped fails here until it is retrained and shipped again."""
+SHIPPED_SEEDS = [(name, seed) for name in SHIPPED for seed in RECIPES[name].seeds
+                 if shipped_folder(DATA, name, seed).exists()]
+
+
+@pytest.mark.parametrize("name, seed", SHIPPED_SEEDS)
+def test_every_shipped_result_is_its_recipe_at_its_seed_as_the_code_says_now(name, seed):
+    """data/<recipe>/ (seed 0) and data/seed<N>/<recipe>/ hold what `reproduce --retrain --ship` put there, made by
+    the recipe as it stands: a recipe changed since its result shipped fails here until it is retrained and
+    shipped again. The checkpoint is slim: the resume state stays under runs/."""
     recipe = RECIPES[name]
-    folder = DATA / name
+    folder = shipped_folder(DATA, name, seed)
     ckpt = torch.load(folder / recipe.checkpoint, weights_only=True, map_location="cpu")
-    assert ckpt["git_commit"] and (folder / "log.csv").exists() and (folder / "stage.json").exists()
+    assert ckpt["git_commit"] and (folder / "log.csv").exists() and (folder / "run.json").exists()
+    assert not set(RESUME_KEYS) & set(ckpt), f"{folder / recipe.checkpoint} holds the resume state"
     made = json.loads((folder / RECIPE_FILE).read_text())
-    assert made["recipe"] == name and made["seed"] == 0 and made["cpu_s"] > 0
-    tasks = [t for t in plan(only=[name], seeds=1, runs="runs", recipes=RECIPES, check_inputs=False)]
+    assert made["recipe"] == name and made["seed"] == seed and made["cpu_s"] > 0
+    tasks = [t for t in plan(only=[name], runs="runs", recipes=RECIPES, check_inputs=False) if t.seed == seed]
     assert [s["stage"] for s in made["stages"]] == [t.stage for t in tasks]
     for stage, task in zip(made["stages"], tasks):
         # as JSON has them (a tuple of the recipe is a list there)
@@ -50,6 +57,10 @@ def test_every_shipped_result_is_its_recipes_seed_0_as_the_code_says_now(name):
                                                                            f"other settings"
     for ref in recipe.also_ships:
         assert (folder / ref).exists(), ref
+
+
+def test_seed_0_of_every_recipe_ships():
+    assert all((name, 0) in SHIPPED_SEEDS for name in SHIPPED)
 
 
 def test_no_shipped_file_is_left_out_of_git():
@@ -81,7 +92,7 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
     from PIL import Image
 
     from mirrorlab.results.reproduce import reproduce
-    from mirrorlab.evaluation.tracking import TABLE_10
+    from mirrorlab.results.table_10 import TABLE_10
 
     # 2 poses and 2 hurray tries: every row, table and figure, not the numbers
     # Table 10: one sequence of each n = 1 row on true targets (all 30 rows were a minute more)

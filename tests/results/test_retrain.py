@@ -1,4 +1,5 @@
 """reproduce --retrain: recipes as data, a plan run locally and on Ray, killed and resumed."""
+import dataclasses
 import json
 import os
 import signal
@@ -7,11 +8,18 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
 from conftest import ROOT, error_line
+from mirrorlab import envs as mirror_envs
+from mirrorlab.core.checkpoint import RESUME_KEYS
 from mirrorlab.core.errors import MirrorlabError
+from mirrorlab.learning.loaders import load_policy
+from mirrorlab.learning.networks import NETWORKS
+from mirrorlab.learning.ppo import act_on
+from mirrorlab.results.manifest import check_manifest
 from mirrorlab.results.recipes import RECIPES, Recipe, Stage, check_recipes, plan
 from mirrorlab.results.retrain import DONE_FILE, connect_ray, retrain
 
@@ -191,29 +199,42 @@ def test_written_tables_equal_what_evaluate_prints(tmp_path, cli):
     assert f"| the 2 finished | | {sum(cpu.values()) / 3600:.2f} |" in md
 
 
-def test_ship_copies_seed_0s_results_into_data(tmp_path):
-    from mirrorlab.results.retrain import RECIPE_FILE, ship
+def test_ship_puts_each_seed_slim_into_data(tmp_path):
+    """Seed 0 ships to data/<recipe>/, seed 1 to data/seed1/<recipe>/; the checkpoint without the resume state,
+    acting exactly as the full one under runs/."""
+    from mirrorlab.results.ship import RECIPE_FILE, ship
 
     recipes = tiny_recipes()
+    recipes["tiny-a"] = dataclasses.replace(recipes["tiny-a"], seeds=(0, 1))
     retrain(plan(runs=tmp_path / "runs", recipes=recipes), progress=False, poll_s=0.2)
     (tmp_path / "data/tiny-a").mkdir(parents=True)
     (tmp_path / "data/tiny-a/run.json").write_text(json.dumps({"recipe": {"recipe": "tiny-a"}}))
     (tmp_path / "data/tiny-a/best.pt").write_text("an earlier result of the recipe")  # replaced, not kept beside
     shipped = ship(tmp_path / "runs", tmp_path / "data", recipes)
-    assert [p.name for p in shipped] == ["tiny-a", "tiny-b"]
+    assert [p.relative_to(tmp_path / "data").as_posix() for p in shipped] == ["tiny-a", "seed1/tiny-a", "tiny-b"]
     assert sorted(p.name for p in (tmp_path / "data/tiny-a").iterdir()) == ["last.pt", "log.csv", RECIPE_FILE,
-                                                                           "run.json", "stage.json"]
-    assert sorted(p.name for p in (tmp_path / "data").iterdir()) == ["tiny-a", "tiny-b"]  # nothing left half-made
-    a = torch.load(tmp_path / "data/tiny-a/last.pt", weights_only=True)
-    assert a["recipe"]["recipe"] == "tiny-a" and a["git_commit"]
+                                                                           "run.json"]
+    # nothing left half-made, and the manifest lists what shipped
+    assert sorted(p.name for p in (tmp_path / "data").iterdir()) == ["manifest.json", "seed1", "tiny-a", "tiny-b"]
+    assert check_manifest(tmp_path / "data") == []
+    full = torch.load(tmp_path / "runs/tiny-a/seed1/policy/last.pt", weights_only=True)
+    a = torch.load(tmp_path / "data/seed1/tiny-a/last.pt", weights_only=True)
+    assert set(full) - set(a) == set(RESUME_KEYS) and a["recipe"]["recipe"] == "tiny-a" and a["git_commit"]
+    assert all(torch.equal(a["policy"][k], full["policy"][k]) for k in full["policy"])
+    env = mirror_envs.make("reacher", obs_keys=NETWORKS["modular"].obs_keys, **full["env_kwargs"])
+    obs, _ = env.reset(seed=5)
+    env.close()
+    actions = [act_on(load_policy(f)[0], obs) for f in (tmp_path / "runs/tiny-a/seed1/policy/last.pt",
+                                                         tmp_path / "data/seed1/tiny-a/last.pt")]
+    assert np.array_equal(*actions)
     made = json.loads((tmp_path / "data/tiny-b" / RECIPE_FILE).read_text())
     [stage] = made["stages"]
     assert made["recipe"] == "tiny-b" and made["frames"] == 2048 and made["cpu_s"] == stage["cpu_s"] > 0
-    assert stage["settings"]["overrides"]["init_policy"] == "runs/tiny-a/seed0/policy/last.pt"  
+    assert stage["settings"]["overrides"]["init_policy"] == "runs/tiny-a/seed0/policy/last.pt"
 
 
 def test_ship_never_overwrites_a_folder_another_run_made(tmp_path):
-    from mirrorlab.results.retrain import ship
+    from mirrorlab.results.ship import ship
 
     recipes = tiny_recipes()
     retrain(plan(runs=tmp_path / "runs", only=["tiny-a"], recipes=recipes), progress=False, poll_s=0.2)
