@@ -17,21 +17,31 @@
 from __future__ import annotations
 
 import dataclasses
+import tempfile
+from pathlib import Path
 
+import cv2
 import numpy as np
+import torch
+from PIL import Image
 
-from mirrorlab.human import arms, clips, motion, skeleton
-
-from mirrorlab.evaluation import tracking
 from mirrorlab.core.errors import MirrorlabError
+from mirrorlab.core.paths import DATA
+from mirrorlab.dance import measures
+from mirrorlab.envs import get_agent
+from mirrorlab.envs.poses import PoseSet
+from mirrorlab.envs.sequences import SequenceSet
+from mirrorlab.envs.world import PybulletWorld
+from mirrorlab.evaluation.lead import Lead
+from mirrorlab.evaluation.still import evaluate_poses
+from mirrorlab.evaluation.tracking import evaluate_moving
+from mirrorlab.human import arms, clips, motion, skeleton
+from mirrorlab.human.render import HumanInMirror, human_picture
 
 
 def body_key_points(agent: str, q: np.ndarray) -> np.ndarray:
     """The agent's key points (T, 4, 3), metres, at joint angles ``q`` (T, n_joints), by pybullet's
     forward kinematics of its model (elbow, wrist, elbow, wrist in its key-point order)."""
-    from mirrorlab.envs import get_agent
-    from mirrorlab.envs.world import PybulletWorld
-
     world = PybulletWorld(get_agent(agent))
     try:
         out = []
@@ -46,8 +56,6 @@ def body_key_points(agent: str, q: np.ndarray) -> np.ndarray:
 def features(agent: str, q: np.ndarray, key_points: np.ndarray) -> np.ndarray:
     """The agent's pose features per frame (T, feature_dim): what its potential is measured on
     (joint angles for Pepper, the key points' coordinates for the humanoid torso)."""
-    from mirrorlab.envs import get_agent
-
     if get_agent(agent).features == "joint_angles":
         return np.asarray(q, dtype=np.float64)
     return np.asarray(key_points).reshape(len(key_points), -1)
@@ -57,12 +65,12 @@ def retarget_loss(r: motion.Retargeted, body: np.ndarray | None = None) -> dict:
     """Mean elbow and wrist distance (mm) between the body at its targets and the human's key points
     (``r.key_points``); ``body``: the body's key points at ``r.q`` if already computed."""
     body = body_key_points(r.agent, r.q) if body is None else body
-    return {"elbow_mm": round(tracking.position_error_mm(body[:, [0, 2]], r.key_points[:, [0, 2]]), 1),
-            "wrist_mm": round(tracking.position_error_mm(body[:, [1, 3]], r.key_points[:, [1, 3]]), 1)}
+    return {"elbow_mm": round(measures.position_error_mm(body[:, [0, 2]], r.key_points[:, [0, 2]]), 1),
+            "wrist_mm": round(measures.position_error_mm(body[:, [1, 3]], r.key_points[:, [1, 3]]), 1)}
 
 
 def behind_baseline(r: motion.Retargeted, k: int = 1, body: np.ndarray | None = None,
-                    threshold: float = tracking.THRESHOLD, start: int | None = None) -> dict:
+                    threshold: float = measures.THRESHOLD, start: int | None = None) -> dict:
     """A tracker exactly ``k`` frames behind the targets ``r.q``, scored on the agent's own body.
 
     Its pose at frame t is the target of frame t - k; frames ``start``.. are scored (default k, the
@@ -78,17 +86,17 @@ def behind_baseline(r: motion.Retargeted, k: int = 1, body: np.ndarray | None = 
     if not k <= start < len(r.q):
         raise MirrorlabError(f"behind_baseline: scoring from frame {start} of {len(r.q)}, {k} frames late: give "
                              f"a start from {k} to {len(r.q) - 1}")
-    late_q, target_q = tracking.behind(r.q[start - k:], k)
-    late, target = tracking.behind(body[start - k:], k)
+    late_q, target_q = measures.behind(r.q[start - k:], k)
+    late, target = measures.behind(body[start - k:], k)
     human = r.key_points[start:]
     f_late, f_target = features(r.agent, late_q, late), features(r.agent, target_q, target)
     return {
-        "joint_error_rad": round(tracking.joint_error(late_q, target_q, r.driven), 4),
-        "elbow_error_mm": round(tracking.position_error_mm(late[:, [0, 2]], target[:, [0, 2]]), 1),
-        "wrist_error_mm": round(tracking.position_error_mm(late[:, [1, 3]], target[:, [1, 3]]), 1),
-        "elbow_vs_human_mm": round(tracking.position_error_mm(late[:, [0, 2]], human[:, [0, 2]]), 1),
-        "wrist_vs_human_mm": round(tracking.position_error_mm(late[:, [1, 3]], human[:, [1, 3]]), 1),
-        "within_threshold": round(tracking.fraction_within(tracking.frame_distances(f_late, f_target), threshold), 4),
+        "joint_error_rad": round(measures.joint_error(late_q, target_q, r.driven), 4),
+        "elbow_error_mm": round(measures.position_error_mm(late[:, [0, 2]], target[:, [0, 2]]), 1),
+        "wrist_error_mm": round(measures.position_error_mm(late[:, [1, 3]], target[:, [1, 3]]), 1),
+        "elbow_vs_human_mm": round(measures.position_error_mm(late[:, [0, 2]], human[:, [0, 2]]), 1),
+        "wrist_vs_human_mm": round(measures.position_error_mm(late[:, [1, 3]], human[:, [1, 3]]), 1),
+        "within_threshold": round(measures.fraction_within(measures.frame_distances(f_late, f_target), threshold), 4),
     }
 
 
@@ -96,9 +104,9 @@ def human_behind_baseline(clip: clips.Clip, k: int = 1, scale: float = skeleton.
     """The human itself k key frames behind, at the clip's own frame rate and ``scale``: mean elbow and
     wrist error (mm), each relative to its shoulder (the skeleton's chest frame)."""
     points = clip.arms().key_points(scale)
-    late, target = tracking.behind(points, k)
-    return {"elbow_error_mm": round(tracking.position_error_mm(late[:, [0, 2]], target[:, [0, 2]]), 1),
-            "wrist_error_mm": round(tracking.position_error_mm(late[:, [1, 3]], target[:, [1, 3]]), 1)}
+    late, target = measures.behind(points, k)
+    return {"elbow_error_mm": round(measures.position_error_mm(late[:, [0, 2]], target[:, [0, 2]]), 1),
+            "wrist_error_mm": round(measures.position_error_mm(late[:, [1, 3]], target[:, [1, 3]]), 1)}
 
 
 def demands(r: motion.Retargeted, joints: tuple[str, ...]) -> dict:
@@ -106,8 +114,6 @@ def demands(r: motion.Retargeted, joints: tuple[str, ...]) -> dict:
     95th percentile and largest change of the clip's (unclamped) angle from one frame to the next (rad).
     (Outside the joint's own limits: on a frame where another joint is clamped, Pepper's target may move
     this one too, which :attr:`~mirrorlab.human.motion.Retargeted.clamped` marks.)"""
-    from mirrorlab.envs import get_agent
-
     ranges = get_agent(r.agent).ranges
     outside = (r.raw < ranges[:, 0]) | (r.raw > ranges[:, 1])
     step = np.abs(arms._wrap(np.diff(r.raw, axis=0)))  # a pitch past +-pi wraps: the shorter way round
@@ -128,8 +134,6 @@ DANCE_SKIP = 20
 def clip_sequence(clip: str, agent: str, speed: float = 1.0, cycles: int = 1) -> tuple[skeleton.ArmPose, motion.Retargeted]:
     """Clip ``clip`` at ``speed``, ``cycles`` times, every frame of ``agent`` (0.0165 s humanoid, 0.05 s Pepper):
     the human's arms (:class:`mirrorlab.human.skeleton.ArmPose`) and their targets in the agent's joint space."""
-    from mirrorlab.envs import get_agent
-
     spec = get_agent(agent)
     arm = clips.resample(clips.load_clip(clip), speed=speed, dt=spec.physics.timestep * spec.physics.frame_skip,
                           cycles=cycles)
@@ -140,12 +144,6 @@ def human_understanding(agent: str, path=None):
     """The understanding network that reads the human in ``agent``'s mirror: ``path``, else the shipped
     ``data/<agent>-human-understanding/best.pt``; a network trained on the agent's own pictures, or none
     there, is a one-line error."""
-    from pathlib import Path
-
-    import torch
-
-    from mirrorlab.core.paths import DATA
-
     path = Path(path) if path else DATA / f"{agent}-human-understanding" / "best.pt"
     if not path.is_file():
         raise MirrorlabError(f"no understanding network of the human at {path}: make one with `python -m mirrorlab "
@@ -174,16 +172,8 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
     ``video``: an .mp4 (opencv) or .gif of the human, the agent and its target side by side; ``lead``: a
     tracking policy leads its target by that many frames (:class:`mirrorlab.evaluation.lead.Lead`).
     """
-    import tempfile
-    from pathlib import Path
-
-    from mirrorlab.envs.sequences import SequenceSet
-    from mirrorlab.evaluation.tracking import evaluate_moving
-
     agent = ckpt["env"]
     if lead is not None:
-        from mirrorlab.evaluation.lead import Lead
-
         policy = Lead(policy, lead)
     arm, r = clip_sequence(clip, agent, speed, cycles)
     q_target = r.q.astype(np.float32).astype(np.float64)  # what the env shows: a sequence file holds float32
@@ -191,10 +181,6 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
 
     def on_frame(env, s, t):
         if video:
-            import cv2
-
-            from mirrorlab.human.render import human_picture
-
             left = human_picture(agent, arm, t, size).transpose(1, 2, 0).copy()
             cv2.putText(left, "human", (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (20, 20, 20), 2, cv2.LINE_AA)
             pictures.append(np.concatenate([left, np.full((size, 4, 3), 255, np.uint8), env.render()], axis=1))
@@ -204,8 +190,6 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
         SequenceSet(agent, q_target[None].astype(np.float32), {"clip": clip, "speed": speed}).save(path)
         mirror = None
         if targets == "understand":  # the understanding network reads the human's picture, never the body's
-            from mirrorlab.human.render import HumanInMirror
-
             image_size = ckpt["env_kwargs"].get("image_size", 40)
             understanding = human_understanding(agent, understanding)
             mirror = lambda env: HumanInMirror(env, arm, image_size)  # noqa: E731
@@ -224,16 +208,16 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
 def score(r: motion.Retargeted, q: np.ndarray, q_target: np.ndarray) -> dict:
     """The dance's measures of a body that moved through ``q`` (T, n_joints) after being shown ``q_target``
     (T, n_joints, rad: ``r.q`` as the env showed it), over the frames after :data:`DANCE_SKIP`:
-    :func:`mirrorlab.evaluation.tracking.summary`'s, the elbow and wrist error against the human (mm), and the
+    :func:`mirrorlab.dance.measures.summary`'s, the elbow and wrist error against the human (mm), and the
     one-frame-behind baseline on the same frames (``one_frame_behind``)."""
     agent, k = r.agent, DANCE_SKIP
     target_points, points = body_key_points(agent, q_target), body_key_points(agent, q)
     f_agent, f_target = features(agent, q, points), features(agent, q_target, target_points)
     shown = dataclasses.replace(r, q=q_target)
-    return {**tracking.summary(q[k:], q_target[k:], points[k:], target_points[k:], f_agent[k:], f_target[k:],
+    return {**measures.summary(q[k:], q_target[k:], points[k:], target_points[k:], f_agent[k:], f_target[k:],
                                joints=r.driven),
-            "elbow_vs_human_mm": round(tracking.position_error_mm(points[k:, [0, 2]], r.key_points[k:, [0, 2]]), 1),
-            "wrist_vs_human_mm": round(tracking.position_error_mm(points[k:, [1, 3]], r.key_points[k:, [1, 3]]), 1),
+            "elbow_vs_human_mm": round(measures.position_error_mm(points[k:, [0, 2]], r.key_points[k:, [0, 2]]), 1),
+            "wrist_vs_human_mm": round(measures.position_error_mm(points[k:, [1, 3]], r.key_points[k:, [1, 3]]), 1),
             "one_frame_behind": behind_baseline(shown, 1, body=target_points, start=k)}
 
 
@@ -242,12 +226,6 @@ def held_still(policy, ckpt: dict, clip: str, every: int = 4, seed: int = 2026) 
     policy's agent) held still as a target, by the pose protocol (:func:`mirrorlab.evaluation.still.evaluate_poses`,
     exact): the clip's poses without its speed. Returns the protocol's summary, with ``reached`` out of
     ``poses``, and ``at_a_limit``: the fraction of those poses where the clip asks a driven joint past a limit (clamped onto it)."""
-    import tempfile
-    from pathlib import Path
-
-    from mirrorlab.evaluation.still import evaluate_poses
-    from mirrorlab.envs.poses import PoseSet
-
     agent = ckpt["env"]
     _, r = clip_sequence(clip, agent)
     q = r.q[::every]
@@ -264,16 +242,10 @@ def held_still(policy, ckpt: dict, clip: str, every: int = 4, seed: int = 2026) 
 
 def write_video(pictures: list[np.ndarray], path, fps: float) -> None:
     """Pictures (H, W, 3) uint8 RGB as an .mp4 (opencv, mp4v) or an animated .gif, written atomically."""
-    from pathlib import Path
-
-    import cv2
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp" + path.suffix)
     if path.suffix.lower() == ".gif":
-        from PIL import Image
-
         frames = [Image.fromarray(p).quantize(256, method=Image.Quantize.FASTOCTREE) for p in pictures]
         frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=round(1000 / fps), loop=0)
     else:

@@ -1,1 +1,1 @@
-"""Evaluation: still target poses (Table 8's protocol) and moving targets (Table 10's measures)."""
+"""Evaluation: still target poses (Table 8's protocol) and moving targets (the tracking measures and protocol, the lead)."""

@@ -10,14 +10,21 @@ target extrapolated along its velocity,
 with ``g`` the target state, ``v`` the ``target_velocity`` input (per frame, :class:`mirrorlab.envs.moving.
 TargetMotion`) and ``k`` the lead in frames. Nothing is trained: the same network acts on a target
 ``k`` frames ahead, so a still target (``v = 0``) is unchanged and the still-pose counts stay what they
-were. ``k`` is chosen on the validation sequences (docs/decisions.md, "Tracking").
+were. ``k`` is chosen on the validation sequences (docs/decisions.md, "Tracking"): :func:`choose_lead`, the
+rule that set :data:`TRACKING_LEAD` and :data:`HUMANOID_LEAD`.
 """
 from __future__ import annotations
+
+import tempfile
+from pathlib import Path
 
 import torch
 from torch import nn
 
 from mirrorlab.core.errors import MirrorlabError
+from mirrorlab.envs import get_agent
+from mirrorlab.envs.sequences import record_sequences
+from mirrorlab.evaluation.tracking import evaluate_moving
 
 
 class Lead(nn.Module):
@@ -45,3 +52,45 @@ class Lead(nn.Module):
     def act(self, obs: dict[str, torch.Tensor], deterministic: bool = True) -> torch.Tensor:
         return self.policy.act(self.led(obs), deterministic)
 
+
+# --- the rule that sets a tracker's lead -------------------------------------------------------------------
+
+LEAD_VALIDATION_SEED = 12
+"""the seed of the random movement recorded as the lead's validation sequences (never trained on or reported)"""
+LEAD_VALIDATION_SEQUENCES = 30
+LEAD_VALIDATION_START_SEED = 10001
+"""the agents' start poses on the validation sequences"""
+
+
+LAG_BOUND = 2
+"""frames: the most a tracker may lag its target at n = 1 (the lag :func:`choose_lead` holds a lead to). A tracker
+"follows" a target when it is where the target was at most this many frames ago; the mean potential alone
+would trade frames of lag for a millimetre (docs/decisions.md, "Tracking")"""
+
+
+def choose_lead(policy, env: str, env_kwargs: dict, leads,
+                sequences: int = LEAD_VALIDATION_SEQUENCES, lag_bound: int = LAG_BOUND) -> tuple[int, list]:
+    """The rule that sets a tracker's lead, on ``sequences`` validation sequences at n = 1 (random movement of
+    :data:`LEAD_VALIDATION_SEED`, recorded here, exact evaluation): of the ``leads`` (frames) whose led policy
+    lags at most ``lag_bound`` frames, the one with the smallest mean potential; when none does, the one with the
+    smallest lag (then the smallest mean potential). A tie goes to the smaller lead.
+    Returns (that lead, each lead's summary)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        validation = Path(tmp) / "validation-sequences.npz"
+        record_sequences(get_agent(env), sequences, 300, seed=LEAD_VALIDATION_SEED).save(validation)
+        swept = [evaluate_moving(Lead(policy, k), env, env_kwargs, moving=1, sequences=sequences,
+                                 sequence_set=validation, seed=LEAD_VALIDATION_START_SEED).summary() for k in leads]
+    following = [i for i in range(len(leads)) if swept[i]["lag_frames"] <= lag_bound]
+    if following:
+        best = min(following, key=lambda i: swept[i]["mean_potential"])  # a tie: the first, the smaller lead
+    else:
+        best = min(range(len(leads)), key=lambda i: (swept[i]["lag_frames"], swept[i]["mean_potential"]))
+    return leads[best], swept
+
+
+TRACKING_LEAD = 1
+"""frames the reacher's tracking policy leads its target by in Table 10: :func:`choose_lead`'s pick on the
+validation sequences (a test checks it; the sweep is in docs/experiments.md, "Tracking: what was tried")"""
+HUMANOID_LEAD = 1
+"""frames the humanoid's tracking policy leads its target by: :func:`choose_lead`'s pick on the torso's
+validation sequences (a test checks it; the sweep is in docs/experiments.md, "Tracking: what was tried")"""

@@ -4,7 +4,7 @@ An arm has 4 degrees of freedom that show (the two directions); the upper
 arm's twist is invisible once the elbow is straight. The humanoid torso has 3
 (no upper-arm twist), so it matches the elbow and bends its own elbow by the
 human's angle, and its wrist can land off the human's: compare bodies by
-elbow and wrist positions (:mod:`mirrorlab.evaluation.tracking`), not angles.
+elbow and wrist positions (:mod:`mirrorlab.dance.measures`), not angles.
 
 Where a limit is hit, a frame's own best pose can lie on another branch of the
 solution than its neighbour's (a shoulder root), and the targets would jump

@@ -21,7 +21,7 @@ from PIL import Image
 
 from mirrorlab.envs import make
 from mirrorlab.evaluation.still import make_test_env
-from mirrorlab.evaluation.tracking import TABLE_10_POLICIES
+from mirrorlab.results.table_10 import TABLE_10_POLICIES
 from mirrorlab.learning.loaders import load_policy
 from mirrorlab.learning.ppo import act_on
 from mirrorlab.results.plots import potential_plot, training_curve

@@ -11,7 +11,8 @@ import json
 from pathlib import Path
 
 from mirrorlab.core.checkpoint import atomic_write_text
-from mirrorlab.evaluation.tracking import SKIP_FRAMES, table_10_markdown
+from mirrorlab.evaluation.tracking import SKIP_FRAMES
+from mirrorlab.results.table_10 import table_10_markdown
 from mirrorlab.results.cpu import cpu_hours
 from mirrorlab.results.recipes import RECIPES
 

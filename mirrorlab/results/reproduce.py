@@ -27,7 +27,7 @@ import torch
 
 from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.core.paths import DATA, FIGURES, in_repo
-from mirrorlab.evaluation.tracking import TABLE_10
+from mirrorlab.results.table_10 import TABLE_10
 from mirrorlab.results.cpu import cpu_markdown, recipe_cpu_s
 from mirrorlab.results.figures import tracking_figure
 from mirrorlab.results.markdown import compare_counts, results_markdown, seeds_markdown, write_results

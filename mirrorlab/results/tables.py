@@ -15,7 +15,7 @@ from mirrorlab import envs as mirror_envs
 from mirrorlab.core.paths import in_repo
 from mirrorlab.envs.mirror import shared_target_pictures
 from mirrorlab.evaluation.still import evaluate_poses
-from mirrorlab.evaluation.tracking import TABLE_10_SEED, table_10
+from mirrorlab.results.table_10 import TABLE_10_SEED, table_10
 from mirrorlab.learning.loaders import load_policy, load_understanding
 from mirrorlab.learning.networks import APPROACHES, count_parameters, make_network
 from mirrorlab.learning.understanding import UnderstandingNet
@@ -110,7 +110,7 @@ def understanding_errors(data: Path) -> list[dict]:
 
 
 def table_10_group(data: Path, rows, at_most: int | None = None) -> list[dict]:
-    """Some of Table 10's rows (:func:`mirrorlab.evaluation.tracking.table_10`), for one job of ``reproduce``."""
+    """Some of Table 10's rows (:func:`mirrorlab.results.table_10.table_10`), for one job of ``reproduce``."""
     with shared_target_pictures():  # the group's policies follow the same sequences: one picture per target pose
         return table_10(rows, data=data, seed=TABLE_10_SEED, at_most=at_most)
 

@@ -28,7 +28,7 @@ from mirrorlab.core.checkpoint import FORMAT, VERSION, command_line, git_commit
 from mirrorlab.core.errors import unknown_name
 from mirrorlab.envs.moving import training_env_kwargs
 from mirrorlab.evaluation.still import evaluate_poses
-from mirrorlab.evaluation.tracking import tracking_test
+from mirrorlab.training.periodic import tracking_test
 from mirrorlab.learning.auxiliary import HEAD, AuxTargetLoss
 from mirrorlab.learning.networks import PixelPolicyNet
 from mirrorlab.learning.policies import build_policy

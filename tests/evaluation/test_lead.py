@@ -4,10 +4,10 @@ import pytest
 import torch
 
 from mirrorlab.core.errors import MirrorlabError
-from mirrorlab.evaluation.lead import Lead
+from mirrorlab.evaluation.lead import HUMANOID_LEAD, TRACKING_LEAD, Lead, choose_lead
 from mirrorlab.learning.loaders import load_policy
 from mirrorlab.core.paths import DATA
-from mirrorlab.evaluation.tracking import HUMANOID_LEAD, TABLE_10, TRACKING_LEAD, TrackingRow, table_10
+from mirrorlab.results.table_10 import TABLE_10, TrackingRow, table_10
 
 TRACKER = DATA / "reacher-tracking" / "last.pt"
 
@@ -59,8 +59,6 @@ def test_table_10_has_the_led_rows_and_their_command_prints_them(capsys):
 def test_each_shipped_trackers_lead_is_what_the_rule_picks_on_validation(agent, leads):
     """TRACKING_LEAD and HUMANOID_LEAD are choose_lead's pick for the shipped trackers (validation sequences,
     never the reported ones): a tracker retrained and shipped without its lead re-chosen fails here."""
-    from mirrorlab.evaluation.tracking import choose_lead
-
     policy, ckpt = load_policy(DATA / f"{agent}-tracking" / "last.pt")
     chosen, swept = choose_lead(policy, agent, ckpt["env_kwargs"], list(leads))
     assert chosen == {"reacher": TRACKING_LEAD, "humanoid": HUMANOID_LEAD}[agent], swept

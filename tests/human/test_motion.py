@@ -1,6 +1,6 @@
 """Motion-capture clips, retargeting onto the humanoid torso and Pepper, the human in the mirror,
 and the tracking measures (mirrorlab.human: clips, skeleton, quaternions, motion, torso_retarget, render;
-mirrorlab.evaluation.tracking, mirrorlab.dance.perform)."""
+mirrorlab.dance.measures, mirrorlab.dance.perform)."""
 import json
 
 import numpy as np
@@ -12,7 +12,7 @@ from mirrorlab.human import arms, clips, motion, quaternions, skeleton
 
 from mirrorlab.human import pepper_retarget
 
-from mirrorlab.evaluation import tracking
+from mirrorlab.dance import measures
 from mirrorlab.envs import get_agent
 from mirrorlab.envs.world import PybulletWorld
 from mirrorlab.core.errors import MirrorlabError
@@ -301,36 +301,36 @@ def test_a_speed_of_zero_or_below_is_refused(speed):
     assert "\n" not in str(e.value) and "give" in str(e.value)
 
 
-# --- the tracking measures, by hand --------------------------------------------------------------
+# --- the dance's measures, by hand --------------------------------------------------------------
 def test_joint_and_position_errors_by_hand():
     q = np.array([[0.0, 1.0], [0.5, 1.0]])
     target = np.array([[0.1, 0.8], [0.5, 1.3]])
-    assert tracking.joint_error(q, target) == pytest.approx((0.1 + 0.2 + 0.0 + 0.3) / 4)
-    assert tracking.joint_error(q, target, joints=[1]) == pytest.approx((0.2 + 0.3) / 2)
+    assert measures.joint_error(q, target) == pytest.approx((0.1 + 0.2 + 0.0 + 0.3) / 4)
+    assert measures.joint_error(q, target, joints=[1]) == pytest.approx((0.2 + 0.3) / 2)
     p = np.zeros((2, 2, 3))
     t = np.zeros((2, 2, 3))
     t[0, 0] = (0.003, 0.004, 0.0)  # 5 mm
     t[1, 1] = (0.0, 0.0, 0.012)  # 12 mm
-    assert tracking.position_error_mm(p, t) == pytest.approx((5 + 0 + 0 + 12) / 4)
-    d = tracking.frame_distances(q, target)
+    assert measures.position_error_mm(p, t) == pytest.approx((5 + 0 + 0 + 12) / 4)
+    d = measures.frame_distances(q, target)
     assert d == pytest.approx([np.hypot(0.1, 0.2), 0.3])
-    assert tracking.fraction_within(d, 0.25) == 0.5 and tracking.fraction_within([0.1, 0.2], 0.1) == 0.5
+    assert measures.fraction_within(d, 0.25) == 0.5 and measures.fraction_within([0.1, 0.2], 0.1) == 0.5
     with pytest.raises(MirrorlabError, match="same shape"):
-        tracking.joint_error(q, target[:1])
+        measures.joint_error(q, target[:1])
 
 
 def test_lag_and_behind_by_hand():
     t = np.linspace(0, 4 * np.pi, 200)
     target = np.stack([np.sin(t), np.cos(t)], 1)
     late = np.roll(target, 3, axis=0)  # late[t] = target[t - 3]
-    assert tracking.signed_lag(late, target) == 3
-    assert tracking.signed_lag(np.roll(target, -2, axis=0), target) == -2
-    assert tracking.signed_lag(target, target) == 0
+    assert measures.signed_lag(late, target) == 3
+    assert measures.signed_lag(np.roll(target, -2, axis=0), target) == -2
+    assert measures.signed_lag(target, target) == 0
     seq = np.arange(5.0)[:, None]
-    late, scored = tracking.behind(seq, 2)
+    late, scored = measures.behind(seq, 2)
     assert late.ravel().tolist() == [0, 1, 2] and scored.ravel().tolist() == [2, 3, 4]
     with pytest.raises(MirrorlabError, match="frames late"):
-        tracking.behind(seq, 5)
+        measures.behind(seq, 5)
 
 
 def test_the_one_frame_behind_baseline_on_the_agents_own_bodies():

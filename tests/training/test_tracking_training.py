@@ -152,7 +152,7 @@ def test_the_tracking_recipe_plans_from_the_modular_policy_on_moving_targets():
 
 
 def test_table_10_rows_give_what_their_command_prints(capsys):
-    from mirrorlab.evaluation.tracking import TABLE_10, TrackingRow, table_10, table_10_markdown
+    from mirrorlab.results.table_10 import TABLE_10, TrackingRow, table_10, table_10_markdown
 
     reacher = ("reacher-velocity/best.pt", "reacher-modular/last.pt", "reacher-tracking/last.pt")
     others = ("humanoid-modular/best.pt", "humanoid-tracking/last.pt", "pepper-random/best.pt",
