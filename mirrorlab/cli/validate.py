@@ -22,6 +22,7 @@ from pathlib import Path
 
 from mirrorlab.core.errors import MirrorlabError, unknown_name
 from mirrorlab.envs.moving import parse_moving
+from mirrorlab.learning.networks import TRACKING_APPROACHES
 from mirrorlab.training.kickstart import COMPUTED_TORQUE
 from mirrorlab.training.loop import VECTOR_MODES
 from mirrorlab.training.spec import BEST_BY
@@ -52,6 +53,8 @@ def whole(least: int, unit: str = "", most: int | None = None):
 
 
 SEED = whole(0, "a seed", most=SEED_MAX)
+POSES = whole(1, "poses")
+FRAMES = whole(1, "frames")
 
 
 def real(above: float | None = None, least: float | None = None, below: float | None = None,
@@ -194,3 +197,11 @@ def naoqi_url(name: str, url: str) -> str:
         raise MirrorlabError(f"{name}: {url!r} is not a NAOqi URL: give a URL like tcp://127.0.0.1:9559 (tcp://HOST:PORT; "
                              f"tcps://IP:9503 for NAOqi 2.9)")
     return url
+
+
+def check_lead(lead: float | None, ckpt: dict, checkpoint: str) -> None:
+    """--lead needs a policy that reads the target's velocity: checked on the checkpoint ``ckpt`` (read from
+    the path ``checkpoint``), before any env."""
+    if lead is not None and ckpt.get("approach") not in TRACKING_APPROACHES:
+        raise MirrorlabError(f"--lead needs a tracking policy, one that reads target_velocity; {checkpoint} is "
+                             f"{ckpt.get('approach')}: give a policy trained with --approach tracking, or leave --lead out")

@@ -6,7 +6,7 @@ import pytest
 
 from conftest import error_line, run_cli
 from mirrorlab.dance import perform as dance
-from mirrorlab.human import motion
+from mirrorlab.human import clips, motion
 from mirrorlab.learning.loaders import load_policy
 from mirrorlab.core.paths import DATA
 
@@ -88,7 +88,7 @@ def test_clip_all_gives_a_row_per_clip_each_as_the_clip_alone(monkeypatch, capsy
     does not loop is played once. Two clips here (one looping, one not), in-process so the folder can be cut."""
     from mirrorlab.__main__ import main
 
-    monkeypatch.setattr(motion, "clip_names", lambda: ["getup_faceup", "walk"])
+    monkeypatch.setattr(clips, "clip_names", lambda: ["getup_faceup", "walk"])
     assert main(["dance", str(HUMANOID), "--clip", "all", "--speed", "0.5", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     policy, ckpt = load_policy(HUMANOID)
