@@ -6,8 +6,11 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from mirrorlab.envs.body import AgentSpec
 from mirrorlab.core.errors import unknown_name
+from mirrorlab.envs.body import AgentSpec
+from mirrorlab.envs.humanoid_body import HUMANOID
+from mirrorlab.envs.pepper_body import PEPPER
+from mirrorlab.envs.reacher_body import REACHER
 
 ENVS = {"reacher": "mirrorlab/Reacher-v0", "pepper": "mirrorlab/Pepper-v0",
         "humanoid": "mirrorlab/Humanoid-v0"}
@@ -20,16 +23,10 @@ _ENTRY_POINTS = {"reacher": "mirrorlab.envs.reacher:ReacherEnv", "pepper": "mirr
 def get_agent(name: str) -> AgentSpec:
     """The :class:`AgentSpec` of the agent called ``name``."""
     if name == "reacher":
-        from mirrorlab.envs.reacher import REACHER
-
         return REACHER
     if name == "humanoid":
-        from mirrorlab.envs.humanoid import HUMANOID
-
         return HUMANOID
     if name == "pepper":
-        from mirrorlab.envs.pepper_body import PEPPER
-
         return PEPPER
     raise unknown_name("env", name, ENVS)
 

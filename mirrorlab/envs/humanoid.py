@@ -1,53 +1,13 @@
-"""The thesis's humanoid upper torso in the mirror (``mirrorlab/Humanoid-v0``)."""
+"""The thesis's humanoid upper torso in the mirror (``mirrorlab/Humanoid-v0``).
+
+The body (joints, ranges, actuator, camera: the :class:`AgentSpec`) is in :mod:`mirrorlab.envs.humanoid_body`.
+"""
 from __future__ import annotations
 
 import numpy as np
 
-from mirrorlab.envs.actuators import TorqueActuator
-from mirrorlab.envs.body import AgentSpec, Camera, Physics
+from mirrorlab.envs.humanoid_body import ELBOW, HUMANOID, SHOULDER_PITCH, SHOULDER_ROLL  # noqa: F401  (read from here too)
 from mirrorlab.envs.mirror import OBS_KEYS, MirrorEnv
-
-# Human-like ranges in radians, the same for both arms (the URDF mirrors the
-# axes, so equal angles give mirror-image arms). Each contains the
-# zero-action rest of a hanging arm (all zeros) with room on both sides, so
-# gravity never lays a joint on a stop:
-SHOULDER_PITCH = (-0.8, 2.4)  # flexion: -46 deg (arm back) to 137 deg (forward and up)
-SHOULDER_ROLL = (-0.4, 2.2)   # abduction: -23 deg (across the chest) to 126 deg (out and up)
-ELBOW = (-0.3, 2.4)           # flexion: -17 deg (beyond straight) to 137 deg (bent)
-
-HUMANOID = AgentSpec(
-    name="humanoid",
-    model="humanoid.urdf",
-    # the thesis code's order: right arm, then left
-    joints=(
-        "right_shoulder_pitch", "right_shoulder_roll", "right_elbow",
-        "left_shoulder_pitch", "left_shoulder_roll", "left_elbow",
-    ),
-    joint_ranges=(SHOULDER_PITCH, SHOULDER_ROLL, ELBOW) * 2,
-    # the forearm links' frames sit on the elbows, the hand links' at the hands'
-    # centres; the same right-then-left order as the joints (the thesis code
-    # listed the left arm's key points first)
-    key_points=("right_forearm", "right_hand", "left_forearm", "left_hand"),
-    key_point_axes=(0, 1, 2),
-    features="key_points",
-    # 16 N m is twice the largest gravity torque on a shoulder (8.1 N m, the arm
-    # stretched horizontally) and seven times the elbow's (2.2 N m), so full
-    # torque lifts an arm out of any pose; free speed 16 / 4 = 4 rad/s. The
-    # damping is explicit (one step late), which is stable while
-    # b dt / (smallest effective joint inertia) < 2: 4 N m s/rad keeps that
-    # under 1 (see the URDF's shoulder rotor).
-    actuator=TorqueActuator(scale=16.0, damping=4.0),
-    physics=Physics(timestep=0.0165 / 4, frame_skip=4, gravity=9.81),
-    # from the front (+x); a 50 deg view 1.8 m away keeps arms stretched
-    # sideways (0.75 m out) or towards the camera inside the picture
-    camera=Camera(eye=(1.8, 0.0, -0.02), target=(0.0, 0.0, -0.02), up=(0.0, 0.0, 1.0), fov=50.0),
-    # the middle of every range: arms half raised forward and out, elbows bent
-    start_pose=tuple(float(np.mean(r)) for r in (SHOULDER_PITCH, SHOULDER_ROLL, ELBOW)) * 2,
-    start_noise=0.1,
-    # measured under random actions: below 9 rad/s (an arm falling with gravity and full torque)
-    max_joint_speed=20.0,
-    feature_bound=1.0,  # key points lie within 0.17 + 0.53 m of the torso's centre
-)
 
 
 class HumanoidEnv(MirrorEnv):

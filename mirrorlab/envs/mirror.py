@@ -49,6 +49,7 @@ from mirrorlab.core.errors import MirrorlabError, unknown_name
 from mirrorlab.envs.moving import HISTORY_FRAMES, TRACKING_KEYS, TargetMotion, check_moving
 from mirrorlab.envs.poses import balanced_weights, pose_pool
 from mirrorlab.envs.rewards import REWARDS, get_reward
+from mirrorlab.envs.sequences import sequence_pool
 
 OBS_KEYS = ("state", "target_state", "image", "target_image")
 PRIVILEGED_KEYS = ("joint_state", "target_joints")
@@ -197,8 +198,6 @@ class MirrorEnv(gym.Env):
         # moving targets: the sequences, this episode's sequence, its rate n and the pose shown
         self.sequences = None
         if self.moving is not None:
-            from mirrorlab.envs.sequences import sequence_pool
-
             self.sequences = sequence_pool(agent, sequences)
         self.sequence, self.rate, self.target_index = 0, math.inf, 0
         self.motion = TargetMotion(f)  # the tracking inputs, from the target states shown

@@ -30,6 +30,8 @@ import numpy as np
 
 from mirrorlab.envs.body import AgentSpec
 from mirrorlab.core.errors import MirrorlabError
+from mirrorlab.core.paths import DATA
+from mirrorlab.envs.world import PybulletWorld
 
 POOL_SEEDS = {"train": 0, "test": 1}
 """the random-movement seed behind each named pool"""
@@ -121,8 +123,6 @@ def random_movement(agent: AgentSpec, n: int, seed: int, hold: int = 10, every: 
     frames; each action is uniform in [-1, 1]^n_joints and held for ``hold``
     frames; a pose is recorded every ``every`` frames. Deterministic by seed.
     """
-    from mirrorlab.envs.world import PybulletWorld  # pybullet only when poses are made
-
     rng = np.random.default_rng(seed)
     world = PybulletWorld(agent)
     try:
@@ -149,8 +149,6 @@ def pool_meta(split: str) -> dict:
 
 def pool_path(agent_name: str, split: str) -> Path:
     """Where the named pool ``split`` of ``agent_name`` ships: ``data/poses/<agent>-<split>.npz``."""
-    from mirrorlab.core.paths import DATA
-
     return DATA / "poses" / f"{agent_name}-{split}.npz"
 
 

@@ -1,33 +1,14 @@
-"""The thesis's planar reacher in the mirror (``mirrorlab/Reacher-v0``)."""
+"""The thesis's planar reacher in the mirror (``mirrorlab/Reacher-v0``).
+
+The body (links, actuator, camera: the :class:`AgentSpec`) is in :mod:`mirrorlab.envs.reacher_body`.
+"""
 from __future__ import annotations
 
 import dataclasses
-import math
 
-from mirrorlab.envs.actuators import ArmatureActuator
-from mirrorlab.envs.body import AgentSpec, Camera, Physics
+from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.envs.mirror import OBS_KEYS, MirrorEnv
-
-REACHER = AgentSpec(
-    name="reacher",
-    model="reacher.urdf",
-    joints=("shoulder", "elbow"),
-    # unlimited hinges: the ranges are what uniform target sampling draws from
-    joint_ranges=((-math.pi, math.pi), (-math.pi, math.pi)),
-    key_points=("forearm", "hand"),  # the forearm link's frame sits on the elbow
-    key_point_axes=(0, 1),
-    features="key_points",
-    # armature 0.25 kg m^2 (time constant 0.25 s); the thesis's model had 1.0 (1 s):
-    # ReacherEnv(armature=1.0) gives that. See the README's decisions for why.
-    actuator=ArmatureActuator(scale=2.5, damping=1.0, armature=0.25),
-    physics=Physics(timestep=0.0165 / 4, frame_skip=4, gravity=0.0),
-    camera=Camera(eye=(0.0, 0.0, 1.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov=52.0),
-    start_pose=(0.0, 0.0),
-    start_noise=0.01,
-    # no speed exceeds torque / damping = 2.5 rad/s by much; 10 leaves room
-    max_joint_speed=10.0,
-    feature_bound=0.5,  # the arm reaches 0.4 m
-)
+from mirrorlab.envs.reacher_body import REACHER
 
 
 class ReacherEnv(MirrorEnv):
@@ -109,8 +90,6 @@ class ReacherEnv(MirrorEnv):
         agent = REACHER
         if armature is not None and armature != REACHER.actuator.armature:
             if armature <= 0:
-                from mirrorlab.core.errors import MirrorlabError
-
                 raise MirrorlabError(f"armature {armature} must be a positive inertia in kg m^2 (the thesis used 1.0)")
             agent = dataclasses.replace(REACHER, actuator=dataclasses.replace(REACHER.actuator, armature=armature))
         super().__init__(agent, obs_keys=obs_keys, **kwargs)

@@ -32,6 +32,8 @@ import numpy as np
 from mirrorlab.envs.body import AgentSpec
 from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.envs.poses import once
+from mirrorlab.core.paths import DATA
+from mirrorlab.envs.world import PybulletWorld
 
 SEQUENCE_SEEDS = {"train": 10, "test": 11}
 """the random-movement seed behind each named sequence pool (the pose pools use 0 and 1)"""
@@ -104,8 +106,6 @@ def record_sequence(agent: AgentSpec, frames: int, seed, hold: int = SEQUENCE_HO
     ``seed`` (anything ``numpy.random.default_rng`` takes); the first k frames of a longer
     recording are the recording of k frames. ``world``: a :class:`PybulletWorld` to reuse.
     """
-    from mirrorlab.envs.world import PybulletWorld  # pybullet only when sequences are made
-
     rng = np.random.default_rng(seed)
     own = world is None
     world = PybulletWorld(agent) if own else world
@@ -125,8 +125,6 @@ def record_sequence(agent: AgentSpec, frames: int, seed, hold: int = SEQUENCE_HO
 
 def record_sequences(agent: AgentSpec, count: int, frames: int, seed: int, hold: int = SEQUENCE_HOLD) -> SequenceSet:
     """``count`` sequences of ``frames`` poses; sequence i is :func:`record_sequence` with seed ``(seed, i)``."""
-    from mirrorlab.envs.world import PybulletWorld
-
     world = PybulletWorld(agent)
     try:
         q = np.stack([record_sequence(agent, frames, (seed, i), hold, world) for i in range(count)])
@@ -144,8 +142,6 @@ def sequence_meta(split: str) -> dict:
 
 def sequence_path(agent_name: str, split: str) -> Path:
     """Where the named pool ``split`` of ``agent_name`` ships: ``data/sequences/<agent>-<split>.npz``."""
-    from mirrorlab.core.paths import DATA
-
     return DATA / "sequences" / f"{agent_name}-{split}.npz"
 
 

@@ -34,19 +34,22 @@ success is still measured against the true target.
 """
 from __future__ import annotations
 
+import copy
 import csv
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from mirrorlab import envs as mirror_envs
 from mirrorlab.core.errors import MirrorlabError, unknown_name
 from mirrorlab.envs.moving import TRACKING_KEYS
-from mirrorlab.core.paths import in_repo
+from mirrorlab.core.paths import DATA, in_repo
 from mirrorlab.learning.ppo import Policy, obs_to_tensors
 from mirrorlab.learning.understanding import UnderstoodTargets, shared_guesses
+from mirrorlab.learning.loaders import load_understanding
 
 POTENTIALS = ("euclidean", "sum-abs")
 TARGET_SOURCES = ("ground-truth", "understand")
@@ -118,8 +121,6 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     stays the one-lane count (measured on every shipped state row). Lanes save the policy's
     per-call cost: the semi-modular row's 100 poses took 71 s in one lane and 28 s in 25.
     """
-    from tqdm import tqdm
-
     if potential not in POTENTIALS:
         raise unknown_name("potential", potential, POTENTIALS)
     if poses < 1 or seed < 0:
@@ -237,8 +238,6 @@ def pose_schedule(env, poses: int, seed: int) -> list[tuple[np.ndarray, np.ndarr
 def as_exact(module: torch.nn.Module) -> torch.nn.Module:
     """A float64 copy of ``module`` in eval mode (the caller's network is left as it was); anything
     that is not a torch module (a stand-in with an ``act`` method) acts as it is."""
-    import copy
-
     if not isinstance(module, torch.nn.Module):
         return module
 
@@ -272,8 +271,6 @@ def make_test_env(policy: Policy, env: str, env_kwargs: dict, targets: str = "gr
 
 def default_understanding(env: str) -> Path:
     """The shipped understanding network of ``env``."""
-    from mirrorlab.core.paths import DATA
-
     return DATA / f"{env}-understanding" / "best.pt"
 
 
@@ -282,7 +279,6 @@ def understanding_checkpoint(env: str, path: str | Path | None = None) -> Path:
     shipped one; an agent without one (Pepper, the humanoid) gets an error saying so."""
     if path is not None:
         return Path(path)
-    from mirrorlab.core.paths import DATA
 
     shipped = default_understanding(env)
     if not shipped.is_file():
@@ -295,7 +291,5 @@ def understanding_checkpoint(env: str, path: str | Path | None = None) -> Path:
 
 
 def _understanding_net(path, env: str, image_size: int):
-    from mirrorlab.learning.loaders import load_understanding
-
     net, _ = load_understanding(understanding_checkpoint(env, path), env=env, image_size=image_size)
     return net

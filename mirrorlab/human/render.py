@@ -34,10 +34,13 @@ from contextlib import contextmanager
 
 import gymnasium as gym
 import numpy as np
+import pybullet_data
 
 from mirrorlab.human import arms, quaternions, skeleton
 from mirrorlab.envs.body import AgentSpec
 from mirrorlab.envs.world import PybulletWorld, _Client, pybullet
+from mirrorlab.core.errors import MirrorlabError
+from mirrorlab.envs import get_agent
 
 ARM_LINKS = ("right_shoulder", "right_elbow", "right_wrist", "left_shoulder", "left_elbow", "left_wrist")
 """the skeleton's links (their frames sit on the joints): each arm's shoulder, elbow and wrist"""
@@ -90,11 +93,7 @@ class HumanWorld:
     """
 
     def __init__(self, agent: AgentSpec, scale: float | None = None):
-        import pybullet_data
-
         if agent.name not in arms.GEOMETRY:
-            from mirrorlab.core.errors import MirrorlabError
-
             raise MirrorlabError(f"{agent.name} has no arms for a human to show: use humanoid or pepper")
         self.agent = agent
         self.scale = float(human_scale(agent) if scale is None else scale)
@@ -150,8 +149,6 @@ class HumanWorld:
 
 @functools.lru_cache(maxsize=4)
 def _world(agent_name: str) -> HumanWorld:
-    from mirrorlab.envs import get_agent
-
     return HumanWorld(get_agent(agent_name))
 
 

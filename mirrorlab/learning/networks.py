@@ -25,6 +25,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from mirrorlab.core.errors import MirrorlabError, unknown_name
+from mirrorlab.envs.moving import HISTORY_FRAMES
 from mirrorlab.learning.understanding import conv_precision, conv_stack, flat_size, run_convs, to_float_image
 
 
@@ -118,8 +119,6 @@ class HistoryTrackingNet(CoordinationNet):
     obs_keys = ("state", "target_state", "target_velocity", "target_history")
 
     def __init__(self, state_dim: int, target_dim: int, action_dim: int, **kwargs):
-        from mirrorlab.envs.moving import HISTORY_FRAMES
-
         super().__init__(state_dim, target_dim, action_dim, extra_dim=target_dim * (1 + HISTORY_FRAMES), **kwargs)
 
 

@@ -18,6 +18,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from mirrorlab.envs.moving import TargetMotion, tracking_dims
+
 KIND = "understanding"
 KINDS = {"understanding": KIND, "pixels": "pixel-reader", "target-pixels": "pixel-reader"}
 """``--network`` -> the checkpoint's kind (both readers are pixel readers; ``reads`` tells them apart)"""
@@ -224,8 +226,6 @@ class UnderstoodTargets(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env, net: UnderstandingNet, tracking: tuple[str, ...] = (),
                  guesses: dict | None = None):
-        from mirrorlab.envs.moving import TargetMotion, tracking_dims
-
         super().__init__(env)
         if "target_image" not in env.observation_space.spaces:
             raise ValueError("UnderstoodTargets needs an env that observes target_image: add it to obs_keys")

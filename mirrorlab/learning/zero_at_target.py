@@ -10,6 +10,8 @@ added, and Table 5's counts stay exact.
 """
 from __future__ import annotations
 
+import copy
+
 import torch
 
 from mirrorlab.core.errors import MirrorlabError
@@ -57,8 +59,6 @@ class ZeroAtTargetPolicy(Policy):
 def with_zero_at_target(policy: Policy) -> ZeroAtTargetPolicy:
     """``policy`` acting with its mean made zero at the target: the same network, statistics and action
     spread (shared, not copied), so a policy trained without the switch can be tried with it."""
-    import copy
-
     if isinstance(policy, ZeroAtTargetPolicy):
         return policy
     ZeroAtTargetPolicy.check(policy.net)

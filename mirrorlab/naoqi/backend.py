@@ -52,6 +52,9 @@ from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.naoqi.connection import DEFAULT_URL, import_qi
 from mirrorlab.naoqi.joints import posture_time
 from mirrorlab.naoqi.video import MIRROR_CAMERA, RESOLUTIONS
+from mirrorlab.envs.pepper_body import STAND_INIT
+from mirrorlab.envs.world import PybulletWorld
+from mirrorlab.naoqi.camera import CameraSource, to_observation
 
 POSTURE_SPEED = 0.5
 """fraction of max speed of the reset's move to StandInit"""
@@ -155,8 +158,6 @@ class NaoqiWorld:
         self.low, self.high = agent.ranges[:, 0], agent.ranges[:, 1]
         self.camera = None
         if camera is not None:
-            from mirrorlab.naoqi.camera import CameraSource
-
             self.camera = CameraSource(camera, crop)
         self._session = None
         self._video_handle = None
@@ -243,8 +244,6 @@ class NaoqiWorld:
         A robot cannot be teleported, so this is a motion (blocking); speeds
         other than zero cannot be set. Reconnects first if the session dropped.
         """
-        from mirrorlab.envs.pepper_body import STAND_INIT
-
         if qd is not None and np.any(np.asarray(qd) != 0):
             raise MirrorlabError("a robot over NAOqi starts at rest: set_pose takes no joint speeds")
         if self._session is None:
@@ -285,8 +284,6 @@ class NaoqiWorld:
         return self._shadow_world().project(points, size)
 
     def _shadow_world(self):
-        from mirrorlab.envs.world import PybulletWorld
-
         self._catch_up()
         if self._shadow is None:
             self._shadow = PybulletWorld(self.agent)
@@ -338,8 +335,6 @@ class NaoqiWorld:
     # --- camera -------------------------------------------------------------
     def render(self, size: int) -> np.ndarray:
         """The mirror's picture of the robot: uint8 (3, size, size), cropped and resized."""
-        from mirrorlab.naoqi.camera import to_observation
-
         self._catch_up()
         if self.camera is not None:
             return self.camera.picture(size)

@@ -8,12 +8,21 @@ is interrupted (Ctrl-C).
 """
 from __future__ import annotations
 
+import tempfile
 import time
 
 import numpy as np
+import torch
 
+from mirrorlab import envs
 from mirrorlab.core.errors import MirrorlabError, unknown_name
-from mirrorlab.naoqi import DEFAULT_URL
+from mirrorlab.envs.pepper_body import PEPPER
+from mirrorlab.envs.sequences import SequenceSet
+from mirrorlab.human import motion
+from mirrorlab.learning.loaders import load_policy
+from mirrorlab.learning.ppo import obs_to_tensors
+from mirrorlab.naoqi.connection import DEFAULT_URL, import_qi
+from mirrorlab.naoqi.backend import _AuthenticatorFactory, _first_line
 
 REPORT_EVERY = 20
 """frames between two progress lines"""
@@ -32,15 +41,8 @@ def drive(checkpoint, url: str = DEFAULT_URL, pose: str = "hurray", clip: str | 
     thesis's 0.05 s frames); for a clip also the mean potential and the fraction
     of frames under ``threshold``.
     """
-    from mirrorlab.envs.pepper_body import PEPPER
-
     moving = {}
     if clip is not None:
-        import tempfile
-
-        from mirrorlab.human import motion
-        from mirrorlab.envs.sequences import SequenceSet
-
         targets = motion.clip_targets(clip, "pepper", speed=speed)
         folder = tempfile.mkdtemp(prefix="mirrorlab-clip-")
         path = f"{folder}/{clip}.npz"
@@ -51,11 +53,6 @@ def drive(checkpoint, url: str = DEFAULT_URL, pose: str = "hurray", clip: str | 
         raise unknown_name("Pepper pose", pose, PEPPER.named_poses)
     if int(frames) < 1:
         raise MirrorlabError(f"--frames {frames} must be a positive number of frames (0.05 s each)")
-    import torch
-
-    from mirrorlab import envs
-    from mirrorlab.learning.ppo import obs_to_tensors
-    from mirrorlab.learning.loaders import load_policy
 
     policy, ckpt = load_policy(checkpoint)
     if ckpt["env"] != "pepper":
@@ -101,9 +98,6 @@ def drive(checkpoint, url: str = DEFAULT_URL, pose: str = "hurray", clip: str | 
 def emergency_rest(url: str = DEFAULT_URL, timeout: float = 5.0, user: str | None = None,
                    password: str | None = None) -> None:
     """``ALMotion.rest()`` on the robot at ``url`` now (an eased move to rest, then stiffness off)."""
-    from mirrorlab.naoqi import import_qi
-    from mirrorlab.naoqi.backend import _AuthenticatorFactory, _first_line
-
     qi = import_qi()
     session = qi.Session()
     if user is not None:

@@ -13,6 +13,8 @@ from pathlib import Path
 import matplotlib
 from PIL import Image
 
+from mirrorlab.evaluation.tracking import REACHED_FROM, SKIP_FRAMES
+
 
 def _in_ipython() -> bool:
     try:
@@ -94,8 +96,6 @@ def tracking_plot(result, path=None, title: str = "tracking", sequence: int = 0,
     """Potential per frame of one sequence of a tracking evaluation (:class:`mirrorlab.evaluation.tracking.TrackingEvaluation`),
     like Figure 25: the threshold dashed, the first frames left out of the metrics shaded, and, for n >= 10,
     a dash-dotted line at every new target."""
-    from mirrorlab.evaluation.tracking import REACHED_FROM, SKIP_FRAMES
-
     trace = result.potential[sequence]
     fig, ax = plt.subplots(figsize=(7, 4))
     frames = range(1, len(trace) + 1)

@@ -32,9 +32,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from mirrorlab.core.checkpoint import command_line, git_commit
-from mirrorlab.core.errors import MirrorlabError
+from mirrorlab.core.errors import MirrorlabError, unknown_name
+from mirrorlab.envs import get_agent
+from mirrorlab.envs.poses import random_movement
+from mirrorlab.envs.world import PybulletWorld
+from mirrorlab.human import motion
+from mirrorlab.human.arms import GEOMETRY
+from mirrorlab.human.render import HumanWorld
 
 FORMAT = "mirrorlab-understanding-dataset"
 VERSION = 1
@@ -64,19 +71,12 @@ def chunk_seed(seed: int, split: str, index: int) -> int:
 
 def _make_chunk(task) -> int:
     """Worker: random movement for one chunk, each pose rendered, written into the open arrays."""
-    from mirrorlab.envs import get_agent
-    from mirrorlab.envs.world import PybulletWorld
-    from mirrorlab.envs.poses import random_movement
-
     agent_name, image_size, seed, split, index, start, n, paths, source = task
     agent = get_agent(agent_name)
     poses = random_movement(agent, n, chunk_seed(seed, split, index), every=EVERY)
     images, states, q = (np.load(p, mmap_mode="r+") for p in paths)
     labels_q, labels = poses.q, poses.features
     if source == "human":  # the human in the mirror, mimicking each pose the agent visited
-        from mirrorlab.human import motion
-        from mirrorlab.human.render import HumanWorld
-
         world, arm = HumanWorld(agent), motion.arm_from_agent(agent, poses.q)
         # the label is the pose the human shows, retargeted: where a pose of the agent cannot be shown (the
         # torso's elbow bent backwards; the other of two shoulder solutions), what the agent should take there
@@ -119,15 +119,10 @@ def make_dataset(env: str, out: str | Path, train: int, val: int, seed: int, ima
     ``source="human"``: each picture shows the human in the mirror mimicking the pose the agent
     visited, labelled with the agent's pose features there (the labels still come from the simulator:
     for the humanoid torso, its elbows and wrists, which the human's arms point the same way)."""
-    from mirrorlab.envs import get_agent
-    from mirrorlab.core.errors import unknown_name
-
     agent = get_agent(env)
     if source not in SOURCES:
         raise unknown_name("picture source", source, SOURCES)
     if source == "human":
-        from mirrorlab.human.arms import GEOMETRY
-
         if agent.name not in GEOMETRY:
             raise MirrorlabError(f"--source human: {env} has no arms for a human to mimic: use humanoid or pepper")
     if train < 1 or val < 1:
@@ -171,8 +166,6 @@ def make_dataset(env: str, out: str | Path, train: int, val: int, seed: int, ima
 
 
 def _progress(total: int, enabled: bool):
-    from tqdm import tqdm
-
     return tqdm(total=total, unit="pictures", desc="dataset", disable=not enabled)
 
 

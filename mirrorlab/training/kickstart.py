@@ -26,6 +26,9 @@ from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.learning.networks import NETWORKS, PixelPolicyNet
 from mirrorlab.learning.loaders import load_policy
 from mirrorlab.learning.ppo import Policy
+from mirrorlab.control.ceiling import torque_action
+from mirrorlab.envs import get_agent
+from mirrorlab.envs.world import PybulletWorld
 
 
 class JointSpaceTeacher(torch.nn.Module):
@@ -94,8 +97,6 @@ class ComputedTorqueTeacher(ControllerTeacher):
 
     def __init__(self, time_constant: float = 1.0):
         super().__init__()
-        from mirrorlab.envs import get_agent
-        from mirrorlab.envs.world import PybulletWorld
 
         self.world, self.time_constant = PybulletWorld(get_agent("humanoid")), float(time_constant)
         # PPO asks for the same rollout frames once per epoch; the controller is a pure function of a frame,
@@ -107,8 +108,6 @@ class ComputedTorqueTeacher(ControllerTeacher):
     """frames whose actions are kept (the tuned preset's rollout is 2,048)"""
 
     def action(self, q: torch.Tensor, dq: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
-        from mirrorlab.control.ceiling import torque_action
-
         q, dq, g = (x.cpu().numpy() for x in (q, dq, g))
         action = np.empty_like(g)
         for i in range(len(g)):

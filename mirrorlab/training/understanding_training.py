@@ -29,12 +29,15 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from mirrorlab.core.checkpoint import FORMAT, VERSION, command_line, git_commit
 from mirrorlab.training.dataset import load_split
 from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.training.runfolder import RunFolder
 from mirrorlab.learning.understanding import KINDS, READS, PixelReader, UnderstandingNet
+from mirrorlab.envs import get_agent
+from mirrorlab.training.loop import cpu_seconds, device
 
 
 
@@ -92,11 +95,6 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
     """Train the understanding network (or, ``network="pixels"``, the pixel reader) on
     ``dataset``; returns the run folder ``out``. ``recipe``: the task of :mod:`mirrorlab.results.recipes`
     that runs this training, recorded in run.json and the checkpoints."""
-    from tqdm import tqdm
-
-    from mirrorlab.envs import get_agent
-    from mirrorlab.training.loop import cpu_seconds, device
-
     if epochs < 1 or batch < 1 or not lr > 0:
         raise MirrorlabError(f"--epochs {epochs} --batch {batch} --lr {lr}: all must be positive")
     if network not in KINDS:

@@ -28,6 +28,7 @@ from torch import nn
 
 from mirrorlab.learning import ppo
 from mirrorlab.course.exercises import Rules, call, expect_answer, fail, is_close, passed
+from mirrorlab.learning.networks import CoordinationNet
 
 LOG_PROB_RULES = Rules(forbidden_objects=((ppo.gaussian_log_prob, "write the log-density with torch operations"),))
 GAE_RULES = Rules(forbidden_objects=((ppo.compute_gae, "write the backward recursion yourself"),))
@@ -226,8 +227,6 @@ _UPDATE_MISTAKES = [
 def _update_case():
     """A small modular policy and a fixed batch of 192 samples whose stored log-probs differ from
     the policy's (so that ratios leave [0.8, 1.2] from the first minibatch on)."""
-    from mirrorlab.learning.networks import CoordinationNet
-
     torch.manual_seed(6)
     policy = ppo.Policy(CoordinationNet(6, 4, 2, hidden=32), 2, std=math.exp(-0.6), learned_std=False)
     g = torch.Generator().manual_seed(6)

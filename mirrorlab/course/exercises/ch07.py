@@ -21,6 +21,9 @@ from types import SimpleNamespace
 import numpy as np
 
 from mirrorlab.course.exercises import KEEP_INPUTS, Rules, call, expect_answer, fail, passed, to_numpy
+from mirrorlab.envs import get_agent, make
+from mirrorlab.envs.actuators import ArmatureActuator
+from mirrorlab.envs.world import PybulletWorld
 
 KINEMATICS_RULES = Rules(forbidden={n: "compute the key points with cos and sin, pybullet is what the check "
                                        "compares with" for n in ("pybullet", "PybulletWorld", "getLinkState")})
@@ -43,9 +46,6 @@ def _kinematics(q1, q2, combine=True, add_elbow=True, swap=False):
 
 def check_forward_kinematics(forward_kinematics) -> None:
     """``forward_kinematics(q)``: joint angles (2,) in radians -> (4,) elbow x, y, hand x, y in metres."""
-    from mirrorlab.envs import get_agent
-    from mirrorlab.envs.world import PybulletWorld
-
     world = PybulletWorld(get_agent("reacher"))
     try:
         for q in [np.array([0.0, 0.0]), np.array([0.6, -1.1]), np.array([2.5, 1.9]), np.array([-2.0, 3.0])]:
@@ -89,8 +89,6 @@ class _Joints:
 
 def reference_armature_step(q, dq, action, scale, damping, armature, duration):
     """(q, dq) after ``duration`` seconds: ``ArmatureActuator.frame`` itself, on a stand-in world."""
-    from mirrorlab.envs.actuators import ArmatureActuator
-
     world = _Joints(q, dq, duration)
     ArmatureActuator(scale=scale, damping=damping, armature=armature).frame(world, np.asarray(action), 1)
     return world.q, world.dq
@@ -146,8 +144,6 @@ def check_armature_step(armature_step) -> None:
 
 def check_potential(potential) -> None:
     """``potential(features, target_features)``: two (F,) arrays -> D, one float (m or rad)."""
-    from mirrorlab.envs import make
-
     # a made-up pair first: its differences have mixed signs, which tells the mistakes apart
     pairs = [(np.array([0.3, -0.1, 0.2, 0.5]), np.array([0.0, 0.3, -0.2, 0.1]), math.sqrt(0.57))]
     env = make("reacher", obs_keys=("state",))

@@ -20,7 +20,9 @@ from mirrorlab.training import understanding_training as _understand
 
 from mirrorlab.learning import understanding as _understanding
 from mirrorlab.course.exercises import Rules, call, expect_answer, expect_dtype, fail, is_close, passed, to_numpy
-from mirrorlab.learning.understanding import to_float_image
+from mirrorlab.learning.understanding import UnderstandingNet, to_float_image
+from mirrorlab.envs import get_agent
+from mirrorlab.training.understanding_training import point_errors
 
 FLOAT_IMAGE_RULES = Rules(forbidden_objects=((_understanding.to_float_image, "write the conversion yourself"),))
 FIT_RULES = Rules(forbidden_objects=((_understand.train_understanding, "write the loop yourself"),),
@@ -105,8 +107,6 @@ def _fit_case():
 
 
 def _run_fit(fn, images, states, name=None, **options):
-    from mirrorlab.learning.understanding import UnderstandingNet
-
     torch.manual_seed(9)
     net = UnderstandingNet(4, image_size=29)
     generator = torch.Generator().manual_seed(10)
@@ -152,9 +152,6 @@ def reference_keypoint_errors(pred, true):
 
 
 def check_keypoint_errors(fn) -> None:
-    from mirrorlab.envs import get_agent
-    from mirrorlab.training.understanding_training import point_errors
-
     rng = np.random.default_rng(4)
     true = rng.uniform(-0.4, 0.4, (50, 4)).astype(np.float32)
     pred = true + rng.normal(0, [0.01, 0.02, 0.03, 0.005], (50, 4)).astype(np.float32)

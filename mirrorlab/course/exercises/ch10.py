@@ -17,6 +17,9 @@ from torch.nn import functional as F
 
 from mirrorlab.training import graft as _graft
 from mirrorlab.course.exercises import KEEP_INPUTS, Rules, call, expect_answer, fail, passed
+from mirrorlab.learning.networks import CoordinationNet
+from mirrorlab.learning.ppo import Policy
+from mirrorlab.training.graft import compose_readout
 
 
 def _no_stacked_conv(op, args, kwargs):
@@ -64,9 +67,6 @@ def check_split_first_conv(fn) -> None:
 
 
 def _teacher_and_batch(seed: int):
-    from mirrorlab.learning.networks import CoordinationNet
-    from mirrorlab.learning.ppo import Policy
-
     torch.manual_seed(seed)
     teacher = Policy(CoordinationNet(6, 4, 2, hidden=16), 2, std=0.5, learned_std=False)
     g = torch.Generator().manual_seed(seed)
@@ -116,8 +116,6 @@ def _reference_kickstart_loss(student_mean, teacher, obs):
 
 
 def reference_read_through(w_target, mu, sigma, read_w, read_b):
-    from mirrorlab.training.graft import compose_readout
-
     return compose_readout(w_target, mu, sigma, read_w, read_b)
 
 

@@ -18,6 +18,8 @@ import torch
 
 from mirrorlab.learning import zero_at_target
 from mirrorlab.course.exercises import Rules, call, expect_answer, fail, passed
+from mirrorlab.envs.pepper import JOINT_RANGES, MAX_SPEEDS, STAND_INIT
+from mirrorlab.learning.networks import CoordinationNet
 
 ZERO_RULES = Rules(forbidden_objects=((zero_at_target.at_target, "build the still observation yourself"),
                                       (zero_at_target.pose_part, "take the pose part of the state yourself")),
@@ -39,8 +41,6 @@ def reference_next_command(command, action, low, high, max_speeds, frame_s):
 
 
 def _cases():
-    from mirrorlab.envs.pepper import JOINT_RANGES, MAX_SPEEDS, STAND_INIT
-
     low, high = np.array(JOINT_RANGES).T
     rng = np.random.default_rng(12)
     yield np.array(STAND_INIT), np.zeros(12), low, high, np.array(MAX_SPEEDS), 0.05
@@ -85,8 +85,6 @@ def _written_zero_at_target_mean(net, obs):
 
 def check_zero_at_target_mean(fn) -> None:
     """``fn(net, obs)``: obs "state" (B, 24), "target_state" (B, 12) -> action means (B, 12), zero at the target."""
-    from mirrorlab.learning.networks import CoordinationNet
-
     torch.manual_seed(12)
     net = CoordinationNet(24, 12, 12, hidden=32)
     g = torch.Generator().manual_seed(12)

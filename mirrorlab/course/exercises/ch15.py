@@ -13,9 +13,11 @@ answers (the tests feed them to the checks).
 """
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from mirrorlab.course.exercises import call, expect_answer, fail, passed
+from mirrorlab.naoqi.camera import to_observation
 
 
 def reference_cycle_starts(durations, period):
@@ -58,8 +60,6 @@ def check_cycle_starts(fn) -> None:
 
 
 def reference_camera_observation(rgb, size):
-    from mirrorlab.naoqi.camera import to_observation
-
     return to_observation(np.asarray(rgb, dtype=np.uint8), int(size))
 
 
@@ -73,8 +73,6 @@ def _pictures():
 
 
 def check_camera_observation(fn) -> None:
-    import cv2
-
     for rgb, size in _pictures():
         want = reference_camera_observation(rgb, size)
         got = call(fn, rgb.copy(), size, name="camera_observation")
