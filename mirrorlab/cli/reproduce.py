@@ -2,9 +2,11 @@
 every result from its recipe (locally or on Ray), evaluate it and, with --ship, put it into data/."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from mirrorlab.cli.validate import POSES, SEED, existing, whole, writable
 from mirrorlab.core.errors import MirrorlabError, unknown_name
-from mirrorlab.core.paths import DATA
+from mirrorlab.core.paths import DATA, FIGURES
 from mirrorlab.results.recipes import RECIPES, ROWS, plan
 from mirrorlab.results.reproduce import evaluate_runs, reproduce
 from mirrorlab.results.retrain import check_ray_address, describe, retrain
@@ -26,8 +28,8 @@ def add_parser(sub) -> None:
     p.add_argument("--only", nargs="+", metavar="NAME", default=None,
                    help="with --retrain: only these recipes (--plan lists them)")
     p.add_argument("--seeds", type=whole(1, "seeds"), default=None,
-                   help="with --retrain: the first N training seeds of each recipe (default: each recipe's own, "
-                        "3 for the headline rows)")
+                   help="the first N training seeds of each recipe (default: each recipe's own, 3 for the headline "
+                        "rows); without --retrain: evaluate the shipped seeds (data/seed<N>/) into figures/seeds/")
     p.add_argument("--jobs", type=whole(1, "jobs"), default=1, help="with --retrain: stages run at once, one core each (1)")
     p.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
                    help="with --retrain: run each stage as a Ray task, on a local Ray instance or on the cluster "
@@ -42,7 +44,28 @@ def add_parser(sub) -> None:
 
 
 def run(a) -> int:
-    return _retrain(a) if a.retrain else _reproduce(a)
+    return _retrain(a) if a.retrain else _seeds(a) if a.seeds is not None else _reproduce(a)
+
+
+def _seeds(a) -> int:
+    """``--seeds N``: every table row on each of the first N shipped training seeds, into figures/seeds/."""
+    given = [f for f, v in (("--ray", a.ray), ("--poses", a.poses), ("--hurray-tries", a.hurray_tries))
+             if v is not None]
+    given += [f for f, v in (("--jobs", a.jobs != 1), ("--runs", a.runs != "runs"), ("--plan", a.plan),
+                             ("--ship", a.ship)) if v]
+    if given:
+        raise MirrorlabError(f"{given[0]} is for retraining, not for --seeds alone: add --retrain")
+    for name in a.only or []:
+        if name not in RECIPES:
+            raise MirrorlabError(f"--only: {unknown_name('recipe', name, RECIPES)}")
+    if a.data:
+        existing("--data", a.data, "folder", "give the folder of shipped runs (default: the checkout's data/)")
+    out = Path(a.figures or FIGURES) / "seeds"
+    writable("--figures", out.parent, "folder")
+    chosen = [r for r in ROWS if a.only is None or r.recipe in a.only]
+    evaluate_runs(a.data or DATA, rows=chosen, seeds=a.seeds, seed=a.seed, out=out, progress=not a.no_progress,
+                  shipped=True)
+    return 0
 
 
 def _reproduce(a) -> int:

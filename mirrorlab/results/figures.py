@@ -24,7 +24,7 @@ from mirrorlab.evaluation.still import make_test_env
 from mirrorlab.results.table_10 import TABLE_10_POLICIES
 from mirrorlab.learning.loaders import load_policy
 from mirrorlab.learning.ppo import act_on
-from mirrorlab.results.plots import potential_plot, training_curve
+from mirrorlab.results.plots import compact_png, potential_plot, training_curve
 
 
 def pose_frames(policy, ckpt: dict, path: Path, seed: int, targets: str = "ground-truth", poses: int = 3) -> None:
@@ -44,6 +44,7 @@ def pose_frames(policy, ckpt: dict, path: Path, seed: int, targets: str = "groun
     img = np.concatenate(rows, 0)
     path.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(path), img[:, :, ::-1])
+    compact_png(path)
 
 
 def episode_gif(policy, ckpt: dict, path: Path, seed: int, targets: str = "ground-truth", frames: int = 150,

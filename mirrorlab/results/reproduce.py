@@ -28,10 +28,12 @@ import torch
 from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.core.paths import DATA, FIGURES, in_repo
 from mirrorlab.results.table_10 import TABLE_10
-from mirrorlab.results.cpu import cpu_markdown, recipe_cpu_s
+from mirrorlab.results.cpu import cpu_markdown, recipe_cpu_s, shipped_cpu_s
 from mirrorlab.results.figures import tracking_figure
 from mirrorlab.results.markdown import compare_counts, results_markdown, seeds_markdown, write_results
 from mirrorlab.results.recipes import RECIPES, ROWS, UNDERSTANDING, recipe_env, seeds_of, stage_folder
+from mirrorlab.results.retrain import DONE_FILE
+from mirrorlab.results.ship import RECIPE_FILE, shipped_folder
 from mirrorlab.results.tables import (evaluate_row, evaluate_shipped, row_name, table_5, table_10_group,
                                       understanding_errors)
 
@@ -156,11 +158,19 @@ def _same_evaluation(entry: dict, row, fingerprint: dict, checkpoint: Path) -> b
     return (entry.get("git_commit"), entry.get("trained_frames")) == (meta["git_commit"], meta["frames"])
 
 
+def result_folder(runs: Path, recipe, seed: int, shipped: bool) -> Path:
+    """The folder of ``recipe``'s result at ``seed``: its last stage's under a runs folder, or where it ships."""
+    return shipped_folder(runs, recipe.name, seed) if shipped else stage_folder(runs, recipe.name, seed,
+                                                                                recipe.result.name)
+
+
 def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int | None = None, seed: int = 2026,
-                  out: str | Path | None = None, progress: bool = True) -> list[dict]:
+                  out: str | Path | None = None, progress: bool = True, shipped: bool = False) -> list[dict]:
     """Evaluate every row of ``rows`` (default :data:`mirrorlab.results.recipes.ROWS`) on each seed its recipe
     was retrained on under ``runs``; write ``results.md`` and ``results.json`` to ``out`` (default:
-    ``runs``). A seed whose result is not finished yet is left out of its row, and said so.
+    ``runs``). A seed whose result is not finished yet is left out of its row, and said so. ``shipped``: ``runs``
+    is a ``data/`` folder, each seed's result in its :func:`~mirrorlab.results.ship.shipped_folder`
+    (``reproduce --seeds``: the shipped seeds, without retraining).
 
     A row and seed that ``out/results.json`` already holds for the same checkpoint file (its SHA-256, and the
     understanding network's), poses and evaluation seed is taken from there, not evaluated again: a retrain
@@ -173,15 +183,15 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
         recipe = recipes[row.recipe]
         entries, missing = [], []
         for s in seeds_of(recipe, seeds):
-            folder = stage_folder(runs, recipe.name, s, recipe.result.name)
-            if not (folder / "stage.json").exists():
+            folder = result_folder(runs, recipe, s, shipped)
+            if not (folder / (RECIPE_FILE if shipped else DONE_FILE)).exists():
                 missing.append(s)
                 continue
             path = folder / recipe.checkpoint
             understanding = None
             if row.targets == "understand":
                 reader = recipes[UNDERSTANDING[recipe_env(recipe)]]
-                understanding = stage_folder(runs, reader.name, s, reader.result.name) / reader.checkpoint
+                understanding = result_folder(runs, reader, s, shipped) / reader.checkpoint
             fingerprint = {"checkpoint_sha256": file_sha256(path),
                            **({"understanding_sha256": file_sha256(understanding)} if understanding else {})}
             before = next((e for e in earlier.get(row.title, {}).get("seeds", []) if e["training_seed"] == s), None)
@@ -194,7 +204,7 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
                 print(f"== {row.title}, seed {s}")
             _, ckpt, _, summary, _ = evaluate_row(row, path, understanding, seed, progress=progress)
             entry = {"training_seed": s, **summary, "checkpoint": in_repo(path), "trained_frames": ckpt["frames"],
-                     "cpu_s": recipe_cpu_s(runs, recipe, s), "git_commit": ckpt["git_commit"], **fingerprint}
+                     "cpu_s": (shipped_cpu_s if shipped else recipe_cpu_s)(runs, recipe, s), "git_commit": ckpt["git_commit"], **fingerprint}
             entries.append(entry)
         rates = [e["success_rate"] for e in entries]
         results.append({"table": row.table, "title": row.title, "recipe": row.recipe, "thesis": row.thesis,
@@ -208,7 +218,7 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
     order.update({t: len(ROWS) + i for i, t in enumerate(earlier) if t not in order})
     results = sorted(results + kept, key=lambda r: order.get(r["title"], len(order)))
     out.mkdir(parents=True, exist_ok=True)
-    md = seeds_markdown(results, seed) + cpu_markdown(runs, recipes)
+    md = seeds_markdown(results, seed) + cpu_markdown(runs, recipes, shipped_cpu_s if shipped else recipe_cpu_s)
     write_results(out, md, {"eval_seed": seed, "rows": results})
     if progress:
         print()

@@ -22,7 +22,7 @@ from mirrorlab.learning.understanding import UnderstandingNet
 from mirrorlab.results.experiments import TABLE_5
 from mirrorlab.results.figures import row_figures
 from mirrorlab.results.recipes import RECIPES, UNDERSTANDING, recipe_env, recipe_frames
-from mirrorlab.results.retrain import RECIPE_FILE
+from mirrorlab.results.ship import RECIPE_FILE
 from mirrorlab.training.runfolder import read_log
 
 
