@@ -8,6 +8,10 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 os.environ.setdefault("PYTHONWARNINGS", "ignore")
 
+SMALL = {"num_envs": 2, "rollout_steps": 256, "minibatch_size": 128, "epochs": 4, "vector": "sync",
+         "test_every": 1024, "test_episodes": 1, "test_poses": 0}
+"""the settings of the tests' short training runs: two envs, small batches, no periodic pose test"""
+
 
 def run_cli(*args, timeout=300, check=False):
     """``python -m mirrorlab ARGS`` in a subprocess; returns the CompletedProcess."""

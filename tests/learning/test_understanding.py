@@ -308,7 +308,7 @@ def test_a_target_reader_reads_the_target_alone_and_grafts_a_combined_run(small_
     from mirrorlab.learning.loaders import load_pixel_reader
     from mirrorlab.training.understanding_training import train_understanding
 
-    from test_training import SMALL
+    from conftest import SMALL
 
     out = train_understanding(small_dataset, tmp_path / "tpx", epochs=3, batch=64, lr=1e-3, progress=False,
                               network="target-pixels")

@@ -76,8 +76,11 @@ def test_cli_errors_are_one_line(cli):
     p = cli("reproduce", "--retrain", "--only", "nope")
     assert p.returncode == 2 and "unknown recipe 'nope'" in error_line(p.stderr)
     assert len(error_line(p.stderr).splitlines()) == 1
-    p = cli("reproduce", "--seeds", "2")
-    assert p.returncode == 2 and error_line(p.stderr) == "mirrorlab: error: --seeds is for retraining: add --retrain"
+    p = cli("reproduce", "--seeds", "2", "--plan")
+    assert p.returncode == 2 and error_line(p.stderr) == ("mirrorlab: error: --plan is for retraining, not for "
+                                                          "--seeds alone: add --retrain")
+    p = cli("reproduce", "--only", "reacher-modular")
+    assert p.returncode == 2 and error_line(p.stderr) == "mirrorlab: error: --only is for retraining: add --retrain"
 
 
 def _check_finished(runs: Path):
@@ -119,7 +122,7 @@ def test_tiny_plan_runs_on_a_local_ray_instance(tmp_path):
 
 SCRIPT = """
 import sys
-sys.path.insert(0, {tests!r})
+sys.path[:0] = [{here!r}, {tests!r}]  # this test's folder, and tests/ for conftest
 from test_retrain import tiny_recipes
 from mirrorlab.results.recipes import plan
 from mirrorlab.results.retrain import retrain
@@ -144,7 +147,7 @@ def test_a_stage_finished_after_the_plan_was_made_is_not_run_again(tmp_path, cap
 def test_killed_plan_resumes_and_skips_the_finished_stage(tmp_path):
     frames = 40_960
     script = tmp_path / "plan.py"
-    script.write_text(SCRIPT.format(tests=str(ROOT / "tests"), runs=str(tmp_path / "runs"), frames=frames))
+    script.write_text(SCRIPT.format(here=str(Path(__file__).parent), tests=str(ROOT / "tests"), runs=str(tmp_path / "runs"), frames=frames))
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen([sys.executable, str(script)], cwd=ROOT, env=env, start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -231,6 +234,25 @@ def test_ship_puts_each_seed_slim_into_data(tmp_path):
     [stage] = made["stages"]
     assert made["recipe"] == "tiny-b" and made["frames"] == 2048 and made["cpu_s"] == stage["cpu_s"] > 0
     assert stage["settings"]["overrides"]["init_policy"] == "runs/tiny-a/seed0/policy/last.pt"
+
+
+def test_the_shipped_seeds_are_evaluated_without_retraining(tmp_path):
+    """reproduce --seeds: each shipped seed of a row evaluated from data/, a seed that does not ship said so."""
+    from mirrorlab.results.recipes import Row
+    from mirrorlab.results.reproduce import evaluate_runs
+    from mirrorlab.results.ship import ship
+
+    recipes = tiny_recipes()
+    recipes["tiny-a"] = dataclasses.replace(recipes["tiny-a"], seeds=(0, 1, 2))
+    retrain(plan(runs=tmp_path / "runs", recipes=recipes, seeds=2), progress=False, poll_s=0.2)
+    ship(tmp_path / "runs", tmp_path / "data", recipes)
+    row = Row("8", "tiny", "tiny-a", "-", poses=3)
+    [result] = evaluate_runs(tmp_path / "data", rows=[row], recipes=recipes, seed=2026, out=tmp_path / "seeds",
+                             progress=False, shipped=True)
+    assert [e["training_seed"] for e in result["seeds"]] == [0, 1] and result["missing_seeds"] == [2]
+    assert result["seeds"][1]["checkpoint"].endswith("data/seed1/tiny-a/last.pt")
+    assert result["seeds"][1]["cpu_s"] > 0  # from its recipe.json
+    assert "tiny" in (tmp_path / "seeds/results.md").read_text()
 
 
 def test_ship_never_overwrites_a_folder_another_run_made(tmp_path):

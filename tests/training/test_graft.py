@@ -118,7 +118,7 @@ def test_a_pixel_run_starts_from_its_own_approach_or_a_modular_one():
 def test_train_starts_a_semi_modular_run_from_a_modular_checkpoint(tmp_path):
     from mirrorlab.training.loop import train
 
-    from test_training import SMALL
+    from conftest import SMALL
 
     # lr 0: what the run saves is what it started from: the modular weights, grown
     run = train(approach="semi-modular", frames=512, out=tmp_path / "run", progress=False,

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import ROOT, error_line
+from conftest import ROOT, SMALL, error_line
 
 from mirrorlab.core.checkpoint import load_checkpoint
 from mirrorlab.core.paths import DATA
@@ -20,8 +20,6 @@ from mirrorlab.learning.zero_at_target import ZeroAtTargetPolicy
 # test_poses 0: a periodic pose evaluation (40 poses x 300 frames) costs more than the 1024 frames of
 # training between tests, and made the kill-and-resume run take ~270 s alone, past its timeout on a busy CI
 # machine; the tests that are about pose evaluation turn it on themselves
-SMALL = {"num_envs": 2, "rollout_steps": 256, "minibatch_size": 128, "epochs": 4, "vector": "sync",
-         "test_every": 1024, "test_episodes": 1, "test_poses": 0}
 SMALL_SET = [x for k, v in SMALL.items() for x in ("--set", f"{k}={v}")]
 
 
