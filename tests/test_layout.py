@@ -68,3 +68,32 @@ def test_ppo_knows_nothing_of_the_extensions():
                  "retry_missed", "episode_frames", "best_by", "test_every", "vector"):
         assert word not in code, f"ppo.py's code mentions {word!r}: it belongs in its extension's module"
     assert not (_imports()["mirrorlab.learning.ppo"] - {"mirrorlab.core.errors"}), "ppo.py imports mirrorlab modules"
+
+
+def _imports_inside_functions(path) -> list[int]:
+    """The lines of the mirrorlab imports inside a function of ``path``."""
+    lines = []
+    for fn in ast.walk(ast.parse(path.read_text())):
+        if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for node in ast.walk(fn):
+                if (isinstance(node, ast.ImportFrom) and (node.module or "").startswith("mirrorlab")) or (
+                        isinstance(node, ast.Import) and any(a.name.startswith("mirrorlab") for a in node.names)):
+                    lines.append(node.lineno)
+    return sorted(set(lines))
+
+
+def test_modules_are_short_and_import_mirrorlab_at_their_top():
+    """One concept a module: none over 500 lines, the command line's entry point under 150; the arrows between
+    modules visible at their tops (an import inside a function only for an optional heavy dependency)."""
+    long = {p.relative_to(ROOT).as_posix(): n for p in PACKAGE.rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > 500}
+    assert long == {}, f"modules over 500 lines: {long}"
+    assert len((PACKAGE / "__main__.py").read_text().splitlines()) < 150
+    inside = {p.relative_to(ROOT).as_posix(): lines for p in PACKAGE.rglob("*.py")
+              if (lines := _imports_inside_functions(p))}
+    assert sum(map(len, inside.values())) <= 10, f"mirrorlab imports inside functions: {inside}"
+
+
+def test_an_import_inside_a_function_is_found(tmp_path):
+    (tmp_path / "m.py").write_text("import os\n\ndef f():\n    from mirrorlab.core import paths\n    return paths\n")
+    assert _imports_inside_functions(tmp_path / "m.py") == [4]
