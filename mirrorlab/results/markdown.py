@@ -81,7 +81,7 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
         f"{seed} (never used in training or to choose anything), exact (the policies act in float64: the same "
         "counts on any x86 CPU and thread count). Written by `make reproduce`. Frames: the recipe's own stages, "
         "and in brackets with the recipes it builds on (a policy it starts from, a teacher, a dataset); CPU h: "
-        "the recipe's own stages on seed 0. Every training seed of the headline recipes, as far as the retrain has got: `runs/results.md`.",
+        "the recipe's own stages on seed 0. Every shipped training seed of the headline recipes: [seeds/results.md](seeds/results.md) (`python -m mirrorlab reproduce --seeds 3`).",
         *rows_markdown(results),
         "",
         "## Table 5: parameters", "", "| network | thesis | mirrorlab |", "|---|---|---|"]
