@@ -30,7 +30,8 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-DATA = ROOT / "data"
+DATA = Path.cwd() / "data"
+"""the data/ of the tree the cases run in (each run's working folder): base and checkout each read their own"""
 REACHER_POLICY = dict(gamma=0.99, train_episode_frames=200, retry_missed=0.8)
 PIXEL = dict(epochs=5, gamma=0.99, retry_missed=0.5, lr=5e-5, teacher_coef=1.0, best_by="poses", test_poses=4)
 BASE = dict(vector="sync", test_every=2048, test_episodes=1, test_poses=4)
@@ -60,7 +61,10 @@ def run_cases(out: Path, names: list[str]) -> None:
     """Train each case into ``out/<case>`` with the mirrorlab on ``sys.path`` (this process's)."""
     import torch
 
-    from mirrorlab.training.loop import train
+    try:
+        from mirrorlab.training.loop import train
+    except ImportError:  # a base commit from before the subpackages, where train lives in mirrorlab.training
+        from mirrorlab.training import train
 
     torch.set_num_threads(1)
     for name in names:
