@@ -15,7 +15,6 @@ recipe's CPU time (:mod:`mirrorlab.results.cpu`).
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import multiprocessing
 import time
@@ -30,6 +29,7 @@ from mirrorlab.core.paths import DATA, FIGURES, in_repo
 from mirrorlab.results.table_10 import TABLE_10
 from mirrorlab.results.cpu import cpu_markdown, recipe_cpu_s, shipped_cpu_s
 from mirrorlab.results.figures import tracking_figure
+from mirrorlab.results.manifest import sha256
 from mirrorlab.results.markdown import compare_counts, results_markdown, seeds_markdown, write_results
 from mirrorlab.results.recipes import RECIPES, ROWS, UNDERSTANDING, recipe_env, seeds_of, stage_folder
 from mirrorlab.results.retrain import DONE_FILE
@@ -127,15 +127,6 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
 
 # --- the retrained recipes, on every seed (reproduce --retrain) ------------------------------------------------
 
-def file_sha256(path: Path) -> str:
-    """The SHA-256 of a file's bytes, hex."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def _earlier_results(out: Path, seed: int) -> dict[str, dict]:
     """The rows an earlier :func:`evaluate_runs` wrote to ``out/results.json`` at the same evaluation seed, by
     title ({} when there are none)."""
@@ -192,8 +183,8 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
             if row.targets == "understand":
                 reader = recipes[UNDERSTANDING[recipe_env(recipe)]]
                 understanding = result_folder(runs, reader, s, shipped) / reader.checkpoint
-            fingerprint = {"checkpoint_sha256": file_sha256(path),
-                           **({"understanding_sha256": file_sha256(understanding)} if understanding else {})}
+            fingerprint = {"checkpoint_sha256": sha256(path),
+                           **({"understanding_sha256": sha256(understanding)} if understanding else {})}
             before = next((e for e in earlier.get(row.title, {}).get("seeds", []) if e["training_seed"] == s), None)
             if before is not None and _same_evaluation(before, row, fingerprint, path):
                 if progress:
