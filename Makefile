@@ -38,9 +38,10 @@ test-fast: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/speed.py
 
-## notebooks: re-run every notebook in place, storing its outputs
+## notebooks: re-run every notebook in place, storing its outputs (their pictures in a 256-colour palette)
 notebooks: $(STAMP)
 	OMP_NUM_THREADS=1 MIRRORLAB_BF16=0 $(BIN)/python -m jupyter nbconvert --to notebook --execute --inplace notebooks/*.ipynb
+	$(BIN)/python -m mirrorlab.course.images notebooks/*.ipynb
 
 ## student-copy: the notebooks with their solutions replaced by `raise NotImplementedError()`, in student/
 student-copy: $(STAMP)

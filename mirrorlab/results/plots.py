@@ -6,6 +6,7 @@ CI and notebooks alike.
 """
 from __future__ import annotations
 
+import io
 import math
 import os
 from pathlib import Path
@@ -29,12 +30,21 @@ if not os.environ.get("DISPLAY") and not _in_ipython():
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+def compact_png_bytes(png: bytes) -> bytes:
+    """A PNG re-encoded with a palette of 256 colours. figures/ and the chapters' stored outputs ship in every
+    clone: a plot's few colours and their antialiased edges, or a rendered frame, look the same in a palette and
+    take a third of the bytes of full colour (figures/'s 50 PNGs: 3.4 MB -> 1.2 MB)."""
+    image = Image.open(io.BytesIO(png))
+    if image.mode == "P":  # in a palette already: as it is
+        return png
+    out = io.BytesIO()
+    image.convert("RGB").quantize(256, method=Image.Quantize.MEDIANCUT).save(out, "PNG", optimize=True)
+    return out.getvalue()
+
+
 def compact_png(path: str | Path) -> None:
-    """Re-encode the PNG at ``path`` with a palette of 256 colours. figures/ ships in every clone: a plot's few
-    colours and their antialiased edges, or a rendered frame, look the same in a palette and take a third of the
-    bytes of full colour (50 figures: 3.4 MB -> 1.2 MB)."""
-    image = Image.open(path)
-    image.convert("RGB").quantize(256, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+    """The PNG file at ``path`` re-encoded in place by :func:`compact_png_bytes`."""
+    Path(path).write_bytes(compact_png_bytes(Path(path).read_bytes()))
 
 
 def _save(fig, path):
