@@ -122,11 +122,18 @@ def table_10_lines(results: list[dict]) -> list[str]:
                 f"`data/{c}`" for c in dict.fromkeys(r["checkpoint"] for r in results)) + "."]
 
 
-def seeds_markdown(results: list[dict], seed: int) -> str:
-    """The retrained tables: each seed's count, the mean and the min-max over seeds, and each recipe's CPU time."""
+def seeds_markdown(results: list[dict], seed: int, shipped: bool = False) -> str:
+    """The retrained tables: each seed's count, the mean and the min-max over seeds, and each recipe's CPU time;
+    ``shipped``: of the shipped seeds (``reproduce --seeds``), not of a runs folder."""
     width = max((len(r["seeds"]) + len(r["missing_seeds"]) for r in results), default=1)
-    lines = ["# Results: every recipe retrained from scratch", "",
-             f"Written by `python -m mirrorlab reproduce --retrain`. Pose evaluation by the thesis code's protocol, "
+    if shipped:
+        heading = "every shipped training seed"
+        made = ("Written by `python -m mirrorlab reproduce --seeds 3` from the shipped results (`data/<recipe>/` for "
+                "seed 0, `data/seed<N>/<recipe>/` for the others), without retraining; \"not yet\": a seed that "
+                "does not ship. ")
+    else:
+        heading, made = "every recipe retrained from scratch", "Written by `python -m mirrorlab reproduce --retrain`. "
+    lines = [f"# Results: {heading}", "", f"{made}Pose evaluation by the thesis code's protocol, "
              f"exact (float64), test poses of evaluation seed {seed}; each training seed's count, then the mean "
              f"and the range over seeds. CPU time: the recipe's own stages on that seed (its dependencies' are "
              f"theirs), in hours."]

@@ -209,7 +209,7 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
     order.update({t: len(ROWS) + i for i, t in enumerate(earlier) if t not in order})
     results = sorted(results + kept, key=lambda r: order.get(r["title"], len(order)))
     out.mkdir(parents=True, exist_ok=True)
-    md = seeds_markdown(results, seed) + cpu_markdown(runs, recipes, shipped_cpu_s if shipped else recipe_cpu_s)
+    md = seeds_markdown(results, seed, shipped) + cpu_markdown(runs, recipes, shipped_cpu_s if shipped else recipe_cpu_s)
     write_results(out, md, {"eval_seed": seed, "rows": results})
     if progress:
         print()
