@@ -45,3 +45,13 @@ def rejects(check, wrong, words: str, name: str | None = None) -> str:
     assert words in message, message
     assert "\n" not in message and message.count(". ") == 0, f"not one sentence: {message}"
     return message
+
+
+def own_copy(fn):
+    """A check's reference function as a function object of its own, for building wrong answers from it:
+    the checks reject an answer that calls the reference itself."""
+    import types
+
+    copied = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__)
+    copied.__kwdefaults__ = fn.__kwdefaults__
+    return copied

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import rejects
+from conftest import own_copy, rejects
 from mirrorlab.course.exercises import ExerciseFailed, ch06
 
 
@@ -74,7 +74,29 @@ def _gae_by_mirrorlab(r, v, d, nv, gamma, lam):
     return compute_gae(r, v, d, nv, gamma, lam)[0]
 
 
+def _glp_float32(a, m, ls):
+    return _glp_torch_ok(a.float(), m.float(), ls.float())
+
+
+def _gae_float32(r, v, d, nv, gamma, lam):
+    return _gae(r.float(), v.float(), d.float(), nv.float(), gamma, lam)
+
+
+def _gae_catching_the_reference(r, v, d, nv, gamma, lam):
+    try:
+        return ch06._reference_gae(r, v, d, nv, gamma, lam)
+    except Exception:  # noqa: BLE001 - an answer that hides the failure is still caught
+        return _gae(r, v, d, nv, gamma, lam)
+
+
 WRONG = [
+    ("gaussian_log_prob", lambda a, m, ls: ch06.REFERENCE["gaussian_log_prob"](a, m, ls),
+     "calls the reference answer `ch06.REFERENCE['gaussian_log_prob']`"),
+    ("gae", lambda *args: ch06.REFERENCE["gae"](*args), "calls the reference answer `_reference_gae`"),
+    ("gae", lambda *args: ch06._reference_gae(*args), "calls the reference answer `_reference_gae`"),
+    ("gae", _gae_catching_the_reference, "calls the reference answer `_reference_gae`"),
+    ("gaussian_log_prob", _glp_float32, "returns float32 for float64 inputs: keep the input's dtype"),
+    ("gae", _gae_float32, "returns float32 for float64 inputs: keep the input's dtype"),
     ("gaussian_log_prob", _glp_no_sum, "one log-probability per action dimension"),
     ("gaussian_log_prob", _glp_std, "divides by 2 std"),
     ("gaussian_log_prob", _glp_no_const, "-0.5 log(2 pi)"),
@@ -89,9 +111,15 @@ WRONG = [
 ]
 
 
-@pytest.mark.parametrize("name, wrong, words", WRONG, ids=[w[1].__name__.lstrip("_") for w in WRONG])
+@pytest.mark.parametrize("name, wrong, words", WRONG, ids=[f"{i}-{w[1].__name__.lstrip('_')}" for i, w in enumerate(WRONG)])
 def test_wrong_answer_gets_its_sentence(name, wrong, words):
     rejects(ch06.CHECKS[name], wrong, words)
+
+
+@pytest.mark.parametrize("name", list(ch06.CHECKS))
+def test_the_reference_solution_passes(name, capsys):
+    ch06.CHECKS[name](ch06.REFERENCE[name])
+    assert capsys.readouterr().out.startswith(f"correct: {name}")
 
 
 def test_an_equivalent_answer_passes(capsys):
@@ -107,16 +135,19 @@ def test_an_unrecognised_mistake_still_fails_with_the_value():
 
 # --- the update: its mistakes are the reference loop with one thing changed ------------------------------
 
+_UPDATE = own_copy(ch06.reference_update)  # the checks reject a call of ch06.reference_update itself
+
+
 def _update_with(**options):
     def ppo_update(*args):
-        return ch06.reference_update(*args, **options)
+        return _UPDATE(*args, **options)
     return ppo_update
 
 
 def _update_normalising_in_place(policy, optimizer, batch, *rest):
     adv = batch["advantages"]
     adv -= adv.mean()  # in the learner's batch: the next epoch normalises already-shifted advantages
-    return ch06.reference_update(policy, optimizer, batch, *rest)
+    return _UPDATE(policy, optimizer, batch, *rest)
 
 
 def _update_with_mirrorlab_loss(policy, optimizer, batch, epochs, minibatch_size, clip, value_coef, max_grad_norm,
@@ -156,9 +187,15 @@ UPDATE_WRONG = [
     (_update_with(use_value_coef=False), "not weighted"),
     (_update_with(ratio_sign=-1.0), "the ratio is inverted"),
     (_update_with(report="total"), "return the policy loss"),
-    (lambda *args: ch06.reference_update(*args)[:-1], "epochs x ceil(B / minibatch_size) = 3 x 3 = 9"),
+    (lambda *args: _UPDATE(*args)[:-1], "epochs x ceil(B / minibatch_size) = 3 x 3 = 9"),
     (_update_normalising_in_place, "changed its argument `batch` in place"),
     (_update_with_mirrorlab_loss, "calls mirrorlab.learning.ppo.clipped_surrogate, which this exercise asks you to write"),
+    (_update_with(value_sign=-1.0), "the value loss has the wrong sign"),
+    (_update_with(detach_new=True), "the new log-probability is detached"),
+    (_update_with(fixed_value_coef=0.5), "weighted by 0.5 where the argument value_coef belongs"),
+    (_update_with(unbiased=False), "std(unbiased=False)"),
+    (lambda *args: ch06.reference_update(*args), "calls the reference answer `reference_update`"),
+    (lambda *args: ch06.REFERENCE["ppo_update"](*args), "calls the reference answer `ch06.REFERENCE['ppo_update']`"),
 ]
 
 

@@ -3,13 +3,16 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import rejects
+from conftest import own_copy, rejects
 from mirrorlab.course.exercises import ch09
+
+
+_FIT = own_copy(ch09.reference_fit)  # the checks reject a call of ch09.reference_fit itself
 
 
 def _fit_with(**options):
     def fit_understanding(*args):
-        return ch09.reference_fit(*args, **options)
+        return _FIT(*args, **options)
     return fit_understanding
 
 
@@ -35,7 +38,13 @@ WRONG = [
     ("fit_understanding", _fit_with(zero_grad=False), "optimizer.zero_grad()"),
     ("fit_understanding", _fit_with(report="unweighted"), "weight each by its size"),
     ("fit_understanding", _fit_with(report="last"), "the last minibatch's loss"),
-    ("fit_understanding", lambda *a: ch09.reference_fit(*a)[:-1], "one per epoch"),
+    ("fit_understanding", lambda *a: _FIT(*a)[:-1], "one per epoch"),
+    ("fit_understanding", _fit_with(fresh_adam=True), "a fresh Adam every epoch"),
+    ("fit_understanding", lambda *a: ch09.reference_fit(*a), "calls the reference answer `ch09.reference_fit`"),
+    ("to_float_image", lambda x: ch09.REFERENCE["to_float_image"](x), "calls the reference answer"),
+    ("to_float_image", lambda x: ch09.reference_to_float_image(x), "calls the reference answer"),
+    ("keypoint_errors", lambda p, t: ch09.reference_keypoint_errors(p, t),
+     "calls the reference answer `ch09.reference_keypoint_errors`"),
     ("fit_understanding", lambda net, images, *rest: [0.1, 0.1, 0.1, 0.1], "the loss does not fall"),
     ("fit_understanding", _fit_by_mirrorlab, "calls mirrorlab.training.understanding_training.train_understanding"),
     ("keypoint_errors", lambda p, t: np.abs(p - t).reshape(len(p), 2, 2).sum(-1).mean(0), "Euclidean distance"),
@@ -53,3 +62,9 @@ def test_to_float_image_may_not_call_mirrorlab():
 
     rejects(ch09.check_to_float_image, lambda x: to_float_image(x), "calls mirrorlab.learning.understanding.to_float_image",
             "to_float_image")
+
+
+@pytest.mark.parametrize("name", list(ch09.CHECKS))
+def test_the_reference_solution_passes(name, capsys):
+    ch09.CHECKS[name](ch09.REFERENCE[name])
+    assert capsys.readouterr().out.startswith(f"correct: {name}")

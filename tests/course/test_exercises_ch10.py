@@ -48,6 +48,11 @@ WRONG = [
     ("read_through", lambda w, mu, sigma, rw, rb: (w / sigma) @ rw, "two tensors"),
     ("read_through", _read_through_in_place, "changed its argument `w` in place"),
     ("read_through", _read_through_by_mirrorlab, "calls mirrorlab.training.graft.compose_readout"),
+    ("split_first_conv", lambda *a: ch10.reference_split_first_conv(*a),
+     "calls the reference answer `ch10.reference_split_first_conv`"),
+    ("kickstart_loss", lambda *a: ch10.REFERENCE["kickstart_loss"](*a), "calls the reference answer"),
+    ("read_through", lambda *a: ch10.reference_read_through(*a), "calls the reference answer"),
+    ("read_through", lambda *a: ch10.REFERENCE["read_through"](*a), "calls the reference answer"),
 ]
 
 
@@ -62,3 +67,9 @@ def test_the_kickstart_reference_is_ppo_updates_teacher_loss():
     with torch.no_grad():
         want = ((student - teacher(obs)[0]) ** 2).mean()
     assert torch.allclose(ch10.REFERENCE["kickstart_loss"](student, teacher, obs), want)
+
+
+@pytest.mark.parametrize("name", list(ch10.CHECKS))
+def test_the_reference_solution_passes(name, capsys):
+    ch10.CHECKS[name](ch10.REFERENCE[name])
+    assert capsys.readouterr().out.startswith(f"correct: {name}")

@@ -4,6 +4,7 @@ import pytest
 
 from conftest import rejects
 from mirrorlab.course.exercises import ch12
+from mirrorlab.learning.zero_at_target import ZeroAtTargetPolicy
 
 
 def _command_in_place(c, a, lo, hi, v, f):
@@ -17,7 +18,24 @@ def _zero_by_overwriting(net, obs):
     return mean - net(obs)[0]
 
 
+def _zero_by_wrapping(net, obs):
+    policy = ZeroAtTargetPolicy(net, 12, std=0.1, learned_std=False)
+    return policy(obs)[0]
+
+
+class _Wrapped(ZeroAtTargetPolicy):
+    pass
+
+
 WRONG = [
+    ("zero_at_target_mean", _zero_by_wrapping,
+     "calls the reference answer `mirrorlab.learning.zero_at_target.ZeroAtTargetPolicy`"),
+    ("zero_at_target_mean", lambda net, obs: _Wrapped(net, 12, std=0.1, learned_std=False)(obs)[0],
+     "calls the reference answer `mirrorlab.learning.zero_at_target.ZeroAtTargetPolicy`"),
+    ("zero_at_target_mean", lambda net, obs: ch12.reference_zero_at_target_mean(net, obs), "calls the reference answer"),
+    ("zero_at_target_mean", lambda net, obs: ch12.REFERENCE["zero_at_target_mean"](net, obs),
+     "calls the reference answer"),
+    ("next_command", lambda *a: ch12.reference_next_command(*a), "calls the reference answer"),
     ("next_command", lambda c, a, lo, hi, v, f: np.clip(c + 0.05 * (hi - lo) * a, lo, hi), "10 % of max speed cannot move"),
     ("next_command", lambda c, a, lo, hi, v, f: c + np.clip(0.05 * (hi - lo) * a, -0.1 * v * f, 0.1 * v * f),
      "inside the joint limits"),
@@ -36,3 +54,9 @@ WRONG = [
 @pytest.mark.parametrize("name, wrong, words", WRONG, ids=[f"{n}-{w[:28]}" for n, _, w in WRONG])
 def test_wrong_answer_gets_its_sentence(name, wrong, words):
     rejects(ch12.CHECKS[name], wrong, words, name)
+
+
+@pytest.mark.parametrize("name", list(ch12.CHECKS))
+def test_the_reference_solution_passes(name, capsys):
+    ch12.CHECKS[name](ch12.REFERENCE[name])
+    assert capsys.readouterr().out.startswith(f"correct: {name}")

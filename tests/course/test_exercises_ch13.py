@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import rejects
+from conftest import own_copy, rejects
 from mirrorlab.course.exercises import ch13
 
 
@@ -25,8 +25,25 @@ def _velocity_last_change(shown):
     return shown[changes[-1]] - shown[changes[-1] - 1]
 
 
+_VELOCITY = own_copy(ch13._written_target_velocity)  # the checks reject a call of the reference itself
+
+
 def _velocity_flipped(shown):
-    return -ch13.REFERENCE["target_velocity"](shown)
+    return -_VELOCITY(shown)
+
+
+def _velocity_first_run(shown):
+    changes = [t for t in range(1, len(shown)) if not np.array_equal(shown[t], shown[t - 1])]
+    if not changes:
+        return np.zeros(shown.shape[1])
+    return (shown[changes[-1]] - shown[changes[-1] - 1]) / changes[0]
+
+
+def _velocity_zero_until_the_second_move(shown):
+    changes = [t for t in range(1, len(shown)) if not np.array_equal(shown[t], shown[t - 1])]
+    if len(changes) < 2:
+        return np.zeros(shown.shape[1])
+    return (shown[changes[-1]] - shown[changes[-1] - 1]) / (changes[-1] - changes[-2])
 
 
 WRONG = [
@@ -41,7 +58,14 @@ WRONG = [
     ("target_velocity", lambda s: s[-1] - s[-2], "the last two distinct states"),
     ("target_velocity", _velocity_last_change, "divide by the frames"),
     ("target_velocity", _velocity_flipped, "the sign is flipped"),
-    ("target_velocity", lambda s: ch13.REFERENCE["target_velocity"](s)[:1], "shape"),
+    ("target_velocity", lambda s: _VELOCITY(s)[:1], "shape"),
+    ("target_velocity", _velocity_first_run, "divides by the first run's length"),
+    ("target_velocity", _velocity_zero_until_the_second_move, "stays zero until the second move"),
+    ("target_velocity", lambda s: ch13.REFERENCE["target_velocity"](s), "calls the reference answer"),
+    ("target_velocity", lambda s: ch13.reference_target_velocity(s), "calls the reference answer"),
+    ("lag_curve", lambda a, g, m: ch13.reference_lag_curve(a, g, m),
+     "calls the reference answer `ch13.reference_lag_curve`"),
+    ("lag_curve", lambda a, g, m: ch13.REFERENCE["lag_curve"](a, g, m), "calls the reference answer"),
 ]
 
 
@@ -55,3 +79,9 @@ def test_a_follower_k_frames_behind_has_its_minimum_at_k():
     for k in (0, 2, 6):
         agent, target = ch13._follower(150, k, rng)
         assert int(np.argmin(ch13.REFERENCE["lag_curve"](agent, target, 10))) == k
+
+
+@pytest.mark.parametrize("name", list(ch13.CHECKS))
+def test_the_reference_solution_passes(name, capsys):
+    ch13.CHECKS[name](ch13.REFERENCE[name])
+    assert capsys.readouterr().out.startswith(f"correct: {name}")

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import rejects
+from conftest import own_copy, rejects
 from mirrorlab.course.exercises import ch14
 
 
@@ -13,24 +13,35 @@ def _transposed(q):
     return -np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=1)
 
 
+_DIRECTION = own_copy(ch14._written_upper_arm_direction)  # the checks reject a call of the reference itself
+
+
 def _up(q):
-    return -ch14.REFERENCE["upper_arm_direction"](q)
+    return -_DIRECTION(q)
 
 
 def _scalar_last(q):
-    return ch14.REFERENCE["upper_arm_direction"](np.concatenate([q[:, 1:], q[:, :1]], 1))
+    return _DIRECTION(np.concatenate([q[:, 1:], q[:, :1]], 1))
 
 
 def _normalised_in_place(q):
     q /= np.linalg.norm(q, axis=1, keepdims=True)
-    return ch14.REFERENCE["upper_arm_direction"](q)
+    return _DIRECTION(q)
 
 
 WRONG = [
     ("upper_arm_direction", _transposed, "the inverse rotation"),
     ("upper_arm_direction", _up, "hangs along the skeleton's -y"),
     ("upper_arm_direction", _scalar_last, "(w, x, y, z), the scalar first"),
-    ("upper_arm_direction", lambda q: ch14.REFERENCE["upper_arm_direction"](q)[:, :2], "shape"),
+    ("upper_arm_direction", lambda q: _DIRECTION(q)[:, :2], "shape"),
+    ("upper_arm_direction", lambda q: _DIRECTION(q).astype(np.float32),
+     "returns float32 for float64 inputs: keep the input's dtype"),
+    ("upper_arm_direction", lambda q: ch14.REFERENCE["upper_arm_direction"](q), "calls the reference answer"),
+    ("upper_arm_direction", lambda q: ch14.reference_upper_arm_direction(q), "calls the reference answer"),
+    ("agent_times", lambda d, s, dt: np.arange(int(d / (s * dt) + 1e-9) + 1, dtype=np.float32) * np.float32(dt),
+     "returns float32 for float64 inputs: keep the input's dtype"),
+    ("agent_times", lambda d, s, dt: ch14.reference_agent_times(d, s, dt),
+     "calls the reference answer `ch14.reference_agent_times`"),
     ("upper_arm_direction", _normalised_in_place, "changed its argument `q` in place"),
     ("agent_times", lambda d, s, dt: np.arange(int(math.floor(d * s / dt + 1e-9)) + 1) * dt, "divide the duration"),
     ("agent_times", lambda d, s, dt: np.arange(int(math.floor(d / (s * dt) + 1e-9))) * dt, "count the first frame"),
@@ -50,3 +61,9 @@ def test_the_reference_times_are_what_resample_makes():
     for speed, dt in ((1.0, 1 / 60), (0.5, 0.05), (2.0, 0.0165)):
         assert np.allclose(ch14.reference_agent_times(clip.duration, speed, dt),
                            clips.resample(clip, speed=speed, dt=dt).times)
+
+
+@pytest.mark.parametrize("name", list(ch14.CHECKS))
+def test_the_reference_solution_passes(name, capsys):
+    ch14.CHECKS[name](ch14.REFERENCE[name])
+    assert capsys.readouterr().out.startswith(f"correct: {name}")

@@ -1,8 +1,27 @@
 """Chapter 15's checks (Pepper over NAOqi) name plausible mistakes."""
+import re
+
 import numpy as np
 import pytest
 
+from conftest import own_copy
+from mirrorlab.naoqi import camera
+from mirrorlab.naoqi.camera import to_observation  # as chapter 15's first cell imports it
+
 from mirrorlab.course.exercises import ExerciseFailed, ch15
+
+
+_CAMERA = own_copy(ch15._written_camera_observation)  # the checks reject a call of the reference itself
+
+
+def _zeroing_durations(durations, period):
+    starts, t = [], 0.0
+    for k in range(len(durations)):
+        t = max(t, k * period)
+        starts.append(t)
+        t += durations[k]
+        durations[k] = 0.0  # the right starts, but the caller's durations are gone
+    return np.array(starts)
 
 
 def _fixed_sleeps(durations, period):
@@ -21,9 +40,11 @@ def _no_catching_up(durations, period):
     (_fixed_sleeps, "fixed sleep after the calls"),
     (_no_catching_up, "the schedule catch up"),
     (lambda d, p: np.arange(len(d)) * p, "cannot start before the previous one"),
+    (_zeroing_durations, "changes the caller's `durations`: work on a copy"),
+    (lambda d, p: ch15.reference_cycle_starts(d, p), "calls the reference answer `ch15.reference_cycle_starts`"),
 ])
 def test_cycle_starts_mistakes(wrong, message):
-    with pytest.raises(ExerciseFailed, match=message):
+    with pytest.raises(ExerciseFailed, match=re.escape(message)):
         ch15.check_cycle_starts(wrong)
 
 
@@ -43,9 +64,19 @@ def _top_left(rgb, size):
 @pytest.mark.parametrize("wrong, message", [
     (_squashed, "crop the centre square first"),
     (_top_left, "not the top-left one"),
-    (lambda rgb, size: ch15.reference_camera_observation(rgb, size).transpose(1, 2, 0), "channels first"),
-    (lambda rgb, size: ch15.reference_camera_observation(rgb, size) / 255.0, "uint8"),
+    (lambda rgb, size: _CAMERA(rgb, size).transpose(1, 2, 0), "channels first"),
+    (lambda rgb, size: _CAMERA(rgb, size) / 255.0, "uint8"),
+    (lambda rgb, size: ch15.reference_camera_observation(rgb, size), "calls the reference answer"),
+    (lambda rgb, size: to_observation(rgb, size), "calls the reference answer `mirrorlab.naoqi.camera.to_observation`"),
+    (lambda rgb, size: camera.to_observation(rgb, size),
+     "calls the reference answer `mirrorlab.naoqi.camera.to_observation`"),
 ])
 def test_camera_observation_mistakes(wrong, message):
-    with pytest.raises(ExerciseFailed, match=message):
+    with pytest.raises(ExerciseFailed, match=re.escape(message)):
         ch15.check_camera_observation(wrong)
+
+
+@pytest.mark.parametrize("name", list(ch15.CHECKS))
+def test_the_reference_solution_passes(name, capsys):
+    ch15.CHECKS[name](ch15.REFERENCE[name])
+    assert capsys.readouterr().out.startswith(f"correct: {name}")

@@ -101,3 +101,25 @@ def test_expect_dtype():
     expect_dtype(torch.zeros(2), torch.float32, "x")
     with pytest.raises(ExerciseFailed, match="x has dtype torch.float64, where the exercise asks for torch.float32"):
         expect_dtype(torch.zeros(2, dtype=torch.float64), torch.float32, "x")
+
+
+def test_a_call_of_a_reference_is_caught_and_every_binding_restored_after():
+    from mirrorlab.course.exercises import ch06, ch12
+    from mirrorlab.learning import ppo, zero_at_target
+
+    before = (ch06.reference_update, ch06.REFERENCE["gae"], ppo.compute_gae, zero_at_target.ZeroAtTargetPolicy.forward)
+    answers = ch06.REFERENCE  # bound in the answer's closure
+
+    def answer(*args):
+        try:
+            return answers["gae"](*args)
+        except Exception:  # noqa: BLE001 - catching the failure does not hide the call
+            return None
+
+    with pytest.raises(ExerciseFailed, match="calls the reference answer `_reference_gae`"):
+        ch06.check_gae(answer)
+    with pytest.raises(ExerciseFailed, match="calls the reference answer"):
+        ch12.check_zero_at_target_mean(lambda net, obs: zero_at_target.ZeroAtTargetPolicy.forward(None, obs)[0])
+    assert (ch06.reference_update, ch06.REFERENCE["gae"], ppo.compute_gae,
+            zero_at_target.ZeroAtTargetPolicy.forward) == before
+    assert answers["gae"] is before[1]

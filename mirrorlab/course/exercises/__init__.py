@@ -22,6 +22,7 @@ One module per chapter (``ch02``, ``ch03``, ...); the helpers below are shared.
 from __future__ import annotations
 
 import copy
+import contextlib
 import dis
 import inspect
 import math
@@ -228,11 +229,91 @@ def check_code(fn: Callable, rules: Rules, label: str) -> None:
                  f"exercise asks you to write yourself: {instead}")
 
 
-def call(fn: Callable, *args, name: str | None = None, rules: Rules = NO_RULES, **kwargs) -> Any:
+def _bindings(fn: Callable, originals: list) -> list:
+    """Every place the learner's call could reach one of ``originals`` from: (holder, key) pairs.
+
+    The holders are the learner's globals and closure cells, every loaded mirrorlab module
+    (``ch06.reference_update``, ``mirrorlab.naoqi.camera.to_observation``) and the dicts those
+    modules hold (``ch06.REFERENCE["gae"]``).
+    """
+    ids = {id(o) for o in originals}
+    found = []
+    spaces = [getattr(fn, "__globals__", None)]
+    spaces += [vars(m) for n, m in list(sys.modules.items()) if n.split(".")[0] == "mirrorlab" and m is not None]
+    seen: set[int] = set()
+    for space in spaces:
+        if not isinstance(space, dict) or id(space) in seen:
+            continue
+        seen.add(id(space))
+        for key, value in list(space.items()):
+            if id(value) in ids:
+                found.append((space, key))
+            elif isinstance(value, dict) and id(value) not in seen:
+                seen.add(id(value))
+                found.extend((value, k) for k, v in list(value.items()) if id(v) in ids)
+    for cell in getattr(fn, "__closure__", None) or ():
+        if _filled(cell) and id(cell.cell_contents) in ids:
+            found.append((cell, None))
+    return found
+
+
+@contextlib.contextmanager
+def tripwires(fn: Callable, references: Mapping[str, Any], label: str):
+    """While the learner's ``fn`` runs, make every reference answer and library function in
+    ``references`` (shown name -> object) fail with one sentence when called (a class: when
+    built, its subclasses too); yields the list of the names called, for an answer that catches
+    the failure."""
+    called: list[str] = []
+    by_id = {id(obj): shown for shown, obj in references.items()}
+
+    def wire(shown):
+        def tripped(*args, **kwargs):
+            called.append(shown)
+            raise ExerciseFailed(f"your answer calls the reference answer `{shown}`: write it yourself")
+        return tripped
+
+    # a class stays bound where it is (its attributes still read); its methods trip instead
+    originals = [obj for obj in references.values() if not isinstance(obj, type)]
+    places = _bindings(fn, originals)
+    saved = []
+    try:
+        for holder, key in places:
+            value = holder.cell_contents if key is None else holder[key]
+            saved.append((holder, key, value))
+            tripped = wire(by_id[id(value)])
+            if key is None:
+                holder.cell_contents = tripped
+            else:
+                holder[key] = tripped
+        for shown, obj in references.items():
+            if isinstance(obj, type):  # a subclass, or the methods called on a made-up instance, still trip
+                methods = ["__init__"] + [k for k, v in vars(obj).items()
+                                          if not k.startswith("_") and isinstance(v, types.FunctionType)]
+                for method in methods:
+                    saved.append((obj, method, obj.__dict__.get(method)))
+                    setattr(obj, method, wire(shown))
+        yield called
+    finally:
+        for holder, key, value in reversed(saved):
+            if isinstance(holder, type):
+                if value is None:
+                    delattr(holder, key)
+                else:
+                    setattr(holder, key, value)
+            elif key is None:
+                holder.cell_contents = value
+            else:
+                holder[key] = value
+
+
+def call(fn: Callable, *args, name: str | None = None, rules: Rules = NO_RULES, references: Mapping[str, Any] = (),
+         **kwargs) -> Any:
     """Call the learner's ``fn``; a stub or a crash becomes a one-sentence failure.
 
     With ``rules``, also fail (one sentence) when ``fn`` uses a forbidden
-    function, skips a required one, or changes an argument in place.
+    function, skips a required one, or changes an argument in place. With
+    ``references`` (shown name -> the check's own answers and the library functions
+    that compute the same), fail when ``fn`` calls one of them (:func:`tripwires`).
     """
     label = name or getattr(fn, "__name__", "your function")
     if not callable(fn):
@@ -242,18 +323,20 @@ def call(fn: Callable, *args, name: str | None = None, rules: Rules = NO_RULES, 
     keep = [i for i, n in enumerate(arg_names) if rules.keep is True or n in (rules.keep or ())]
     before = {i: _snapshot(args[i]) for i in keep}
     recorder = _torch_recorder(rules.watch) if (rules.forbidden or rules.required or rules.watch) else None
+    called: list[str] = []
     try:
-        if recorder is None:
+        with tripwires(fn, dict(references), label) as called, recorder or contextlib.nullcontext():
             result = fn(*args, **kwargs)
-        else:
-            with recorder:
-                result = fn(*args, **kwargs)
     except NotImplementedError:
         fail(f"{label} is not written yet: replace `raise NotImplementedError()` with your solution")
     except ExerciseFailed:
         raise
     except Exception as e:  # noqa: BLE001 - any crash of the learner's code is a wrong answer
+        if called:
+            fail(f"your answer calls the reference answer `{called[0]}`: write it yourself")
         fail(f"{label} raised {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}".rstrip(": "))
+    if called:  # the answer caught the tripwire's failure and went on
+        fail(f"your answer calls the reference answer `{called[0]}`: write it yourself")
     if recorder is not None:
         for op, instead in rules.forbidden.items():
             if op in recorder.names:
@@ -269,6 +352,14 @@ def call(fn: Callable, *args, name: str | None = None, rules: Rules = NO_RULES, 
             fail(f"{label} changed its argument `{arg_names[i]}` in place: leave the inputs as they are and "
                  f"compute new values (x = x - y rather than x -= y, or start from a copy)")
     return result
+
+
+def expect_same_dtype(got, like, what: str) -> None:
+    """Fail unless ``got`` keeps the dtype of the input ``like`` (float64 in, float64 out)."""
+    dtype, want = getattr(got, "dtype", None), getattr(like, "dtype", None)
+    if dtype != want:
+        fail(f"{what} returns {str(dtype).replace('torch.', '')} for {str(want).replace('torch.', '')} inputs: keep "
+             f"the input's dtype")
 
 
 def expect_dtype(got, want, what: str, hint: str = "") -> None:

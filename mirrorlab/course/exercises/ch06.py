@@ -18,16 +18,16 @@ function, or ``clipped_surrogate`` inside the update), nor change their inputs i
 """
 from __future__ import annotations
 
+import copy
 import math
+import types
 
 import torch
-
-import copy
 
 from torch import nn
 
 from mirrorlab.learning import ppo
-from mirrorlab.course.exercises import Rules, call, expect_answer, fail, is_close, passed
+from mirrorlab.course.exercises import Rules, call, expect_answer, expect_same_dtype, fail, is_close, passed
 from mirrorlab.learning.networks import CoordinationNet
 
 LOG_PROB_RULES = Rules(forbidden_objects=((ppo.gaussian_log_prob, "write the log-density with torch operations"),))
@@ -46,7 +46,8 @@ def check_gaussian_log_prob(gaussian_log_prob) -> None:
         actions = torch.randn(B, A, generator=g, dtype=torch.float64)
         mean = torch.randn(B, A, generator=g, dtype=torch.float64) * 0.5
         log_std = (torch.rand(A, generator=g, dtype=torch.float64) * 1.5 - 1.2).requires_grad_(True)
-        got = call(gaussian_log_prob, actions, mean, log_std, name="gaussian_log_prob", rules=LOG_PROB_RULES)
+        got = call(gaussian_log_prob, actions, mean, log_std, name="gaussian_log_prob", rules=LOG_PROB_RULES,
+                   references=_references("gaussian_log_prob"))
         if isinstance(got, torch.Tensor) and tuple(got.shape) == (B, A):
             fail("gaussian_log_prob returns one log-probability per action dimension, shape (B, A): sum over the "
                  "last axis (the dimensions are independent, so their log-probabilities add)")
@@ -74,6 +75,7 @@ def check_gaussian_log_prob(gaussian_log_prob) -> None:
             ((-z2 / (2 * var) - ls - const).sum(-1).exp(), "gaussian_log_prob returns the density itself: "
                                                            "return its logarithm"),
         ])
+        expect_same_dtype(got, actions, "gaussian_log_prob")
         if not (isinstance(got, torch.Tensor) and got.requires_grad):
             fail("no gradient reaches log_std: compute with torch operations on the tensors you are given "
                  "(PPO learns log_std through this function)")
@@ -114,10 +116,11 @@ def check_gae(gae) -> None:
         cases.append((rewards, values, dones, next_value, gamma, lam))
     for rewards, values, dones, next_value, gamma, lam in cases:
         got = call(gae, rewards.clone(), values.clone(), dones.clone(), next_value.clone(), gamma, lam, name="gae",
-                   rules=GAE_RULES)
+                   rules=GAE_RULES, references=_references("gae"))
         if isinstance(got, tuple):
             fail("gae returns a tuple: return only the advantages, a (T, N) tensor (the returns are "
                  "advantages + values)")
+        expect_same_dtype(got, rewards, "gae")
         want, returns = ppo.compute_gae(rewards, values, dones, next_value, gamma, lam)
         args = (rewards, values, dones, next_value, gamma, lam)
         expect_answer(got, want, f"gae(gamma={gamma}, lam={lam})", [
@@ -156,14 +159,15 @@ def check_gae(gae) -> None:
 
 def reference_update(policy, optimizer, batch, epochs, minibatch_size, clip, value_coef, max_grad_norm, generator,
                      *, clipping="min", sign=-1.0, reduce="mean", norm_adv="minibatch", grad_clip=True,
-                     shuffle="epoch", zero_grad=True, use_value_coef=True, ratio_sign=1.0, report="policy"):
+                     shuffle="epoch", zero_grad=True, use_value_coef=True, ratio_sign=1.0, report="policy",
+                     value_sign=1.0, detach_new=False, unbiased=True, fixed_value_coef=None):
     """``PPO.update`` with the ``thesis`` preset's options (no teacher, no value clipping, no
     entropy), on a flat batch; the keyword options are the ways to get it wrong."""
     B = batch["actions"].shape[0]
     losses = []
     all_adv = batch["advantages"]
     if norm_adv == "batch":
-        all_adv = (all_adv - all_adv.mean()) / (all_adv.std() + 1e-8)
+        all_adv = (all_adv - all_adv.mean()) / (all_adv.std(correction=int(unbiased)) + 1e-8)
     order = torch.randperm(B, generator=generator) if shuffle == "once" else None
     for _ in range(epochs):
         if shuffle == "epoch":
@@ -172,18 +176,21 @@ def reference_update(policy, optimizer, batch, epochs, minibatch_size, clip, val
             mb = order[start:start + minibatch_size]
             mean, value = policy({k: v[mb] for k, v in batch["obs"].items()})
             log_prob = ppo.gaussian_log_prob(batch["actions"][mb], mean, policy.log_std)
+            if detach_new:
+                log_prob = log_prob.detach()
             ratio = torch.exp(ratio_sign * (log_prob - batch["log_probs"][mb]))
             adv = all_adv[mb]
             if norm_adv == "minibatch":
-                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+                adv = (adv - adv.mean()) / (adv.std(correction=int(unbiased)) + 1e-8)
             low, high = (1.0 - clip, 1.0 + clip) if clipping != "range" else (-clip, clip)
             clipped = torch.clamp(ratio, low, high) * adv
             per_sample = {"min": torch.min(ratio * adv, clipped), "range": torch.min(ratio * adv, clipped),
                           "none": ratio * adv, "clipped": clipped, "max": torch.max(ratio * adv, clipped),
                           "ratios": torch.min(ratio, torch.clamp(ratio, low, high)) * adv}[clipping]
             policy_loss = sign * (per_sample.mean() if reduce == "mean" else per_sample.sum())
-            value_loss = ((value - batch["returns"][mb]) ** 2).mean()
-            loss = policy_loss + (value_coef if use_value_coef else 1.0) * value_loss
+            value_loss = value_sign * ((value - batch["returns"][mb]) ** 2).mean()
+            coef = fixed_value_coef if fixed_value_coef is not None else (value_coef if use_value_coef else 1.0)
+            loss = policy_loss + coef * value_loss
             if zero_grad:
                 optimizer.zero_grad()
             loss.backward()
@@ -219,6 +226,18 @@ _UPDATE_MISTAKES = [
     (dict(zero_grad=False), "the gradients of earlier minibatches add up: call optimizer.zero_grad() before each "
                             "backward"),
     (dict(use_value_coef=False), "the value loss is not weighted: the loss is policy loss + value_coef * value loss"),
+    (dict(value_sign=-1.0), "the value loss has the wrong sign: add + value_coef * ((value - returns) ** 2).mean(), "
+                            "the optimiser minimises the critic's error"),
+    (dict(detach_new=True), "the new log-probability is detached, so no gradient reaches the policy through the "
+                            "ratio: compute it from the policy's mean and log_std without .detach() or no_grad"),
+    (dict(detach_new=True, value_sign=-1.0), "the new log-probability is detached and the value loss has the "
+                                             "wrong sign: keep the ratio's gradient, add + value_coef * value loss"),
+    (dict(fixed_value_coef=0.5), "the value loss is weighted by 0.5 where the argument value_coef belongs: use "
+                                 "value_coef"),
+    (dict(unbiased=False), "the advantages are normalised with std(unbiased=False): use adv.std(), the unbiased "
+                           "standard deviation, as PPO.update does"),
+    (dict(unbiased=False, norm_adv="batch"), "the advantages are normalised over the whole batch with "
+                                             "std(unbiased=False): normalise each minibatch with adv.std()"),
     (dict(report="total"), "ppo_update returns the total loss of each minibatch: return the policy loss (the "
                            "clipped surrogate) alone"),
 ]
@@ -238,7 +257,7 @@ def _update_case():
         log_probs = ppo.gaussian_log_prob(actions, mean, policy.log_std) + 0.3 * torch.randn(B, generator=g)
     batch = {"obs": obs, "actions": actions, "log_probs": log_probs,
              "advantages": torch.randn(B, generator=g) * 2 + 0.5, "returns": value + torch.randn(B, generator=g)}
-    settings = dict(epochs=3, minibatch_size=64, clip=0.2, value_coef=0.5, max_grad_norm=0.5)
+    settings = dict(epochs=3, minibatch_size=64, clip=0.2, value_coef=0.8, max_grad_norm=0.5)
     return policy, batch, settings
 
 
@@ -251,7 +270,7 @@ def _run_update(fn, policy, batch, settings, name=None, **options):
     if name is None:
         losses = fn(*args, **options)
     else:
-        losses = call(fn, *args, name=name, rules=UPDATE_RULES)
+        losses = call(fn, *args, name=name, rules=UPDATE_RULES, references=_references("ppo_update"))
     return losses, torch.cat([p.detach().reshape(-1) for p in mine.parameters()])
 
 
@@ -297,13 +316,31 @@ def _reference_gae(rewards, values, dones, next_value, gamma, lam):
     return advantages
 
 
+def _own_copy(fn, name):
+    """``fn`` as a function object of its own: a correct answer that calls no reference."""
+    copied = types.FunctionType(fn.__code__, fn.__globals__, name, fn.__defaults__, fn.__closure__)
+    copied.__kwdefaults__ = fn.__kwdefaults__
+    return copied
+
+
 REFERENCE = {
     "gaussian_log_prob": lambda actions, mean, log_std: (
         -((actions - mean) ** 2) / (2 * torch.exp(2 * log_std)) - log_std - 0.5 * math.log(2 * math.pi)).sum(-1),
     "gae": _reference_gae,
-    "ppo_update": lambda *args: reference_update(*args),
+    "ppo_update": _own_copy(reference_update, "ppo_update"),
 }
 """exercise name -> a correct answer"""
+
+
+def _references(name):
+    """What an answer to exercise ``name`` may not call: the check's own answers and mirrorlab's function."""
+    own = {"gaussian_log_prob": {"ch06.REFERENCE['gaussian_log_prob']": REFERENCE["gaussian_log_prob"],
+                                 "mirrorlab.learning.ppo.gaussian_log_prob": ppo.gaussian_log_prob},
+           "gae": {"_reference_gae": _reference_gae, "ch06._gae_variant": _gae_variant,
+                   "mirrorlab.learning.ppo.compute_gae": ppo.compute_gae},
+           "ppo_update": {"reference_update": reference_update, "ch06.REFERENCE['ppo_update']": REFERENCE["ppo_update"],
+                          "mirrorlab.learning.ppo.clipped_surrogate": ppo.clipped_surrogate}}
+    return own[name]
 
 CHECKS = {"gaussian_log_prob": check_gaussian_log_prob, "gae": check_gae, "ppo_update": check_ppo_update}
 """exercise name -> its check"""

@@ -38,7 +38,7 @@ def check_to_float_image(fn) -> None:
     gen = torch.Generator().manual_seed(9)
     x = torch.randint(0, 256, (4, 3, 8, 8), dtype=torch.uint8, generator=gen)
     x[0, 0, 0, 0], x[0, 0, 0, 1] = 0, 255
-    got = call(fn, x.clone(), name="to_float_image", rules=FLOAT_IMAGE_RULES)
+    got = call(fn, x.clone(), name="to_float_image", rules=FLOAT_IMAGE_RULES, references=_references("to_float_image"))
     if not isinstance(got, torch.Tensor):
         fail(f"to_float_image should return a torch tensor, not a {type(got).__name__}")
     if not got.is_floating_point():
@@ -54,13 +54,15 @@ def check_to_float_image(fn) -> None:
 
 
 def reference_fit(net, images, states, epochs, batch_size, lr, generator, *, scale=True, shuffle="epoch",
-                  zero_grad=True, report="weighted"):
+                  zero_grad=True, report="weighted", fresh_adam=False):
     """The loop of ``train_understanding`` (one network, no validation); the options are the ways to get it wrong."""
     optimizer = torch.optim.Adam(net.parameters(), lr=lr)
     n = len(images)
     order = torch.randperm(n, generator=generator) if shuffle == "once" else torch.arange(n)
     losses = []
     for _ in range(epochs):
+        if fresh_adam:
+            optimizer = torch.optim.Adam(net.parameters(), lr=lr)
         if shuffle == "epoch":
             order = torch.randperm(n, generator=generator)
         total, minibatch_losses = 0.0, []
@@ -88,6 +90,8 @@ _FIT_MISTAKES = [
                            "start of each epoch and take the minibatches in that order"),
     (dict(zero_grad=False), "the gradients of earlier minibatches add up: call optimizer.zero_grad() before each "
                             "backward"),
+    (dict(fresh_adam=True), "fit_understanding makes a fresh Adam every epoch, which forgets its moment estimates: "
+                            "make one optimiser before the epochs loop"),
     (dict(report="unweighted"), "the epoch's loss averages the minibatch losses equally, but the last minibatch is "
                                 "smaller: weight each by its size (total += loss * len(idx), then / N)"),
     (dict(report="last"), "fit_understanding reports the last minibatch's loss: report the mean over the epoch's "
@@ -111,7 +115,8 @@ def _run_fit(fn, images, states, name=None, **options):
     net = UnderstandingNet(4, image_size=29)
     generator = torch.Generator().manual_seed(10)
     args = (net, images, states, 4, 32, 1e-3, generator)
-    losses = fn(*args, **options) if name is None else call(fn, *args, name=name, rules=FIT_RULES)
+    losses = fn(*args, **options) if name is None else call(fn, *args, name=name, rules=FIT_RULES,
+                                                             references=_references("fit_understanding"))
     return losses, torch.cat([p.detach().reshape(-1) for p in net.parameters()])
 
 
@@ -158,7 +163,8 @@ def check_keypoint_errors(fn) -> None:
     want = reference_keypoint_errors(pred, true)
     library = point_errors(pred, true, get_agent("reacher"))
     assert np.allclose(want, [library["forearm"], library["hand"]])  # the reference is mirrorlab's
-    got = to_numpy(call(fn, pred.copy(), true.copy(), name="keypoint_errors", rules=ERRORS_RULES))
+    got = to_numpy(call(fn, pred.copy(), true.copy(), name="keypoint_errors", rules=ERRORS_RULES,
+                        references=_references("keypoint_errors")))
     d = pred - true
     wrong = [
         (np.abs(d).reshape(50, 2, 2).sum(-1).mean(0), "measure each key point's error as the Euclidean distance "
@@ -178,3 +184,16 @@ REFERENCE = {"to_float_image": lambda images: images.float() / 255.0, "fit_under
 CHECKS = {"to_float_image": check_to_float_image, "fit_understanding": check_fit_understanding,
           "keypoint_errors": check_keypoint_errors}
 """exercise name -> its check"""
+
+
+def _references(name):
+    """What an answer to exercise ``name`` may not call: the check's own answers and mirrorlab's function."""
+    return {"to_float_image": {"ch09.reference_to_float_image": reference_to_float_image,
+                               "ch09.REFERENCE['to_float_image']": REFERENCE["to_float_image"],
+                               "mirrorlab.learning.understanding.to_float_image": _understanding.to_float_image},
+            "fit_understanding": {"ch09.reference_fit": reference_fit,
+                                  "mirrorlab.training.understanding_training.train_understanding":
+                                      _understand.train_understanding},
+            "keypoint_errors": {"ch09.reference_keypoint_errors": reference_keypoint_errors,
+                                "mirrorlab.training.understanding_training.point_errors": _understand.point_errors},
+            }[name]

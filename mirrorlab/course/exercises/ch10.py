@@ -47,7 +47,8 @@ def check_split_first_conv(fn) -> None:
     image, target = torch.rand(3, 3, 40, 40, generator=gen), torch.rand(3, 3, 40, 40, generator=gen)
     weight, bias = torch.randn(64, 6, 5, 5, generator=gen), torch.randn(64, generator=gen)
     want = F.conv2d(torch.cat([image, target], dim=1), weight, bias, stride=2)
-    got = call(fn, image, target, weight, bias, name="split_first_conv", rules=SPLIT_RULES)
+    got = call(fn, image, target, weight, bias, name="split_first_conv", rules=SPLIT_RULES,
+               references=_references("split_first_conv"))
     if not isinstance(got, torch.Tensor):
         fail(f"split_first_conv should return a tensor, not a {type(got).__name__}")
     wrong = [
@@ -80,7 +81,8 @@ def check_kickstart_loss(fn) -> None:
     for seed in (0, 1):
         teacher, obs, student_mean = _teacher_and_batch(seed)
         before = [p.detach().clone() for p in teacher.parameters()]
-        got = call(fn, student_mean, teacher, obs, name="kickstart_loss", rules=KEEP_INPUTS)
+        got = call(fn, student_mean, teacher, obs, name="kickstart_loss", rules=KEEP_INPUTS,
+                   references=_references("kickstart_loss"))
         if not isinstance(got, torch.Tensor) or got.numel() != 1:
             fail("kickstart_loss should return one number as a torch tensor (the mean over samples and action "
                  "dimensions), so that autograd can take its gradient")
@@ -128,7 +130,8 @@ def check_read_through(fn) -> None:
     gen = torch.Generator().manual_seed(11)
     w_target, read_w = torch.randn(256, 4, generator=gen), torch.randn(4, 128, generator=gen) * 0.01
     mu, sigma, read_b = torch.randn(4, generator=gen) * 0.05, torch.rand(4, generator=gen) * 0.2 + 0.1, torch.randn(4, generator=gen) * 0.1
-    got = call(fn, w_target, mu, sigma, read_w, read_b, name="read_through", rules=READ_RULES)
+    got = call(fn, w_target, mu, sigma, read_w, read_b, name="read_through", rules=READ_RULES,
+               references=_references("read_through"))
     if not (isinstance(got, (tuple, list)) and len(got) == 2 and all(isinstance(g, torch.Tensor) for g in got)):
         fail("read_through should return two tensors: (pixel columns (256, 128), bias shift (256,))")
     columns, shift = got
@@ -162,3 +165,12 @@ REFERENCE = {"split_first_conv": reference_split_first_conv, "kickstart_loss": _
 CHECKS = {"split_first_conv": check_split_first_conv, "kickstart_loss": check_kickstart_loss,
           "read_through": check_read_through}
 """exercise name -> its check"""
+
+
+def _references(name):
+    """What an answer to exercise ``name`` may not call: the check's own answers and mirrorlab's function."""
+    return {"split_first_conv": {"ch10.reference_split_first_conv": reference_split_first_conv},
+            "kickstart_loss": {"ch10._reference_kickstart_loss": _reference_kickstart_loss},
+            "read_through": {"ch10.reference_read_through": reference_read_through,
+                             "ch10._written_read_through": _written_read_through,
+                             "mirrorlab.training.graft.compose_readout": _graft.compose_readout}}[name]

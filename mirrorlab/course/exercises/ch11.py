@@ -36,7 +36,8 @@ def check_gravity_torque(fn) -> None:
              ((1.5, 1.0, 0.4), (0.14, 0.405, 0.575), 0.0), ((2.0, 1.0), (0.1, 0.3), 2.5)]
     for masses, centres, angle in cases:
         want = reference_gravity_torque(masses, centres, angle)
-        got = call(fn, masses, centres, angle, name="gravity_torque", rules=KEEP_INPUTS)
+        got = call(fn, masses, centres, angle, name="gravity_torque", rules=KEEP_INPUTS,
+                   references={"ch11.reference_gravity_torque": reference_gravity_torque})
         what = f"gravity_torque({masses}, {centres}, {angle:.3g})"
         wrong = [
             (float(sum(m * G * r * math.cos(angle) for m, r in zip(masses, centres))),
@@ -108,7 +109,8 @@ def check_train_reach(train_reach) -> None:
     """``train(seed, updates)`` -> the mean episode reward of each update: the fixed script's, on seed 0."""
     seed, updates = 0, 30
     fixed, buggy = _curves(seed, updates)
-    got = call(train_reach, seed, updates, name="train_reach")
+    got = call(train_reach, seed, updates, name="train_reach",
+               references={"ch11.reference_train": reference_train, "ch11._curves": _curves})
     try:
         got = [float(v) for v in got]
     except (TypeError, ValueError):

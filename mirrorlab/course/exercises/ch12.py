@@ -18,6 +18,7 @@ import torch
 
 from mirrorlab.learning import zero_at_target
 from mirrorlab.course.exercises import Rules, call, expect_answer, fail, passed
+from mirrorlab.envs.actuators import IncrementalAngleActuator
 from mirrorlab.envs.pepper import JOINT_RANGES, MAX_SPEEDS, STAND_INIT
 from mirrorlab.learning.networks import CoordinationNet
 
@@ -54,7 +55,8 @@ def check_next_command(fn) -> None:
     for command, action, low, high, speeds, frame_s in _cases():
         want = reference_next_command(command, action, low, high, speeds, frame_s)
         got = call(fn, command.copy(), action.copy(), low, high, speeds, frame_s, name="next_command",
-                   rules=COMMAND_RULES)
+                   rules=COMMAND_RULES, references={"ch12.reference_next_command": reference_next_command,
+                                                    "IncrementalAngleActuator": IncrementalAngleActuator})
         delta = STEP_FRACTION * (high - low) * action
         reach = SPEED_FRACTION * speeds * frame_s
         wrong = [
@@ -92,7 +94,10 @@ def check_zero_at_target_mean(fn) -> None:
     state[0, :12] = target[0]  # the first sample is at its target already
     obs = {"state": state, "target_state": target}
     with torch.no_grad():
-        got = call(fn, net, obs, name="zero_at_target_mean", rules=ZERO_RULES)
+        got = call(fn, net, obs, name="zero_at_target_mean", rules=ZERO_RULES, references={
+            "ch12.reference_zero_at_target_mean": reference_zero_at_target_mean,
+            "ch12._written_zero_at_target_mean": _written_zero_at_target_mean,
+            "mirrorlab.learning.zero_at_target.ZeroAtTargetPolicy": zero_at_target.ZeroAtTargetPolicy})
     if not isinstance(got, torch.Tensor):
         fail(f"zero_at_target_mean should return the action means as a tensor (B, 12), not a {type(got).__name__}")
     want = reference_zero_at_target_mean(net, obs)

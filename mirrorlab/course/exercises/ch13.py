@@ -50,7 +50,8 @@ def check_lag_curve(fn) -> None:
     for T, k, max_lag in ((120, 3, 8), (200, 0, 5), (90, 7, 10)):
         agent, target = _follower(T, k, rng)
         want = reference_lag_curve(agent, target, max_lag)
-        got = call(fn, agent.copy(), target.copy(), max_lag, name="lag_curve", rules=LAG_RULES)
+        got = call(fn, agent.copy(), target.copy(), max_lag, name="lag_curve", rules=LAG_RULES,
+                   references=_references("lag_curve"))
         if np.shape(got) != want.shape:
             fail(f"lag_curve(agent, target, {max_lag}) should return {max_lag + 1} numbers, one per k = 0 to "
                  f"{max_lag}, not an array of shape {np.shape(got)}")
@@ -98,33 +99,62 @@ def _stream(n: int, T: int, F: int, rng) -> np.ndarray:
     return np.array([poses[t // n] for t in range(T)])
 
 
+def _runs(lengths, F: int, rng) -> np.ndarray:
+    """A target shown for ``lengths[i]`` frames at its i-th pose: a rate that varies, (sum(lengths), F)."""
+    poses = np.cumsum(rng.normal(0, 0.01, (len(lengths), F)), axis=0)
+    return np.concatenate([np.repeat(poses[i:i + 1], k, axis=0) for i, k in enumerate(lengths)])
+
+
 def check_target_velocity(fn) -> None:
     rng = np.random.default_rng(13)
     cases = [(1, 12, 4), (3, 14, 4), (3, 15, 4), (10, 35, 6), (5, 4, 3), (2, 9, 2)]
-    for n, T, F in cases:
-        shown = _stream(n, T, F, rng)
+    streams = [(f"a new pose every {n} frames, {T} frames shown", _stream(n, T, F, rng)) for n, T, F in cases]
+    # the rate varies (the last move came 3 frames after the one before, the first after 2), and a target
+    # that has moved once (its first pose was shown for 4 frames)
+    streams += [("poses shown for 2, 5, 3 and 2 frames", _runs((2, 5, 3, 2), 4, rng)),
+                ("one move, after 4 frames", _runs((4, 3), 3, rng))]
+    for label, shown in streams:
+        T, F = shown.shape
         want = reference_target_velocity(shown)
-        got = call(fn, shown.copy(), name="target_velocity", rules=VELOCITY_RULES)
+        got = call(fn, shown.copy(), name="target_velocity", rules=VELOCITY_RULES,
+                   references=_references("target_velocity"))
         if np.shape(got) != want.shape:
             fail(f"target_velocity(shown) should return the velocity of each of the {F} features, shape ({F},), "
                  f"not {np.shape(got)}")
         changes = [t for t in range(1, T) if not np.array_equal(shown[t], shown[t - 1])]
-        wrong = [(shown[-1] - shown[-2],
+        wrong = [] if len(changes) != 1 else [
+            (np.zeros(F), "target_velocity stays zero until the second move: after the first move the earlier "
+                          "state was shown from frame 0, so divide by the first change's frame")]
+        wrong += [(shown[-1] - shown[-2],
                   "difference the last two distinct states, not the last two frames: at n > 1 they are mostly "
                   "the same state")]
         if changes:
             last = changes[-1]
+            n = last - (changes[-2] if len(changes) > 1 else 0)
             wrong.append((shown[last] - shown[last - 1],
                           f"divide by the frames the earlier state was shown ({n} here): the velocity is per frame"))
             if len(changes) > 1:
                 wrong.append(((shown[last] - shown[last - 1]) / (last - changes[-2] + 1),
                               "count the frames the earlier state was shown, from its first frame to its last"))
             wrong.append((shown[last - 1] - shown[last], "the sign is flipped: the newer state minus the older one"))
-        expect_answer(np.asarray(got, dtype=np.float64), want, f"target_velocity (a new pose every {n} frames, "
-                      f"{T} frames shown)", wrong, rtol=1e-7, atol=1e-12)
+            wrong.append(((shown[last] - shown[last - 1]) / changes[0],
+                          "target_velocity divides by the first run's length: when the rate varies, divide by the "
+                          "frames the state before the last change was shown (the last two changes apart)"))
+        expect_answer(np.asarray(got, dtype=np.float64), want, f"target_velocity ({label})", wrong, rtol=1e-7,
+                      atol=1e-12)
     passed("target_velocity", "agrees with mirrorlab.envs.moving.TargetMotion at n = 1, 2, 3, 5 and 10")
 
 
 CHECKS = {"lag_curve": check_lag_curve, "target_velocity": check_target_velocity}
 REFERENCE = {"lag_curve": _written_lag_curve, "target_velocity": _written_target_velocity}
 """exercise name -> a correct answer"""
+
+
+def _references(name):
+    """What an answer to exercise ``name`` may not call: the check's own answers and mirrorlab's function."""
+    return {"lag_curve": {"ch13.reference_lag_curve": reference_lag_curve, "ch13._written_lag_curve": _written_lag_curve,
+                          "mirrorlab.evaluation.tracking.lag_curve": tracking.lag_curve,
+                          "mirrorlab.evaluation.tracking.lag": tracking.lag},
+            "target_velocity": {"ch13.reference_target_velocity": reference_target_velocity,
+                                "ch13._written_target_velocity": _written_target_velocity,
+                                "mirrorlab.envs.moving.TargetMotion": moving.TargetMotion}}[name]

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from mirrorlab.human import clips, quaternions, skeleton
-from mirrorlab.course.exercises import Rules, call, expect_answer, fail, passed
+from mirrorlab.course.exercises import Rules, call, expect_answer, expect_same_dtype, fail, passed
 
 DIRECTION_RULES = Rules(forbidden_objects=((quaternions.quat_to_matrix,
                                             "write the rotation of the hanging arm yourself"),
@@ -44,10 +44,12 @@ def check_upper_arm_direction(fn) -> None:
     rng = np.random.default_rng(14)
     q = np.concatenate([[[1.0, 0, 0, 0], [math.cos(0.5), math.sin(0.5), 0, 0]], _quaternions(rng, 8)])
     want = reference_upper_arm_direction(q)
-    got = call(fn, q.copy(), name="upper_arm_direction", rules=DIRECTION_RULES)
+    got = call(fn, q.copy(), name="upper_arm_direction", rules=DIRECTION_RULES,
+               references=_references("upper_arm_direction"))
     if np.shape(got) != want.shape:
         fail(f"upper_arm_direction(q) of {len(q)} quaternions should return {len(q)} directions, shape "
              f"({len(q)}, 3), not {np.shape(got)}")
+    expect_same_dtype(np.asarray(got), q, "upper_arm_direction")
     r = quaternions.quat_to_matrix(q)
     xyzw = quaternions.quat_to_matrix(np.concatenate([q[:, 1:], q[:, :1]], 1)) @ skeleton.HANG
     wrong = [
@@ -79,7 +81,11 @@ CASES = ((1.62, 1.0, 1 / 60), (1.62, 0.5, 0.05), (2.53, 0.5, 1 / 60), (1.62, 2.0
 def check_agent_times(fn) -> None:
     for duration, speed, dt in CASES:
         want = reference_agent_times(duration, speed, dt)
-        got = np.asarray(call(fn, duration, speed, dt, name="agent_times", rules=TIMES_RULES), dtype=np.float64)
+        got = np.asarray(call(fn, duration, speed, dt, name="agent_times", rules=TIMES_RULES,
+                              references=_references("agent_times")))
+        if got.dtype.kind == "f":  # whole numbers of frames may come as integers (dt = 0.25), floats as float64
+            expect_same_dtype(got, np.float64(dt), "agent_times")
+        got = got.astype(np.float64)
         label = f"agent_times({duration}, {speed}, {dt:.4g})"
         n = len(want)
         wrong = [
@@ -97,7 +103,8 @@ def check_agent_times(fn) -> None:
                  f"not {got.size}")
         expect_answer(got, want, label, wrong, rtol=1e-9, atol=1e-12)
     duration, speed, dt = CASES[1]
-    got = np.asarray(call(fn, duration, speed, dt, name="agent_times", rules=TIMES_RULES))
+    got = np.asarray(call(fn, duration, speed, dt, name="agent_times", rules=TIMES_RULES,
+                          references=_references("agent_times")))
     if not duration / speed - dt < got[-1] <= duration / speed + 1e-9:
         fail("the last frame should fall within one frame of the end, duration / speed")
     passed("agent_times", "a clip at speed s lasts its duration over s")
@@ -106,3 +113,13 @@ def check_agent_times(fn) -> None:
 CHECKS = {"upper_arm_direction": check_upper_arm_direction, "agent_times": check_agent_times}
 REFERENCE = {"upper_arm_direction": _written_upper_arm_direction, "agent_times": _written_agent_times}
 """exercise name -> a correct answer"""
+
+
+def _references(name):
+    """What an answer to exercise ``name`` may not call: the check's own answers and mirrorlab's functions."""
+    return {"upper_arm_direction": {"ch14.reference_upper_arm_direction": reference_upper_arm_direction,
+                                    "ch14._written_upper_arm_direction": _written_upper_arm_direction,
+                                    "mirrorlab.human.quaternions.quat_to_matrix": quaternions.quat_to_matrix},
+            "agent_times": {"ch14.reference_agent_times": reference_agent_times,
+                            "ch14._written_agent_times": _written_agent_times,
+                            "mirrorlab.human.clips.resample": clips.resample}}[name]

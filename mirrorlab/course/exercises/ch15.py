@@ -40,7 +40,11 @@ def _duration_cases():
 def check_cycle_starts(fn) -> None:
     for durations, period in _duration_cases():
         want = reference_cycle_starts(durations, period)
-        got = call(fn, durations.copy(), period, name="cycle_starts")
+        given = durations.copy()
+        got = call(fn, given, period, name="cycle_starts", references={
+            "ch15.reference_cycle_starts": reference_cycle_starts})
+        if not np.array_equal(given, durations):
+            fail("cycle_starts changes the caller's `durations`: work on a copy")
         sleeps = np.concatenate([[0.0], np.cumsum(durations + period)[:-1]])
         relative, t = [], 0.0
         for k, d in enumerate(durations):
@@ -63,6 +67,14 @@ def reference_camera_observation(rgb, size):
     return to_observation(np.asarray(rgb, dtype=np.uint8), int(size))
 
 
+def _written_camera_observation(rgb, size):
+    h, w = rgb.shape[:2]
+    s = min(h, w)
+    y, x = (h - s) // 2, (w - s) // 2
+    square = np.ascontiguousarray(rgb[y:y + s, x:x + s])
+    return cv2.resize(square, (size, size), interpolation=cv2.INTER_AREA).transpose(2, 0, 1)
+
+
 def _pictures():
     rng = np.random.default_rng(3)
     wide = rng.integers(0, 256, (48, 64, 3), dtype=np.uint8)
@@ -75,7 +87,10 @@ def _pictures():
 def check_camera_observation(fn) -> None:
     for rgb, size in _pictures():
         want = reference_camera_observation(rgb, size)
-        got = call(fn, rgb.copy(), size, name="camera_observation")
+        got = call(fn, rgb.copy(), size, name="camera_observation", references={
+            "ch15.reference_camera_observation": reference_camera_observation,
+            "ch15._written_camera_observation": _written_camera_observation,
+            "mirrorlab.naoqi.camera.to_observation": to_observation})
         g = np.asarray(got)
         if g.shape == (size, size, 3):
             fail(f"camera_observation gives (size, size, 3): the env's images are channels first, (3, {size}, {size})")
@@ -99,5 +114,5 @@ def check_camera_observation(fn) -> None:
     passed("camera_observation")
 
 
-REFERENCE = {"cycle_starts": reference_cycle_starts, "camera_observation": reference_camera_observation}
+REFERENCE = {"cycle_starts": reference_cycle_starts, "camera_observation": _written_camera_observation}
 CHECKS = {"cycle_starts": check_cycle_starts, "camera_observation": check_camera_observation}
