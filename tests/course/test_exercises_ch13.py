@@ -60,6 +60,8 @@ WRONG = [
     ("target_velocity", _velocity_flipped, "the sign is flipped"),
     ("target_velocity", lambda s: _VELOCITY(s)[:1], "shape"),
     ("target_velocity", _velocity_first_run, "divides by the first run's length"),
+    ("target_velocity", lambda s: _VELOCITY(s).astype(np.float32), "returns float32 for float64 inputs"),
+    ("lag_curve", lambda a, g, m: _curve(a, g, m).astype(np.float32), "returns float32 for float64 inputs"),
     ("target_velocity", _velocity_zero_until_the_second_move, "stays zero until the second move"),
     ("target_velocity", lambda s: ch13.REFERENCE["target_velocity"](s), "calls the reference answer"),
     ("target_velocity", lambda s: ch13.reference_target_velocity(s), "calls the reference answer"),

@@ -12,6 +12,13 @@ from mirrorlab.course.exercises import ExerciseFailed, ch15
 
 
 _CAMERA = own_copy(ch15._written_camera_observation)  # the checks reject a call of the reference itself
+_STARTS = own_copy(ch15.reference_cycle_starts)
+
+
+def _camera_blanking_the_picture(rgb, size):
+    observation = _CAMERA(rgb, size)
+    rgb[:] = 0  # the right observation, but the caller's picture is gone
+    return observation
 
 
 def _zeroing_durations(durations, period):
@@ -41,6 +48,7 @@ def _no_catching_up(durations, period):
     (_no_catching_up, "the schedule catch up"),
     (lambda d, p: np.arange(len(d)) * p, "cannot start before the previous one"),
     (_zeroing_durations, "changes the caller's `durations`: work on a copy"),
+    (lambda d, p: _STARTS(d, p).astype(np.float32), "returns float32 for float64"),
     (lambda d, p: ch15.reference_cycle_starts(d, p), "calls the reference answer `ch15.reference_cycle_starts`"),
 ])
 def test_cycle_starts_mistakes(wrong, message):
@@ -67,6 +75,7 @@ def _top_left(rgb, size):
     (lambda rgb, size: _CAMERA(rgb, size).transpose(1, 2, 0), "channels first"),
     (lambda rgb, size: _CAMERA(rgb, size) / 255.0, "uint8"),
     (lambda rgb, size: ch15.reference_camera_observation(rgb, size), "calls the reference answer"),
+    (_camera_blanking_the_picture, "changed its argument `rgb` in place"),
     (lambda rgb, size: to_observation(rgb, size), "calls the reference answer `mirrorlab.naoqi.camera.to_observation`"),
     (lambda rgb, size: camera.to_observation(rgb, size),
      "calls the reference answer `mirrorlab.naoqi.camera.to_observation`"),

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from mirrorlab.learning import zero_at_target
-from mirrorlab.course.exercises import Rules, call, expect_answer, fail, passed
+from mirrorlab.course.exercises import Rules, call, expect_answer, expect_same_dtype, fail, passed
 from mirrorlab.envs.actuators import IncrementalAngleActuator
 from mirrorlab.envs.pepper import JOINT_RANGES, MAX_SPEEDS, STAND_INIT
 from mirrorlab.learning.networks import CoordinationNet
@@ -68,6 +68,8 @@ def check_next_command(fn) -> None:
             (np.clip(command + np.clip(delta, -speeds * frame_s, speeds * frame_s), low, high),
              "the thesis moved Pepper at 10 % of max speed, not at full speed"),
         ]
+        if np.shape(got) == want.shape:
+            expect_same_dtype(np.asarray(got), command, "next_command")
         expect_answer(got, want, "next_command(...)", wrong, rtol=1e-7, atol=1e-9)
     passed("next_command")
 

@@ -18,7 +18,7 @@ import numpy as np
 from mirrorlab.envs import moving
 
 from mirrorlab.evaluation import tracking
-from mirrorlab.course.exercises import Rules, call, expect_answer, fail, passed
+from mirrorlab.course.exercises import Rules, call, expect_answer, expect_same_dtype, fail, passed
 
 LAG_RULES = Rules(forbidden_objects=((tracking.lag_curve, "write the shifted distances yourself"),
                                      (tracking.lag, "write the shifted distances yourself")))
@@ -67,6 +67,7 @@ def check_lag_curve(fn) -> None:
             (np.array([np.abs(agent[max_lag:] - target[max_lag - k_:T - k_]).mean() for k_ in range(max_lag + 1)]),
              "the distance of a frame is the norm over its features, not the mean of their absolute differences"),
         ]
+        expect_same_dtype(np.asarray(got), agent, "lag_curve")
         expect_answer(np.asarray(got, dtype=np.float64), want, f"lag_curve(agent, target, {max_lag})", wrong,
                       rtol=1e-7, atol=1e-10)
         if int(np.argmin(got)) != k:
@@ -121,6 +122,7 @@ def check_target_velocity(fn) -> None:
         if np.shape(got) != want.shape:
             fail(f"target_velocity(shown) should return the velocity of each of the {F} features, shape ({F},), "
                  f"not {np.shape(got)}")
+        expect_same_dtype(np.asarray(got), shown, "target_velocity")
         changes = [t for t in range(1, T) if not np.array_equal(shown[t], shown[t - 1])]
         wrong = [] if len(changes) != 1 else [
             (np.zeros(F), "target_velocity stays zero until the second move: after the first move the earlier "

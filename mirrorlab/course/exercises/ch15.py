@@ -16,7 +16,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from mirrorlab.course.exercises import call, expect_answer, fail, passed
+from mirrorlab.course.exercises import KEEP_INPUTS, call, expect_answer, expect_same_dtype, fail, passed
 from mirrorlab.naoqi.camera import to_observation
 
 
@@ -45,6 +45,8 @@ def check_cycle_starts(fn) -> None:
             "ch15.reference_cycle_starts": reference_cycle_starts})
         if not np.array_equal(given, durations):
             fail("cycle_starts changes the caller's `durations`: work on a copy")
+        if np.shape(got) == want.shape:
+            expect_same_dtype(np.asarray(got), durations, "cycle_starts")
         sleeps = np.concatenate([[0.0], np.cumsum(durations + period)[:-1]])
         relative, t = [], 0.0
         for k, d in enumerate(durations):
@@ -87,7 +89,7 @@ def _pictures():
 def check_camera_observation(fn) -> None:
     for rgb, size in _pictures():
         want = reference_camera_observation(rgb, size)
-        got = call(fn, rgb.copy(), size, name="camera_observation", references={
+        got = call(fn, rgb.copy(), size, name="camera_observation", rules=KEEP_INPUTS, references={
             "ch15.reference_camera_observation": reference_camera_observation,
             "ch15._written_camera_observation": _written_camera_observation,
             "mirrorlab.naoqi.camera.to_observation": to_observation})
