@@ -11,7 +11,8 @@ checkout's code and under a base commit (in a temporary git worktree), the same 
 - ``pepper``: Pepper with the mean zero at the target;
 - ``thesis``: the thesis preset,
 
-2,048-4,096 frames each, seed 3, one thread, and compares the two: every weight of last.pt and best.pt, the
+2,048-4,096 frames each; and ``understand`` / ``reader``: a small dataset and the understanding network or the
+target reader trained on it. Seed 3, one thread, and compares the two: every weight of last.pt and best.pt, the
 frames, the periodic tests' scores, and every column of log.csv but the timings. It needs the shipped
 checkpoints the grafts start from (``data/``). About 2 CPU-minutes per commit.
 
@@ -54,6 +55,9 @@ CASES = {
     "thesis": dict(env="reacher", approach="modular", preset="thesis", frames=2048,
                    overrides={**BASE, "rollout_steps": 256}),
 }
+UNDERSTANDING = {"understand": "understanding", "reader": "pixels"}
+"""the supervised kinds: a small dataset of the agent's own pictures (2,000 + 500, seed 3), then the understanding
+network (``understand``) or the pixel target reader (``reader``) trained on it, 2 annealed epochs"""
 TIMINGS = {"time_s", "cpu_s", "steps_per_s"}
 
 
@@ -66,12 +70,25 @@ def run_cases(out: Path, names: list[str]) -> None:
     except ImportError:  # a base commit from before the subpackages, where train lives in mirrorlab.training
         from mirrorlab.training import train
 
+    try:
+        from mirrorlab.training.dataset import make_dataset
+        from mirrorlab.training.understanding_training import train_understanding
+    except ImportError:  # before the subpackages
+        from mirrorlab.dataset import make_dataset
+        from mirrorlab.understanding_training import train_understanding
+
     torch.set_num_threads(1)
     for name in names:
         folder = out / name
         shutil.rmtree(folder, ignore_errors=True)
-        kw = {"preset": "tuned", **CASES[name]}
-        train(seed=3, out=folder, progress=False, command="benchmarks/same_numbers.py", **kw)
+        if name in UNDERSTANDING:
+            dataset = make_dataset("reacher", folder / "dataset", train=2000, val=500, seed=3, workers=1,
+                                   progress=False)
+            train_understanding(dataset, folder, epochs=2, batch=256, lr=1e-3, seed=3, progress=False,
+                                command="benchmarks/same_numbers.py", network=UNDERSTANDING[name], anneal=True)
+        else:
+            kw = {"preset": "tuned", **CASES[name]}
+            train(seed=3, out=folder, progress=False, command="benchmarks/same_numbers.py", **kw)
         print(f"  {name}", flush=True)
 
 
@@ -85,13 +102,18 @@ def differences(a: Path, b: Path, names: list[str]) -> list[str]:
             if not (a / name / f).exists() and not (b / name / f).exists():
                 continue
             x, y = (torch.load(d / name / f, weights_only=True) for d in (a, b))
-            px, py = x["policy"], y["policy"]
+            weights = "policy" if "policy" in x else "network"
+            px, py = x[weights], y[weights]
             if set(px) != set(py):
                 found.append(f"{name}/{f}: other weights ({sorted(set(px) ^ set(py))[:3]})")
             else:
                 found += [f"{name}/{f}: {k} differs" for k in px if not torch.equal(px[k], py[k])][:3]
             found += [f"{name}/{f}: {k} {x.get(k)} != {y.get(k)}" for k in
-                      ("frames", "updates", "test_score", "test_poses_reached") if x.get(k) != y.get(k)]
+                      ("frames", "updates", "test_score", "test_poses_reached", "epoch", "best_val_mse")
+                      if x.get(k) != y.get(k)]
+        if (a / name / "dataset").exists():  # the pictures and poses themselves, byte for byte
+            found += [f"{name}/dataset/{f.name} differs" for f in sorted((a / name / "dataset").glob("*.npy"))
+                      if f.read_bytes() != (b / name / "dataset" / f.name).read_bytes()]
         rows = [list(csv.DictReader(open(d / name / "log.csv"))) for d in (a, b)]
         if len(rows[0]) != len(rows[1]):
             found.append(f"{name}/log.csv: {len(rows[0])} rows against {len(rows[1])}")
@@ -104,7 +126,8 @@ def differences(a: Path, b: Path, names: list[str]) -> list[str]:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--base", required=True, help="the git commit to compare the checkout's code with")
-    p.add_argument("--only", nargs="+", choices=sorted(CASES), default=sorted(CASES))
+    p.add_argument("--only", nargs="+", choices=sorted([*CASES, *UNDERSTANDING]),
+                   default=sorted([*CASES, *UNDERSTANDING]))
     p.add_argument("--out", type=Path, default=None, help="where the runs go (default: a temporary folder)")
     p.add_argument("--_run", type=Path, help=argparse.SUPPRESS)  # internal: train the cases into this folder
     a = p.parse_args()
