@@ -52,6 +52,8 @@ def own_copy(fn):
     the checks reject an answer that calls the reference itself."""
     import types
 
+    if not isinstance(fn, types.FunctionType):  # a cached or built-in function: as it is
+        return fn
     copied = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__)
     copied.__kwdefaults__ = fn.__kwdefaults__
     return copied

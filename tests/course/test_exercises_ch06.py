@@ -118,7 +118,7 @@ def test_wrong_answer_gets_its_sentence(name, wrong, words):
 
 @pytest.mark.parametrize("name", list(ch06.CHECKS))
 def test_the_reference_solution_passes(name, capsys):
-    ch06.CHECKS[name](ch06.REFERENCE[name])
+    ch06.CHECKS[name](own_copy(ch06.REFERENCE[name]))  # the reference itself is rejected
     assert capsys.readouterr().out.startswith(f"correct: {name}")
 
 
@@ -238,3 +238,8 @@ def test_the_reference_update_is_ppo_update():
     assert np.isclose(np.mean(losses), stats["policy_loss"], rtol=1e-5, atol=1e-8)
     for a, b in zip(mine.parameters(), policy.parameters()):
         assert torch.allclose(a, b, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", list(ch06.CHECKS))
+def test_the_reference_itself_is_rejected(name):
+    rejects(ch06.CHECKS[name], ch06.REFERENCE[name], "calls the reference answer")

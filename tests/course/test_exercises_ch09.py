@@ -66,5 +66,5 @@ def test_to_float_image_may_not_call_mirrorlab():
 
 @pytest.mark.parametrize("name", list(ch09.CHECKS))
 def test_the_reference_solution_passes(name, capsys):
-    ch09.CHECKS[name](ch09.REFERENCE[name])
+    ch09.CHECKS[name](own_copy(ch09.REFERENCE[name]))  # the reference itself is rejected
     assert capsys.readouterr().out.startswith(f"correct: {name}")

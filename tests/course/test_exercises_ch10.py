@@ -3,7 +3,7 @@ import pytest
 import torch
 from torch.nn import functional as F
 
-from conftest import rejects
+from conftest import own_copy, rejects
 from mirrorlab.course.exercises import ch10
 
 
@@ -71,5 +71,5 @@ def test_the_kickstart_reference_is_ppo_updates_teacher_loss():
 
 @pytest.mark.parametrize("name", list(ch10.CHECKS))
 def test_the_reference_solution_passes(name, capsys):
-    ch10.CHECKS[name](ch10.REFERENCE[name])
+    ch10.CHECKS[name](own_copy(ch10.REFERENCE[name]))  # the reference itself is rejected
     assert capsys.readouterr().out.startswith(f"correct: {name}")

@@ -41,5 +41,5 @@ def test_the_fixed_script_may_not_be_the_reference():
 
 @pytest.mark.parametrize("name", list(ch11.CHECKS))
 def test_the_reference_solution_passes(name, capsys):
-    ch11.CHECKS[name](ch11.REFERENCE[name])
+    ch11.CHECKS[name](own_copy(ch11.REFERENCE[name]))  # the reference itself is rejected
     assert capsys.readouterr().out.startswith(f"correct: {name}")

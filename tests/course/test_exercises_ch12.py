@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import rejects
+from conftest import own_copy, rejects
 from mirrorlab.course.exercises import ch12
 from mirrorlab.learning.zero_at_target import ZeroAtTargetPolicy
 
@@ -61,5 +61,5 @@ def test_wrong_answer_gets_its_sentence(name, wrong, words):
 
 @pytest.mark.parametrize("name", list(ch12.CHECKS))
 def test_the_reference_solution_passes(name, capsys):
-    ch12.CHECKS[name](ch12.REFERENCE[name])
+    ch12.CHECKS[name](own_copy(ch12.REFERENCE[name]))  # the reference itself is rejected
     assert capsys.readouterr().out.startswith(f"correct: {name}")

@@ -85,5 +85,5 @@ def test_a_follower_k_frames_behind_has_its_minimum_at_k():
 
 @pytest.mark.parametrize("name", list(ch13.CHECKS))
 def test_the_reference_solution_passes(name, capsys):
-    ch13.CHECKS[name](ch13.REFERENCE[name])
+    ch13.CHECKS[name](own_copy(ch13.REFERENCE[name]))  # the reference itself is rejected
     assert capsys.readouterr().out.startswith(f"correct: {name}")

@@ -65,5 +65,5 @@ def test_the_reference_times_are_what_resample_makes():
 
 @pytest.mark.parametrize("name", list(ch14.CHECKS))
 def test_the_reference_solution_passes(name, capsys):
-    ch14.CHECKS[name](ch14.REFERENCE[name])
+    ch14.CHECKS[name](own_copy(ch14.REFERENCE[name]))  # the reference itself is rejected
     assert capsys.readouterr().out.startswith(f"correct: {name}")

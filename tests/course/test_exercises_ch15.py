@@ -87,5 +87,5 @@ def test_camera_observation_mistakes(wrong, message):
 
 @pytest.mark.parametrize("name", list(ch15.CHECKS))
 def test_the_reference_solution_passes(name, capsys):
-    ch15.CHECKS[name](ch15.REFERENCE[name])
+    ch15.CHECKS[name](own_copy(ch15.REFERENCE[name]))  # the reference itself is rejected
     assert capsys.readouterr().out.startswith(f"correct: {name}")

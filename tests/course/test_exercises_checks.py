@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from conftest import own_copy
 from mirrorlab.course.exercises import (ExerciseFailed, KEEP_INPUTS, Rules, call, code_names, expect_dtype)
 
 CHAPTERS = [f"ch{n:02d}" for n in range(1, 16)]
@@ -25,7 +26,7 @@ def test_every_exercise_has_a_reference_and_the_course_has_40():
 @pytest.mark.parametrize("chapter, name", EXERCISES, ids=[f"{c}.{n}" for c, n in EXERCISES])
 def test_reference_passes(chapter, name, capsys):
     mod = MODULES[chapter]
-    mod.CHECKS[name](mod.REFERENCE[name])
+    mod.CHECKS[name](own_copy(mod.REFERENCE[name]))  # a check rejects its own reference, passed as it is
     assert capsys.readouterr().out.startswith(f"correct: {name}")
 
 

@@ -264,6 +264,9 @@ def tripwires(fn: Callable, references: Mapping[str, Any], label: str):
     built, its subclasses too); yields the list of the names called, for an answer that catches
     the failure."""
     called: list[str] = []
+    if not references:
+        yield called
+        return
     by_id = {id(obj): shown for shown, obj in references.items()}
 
     def wire(shown):
@@ -318,6 +321,9 @@ def call(fn: Callable, *args, name: str | None = None, rules: Rules = NO_RULES, 
     label = name or getattr(fn, "__name__", "your function")
     if not callable(fn):
         fail(f"{label} should be a function, but it is a {type(fn).__name__}")
+    for shown, obj in dict(references).items():
+        if fn is obj:  # the answer is the reference itself (gae = ch06.REFERENCE["gae"])
+            fail(f"your answer calls the reference answer `{shown}`: write it yourself")
     check_code(fn, rules, label)  # before running it: a forbidden call may also crash
     arg_names = _argument_names(fn, args)
     keep = [i for i, n in enumerate(arg_names) if rules.keep is True or n in (rules.keep or ())]
