@@ -1,6 +1,7 @@
 import os
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import pytest
@@ -50,8 +51,6 @@ def rejects(check, wrong, words: str, name: str | None = None) -> str:
 def own_copy(fn):
     """A check's reference function as a function object of its own, for building wrong answers from it:
     the checks reject an answer that calls the reference itself."""
-    import types
-
     if not isinstance(fn, types.FunctionType):  # a cached or built-in function: as it is
         return fn
     copied = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__)

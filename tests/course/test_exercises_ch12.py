@@ -4,6 +4,7 @@ import pytest
 
 from conftest import own_copy, rejects
 from mirrorlab.course.exercises import ch12
+from mirrorlab.learning import zero_at_target
 from mirrorlab.learning.zero_at_target import ZeroAtTargetPolicy
 
 
@@ -36,6 +37,8 @@ WRONG = [
     ("zero_at_target_mean", lambda net, obs: ch12.REFERENCE["zero_at_target_mean"](net, obs),
      "calls the reference answer"),
     ("next_command", lambda *a: ch12.reference_next_command(*a), "calls the reference answer"),
+    ("zero_at_target_mean", lambda net, obs: net(obs)[0] - net(getattr(zero_at_target, "at_target")(obs))[0],
+     "calls the reference answer `mirrorlab.learning.zero_at_target.at_target`"),
     ("next_command", lambda c, a, lo, hi, v, f: np.clip(c + np.clip(0.05 * (hi - lo) * a, -0.1 * v * f, 0.1 * v * f),
                                                         lo, hi).astype(np.float32),
      "returns float32 for float64 inputs: keep the input's dtype"),

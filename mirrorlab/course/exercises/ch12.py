@@ -99,7 +99,9 @@ def check_zero_at_target_mean(fn) -> None:
         got = call(fn, net, obs, name="zero_at_target_mean", rules=ZERO_RULES, references={
             "ch12.reference_zero_at_target_mean": reference_zero_at_target_mean,
             "ch12._written_zero_at_target_mean": _written_zero_at_target_mean,
-            "mirrorlab.learning.zero_at_target.ZeroAtTargetPolicy": zero_at_target.ZeroAtTargetPolicy})
+            "mirrorlab.learning.zero_at_target.ZeroAtTargetPolicy": zero_at_target.ZeroAtTargetPolicy,
+            "mirrorlab.learning.zero_at_target.at_target": zero_at_target.at_target,
+            "mirrorlab.learning.zero_at_target.pose_part": zero_at_target.pose_part})
     if not isinstance(got, torch.Tensor):
         fail(f"zero_at_target_mean should return the action means as a tensor (B, 12), not a {type(got).__name__}")
     want = reference_zero_at_target_mean(net, obs)
