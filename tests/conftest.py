@@ -1,3 +1,5 @@
+import contextlib
+import io
 import os
 import subprocess
 import sys
@@ -23,9 +25,29 @@ def run_cli(*args, timeout=300, check=False):
     return p
 
 
+def run_in_process(*args, timeout=None, check=False):
+    """``python -m mirrorlab ARGS`` as :func:`run_cli` reports it, run by ``mirrorlab.__main__.main`` in this
+    process (from the checkout, its output captured): the command line's own behaviour, without a fresh
+    interpreter's seconds of importing torch for every call. ``timeout`` is :func:`run_cli`'s, unused here."""
+    from mirrorlab.__main__ import main
+
+    out, err = io.StringIO(), io.StringIO()
+    argv = [str(a) for a in args]
+    with contextlib.chdir(ROOT), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(argv)
+        except SystemExit as e:  # argparse's own errors and --help
+            code = e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+    p = subprocess.CompletedProcess(["python", "-m", "mirrorlab", *argv], code, out.getvalue(), err.getvalue())
+    if check and p.returncode != 0:
+        raise AssertionError(f"exit {p.returncode}\n{p.stdout}\n{p.stderr}")
+    return p
+
+
 @pytest.fixture
 def cli():
-    return run_cli
+    """A command line run in this process (:func:`run_in_process`); tests of a real process use :func:`run_cli`."""
+    return run_in_process
 
 
 def error_line(stderr: str) -> str:

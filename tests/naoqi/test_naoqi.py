@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import ROOT, error_line
+from conftest import ROOT, error_line, run_cli
 
 import mirrorlab  # noqa: F401  (registers the envs)
 from mirrorlab.envs import make
@@ -32,6 +32,12 @@ from mirrorlab.learning.loaders import load_policy
 qi = import_qi()
 POLICY = ROOT / "data" / "pepper-random" / "best.pt"
 STATE_ONLY = ("state", "target_state")
+
+
+@pytest.fixture
+def cli():
+    """drive talks to a served robot in another process: it runs as a user starts it, in a process of its own"""
+    return run_cli
 
 
 @pytest.fixture(scope="module")

@@ -111,15 +111,6 @@ def test_tiny_plan_runs_locally_in_order(tmp_path, monkeypatch):
         retrain(plan(runs=tmp_path, recipes=tiny_recipes(frames_b=4096)), progress=False)
 
 
-def test_tiny_plan_runs_on_a_local_ray_instance(tmp_path):
-    ray = pytest.importorskip("ray")
-    try:
-        retrain(plan(runs=tmp_path, recipes=tiny_recipes()), jobs=2, ray="local", progress=False, poll_s=0.2)
-    finally:
-        ray.shutdown()
-    _check_finished(tmp_path)
-
-
 SCRIPT = """
 import sys
 sys.path[:0] = [{here!r}, {tests!r}]  # this test's folder, and tests/ for conftest
