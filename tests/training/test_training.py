@@ -1,4 +1,5 @@
 import csv
+import shutil
 import signal
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import torch
 from conftest import ROOT, SMALL, error_line
 
 from mirrorlab.core.checkpoint import load_checkpoint
+from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.core.paths import DATA
 from mirrorlab.learning.loaders import load_policy
 from mirrorlab.training.runfolder import read_log
@@ -353,3 +355,13 @@ def test_the_computed_torque_teacher_is_the_ceilings_controller_on_the_privilege
                  str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "computed-torque" in err and not (tmp_path / "x").exists()
+
+
+def test_a_shipped_checkpoint_cannot_resume_and_says_so(tmp_path):
+    """A slim checkpoint (data/'s, without the optimiser's state) in a run folder: --resume is a one-line error,
+    not a KeyError deep in the optimiser."""
+    out = tmp_path / "run"
+    out.mkdir()
+    shutil.copyfile(ROOT / "data/reacher-modular/last.pt", out / "last.pt")
+    with pytest.raises(MirrorlabError, match="is a shipped checkpoint, without the optimiser's"):
+        train(frames=2048, out=out, resume=True, overrides=SMALL, progress=False, command="pytest")
