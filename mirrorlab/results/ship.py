@@ -22,6 +22,9 @@ from mirrorlab.results.retrain import DONE_FILE, TASK_FILE, _portable
 SHIPPED_FILES = ("log.csv", "run.json")
 """what a shipped result keeps besides its checkpoint and :data:`RECIPE_FILE`: the log behind its curve and the
 run's settings (the stages' stage.json stay under runs/: recipe.json holds each one's spec, commit and times)"""
+SEED_0_ONLY = ("log.csv",)
+"""what only seed 0 ships: the training curves and frames-to-95 % are drawn for seed 0, and ``reproduce --seeds``
+reads the other seeds' checkpoints and recipe.json only"""
 
 
 def _check_not_foreign(target: Path, recipe: str) -> None:
@@ -104,7 +107,7 @@ def ship(runs: str | Path, data: str | Path, recipes=None, seeds: int | None = N
         fresh.mkdir(parents=True)
         atomic_save(slim(load_checkpoint(folder / r.checkpoint)), fresh / r.checkpoint)
         for name in SHIPPED_FILES:
-            if (folder / name).exists():
+            if (folder / name).exists() and (seed == 0 or name not in SEED_0_ONLY):
                 shutil.copyfile(folder / name, fresh / name)
         for ref in r.also_ships:  # "teacher/best.pt": a file of another stage, in a folder of that name
             stage, file = ref.split("/")

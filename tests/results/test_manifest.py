@@ -8,7 +8,7 @@ from mirrorlab.envs.poses import pool_path
 from mirrorlab.envs.sequences import sequence_path
 from mirrorlab.results.manifest import MANIFEST, build_manifest, check_manifest, data_files
 from mirrorlab.results.recipes import RECIPES, ROWS
-from mirrorlab.results.ship import RECIPE_FILE, SHIPPED_FILES, shipped_folder
+from mirrorlab.results.ship import RECIPE_FILE, SEED_0_ONLY, SHIPPED_FILES, shipped_folder
 
 AGENTS, POOLS = ("reacher", "humanoid", "pepper"), ("train", "test")
 
@@ -50,10 +50,12 @@ def _readers() -> dict[str, str]:
             folder = shipped_folder(DATA, recipe.name, seed).relative_to(DATA).as_posix()
             read[f"{folder}/{recipe.checkpoint}"] = "the tables (make reproduce; reproduce --seeds for seed > 0)"
             read[f"{folder}/{RECIPE_FILE}"] = "the tables' frames and CPU hours"
-            read[f"{folder}/log.csv"] = "the training curves and frames-to-95 %"
+            if seed == 0:
+                read[f"{folder}/log.csv"] = "the training curves and frames-to-95 %"
             read[f"{folder}/run.json"] = "--ship, which overwrites only its own recipe's folder"
             read.update({f"{folder}/{ref}": "the chapters (a recipe's other stage)" for ref in recipe.also_ships})
-    assert set(SHIPPED_FILES) == {"log.csv", "run.json"}  # the files a result folder ships, as listed above
+    # the files a result folder ships, as listed above
+    assert set(SHIPPED_FILES) == {"log.csv", "run.json"} and SEED_0_ONLY == ("log.csv",)
     return read
 
 

@@ -45,7 +45,7 @@ def test_every_shipped_result_is_its_recipe_at_its_seed_as_the_code_says_now(nam
     recipe = RECIPES[name]
     folder = shipped_folder(DATA, name, seed)
     ckpt = torch.load(folder / recipe.checkpoint, weights_only=True, map_location="cpu")
-    assert ckpt["git_commit"] and (folder / "log.csv").exists() and (folder / "run.json").exists()
+    assert ckpt["git_commit"] and (folder / "run.json").exists() and (folder / "log.csv").exists() == (seed == 0)
     assert not set(RESUME_KEYS) & set(ckpt), f"{folder / recipe.checkpoint} holds the resume state"
     made = json.loads((folder / RECIPE_FILE).read_text())
     assert made["recipe"] == name and made["seed"] == seed and made["cpu_s"] > 0

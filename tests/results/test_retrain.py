@@ -211,6 +211,7 @@ def test_ship_puts_each_seed_slim_into_data(tmp_path):
     # nothing left half-made, and the manifest lists what shipped
     assert sorted(p.name for p in (tmp_path / "data").iterdir()) == ["manifest.json", "seed1", "tiny-a", "tiny-b"]
     assert check_manifest(tmp_path / "data") == []
+    assert sorted(p.name for p in (tmp_path / "data/seed1/tiny-a").iterdir()) == ["last.pt", RECIPE_FILE, "run.json"]
     full = torch.load(tmp_path / "runs/tiny-a/seed1/policy/last.pt", weights_only=True)
     a = torch.load(tmp_path / "data/seed1/tiny-a/last.pt", weights_only=True)
     assert set(full) - set(a) == set(RESUME_KEYS) and a["recipe"]["recipe"] == "tiny-a" and a["git_commit"]
