@@ -33,10 +33,34 @@ def build_policy(approach: str, obs_space, action_space, settings: Settings) -> 
     return cls(net, action_space.shape[0], ppo.std_start, ppo.learned_std, norm_shapes, heads)
 
 
+CRITIC_PARTS = ("net.critic_trunk.", "net.value.")
+"""the names the critic's weights start with in a policy's ``state_dict``: what acting never reads"""
+EVALUATION_ONLY = "evaluation_only"
+"""the checkpoint entry that marks one shipped without its critic (:func:`evaluation_only`)"""
+
+
+def evaluation_only(ckpt: dict) -> dict:
+    """``ckpt`` without the critic's weights: what evaluating a policy reads, and a third less to download.
+    The other training seeds ship so (``data/seed<N>/``, read by ``reproduce --seeds``); seed 0 keeps its critic,
+    since chapters and recipes fine-tune and graft from it."""
+    policy = {k: v for k, v in ckpt["policy"].items() if not k.startswith(CRITIC_PARTS)}
+    return {**ckpt, "policy": policy, EVALUATION_ONLY: True}
+
+
+def refuse_evaluation_only(ckpt: dict, path) -> None:
+    """A one-line error if ``ckpt`` has no critic: training on from it would start with a random one."""
+    if ckpt.get(EVALUATION_ONLY):
+        raise MirrorlabError(f"checkpoint {path} ships without its critic, for evaluation only: train on from seed 0's "
+                             f"data/<recipe>/ or from a run folder under runs/ (reproduce --retrain remakes it)")
+
+
 def load_weights(policy: Policy, ckpt: dict, path) -> None:
-    """Put a ``train`` checkpoint's weights into ``policy``; a mismatch is a one-line error."""
+    """Put a ``train`` checkpoint's weights into ``policy``; a mismatch is a one-line error. An
+    :func:`evaluation_only` checkpoint leaves the critic as built: acting does not read it."""
     try:
-        policy.load_state_dict(ckpt["policy"])
+        missing, unexpected = policy.load_state_dict(ckpt["policy"], strict=not ckpt.get(EVALUATION_ONLY))
+        if unexpected or any(not k.startswith(CRITIC_PARTS) for k in missing):
+            raise RuntimeError(f"missing keys {missing[:3]}, unexpected keys {unexpected[:3]}")
     except RuntimeError as e:
         raise MirrorlabError(f"checkpoint {path} does not fit the {ckpt['approach']} network "
                              f"({str(e).splitlines()[0][:100]}): use one trained with the same network settings") from None

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from mirrorlab.core.checkpoint import atomic_save, atomic_write_text, load_checkpoint, slim
 from mirrorlab.core.errors import MirrorlabError
+from mirrorlab.learning.policies import evaluation_only
 from mirrorlab.results.manifest import write_manifest
 from mirrorlab.results.recipes import RECIPES, recipe_frames, seeds_of, stage_folder
 from mirrorlab.results.retrain import DONE_FILE, TASK_FILE, _portable
@@ -24,7 +25,8 @@ SHIPPED_FILES = ("log.csv", "run.json")
 run's settings (the stages' stage.json stay under runs/: recipe.json holds each one's spec, commit and times)"""
 SEED_0_ONLY = ("log.csv",)
 """what only seed 0 ships: the training curves and frames-to-95 % are drawn for seed 0, and ``reproduce --seeds``
-reads the other seeds' checkpoints and recipe.json only"""
+reads the other seeds' checkpoints and recipe.json only (their policies without the critic,
+:func:`~mirrorlab.learning.policies.evaluation_only`)"""
 
 
 def _check_not_foreign(target: Path, recipe: str) -> None:
@@ -105,7 +107,10 @@ def ship(runs: str | Path, data: str | Path, recipes=None, seeds: int | None = N
         fresh, old = target.with_name(f".{r.name}.shipping"), target.with_name(f".{r.name}.old")
         shutil.rmtree(fresh, ignore_errors=True)
         fresh.mkdir(parents=True)
-        atomic_save(slim(load_checkpoint(folder / r.checkpoint)), fresh / r.checkpoint)
+        ckpt = slim(load_checkpoint(folder / r.checkpoint))
+        if seed and ckpt.get("kind", "policy") == "policy":  # the other seeds are evaluated, never trained on
+            ckpt = evaluation_only(ckpt)
+        atomic_save(ckpt, fresh / r.checkpoint)
         for name in SHIPPED_FILES:
             if (folder / name).exists() and (seed == 0 or name not in SEED_0_ONLY):
                 shutil.copyfile(folder / name, fresh / name)

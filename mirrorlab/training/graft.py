@@ -55,7 +55,7 @@ from mirrorlab.core.checkpoint import load_checkpoint
 from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.learning.loaders import load_pixel_reader
 from mirrorlab.learning.networks import TRACKING_APPROACHES
-from mirrorlab.learning.policies import load_weights
+from mirrorlab.learning.policies import load_weights, refuse_evaluation_only
 
 
 def _check_keys(ours: dict, theirs: dict, path, ours_only=("net.pixels.", "aux_head."), theirs_only=()) -> None:
@@ -243,6 +243,7 @@ def start_from(policy, path: str | Path, env: str, approach: str, init_pixels: s
     modular policy acting on what its pixel reader (``init_pixels``, already loaded into
     ``policy``) reads from the target image."""
     start = load_checkpoint(path, {"env": env})
+    refuse_evaluation_only(start, path)
     if start["approach"] == approach:
         load_weights(policy, start, path)
     elif start["approach"] == "modular" and approach == "semi-modular":

@@ -147,25 +147,36 @@ def test_full_notebooks_store_passing_checks(path):
         assert text.startswith(f"correct: {name}"), f"{path.name}: stored check of {name} did not pass"
 
 
-@pytest.mark.parametrize("path", EXERCISE_NOTEBOOKS, ids=lambda p: p.name)
-def test_student_checks_fail_with_not_written_yet(student, path):
-    """The student notebook's imports, then each stub and its check, in a fresh kernel."""
+@pytest.fixture(scope="module")
+def student_checks_run(student):
+    """Every student notebook's imports cell, then each stub and its check, all in one fresh kernel (a kernel
+    and torch's import cost seconds each; a chapter's imports cell comes first, so it runs on its own names):
+    {notebook name: (imports cell, [(name, stub cell, check cell)])}."""
     import nbformat
     from nbclient import NotebookClient
 
-    full, copy = json.loads(path.read_text()), nbformat.read(student / path.name, as_version=4)
-    code = [c for c in copy.cells if c.cell_type == "code"]
-    names = [name for name, _, _ in _exercises(full)]
-    cells = [code[0]]
-    for name in names:
-        i = next(k for k, c in enumerate(code) if re.search(rf"^def {name}\(", c.source, re.M))
-        cells += [code[i], code[i + 1]]
-    copy.cells = cells
-    NotebookClient(copy, timeout=120, kernel_name="python3", allow_errors=True,
+    run, parts = nbformat.v4.new_notebook(), {}
+    for path in EXERCISE_NOTEBOOKS:
+        full, copy = json.loads(path.read_text()), nbformat.read(student / path.name, as_version=4)
+        code = [c for c in copy.cells if c.cell_type == "code"]
+        exercises = []
+        for name, _, _ in _exercises(full):
+            i = next(k for k, c in enumerate(code) if re.search(rf"^def {name}\(", c.source, re.M))
+            exercises.append((name, code[i], code[i + 1]))
+        parts[path.name] = (code[0], exercises)
+        run.cells += [code[0]] + [c for _, stub, check in exercises for c in (stub, check)]
+    NotebookClient(run, timeout=120, kernel_name="python3", allow_errors=True,
                    resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
-    assert not [o for o in cells[0].outputs if o.output_type == "error"], "the imports cell runs"
-    hunts = {name for name, solution, _ in _exercises(full) if STUDENT in _text(solution)}
-    for name, stub, check in zip(names, cells[1::2], cells[2::2]):
+    return parts
+
+
+@pytest.mark.parametrize("path", EXERCISE_NOTEBOOKS, ids=lambda p: p.name)
+def test_student_checks_fail_with_not_written_yet(student_checks_run, path):
+    """The student notebook's imports, then each stub and its check, in a real kernel."""
+    imports, exercises = student_checks_run[path.name]
+    assert not [o for o in imports.outputs if o.output_type == "error"], "the imports cell runs"
+    hunts = {name for name, solution, _ in _exercises(json.loads(path.read_text())) if STUDENT in _text(solution)}
+    for name, stub, check in exercises:
         assert not [o for o in stub.outputs if o.output_type == "error"], f"defining the stub {name} runs"
         errors = [o for o in check.outputs if o.output_type == "error"]
         assert errors and errors[0].ename == "ExerciseFailed", f"{name}: {check.outputs}"

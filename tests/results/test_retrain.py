@@ -12,16 +12,18 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import ROOT, error_line
+from conftest import ROOT, SMALL, error_line
 from mirrorlab import envs as mirror_envs
 from mirrorlab.core.checkpoint import RESUME_KEYS
 from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.learning.loaders import load_policy
+from mirrorlab.learning.policies import CRITIC_PARTS, EVALUATION_ONLY
 from mirrorlab.learning.networks import NETWORKS
 from mirrorlab.learning.ppo import act_on
 from mirrorlab.results.manifest import check_manifest
 from mirrorlab.results.recipes import RECIPES, Recipe, Stage, check_recipes, plan
 from mirrorlab.results.retrain import DONE_FILE, connect_ray, retrain
+from mirrorlab.training.loop import train
 
 TINY = {"vector": "sync", "num_envs": 2, "rollout_steps": 256, "minibatch_size": 128, "epochs": 2,
         "test_every": 10**9, "test_episodes": 1, "test_poses": 0}
@@ -214,8 +216,15 @@ def test_ship_puts_each_seed_slim_into_data(tmp_path):
     assert sorted(p.name for p in (tmp_path / "data/seed1/tiny-a").iterdir()) == ["last.pt", RECIPE_FILE, "run.json"]
     full = torch.load(tmp_path / "runs/tiny-a/seed1/policy/last.pt", weights_only=True)
     a = torch.load(tmp_path / "data/seed1/tiny-a/last.pt", weights_only=True)
-    assert set(full) - set(a) == set(RESUME_KEYS) and a["recipe"]["recipe"] == "tiny-a" and a["git_commit"]
-    assert all(torch.equal(a["policy"][k], full["policy"][k]) for k in full["policy"])
+    assert set(full) - set(a) == set(RESUME_KEYS) and set(a) - set(full) == {EVALUATION_ONLY} and a["recipe"]["recipe"] == "tiny-a"
+    assert a["git_commit"] and a[EVALUATION_ONLY] is True
+    # seed 1 is evaluated, never trained on: its critic stays under runs/, and seed 0 keeps its own
+    assert {k for k in full["policy"] if k not in a["policy"]} == {k for k in full["policy"] if k.startswith(CRITIC_PARTS)} != set()
+    assert all(torch.equal(a["policy"][k], full["policy"][k]) for k in a["policy"])
+    assert any(k.startswith(CRITIC_PARTS) for k in torch.load(tmp_path / "data/tiny-a/last.pt", weights_only=True)["policy"])
+    with pytest.raises(MirrorlabError, match="ships without its critic, for evaluation only: train on from seed 0"):
+        train(frames=2048, out=tmp_path / "fine-tune", overrides={**SMALL, "init_policy": str(tmp_path / "data/seed1/tiny-a/last.pt")},
+              progress=False, command="pytest")
     env = mirror_envs.make("reacher", obs_keys=NETWORKS["modular"].obs_keys, **full["env_kwargs"])
     obs, _ = env.reset(seed=5)
     env.close()
