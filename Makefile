@@ -48,9 +48,11 @@ student-copy: $(STAMP)
 	$(BIN)/python -m mirrorlab student-copy student
 
 ## course: the student copy (above), opened in JupyterLab: the notebooks a learner works in.
-# The solved notebooks in notebooks/ stay the reference that nbval tests.
+# The solved notebooks in notebooks/ stay the reference that nbval tests. JupyterLab refuses to start as root
+# (most containers) without --allow-root, so it gets that flag when `id -u` is 0 (LAB_USER_ID=... to override).
+LAB_USER_ID ?= $(shell id -u)
 course: student-copy
-	$(BIN)/jupyter lab student/
+	$(BIN)/jupyter lab student/$(if $(filter 0,$(LAB_USER_ID)), --allow-root,)
 
 clean-venv:
 	rm -rf $(VENV)

@@ -243,3 +243,19 @@ def test_make_course_writes_the_student_copy_and_opens_jupyterlab():
     copy = next(i for i, l in enumerate(lines) if "-m mirrorlab student-copy student" in l)
     lab = next(i for i, l in enumerate(lines) if "jupyter lab student/" in l)
     assert copy < lab, "the copy is written before JupyterLab opens it"
+
+
+def _lab_line(*make_args):
+    p = subprocess.run(["make", "-n", "course", *make_args], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    return next(l for l in p.stdout.splitlines() if "jupyter lab student/" in l)
+
+
+def test_make_course_allows_root_only_as_root():
+    """JupyterLab refuses to start as root without ``--allow-root``: ``make course`` passes it when ``id -u`` is 0
+    (``LAB_USER_ID`` stands in for ``id -u``, so both cases run as whichever user runs the tests)."""
+    import os
+
+    assert "--allow-root" in _lab_line("LAB_USER_ID=0").split()
+    assert "--allow-root" not in _lab_line("LAB_USER_ID=1000").split()
+    assert ("--allow-root" in _lab_line().split()) == (os.getuid() == 0)
