@@ -4,9 +4,9 @@
 analytic solutions (two shoulder roots, an ElbowYaw clamped to either limit); where no limit is hit one of them
 is exact. Where a limit bites, a frame's own best pose can lie on another branch than its neighbour's, and
 choosing frame by frame makes the targets jump by up to 4.17 rad (ElbowYaw from one limit to the other). So the
-branches are chosen for the whole clip at once (:func:`_choose_branches`, Viterbi), weighing the elbow and wrist
-distances against the change between frames, and each clamped stretch is then moved as one (:func:
-`_smooth_stretches`, Gauss-Newton on a block-tridiagonal system), a step beyond a joint's max speed costing extra.
+branches are chosen for the whole clip at once (:func:`~mirrorlab.human.path_smoothing.choose_branches`, Viterbi), weighing the elbow and wrist
+distances against the change between frames, and each clamped stretch is then moved as one (:func:`~mirrorlab.human.path_smoothing.smooth_path`,
+Gauss-Newton on a block-tridiagonal system), a step beyond a joint's max speed costing extra.
 Units: radians, metres; the arm's frame is the torso's (x forward, y left, z up).
 """
 from __future__ import annotations
@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from mirrorlab.human.arms import GEOMETRY, PEPPER_ELBOW_OFFSET, PEPPER_ELBOW_TILT, _wrap, pepper_fk, rot_y, rot_z
+from mirrorlab.human.path_smoothing import choose_branches, forward_jacobian, smooth_path
 
 PEPPER_CONTINUITY = 0.002
 """m^2 per rad^2: what a change of Pepper's arm angles from one frame to the next costs in :func:`retarget_pepper`,
@@ -38,14 +39,9 @@ def _pepper_residuals(q: np.ndarray, side: str, want_elbow: np.ndarray, want_wri
     return np.concatenate([elbow - want_elbow, wrist - want_wrist], 1)
 
 
-def _pepper_jacobian(q: np.ndarray, side: str, want_elbow, want_wrist, r: np.ndarray, h: float = 1e-7) -> np.ndarray:
+def _pepper_jacobian(q: np.ndarray, side: str, want_elbow, want_wrist, r: np.ndarray) -> np.ndarray:
     """(N, 6, 4): d residual / d angle by forward differences (``r`` the residuals at ``q``)."""
-    jac = np.empty((len(q), 6, 4))
-    for j in range(4):
-        dq = q.copy()
-        dq[:, j] += h
-        jac[:, :, j] = (_pepper_residuals(dq, side, want_elbow, want_wrist) - r) / h
-    return jac
+    return forward_jacobian(lambda x: _pepper_residuals(x, side, want_elbow, want_wrist), q, r)
 
 
 def _pepper_candidates(upper: np.ndarray, forearm: np.ndarray, side: str, ranges: np.ndarray,
@@ -116,130 +112,6 @@ def _refine_poses(q: np.ndarray, side: str, want_elbow: np.ndarray, want_wrist: 
     return q, cost
 
 
-def _stretch_cost(q, r, loose, continuity, overspeed, max_step) -> float:
-    """The cost :func:`_smooth_stretches` lowers (m^2), ``r`` the residuals at ``q``."""
-    step = np.diff(q, axis=0)
-    over = np.maximum(np.abs(step) - max_step, 0.0)
-    return float(np.sum(r[loose] ** 2) + continuity * np.sum(step ** 2) + overspeed * np.sum(over ** 2))
-
-
-def _block_tridiagonal_solve(diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """x (n, m) with ``diag_t x_t + off_t-1 * x_t-1 + off_t * x_t+1 = rhs_t``: ``diag`` (n, m, m) blocks,
-    ``off`` (n - 1, m) the diagonal blocks coupling neighbours (symmetric), by cyclic reduction (each level
-    eliminates the odd frames in one batch: about log2(n) levels of batched m x m inverses)."""
-    n, m = rhs.shape
-    lower = np.zeros((n, m, m))
-    upper = np.zeros((n, m, m))
-    idx = np.arange(m)
-    lower[1:, idx, idx] = off
-    upper[:-1, idx, idx] = off
-    return _cyclic_reduction(lower, diag.copy(), upper, rhs.copy())
-
-
-def _cyclic_reduction(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """x with a_t x_t-1 + b_t x_t + c_t x_t+1 = d_t (blocks (n, m, m), a_0 = c_n-1 = 0)."""
-    n = len(b)
-    if n == 1:
-        return np.linalg.solve(b[0], d[0])[None]
-    even, odd = np.arange(0, n, 2), np.arange(1, n, 2)
-    inv_odd = np.linalg.inv(b[odd])
-    has_left, has_right = even > 0, even + 1 < n
-    left = np.clip(even - 1, 1, None) // 2  # the odd neighbours' places in ``odd``
-    right = np.clip(even + 1, 1, n - 1) // 2
-    alpha = np.where(has_left[:, None, None], a[even] @ inv_odd[left], 0.0)  # a_e b_e-1^-1
-    gamma = np.where(has_right[:, None, None], c[even] @ inv_odd[np.minimum(right, len(odd) - 1)], 0.0)
-    ol, orr = odd[left], odd[np.minimum(right, len(odd) - 1)]
-    b2 = b[even] - alpha @ c[ol] - gamma @ a[orr]
-    a2 = -alpha @ a[ol]
-    c2 = -gamma @ c[orr]
-    d2 = d[even] - np.einsum("nij,nj->ni", alpha, d[ol]) - np.einsum("nij,nj->ni", gamma, d[orr])
-    x = np.empty_like(d)
-    x[even] = _cyclic_reduction(a2, b2, c2, d2)
-    x_left = x[odd - 1]
-    x_right = np.where((odd + 1 < n)[:, None], x[np.minimum(odd + 1, n - 1)], 0.0)
-    rest = d[odd] - np.einsum("nij,nj->ni", a[odd], x_left) - np.einsum("nij,nj->ni", c[odd], x_right)
-    x[odd] = np.einsum("nij,nj->ni", inv_odd, rest)
-    return x
-
-
-def _smooth_stretches(q: np.ndarray, loose: np.ndarray, side: str, want_elbow: np.ndarray, want_wrist: np.ndarray,
-                      low: np.ndarray, high: np.ndarray, continuity: float, overspeed: float, max_step: np.ndarray,
-                      steps: int) -> np.ndarray:
-    """``q`` (T, 4) with its ``loose`` frames (T,) bool moved within the limits to lower
-
-        sum over loose t of |elbow_t - wanted|^2 + |wrist_t - wanted|^2
-        + sum over t of continuity |q_t - q_t-1|^2 + overspeed |(|q_t - q_t-1| - max_step)+|^2
-
-    (m^2; the other frames held where they are): projected Gauss-Newton, each step one block-tridiagonal solve
-    (4 x 4 blocks, frame t coupled to t - 1 and t + 1 by diagonal blocks), the step halved until the cost falls."""
-    q = q.copy()
-    n = len(q)
-    if not loose.any():
-        return q
-    r = _pepper_residuals(q, side, want_elbow, want_wrist)
-    cost = _stretch_cost(q, r, loose, continuity, overspeed, max_step)
-    damping = 1e-6
-    eye = np.eye(4)
-    for _ in range(steps):
-        jac = _pepper_jacobian(q, side, want_elbow, want_wrist, r)
-        jac[~loose] = 0.0
-        g = np.einsum("nij,ni->nj", jac, r)
-        step = np.diff(q, axis=0)
-        over = np.maximum(np.abs(step) - max_step, 0.0)
-        g_step = continuity * step + overspeed * over * np.sign(step)
-        w = continuity + overspeed * (over > 0)  # (T - 1, 4): each step's Gauss-Newton weight
-        g[1:] += g_step
-        g[:-1] -= g_step
-        held = ((q <= low + 1e-12) & (g > 0)) | ((q >= high - 1e-12) & (g < 0)) | ~loose[:, None]
-        moves = ~held
-        diag = np.zeros((n, 4))
-        diag[1:] += w
-        diag[:-1] += w
-        h = np.einsum("nij,nik->njk", jac, jac) + (diag + damping)[:, :, None] * eye
-        h = np.where(moves[:, :, None] & moves[:, None, :], h, 0.0)
-        h[held] += eye[np.nonzero(held)[1]]  # a held angle's row and column: its step is 0
-        rhs = np.where(moves, -g, 0.0)
-        off = np.where(moves[:-1] & moves[1:], -w, 0.0)  # (T - 1, 4): the block coupling frames t and t + 1
-        x = _block_tridiagonal_solve(h, off, rhs)
-        x = np.where(moves, x, 0.0)
-        x *= min(1.0, 0.5 / max(float(np.abs(x).max()), 1e-300))
-        for scale in (1.0, 0.5, 0.25, 0.125):
-            new = (q + scale * x).clip(low, high)
-            rn = _pepper_residuals(new, side, want_elbow, want_wrist)
-            cn = _stretch_cost(new, rn, loose, continuity, overspeed, max_step)
-            if cn < cost:
-                break
-        else:
-            damping *= 10.0
-            if damping > 1.0:
-                break
-            continue
-        done = cost - cn < 1e-9 * cost
-        q, r, cost = new, rn, cn
-        damping = max(damping / 3.0, 1e-9)
-        if done:
-            break
-    return q
-
-
-def _choose_branches(cost: np.ndarray, q: np.ndarray, continuity: float) -> np.ndarray:
-    """The candidate (T,) int of each frame minimising the sum over frames of ``cost`` (T, K) (inf: not offered)
-    plus ``continuity`` times the squared change of ``q`` (T, K, 4) from frame to frame (Viterbi; a tie keeps
-    the lower candidate)."""
-    n, k = cost.shape
-    total = cost[0].copy()
-    back = np.zeros((n, k), dtype=int)
-    for t in range(1, n):
-        via = total[None, :] + continuity * np.sum((q[t][:, None, :] - q[t - 1][None, :, :]) ** 2, -1)
-        back[t] = np.argmin(via, 1)
-        total = cost[t] + via[np.arange(k), back[t]]
-    chosen = np.empty(n, dtype=int)
-    chosen[-1] = int(np.argmin(total))
-    for t in range(n - 1, 0, -1):
-        chosen[t - 1] = back[t, chosen[t]]
-    return chosen
-
-
 def retarget_pepper(upper: np.ndarray, forearm: np.ndarray, side: str, ranges: np.ndarray, rest_yaw: float,
                     max_step: np.ndarray | None = None, continuity: float | None = None,
                     overspeed: float | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -281,9 +153,9 @@ def retarget_pepper(upper: np.ndarray, forearm: np.ndarray, side: str, ranges: n
     near as the limits allow), and one branch per frame is chosen for the
     whole clip at once: the least sum of those distances plus ``continuity``
     times the squared change of the angles from frame to frame
-    (:func:`_choose_branches`). Where that branch is inside the limits, the
+    (:func:`~mirrorlab.human.path_smoothing.choose_branches`). Where that branch is inside the limits, the
     pose is its exact solution. The frames where it is clamped are then moved
-    together (:func:`_smooth_stretches`), the exact frames holding them at
+    together (:func:`~mirrorlab.human.path_smoothing.smooth_path`), the exact frames holding them at
     their ends, to lower their squared distances plus ``continuity`` times
     every squared step and ``overspeed`` times every squared radian a step
     goes beyond ``max_step``: a clamped pose points the arm as well as the
@@ -303,9 +175,9 @@ def retarget_pepper(upper: np.ndarray, forearm: np.ndarray, side: str, ranges: n
     n, k = offered.shape
     _, cost = _refine_poses(poses.reshape(-1, 4), side, np.repeat(want_elbow, k, 0), np.repeat(want_wrist, k, 0),
                             low, high)
-    chosen = _choose_branches(np.where(offered, cost.reshape(n, k), np.inf), poses, continuity)
+    chosen = choose_branches(np.where(offered, cost.reshape(n, k), np.inf), poses, continuity)
     raw, q = raws[np.arange(n), chosen], poses[np.arange(n), chosen]
     clamped = np.any(raw != q, 1)
-    q = _smooth_stretches(q, clamped, side, want_elbow, want_wrist, low, high, continuity, overspeed, max_step,
-                          PEPPER_REFINE_STEPS)
+    q = smooth_path(q, clamped, lambda x: _pepper_residuals(x, side, want_elbow, want_wrist), low, high, continuity,
+                    overspeed, max_step, PEPPER_REFINE_STEPS)
     return raw, q
