@@ -3,7 +3,7 @@
 A dance's numbers mix two limits: what the policy learned, and what the body can do at all. These
 controllers measure the second (:mod:`mirrorlab.dance.ceiling` scores them by the dance's measures), and
 one teaches (``teacher=computed-torque``, :mod:`mirrorlab.training.kickstart`). Each reads what no policy
-reads (the joint angles, the clip's next frames, the actuator's law).
+reads (the joint angles, the actuator's law).
 
 - :func:`computed_torque`, :func:`torque_action`: the humanoid torso under computed torque. Its joints are
   torque driven (16 N m, viscous damping 4 N m s/rad: a free joint runs at most 4 rad/s), so a target asking
@@ -26,18 +26,21 @@ from mirrorlab.envs import get_agent
 from mirrorlab.envs.world import PybulletWorld
 
 
-def computed_torque(g: np.ndarray, time_constant: float = 1.0, knows_next: bool = True) -> np.ndarray:
+def computed_torque(g: np.ndarray, time_constant: float = 1.0, knows_next: bool = False, agent=None) -> np.ndarray:
     """The torso's joints (T, 6, rad) under computed torque along the joint targets ``g`` (T, 6, rad), one
-    target a frame, from ``g[0]`` at rest.
+    target a frame, from ``g[0]`` at rest; ``agent``: the torso's spec (default the thesis's body,
+    :func:`mirrorlab.envs.humanoid_body.humanoid_body` gives the dance's).
 
-    Each frame t (0.0165 s), with the joints at ``q``, ``dq``, the controller asks for the acceleration
-    ``w^2 (g_t - q) + 2 w (v_t - dq)``, ``w = 1 / (time_constant * frame)``, with ``v_t`` the target's joint
-    speed: from its frames t - 1 and t + 1 (``knows_next``: it knows the future), or from t - 1 and t (what
-    a tracking policy's ``target_velocity`` tells it). It turns that into torques by the model's inverse
-    dynamics (pybullet's ``calculateInverseDynamics``: gravity and the arms' inertia) plus the actuator's
-    damping ``4 dq``, and sends them as one action for the frame, ``clip(torque / 16, -1, 1)``, as the env
-    takes it."""
-    spec = get_agent("humanoid")
+    Frame t (0.0165 s) is scored where it ends, against ``g[t]``, as the env scores a policy that was shown
+    ``g[t]``. So the controller aims to be at ``g[t]`` when the frame ends, moving at ``v_t``, the target's joint
+    speed: from its frames t - 1 and t (what a tracking policy's ``target_velocity`` tells it), or from t - 1
+    and t + 1 (``knows_next``: it knows the future, which no policy does). With the joints at ``q``, ``dq`` when
+    the frame starts, it asks for the acceleration ``w^2 (g_t - v_t h - q) + 2 w (v_t - dq)``, ``h`` the
+    frame, ``w = 1 / (time_constant * h)``: critically damped about the target's path, where the target is
+    one frame before it ends. It turns that into torques by the model's inverse dynamics (pybullet's
+    ``calculateInverseDynamics``: gravity and the arms' inertia) plus the actuator's damping, and sends them as
+    one action for the frame, clipped to [-1, 1] of the motors' torque, as the env takes it."""
+    spec = agent or get_agent("humanoid")
     frame = spec.physics.timestep * spec.physics.frame_skip
     world = PybulletWorld(spec)
     try:
@@ -47,7 +50,8 @@ def computed_torque(g: np.ndarray, time_constant: float = 1.0, knows_next: bool 
             q, dq = world.joint_state()
             ahead = g[min(t + 1, len(g) - 1)] if knows_next else g[t]
             v = (ahead - g[max(t - 1, 0)]) / ((2 if knows_next else 1) * frame)
-            spec.actuator.frame(world, torque_action(world, q, dq, g[t], v, time_constant), spec.physics.frame_skip)
+            spec.actuator.frame(world, torque_action(world, q, dq, g[t] - v * frame, v, time_constant),
+                                spec.physics.frame_skip)
             q_out[t] = world.joint_state()[0]
     finally:
         world.close()

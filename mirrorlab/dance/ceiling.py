@@ -20,31 +20,35 @@ import numpy as np
 from mirrorlab.control.ceiling import computed_torque
 from mirrorlab.dance import perform as dance
 from mirrorlab.envs import get_agent
+from mirrorlab.envs.humanoid_body import humanoid_body
 from mirrorlab.envs.sequences import sequence_pool
 from mirrorlab.evaluation import tracking
 
 
-def torso_ceiling(clip: str, speed: float = 1.0, cycles: int = 2, time_constant: float = 1.0) -> dict:
-    """The humanoid torso following ``clip`` at ``speed`` under
-    :func:`~mirrorlab.control.ceiling.computed_torque`, knowing the clip's next frame, from the clip's first
-    pose at rest (a ceiling, not a policy's result); the dance's measures.
+def torso_ceiling(clip: str, speed: float = 1.0, cycles: int = 2, time_constant: float = 1.0, body: str = "thesis",
+                  path: str = "frame-by-frame") -> dict:
+    """The humanoid torso (``body``: "thesis" or "dance", :func:`mirrorlab.envs.humanoid_body.humanoid_body`)
+    following ``clip`` at ``speed`` under :func:`~mirrorlab.control.ceiling.computed_torque`, reading what a
+    tracking policy reads (the target now and the ones before), from the clip's first pose at rest (a ceiling,
+    not a policy's result); the targets retargeted by ``path`` (:data:`mirrorlab.human.motion.PATHS`) for that
+    body. The dance's measures.
 
-    Returns :func:`mirrorlab.dance.perform.score`'s measures (the one-frame-behind baseline's among them) and what the
-    clip asks: the mean and 95th percentile of its joints' speed (rad/s) and the fraction of frames where
-    one driven joint is asked past the body's free speed.
+    Returns :func:`mirrorlab.dance.perform.score`'s measures (the one-frame-behind baseline's among them, on the
+    same path) and what the path asks: the mean and 95th percentile of its joints' speed (rad/s) and the
+    fraction of frames where one driven joint is asked past the body's free speed (never, on a whole-clip path).
     """
-    spec = get_agent("humanoid")
+    spec = humanoid_body(body)
     frame = spec.physics.timestep * spec.physics.frame_skip
-    _, r = dance.clip_sequence(clip, "humanoid", speed, cycles)
+    _, r = dance.clip_sequence(clip, spec, speed, cycles, path=path)
     g = r.q.astype(np.float32).astype(np.float64)  # what the env shows: a sequence file holds float32
-    q_out = computed_torque(g, time_constant)
+    q_out = computed_torque(g, time_constant, agent=spec)
     asked = np.abs(np.diff(g[:, r.driven], axis=0)) / frame
-    free_speed = spec.actuator.scale / spec.actuator.damping
-    return {"clip": clip, "speed": speed, "cycles": cycles, "time_constant_frames": time_constant,
-            **dance.score(r, q_out, g),
+    return {"clip": clip, "speed": speed, "cycles": cycles, "body": body, "path": path,
+            "time_constant_frames": time_constant, **dance.score(r, q_out, g),
             "clip_joint_speed": {"mean": round(float(asked.mean()), 2), "p95": round(float(np.percentile(asked, 95)), 2),
-                                 "beyond_free_speed": round(float((asked > free_speed).any(1).mean()), 4),
-                                 "free_speed": free_speed}}
+                                 # a path at the limit is at it to float32's rounding (what the env shows)
+                                 "beyond_free_speed": round(float((asked > spec.actuator.free_speed * (1 + 1e-5)).any(1).mean()), 4),
+                                 "free_speed": spec.actuator.free_speed}}
 
 
 def torso_tracking_ceiling(sequences: int = 100, sequence_set="test", time_constant: float = 1.0,
@@ -60,7 +64,7 @@ def torso_tracking_ceiling(sequences: int = 100, sequence_set="test", time_const
     agent, target = [], []
     for s in range(min(sequences, len(pool))):
         g = pool.q[s].astype(np.float64)
-        q = computed_torque(g, time_constant, knows_next=False)
+        q = computed_torque(g, time_constant)
         agent.append(dance.features("humanoid", q, dance.body_key_points("humanoid", q)))
         target.append(dance.features("humanoid", g, dance.body_key_points("humanoid", g)))
     agent, target = np.array(agent), np.array(target)

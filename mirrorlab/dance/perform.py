@@ -131,13 +131,15 @@ DANCE_SKIP = 20
 """frames left out of the dance's measures at the start: the agent starts at its start pose, not the clip's first"""
 
 
-def clip_sequence(clip: str, agent: str, speed: float = 1.0, cycles: int = 1) -> tuple[skeleton.ArmPose, motion.Retargeted]:
-    """Clip ``clip`` at ``speed``, ``cycles`` times, every frame of ``agent`` (0.0165 s humanoid, 0.05 s Pepper):
-    the human's arms (:class:`mirrorlab.human.skeleton.ArmPose`) and their targets in the agent's joint space."""
-    spec = get_agent(agent)
+def clip_sequence(clip: str, agent, speed: float = 1.0, cycles: int = 1,
+                  path: str = "frame-by-frame") -> tuple[skeleton.ArmPose, motion.Retargeted]:
+    """Clip ``clip`` at ``speed``, ``cycles`` times, every frame of ``agent`` (a name or its spec; 0.0165 s
+    humanoid, 0.05 s Pepper): the human's arms (:class:`mirrorlab.human.skeleton.ArmPose`) and their targets in
+    the agent's joint space, the torso's chosen by ``path`` (:data:`mirrorlab.human.motion.PATHS`)."""
+    spec = get_agent(agent) if isinstance(agent, str) else agent
     arm = clips.resample(clips.load_clip(clip), speed=speed, dt=spec.physics.timestep * spec.physics.frame_skip,
                           cycles=cycles)
-    return arm, motion.retarget(arm, spec)
+    return arm, motion.retarget(arm, spec, path=path)
 
 
 def human_understanding(agent: str, path=None):

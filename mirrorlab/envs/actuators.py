@@ -26,6 +26,12 @@ class TorqueActuator:
     scale: float
     damping: float = 0.0
 
+    @property
+    def free_speed(self) -> float:
+        """rad/s: the speed at which full torque balances the damping, the most a free joint keeps up
+        (``scale / damping``; without damping, none: inf)."""
+        return self.scale / self.damping if self.damping else math.inf
+
     def frame(self, world, action: np.ndarray, frame_skip: int) -> None:
         # plain Python floats: for a handful of joints this beats numpy's per-call cost
         torque = [self.scale * float(a) for a in action]

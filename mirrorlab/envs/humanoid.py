@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mirrorlab.envs.humanoid_body import ELBOW, HUMANOID, SHOULDER_PITCH, SHOULDER_ROLL  # noqa: F401  (read from here too)
+from mirrorlab.envs.humanoid_body import ELBOW, HUMANOID, SHOULDER_PITCH, SHOULDER_ROLL, humanoid_body  # noqa: F401  (read from here too)
 from mirrorlab.envs.mirror import OBS_KEYS, MirrorEnv
 
 
@@ -109,12 +109,13 @@ class HumanoidEnv(MirrorEnv):
     | obs_keys | all four | which observation keys to produce |
     | render_mode | None | "rgb_array": agent and target side by side |
     | render_size | 320 | pixels per side of each half of ``render()`` |
+    | body | "thesis" | the torso's motors: "thesis" (16 N m, free speed 4 rad/s) or "dance" (64 N m, 16 rad/s: :data:`~mirrorlab.envs.humanoid_body.HUMANOID_DANCE`) |
 
     ``gymnasium.make("mirrorlab/Humanoid-v0", image_size=64)`` passes them on.
     """
 
-    def __init__(self, obs_keys: tuple[str, ...] = OBS_KEYS, **kwargs):
-        super().__init__(HUMANOID, obs_keys=obs_keys, **kwargs)
+    def __init__(self, obs_keys: tuple[str, ...] = OBS_KEYS, body: str = "thesis", **kwargs):
+        super().__init__(humanoid_body(body), obs_keys=obs_keys, **kwargs)
 
     def sample_target(self) -> np.ndarray:
         """A target pose inside the joint ranges (radians).

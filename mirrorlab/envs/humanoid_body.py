@@ -5,8 +5,11 @@ it without pybullet.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from mirrorlab.core.errors import unknown_name
 from mirrorlab.envs.actuators import TorqueActuator
 from mirrorlab.envs.body import AgentSpec, Camera, Physics
 
@@ -51,3 +54,20 @@ HUMANOID = AgentSpec(
     max_joint_speed=20.0,
     feature_bound=1.0,  # key points lie within 0.17 + 0.53 m of the torso's centre
 )
+
+HUMANOID_DANCE = dataclasses.replace(HUMANOID, actuator=TorqueActuator(scale=64.0, damping=4.0), max_joint_speed=40.0)
+"""The torso with motors for a human dance at 1x (``body="dance"``): 64 N m at full action, four times the
+thesis's 16, with the same damping (4 N m s/rad), so a free joint runs at 64 / 4 = 16 rad/s against the thesis's
+4. A dance clip swings the upper arm at 5.3 rad/s on average (95th percentile 9.5), faster than 4 rad/s on 99 %
+of frames; 16 rad/s keeps up. The same arms, limits, masses and camera; the observation's joint speeds are
+bounded at 40 rad/s. The tables use the thesis's body; a result on this one is always named so."""
+
+BODIES = {"thesis": HUMANOID, "dance": HUMANOID_DANCE}
+"""the torso's bodies by name: the thesis's (the tables') and the dance's"""
+
+
+def humanoid_body(body: str = "thesis"):
+    """The torso's :class:`AgentSpec` called ``body`` ("thesis" or "dance"); another name is a one-line error."""
+    if body not in BODIES:
+        raise unknown_name("humanoid body", body, BODIES)
+    return BODIES[body]

@@ -42,13 +42,19 @@ from pathlib import Path
 
 import numpy as np
 
-from mirrorlab.core.errors import MirrorlabError
+from mirrorlab.core.errors import MirrorlabError, unknown_name
 from mirrorlab.envs import get_agent
 from mirrorlab.human.arms import GEOMETRY, KEY_POINT_SIDES, humanoid_fk, pepper_fk
 from mirrorlab.human.clips import load_clip, resample
 from mirrorlab.human.pepper_retarget import retarget_pepper
 from mirrorlab.human.skeleton import SIDES, SKELETON_TO_AGENT, ArmPose, arm_from_directions
+from mirrorlab.human.torso_path import torso_path
 from mirrorlab.human.torso_retarget import retarget_humanoid
+
+PATHS = ("frame-by-frame", "whole-clip")
+"""how :func:`retarget` chooses the torso's path: each frame's best pose on its own (what the tables and the
+shipped dance trackers were measured on), or the whole clip at once, continuous and within the body's speed and
+out of its own way (:func:`mirrorlab.human.torso_path.torso_path`). Pepper's is always chosen over the whole clip."""
 
 
 @dataclass(frozen=True)
@@ -102,8 +108,11 @@ def human_targets(arm: ArmPose, agent: str) -> np.ndarray:
     return np.stack(points, axis=1)
 
 
-def retarget(arm: ArmPose, agent) -> Retargeted:
+def retarget(arm: ArmPose, agent, path: str = "frame-by-frame") -> Retargeted:
     """``arm`` as target sequences in ``agent``'s joint space ("humanoid" or "pepper", or its spec).
+
+    ``path`` (:data:`PATHS`): the torso's targets chosen frame by frame, or over the whole clip within its
+    body's free speed (``spec.actuator.free_speed`` times the frame time of ``arm.times``).
 
     See the module's docstring for the mapping and :func:`retarget_humanoid`,
     :func:`retarget_pepper` for each body's formulas. Pepper's steps are held
@@ -114,6 +123,8 @@ def retarget(arm: ArmPose, agent) -> Retargeted:
     spec = get_agent(agent) if isinstance(agent, str) else agent
     if spec.name not in GEOMETRY:
         raise MirrorlabError(f"{spec.name} has no arms to retarget a clip onto: use humanoid or pepper")
+    if path not in PATHS:
+        raise unknown_name("target path", path, PATHS)
     ranges = spec.ranges
     n = len(arm)
     raw = np.tile(np.asarray(spec.start_pose, dtype=np.float64), (n, 1))
@@ -130,6 +141,10 @@ def retarget(arm: ArmPose, agent) -> Retargeted:
             max_step = None if speeds is None or frame <= 0 else np.asarray(speeds, dtype=np.float64)[cols] * frame
             r, c = retarget_pepper(d, f, side, ranges[cols], rest_yaw=spec.start_pose[cols[2]], max_step=max_step)
         raw[:, cols], q[:, cols], driven[cols] = r, c, True
+    if spec.name == "humanoid" and path == "whole-clip":
+        directions = {side: tuple(v @ SKELETON_TO_AGENT.T for v in arm.directions(side)) for side in SIDES}
+        step = np.full(spec.n_joints, spec.actuator.free_speed * frame)
+        raw, q = torso_path(directions, {side: arm.elbow(side) for side in SIDES}, ranges, step)
     return Retargeted(spec.name, q, raw, driven, human_targets(arm, spec.name), arm.times.copy())
 
 

@@ -80,7 +80,8 @@ def _cyclic_reduction(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray
 
 
 def smooth_path(q: np.ndarray, loose: np.ndarray, residuals: Residuals, low: np.ndarray, high: np.ndarray,
-                continuity: float, overspeed: float, max_step: np.ndarray, steps: int) -> np.ndarray:
+                continuity: float, overspeed: float, max_step: np.ndarray, steps: int,
+                jacobian: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> np.ndarray:
     """``q`` (T, m) with its ``loose`` frames (T,) bool moved within the limits ``low``, ``high`` (m,) to lower
 
         sum over loose t of |residuals(q)_t|^2
@@ -88,7 +89,8 @@ def smooth_path(q: np.ndarray, loose: np.ndarray, residuals: Residuals, low: np.
 
     (the other frames held where they are): projected Gauss-Newton, each step one block-tridiagonal solve
     (m x m blocks, frame t coupled to t - 1 and t + 1 by diagonal blocks), the step halved until the cost falls;
-    at most ``steps`` steps."""
+    at most ``steps`` steps. ``jacobian(q, r)`` (N, R, m), if given, replaces :func:`forward_jacobian` of
+    ``residuals``."""
     q = q.copy()
     n, m = q.shape
     if not loose.any():
@@ -98,7 +100,7 @@ def smooth_path(q: np.ndarray, loose: np.ndarray, residuals: Residuals, low: np.
     damping = 1e-6
     eye = np.eye(m)
     for _ in range(steps):
-        jac = forward_jacobian(residuals, q, r)
+        jac = forward_jacobian(residuals, q, r) if jacobian is None else jacobian(q, r)
         jac[~loose] = 0.0
         g = np.einsum("nij,ni->nj", jac, r)
         step = np.diff(q, axis=0)

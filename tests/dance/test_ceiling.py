@@ -60,6 +60,24 @@ def test_the_torso_under_computed_torque_follows_its_own_random_movement_at_n_1(
     assert c["mean_potential"] < 0.05
     g = np.zeros((30, 6))
     g[10:, 0] = 0.5  # the first joint's target steps at frame 10
-    q = ceiling.computed_torque(g, knows_next=False)
+    q = ceiling.computed_torque(g)
     assert np.abs(q[:10, 0]).max() < 1e-6 and q[-1, 0] > 0.2  # still until the jump, then on its way
     assert abs(ceiling.computed_torque(g, knows_next=True)[9, 0]) > 1e-3  # knowing the next frame, it leaves early
+
+
+def test_on_a_smooth_slow_path_the_controller_ties_one_frame_behind():
+    """Aiming to be at each target when its frame ends, the controller is not a frame early (as aiming at it
+    when the frame starts was): at 0.1x, on the whole-clip path, within 1.1 times one frame behind."""
+    c = torso_ceiling("dance_a", speed=0.1, cycles=1, path="whole-clip")
+    assert c["wrist_error_mm"] <= 1.1 * c["one_frame_behind"]["wrist_error_mm"], c
+    assert c["clip_joint_speed"]["beyond_free_speed"] == 0  # the path never asks past the body's free speed
+
+
+def test_the_dance_body_keeps_up_with_dance_a_at_1x_where_the_thesis_body_cannot():
+    """The dance's torso (64 N m, 16 rad/s) on its whole-clip path at 1x: its computed-torque ceiling under one
+    frame behind; the thesis's (16 N m, 4 rad/s) on its own path far over it."""
+    dance_body = torso_ceiling("dance_a", speed=1.0, cycles=1, body="dance", path="whole-clip")
+    thesis = torso_ceiling("dance_a", speed=1.0, cycles=1, path="whole-clip")
+    assert dance_body["body"] == "dance" and dance_body["clip_joint_speed"]["free_speed"] == 16.0
+    assert dance_body["wrist_error_mm"] < dance_body["one_frame_behind"]["wrist_error_mm"]
+    assert thesis["wrist_error_mm"] > 2 * thesis["one_frame_behind"]["wrist_error_mm"]
