@@ -28,7 +28,7 @@ reproduce: $(STAMP)
 # convolutions shift printed errors by a tenth of a millimetre, and which one a CPU runs depends on the CPU
 test: $(STAMP)
 	$(BIN)/lint-imports
-	OMP_NUM_THREADS=1 MIRRORLAB_BF16=0 $(BIN)/python -m pytest -n 2 --dist loadscope tests notebooks $(NBVAL)
+	OMP_NUM_THREADS=1 MIRRORLAB_BF16=0 $(BIN)/python -m pytest -n 2 --dist loadscope --no-loadscope-reorder tests notebooks $(NBVAL)
 
 ## test-fast: the unit tests only, without the notebooks
 test-fast: $(STAMP)

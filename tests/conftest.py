@@ -16,6 +16,25 @@ SMALL = {"num_envs": 2, "rollout_steps": 256, "minibatch_size": 128, "epochs": 4
 """the settings of the tests' short training runs: two envs, small batches, no periodic pose test"""
 
 
+LONGEST_FIRST = (
+    "tests/training/test_training.py", "tests/results/test_retrain.py", "tests/evaluation/test_lead.py",
+    "tests/dance/test_dance.py", "notebooks/09_understanding.ipynb", "tests/naoqi/test_naoqi.py",
+    "notebooks/13_moving_targets.ipynb", "notebooks/12_pepper.ipynb", "notebooks/10_three_approaches.ipynb",
+    "tests/results/test_reproduce.py", "tests/human/test_torso_path.py", "tests/dance/test_ceiling.py",
+)
+"""the modules and notebooks that take longest (about 40 s to 4 min each on one core), in that order. `make test`
+runs each module or notebook on one of two workers (``--dist loadscope --no-loadscope-reorder``), in collection
+order; started first, the long ones end before the short ones, and neither worker waits on the other's last"""
+
+
+def pytest_collection_modifyitems(config, items):
+    """Put the :data:`LONGEST_FIRST` modules' and notebooks' items first, keeping every item's order within its
+    module (a notebook's cells run in order) and the rest in collection order."""
+    rank = {path: k for k, path in enumerate(LONGEST_FIRST)}
+    position = {id(item): k for k, item in enumerate(items)}
+    items.sort(key=lambda item: (rank.get(item.nodeid.split("::")[0], len(rank)), position[id(item)]))
+
+
 def run_cli(*args, timeout=300, check=False):
     """``python -m mirrorlab ARGS`` in a subprocess; returns the CompletedProcess."""
     p = subprocess.run([sys.executable, "-m", "mirrorlab", *map(str, args)], capture_output=True, text=True,
