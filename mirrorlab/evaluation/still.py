@@ -103,11 +103,16 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
                    potential: str = "euclidean", pose_set: str = "test", targets: str = "ground-truth",
                    deterministic: bool = True, progress: bool = False,
                    understanding: str | Path | None = None, lanes: int | None = None,
-                   exact: bool = True) -> PoseEvaluation:
+                   exact: bool = True, start_noise: float = 0.0) -> PoseEvaluation:
     """Run the pose-evaluation protocol on ``poses`` targets; see the module docstring.
 
     ``understanding``: the understanding network's checkpoint for
     ``targets="understand"`` (default: the shipped ``data/<env>-understanding/best.pt``).
+
+    ``start_noise``: each attempt starts from the env's start pose moved by uniform noise of
+    this half-width (radians) in every joint, kept inside the joint ranges and drawn from its own
+    generator seeded with ``seed`` (the targets stay the same). Pepper starts at StandInit exactly,
+    so tries at one named pose are otherwise one episode repeated; 0 (the default) adds nothing.
 
     ``lanes``: how many poses run side by side, each in its own env, so the policy
     acts on a batch of up to ``lanes`` observations at once. The starts and targets
@@ -123,6 +128,8 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     """
     if potential not in POTENTIALS:
         raise unknown_name("potential", potential, POTENTIALS)
+    if start_noise < 0:
+        raise MirrorlabError(f"start_noise {start_noise}: give a half-width of 0 or more (radians)")
     if poses < 1 or seed < 0:
         # 0 poses would report a success rate of 0/0; gymnasium refuses a negative seed only deep in a reset
         raise MirrorlabError(f"poses {poses}, seed {seed}: give at least 1 pose and a seed of 0 or more")
@@ -153,7 +160,7 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     try:
         for _ in range(max(1, min(lanes, poses))):
             envs.append(make_test_env(policy, env_name, kwargs, targets, understanding, exact=exact))
-        schedule = pose_schedule(envs[0], poses, seed)
+        schedule = pose_schedule(envs[0], poses, seed, start_noise)
         waiting = iter(range(poses))
         running: dict[int, _Attempt] = {}  # lane -> the pose it is on
 
@@ -204,6 +211,8 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
     settings = {"threshold": threshold, "hold_frames": hold, "max_frames": max_frames, "potential": potential,
                 "pose_set": pose_set, "seed": seed, "targets": targets, "deterministic": deterministic,
                 "precision": "float64" if exact else "float32"}
+    if start_noise:
+        settings["start_noise"] = start_noise
     if targets == "understand":
         settings["understanding"] = in_repo(understanding_checkpoint(env_name, understanding))
     reached = sum(f is not None for f in frames_to_reach)
@@ -220,18 +229,25 @@ class _Attempt:
     trace: list = field(default_factory=list)
 
 
-def pose_schedule(env, poses: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+def pose_schedule(env, poses: int, seed: int, start_noise: float = 0.0) -> list[tuple[np.ndarray, np.ndarray]]:
     """(start pose, target pose) in radians for each of ``poses`` attempts, drawn as the
     sequential protocol draws them: ``env`` reset with ``seed`` once, then once per pose.
 
     Steps draw nothing from the env's generator, so these are the poses one env would
-    meet trying them one after another.
+    meet trying them one after another. ``start_noise`` > 0 moves each start by uniform
+    noise of that half-width per joint (clipped to the ranges), from a generator of its own
+    seeded with ``seed``: the env's draws, and so the targets, are unchanged.
     """
     base = env.unwrapped  # its own reset: a wrapper's work on the observation is not needed here
+    noise = np.random.default_rng(seed) if start_noise > 0 else None
+    low, high = base.agent.ranges.T
     schedule = []
     for i in range(poses):
         base.reset(seed=seed if i == 0 else None)
-        schedule.append((base.start_q.copy(), base.target_q.copy()))
+        start = base.start_q.copy()
+        if noise is not None:
+            start = np.clip(start + noise.uniform(-start_noise, start_noise, size=start.shape), low, high)
+        schedule.append((start, base.target_q.copy()))
     return schedule
 
 

@@ -116,3 +116,35 @@ def test_an_evaluation_is_the_same_with_another_thread_count(run, kwargs):
     assert one.reached == two.reached and one.frames_to_reach == two.frames_to_reach
     assert one.traces == two.traces  # bit for bit
     assert one.settings["precision"] == "float64"
+
+
+class StillPepper(StillPolicy):
+    def act(self, obs, deterministic=True):
+        return torch.zeros(obs["state"].shape[0], 12)
+
+
+def test_start_noise_moves_each_start_within_the_ranges_and_keeps_the_targets():
+    from mirrorlab import envs
+    from mirrorlab.envs.pepper import STAND_INIT
+    from mirrorlab.evaluation.still import pose_schedule
+
+    env = envs.make("pepper", obs_keys=("state", "target_state"))
+    try:
+        plain, moved = pose_schedule(env, 4, 3), pose_schedule(env, 4, 3, start_noise=0.1)
+    finally:
+        env.close()
+    low, high = envs.get_agent("pepper").ranges.T
+    for (s0, t0), (s1, t1) in zip(plain, moved):
+        assert np.array_equal(s0, STAND_INIT) and np.array_equal(t0, t1)  # Pepper starts at StandInit exactly
+        assert np.all(np.abs(s1 - s0) <= 0.1 + 1e-12) and np.all((low <= s1) & (s1 <= high)) and np.any(s1 != s0)
+    assert len({tuple(s) for s, _ in moved}) == 4
+
+
+def test_tries_at_a_named_pose_differ_only_with_start_noise():
+    same = evaluate_poses(StillPepper(), "pepper", poses=3, seed=1, max_frames=3, pose_set="hurray")
+    moved = evaluate_poses(StillPepper(), "pepper", poses=3, seed=1, max_frames=3, pose_set="hurray",
+                           start_noise=0.1)
+    assert same.traces[0] == same.traces[1] == same.traces[2]  # one episode, three times
+    assert len({t[0] for t in moved.traces}) == 3 and moved.settings["start_noise"] == 0.1
+    with pytest.raises(MirrorlabError, match="start_noise -0.1"):
+        evaluate_poses(StillPepper(), "pepper", poses=1, start_noise=-0.1)
