@@ -12,6 +12,7 @@ from mirrorlab.dance.report import clips_table, follow_every_clip
 from mirrorlab.evaluation.still import TARGET_SOURCES
 from mirrorlab.human.arms import GEOMETRY
 from mirrorlab.human import clips
+from mirrorlab.human.motion import PATHS
 from mirrorlab.learning.loaders import load_policy
 
 
@@ -28,6 +29,9 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=SEED, default=1, help="the agent's start pose")
     p.add_argument("--lead", type=real(least=0), default=None, metavar="K",
                    help="a tracking policy acts on its target led K frames along the target's velocity")
+    p.add_argument("--path", default="frame-by-frame",
+                   help="the torso's targets: frame-by-frame (default: each frame's best pose) or whole-clip "
+                        "(chosen for the whole clip: continuous, within the body's speed, no arm in the body)")
     p.add_argument("--video", help="write the human, the agent and its target side by side: OUT.mp4 or OUT.gif")
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
@@ -38,11 +42,12 @@ def run(a) -> int:
     policy, ckpt = load_policy(a.checkpoint)
     if len(names) > 1:  # a row each: a Markdown table, or a JSON list
         rows = follow_every_clip(policy, ckpt, names, speed=a.speed, cycles=a.cycles, seed=a.seed,
-                                 targets=a.targets, understanding=a.understanding, lead=a.lead, progress=not a.json)
+                                 targets=a.targets, understanding=a.understanding, lead=a.lead, progress=not a.json,
+                                 path=a.path)
         print(json.dumps(rows, indent=2) if a.json else clips_table(rows))
         return 0
     summary = follow(policy, ckpt, a.clip, speed=a.speed, cycles=a.cycles, seed=a.seed, targets=a.targets,
-                     understanding=a.understanding, video=a.video, lead=a.lead)
+                     understanding=a.understanding, video=a.video, lead=a.lead, path=a.path)
     if a.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -58,6 +63,7 @@ def check(a, names: list[str]) -> None:
     with flag("--clip"):
         clips.load_clip(names[0])
     choose("--targets", a.targets, TARGET_SOURCES, "target source")
+    choose("--path", a.path, PATHS, "target path")
     if a.video and len(names) > 1:
         raise MirrorlabError("--video writes one clip: give --clip NAME with it, not --clip all")
     if a.video:

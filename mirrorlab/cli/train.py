@@ -22,6 +22,8 @@ def add_parser(sub) -> None:
     p.add_argument("--features", default=None,
                    help="what the state and target are made of: the agent's own (default), key_points or "
                         "joint_angles (e.g. a joint-space teacher for the humanoid)")
+    p.add_argument("--body", default=None, help="the humanoid torso's motors: thesis (default: 16 N m, 4 rad/s) or "
+                   "dance (64 N m, 16 rad/s: fast enough for a human dance at 1x)")
     p.add_argument("--out", required=True, help="run folder (log.csv, last.pt, best.pt)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
@@ -36,7 +38,8 @@ def run(a) -> int:
     try:
         spec = RunSpec.build(env=a.env, approach=a.approach, preset=a.preset, frames=a.frames, seed=a.seed,
                              out=writable("--out", a.out, "folder"), resume=a.resume, reward=a.reward,
-                             targets=a.targets, overrides=parse_overrides(a.set), features=a.features)
+                             targets=a.targets, overrides=parse_overrides(a.set), features=a.features,
+                             body=a.body)
     except BadChoice as e:  # the same message, led by the flag it came from
         raise MirrorlabError(f"--{e.field}: {e}") from None
     torch.set_num_threads(a.threads)

@@ -29,6 +29,7 @@ from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.core.paths import DATA
 from mirrorlab.dance import measures
 from mirrorlab.envs import get_agent
+from mirrorlab.envs.humanoid_body import humanoid_body
 from mirrorlab.envs.poses import PoseSet
 from mirrorlab.envs.sequences import SequenceSet
 from mirrorlab.envs.world import PybulletWorld
@@ -160,9 +161,17 @@ def human_understanding(agent: str, path=None):
     return path
 
 
+def body_of(ckpt: dict):
+    """The :class:`~mirrorlab.envs.body.AgentSpec` a policy's checkpoint was trained on: its env, and for the
+    humanoid torso the body its ``env_kwargs`` name (the thesis's when none)."""
+    if ckpt["env"] == "humanoid":
+        return humanoid_body(ckpt["env_kwargs"].get("body", "thesis"))
+    return get_agent(ckpt["env"])
+
+
 def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, seed: int = 1,
            targets: str = "ground-truth", understanding=None, video: str | None = None, size: int = 160,
-           lead: float | None = None) -> dict:
+           lead: float | None = None, path: str = "frame-by-frame") -> dict:
     """Run ``policy`` on clip ``clip`` retargeted onto its agent, a new target every frame (the moving-target
     mode of :func:`mirrorlab.evaluation.tracking.evaluate_moving`, exact), and measure it.
 
@@ -172,12 +181,14 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
     key points, negative when the agent is ahead); the fraction of frames within the pose threshold; and the
     same for a tracker exactly one frame behind the targets (``one_frame_behind``), on the same frames.
     ``video``: an .mp4 (opencv) or .gif of the human, the agent and its target side by side; ``lead``: a
-    tracking policy leads its target by that many frames (:class:`mirrorlab.evaluation.lead.Lead`).
+    tracking policy leads its target by that many frames (:class:`mirrorlab.evaluation.lead.Lead`); ``path``:
+    the torso's targets chosen frame by frame or over the whole clip within its body's speed
+    (:data:`mirrorlab.human.motion.PATHS`; the body is the checkpoint's, :func:`body_of`).
     """
     agent = ckpt["env"]
     if lead is not None:
         policy = Lead(policy, lead)
-    arm, r = clip_sequence(clip, agent, speed, cycles)
+    arm, r = clip_sequence(clip, body_of(ckpt), speed, cycles, path=path)
     q_target = r.q.astype(np.float32).astype(np.float64)  # what the env shows: a sequence file holds float32
     pictures = []
 
@@ -188,18 +199,19 @@ def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, s
             pictures.append(np.concatenate([left, np.full((size, 4, 3), 255, np.uint8), env.render()], axis=1))
 
     with tempfile.TemporaryDirectory() as d:
-        path = Path(d) / f"{clip}.npz"
-        SequenceSet(agent, q_target[None].astype(np.float32), {"clip": clip, "speed": speed}).save(path)
+        sequence_file = Path(d) / f"{clip}.npz"
+        SequenceSet(agent, q_target[None].astype(np.float32), {"clip": clip, "speed": speed}).save(sequence_file)
         mirror = None
         if targets == "understand":  # the understanding network reads the human's picture, never the body's
             image_size = ckpt["env_kwargs"].get("image_size", 40)
             understanding = human_understanding(agent, understanding)
             mirror = lambda env: HumanInMirror(env, arm, image_size)  # noqa: E731
-        result = evaluate_moving(policy, agent, ckpt["env_kwargs"], moving=1, sequences=1, sequence_set=path,
+        result = evaluate_moving(policy, agent, ckpt["env_kwargs"], moving=1, sequences=1, sequence_set=sequence_file,
                                  seed=seed, targets=targets, understanding=understanding,
                                  render_size=size if video else None, on_frame=on_frame, wrap=mirror)
     q = result.q[0]
-    out = {"clip": clip, "env": agent, "speed": speed, "cycles": cycles, "frames": len(q), "scored_from": DANCE_SKIP + 1,
+    out = {"clip": clip, "env": agent, **({"body": ckpt["env_kwargs"]["body"]} if "body" in ckpt["env_kwargs"] else {}),
+           "path": path, "speed": speed, "cycles": cycles, "frames": len(q), "scored_from": DANCE_SKIP + 1,
            "targets": targets, **({"lead_frames": lead} if lead is not None else {}), **score(r, q, q_target)}
     if video:
         write_video(pictures, video, fps=1.0 / float(np.diff(r.times).mean()) if len(r.times) > 1 else 20.0)

@@ -37,12 +37,12 @@ def clip_report(clip: Clip, agent: AgentSpec, speed: float = 1.0, hz: float | No
 
 def follow_every_clip(policy, ckpt: dict, clips: list[str], speed: float = 1.0, cycles: int = 2, seed: int = 1,
                       targets: str = "ground-truth", understanding=None, lead: float | None = None,
-                      progress: bool = True) -> list[dict]:
+                      progress: bool = True, path: str = "frame-by-frame") -> list[dict]:
     """:func:`mirrorlab.dance.perform.follow`'s measures of ``policy`` on each of ``clips``, a row each; a clip
     that does not loop (getup_*, backflip, ...) is played once."""
     return [perform.follow(policy, ckpt, clip, speed=speed, seed=seed, targets=targets,
                            cycles=cycles if load_clip(clip).loop == "wrap" else 1,
-                           understanding=understanding, lead=lead)
+                           understanding=understanding, lead=lead, path=path)
             for clip in tqdm(clips, desc="clips", unit="clip", disable=not progress)]
 
 

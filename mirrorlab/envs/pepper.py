@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from mirrorlab.envs.mirror import OBS_KEYS, MirrorEnv
 from mirrorlab.envs.world import make_world
+from mirrorlab.envs.pepper_body import pepper_body
 from mirrorlab.envs.pepper_body import (  # noqa: F401  (Pepper's numbers, read from here too)
     ARM, HURRAY, HURRAY_THESIS, JOINT_RANGES, JOINTS, MAX_SPEEDS, PEPPER, STAND_INIT)
 from mirrorlab.core.errors import MirrorlabError, unknown_name
@@ -104,6 +105,8 @@ class PepperEnv(MirrorEnv):
     | obs_keys | all four | which observation keys to produce |
     | render_mode | None | "rgb_array": agent and target side by side |
     | render_size | 320 | pixels per side of each half of ``render()`` |
+    | speed_fraction | 0.1 | the fraction of each joint's max speed it moves at (the thesis's 10 %; the real robot's speeds: 1) |
+    | step_fraction | 0.05 | the most an action moves a joint's command in a frame, as a fraction of its range (the thesis's 5 %) |
     | backend | "pybullet" | "pybullet", or "naoqi": the body is the NAOqi robot at ``url`` |
     | url | "tcp://127.0.0.1:9559" | naoqi: the robot's (or ``serve-pepper``'s) NAOqi URL |
     | camera | None | naoqi: the picture of the robot from an opencv source (device index, stream URL, video file); None: the served simulator's mirror camera |
@@ -132,7 +135,7 @@ class PepperEnv(MirrorEnv):
 
     def __init__(self, obs_keys: tuple[str, ...] = OBS_KEYS, backend: str = "pybullet", url: str | None = None,
                  camera=None, crop=None, timeout: float = 5.0, user: str | None = None, password: str | None = None,
-                 **kwargs):
+                 speed_fraction: float | None = None, step_fraction: float | None = None, **kwargs):
         if backend not in BACKENDS:
             raise unknown_name("Pepper backend", str(backend), BACKENDS)
         naoqi_args = {"url": url, "camera": camera, "crop": crop, "user": user, "password": password}
@@ -141,7 +144,8 @@ class PepperEnv(MirrorEnv):
             raise MirrorlabError(f"{given} belong to the naoqi backend: add backend='naoqi'")
         self.backend = backend
         self._naoqi_args = {**naoqi_args, "timeout": timeout}
-        super().__init__(PEPPER, obs_keys=obs_keys, **kwargs)
+        # the module's PEPPER, read at call time: control.ceiling.faster_pepper replaces it for a block
+        super().__init__(pepper_body(speed_fraction, step_fraction, base=PEPPER), obs_keys=obs_keys, **kwargs)
 
     def _make_world(self, agent):
         if self.backend == "pybullet":

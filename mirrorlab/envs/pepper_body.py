@@ -8,8 +8,11 @@ The model file ``assets/pepper.urdf`` is mirrorlab's own, from simple shapes.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.envs.actuators import IncrementalAngleActuator
 from mirrorlab.envs.body import AgentSpec, Camera, Physics
 
@@ -80,3 +83,21 @@ PEPPER = AgentSpec(
     feature_bound=2.1,
     named_poses={"hurray": HURRAY},
 )
+
+
+def pepper_body(speed_fraction: float | None = None, step_fraction: float | None = None,
+                base: AgentSpec = PEPPER) -> AgentSpec:
+    """Pepper (``base``) with its joints moved at ``speed_fraction`` of their max speeds and by at most ``step_fraction`` of
+    their ranges in a frame (None: the thesis's 0.1 and 0.05, what Table 6 uses). The real robot's speeds, for a
+    dance, are ``speed_fraction=1``: at the thesis's 10 % the joints move 0.73-0.92 rad/s, and the 5 % step caps the
+    rolls at 1.55 rad/s, where a dance asks several rad/s. Each fraction is in (0, 1]; another is a one-line error."""
+    for name, value in (("speed_fraction", speed_fraction), ("step_fraction", step_fraction)):
+        if value is not None and not (isinstance(value, (int, float)) and 0 < value <= 1):
+            raise MirrorlabError(f"Pepper's {name} {value!r} is outside (0, 1]: give a fraction of the joints' "
+                                 f"{'max speeds' if name == 'speed_fraction' else 'ranges'}, 1 at most")
+    if speed_fraction is None and step_fraction is None:
+        return base
+    actuator = dataclasses.replace(base.actuator, **{k: float(v) for k, v in
+                                                       (("speed_fraction", speed_fraction), ("step_fraction", step_fraction))
+                                                       if v is not None})
+    return dataclasses.replace(base, actuator=actuator)

@@ -17,6 +17,7 @@ from pathlib import Path
 from mirrorlab.core.errors import MirrorlabError, unknown_name
 from mirrorlab.envs import get_agent
 from mirrorlab.envs.body import AgentSpec
+from mirrorlab.envs.humanoid_body import BODIES
 from mirrorlab.envs.mirror import FEATURES, TARGET_SAMPLING
 from mirrorlab.envs.moving import training_env_kwargs
 from mirrorlab.envs.rewards import get_reward
@@ -94,6 +95,8 @@ class RunSpec:
     """the run folder (log.csv, last.pt, best.pt)"""
     resume: bool = False
     """continue the run in ``out`` from its last.pt"""
+    body: str | None = None
+    """the humanoid torso's motors: None for the thesis's, "dance" for the dance's (``HumanoidEnv(body=...)``)"""
     overrides: dict = field(default_factory=dict)
     """the settings given by name (``{"lr": 1e-4}``; teacher, init_policy and init_pixels are paths), as given"""
 
@@ -106,12 +109,14 @@ class RunSpec:
     def env_kwargs(self) -> dict:
         """The env's keyword arguments, as run.json and the checkpoints record them: ``features`` only when
         given, so that older runs' env_kwargs (and --resume checks) stay as they were."""
-        return {"reward": self.reward, "targets": self.targets, **({"features": self.features} if self.features else {})}
+        return {"reward": self.reward, "targets": self.targets, **({"features": self.features} if self.features else {}),
+                **({"body": self.body} if self.body else {})}
 
     @classmethod
     def build(cls, env: str = "reacher", approach: str = "modular", preset: str = "tuned", frames: int = 1_000_000,
               seed: int = 0, out: str | Path = "runs/reacher", resume: bool = False, reward: str = "velocity",
-              targets: str = "visited", overrides: dict | None = None, features: str | None = None) -> "RunSpec":
+              targets: str = "visited", overrides: dict | None = None, features: str | None = None,
+              body: str | None = None) -> "RunSpec":
         """The checked spec of a run of ``approach`` on ``env``: a bad name is a :class:`BadChoice`, settings
         that do not go together a :class:`MirrorlabError`, both one line."""
         try:
@@ -132,13 +137,18 @@ class RunSpec:
             _choose("features", features, FEATURES)
             if features == "key_points" and not agent.key_points:
                 raise BadChoice("features", f"{env} has no key points: use --features joint_angles (or leave it out)")
+        if body is not None:
+            if agent.name != "humanoid":
+                raise BadChoice("body", f"{env} has one body: use --body with --env humanoid (it chooses the torso's motors), "
+                                         f"or leave it out")
+            _choose("body", body, BODIES, "humanoid body")
         if frames <= 0:
             raise MirrorlabError(f"--frames {frames} must be a positive number of frames")
         overrides = dict(overrides or {})
         settings = get_preset(preset, **overrides)
         check_settings(settings, approach)
         return cls(agent=agent, approach=approach, preset=preset, settings=settings, reward=reward, targets=targets,
-                   features=features, frames=frames, seed=seed, out=Path(out), resume=resume, overrides=overrides)
+                   features=features, body=body, frames=frames, seed=seed, out=Path(out), resume=resume, overrides=overrides)
 
 
 def _choose(name: str, value: str, choices, kind: str | None = None) -> None:

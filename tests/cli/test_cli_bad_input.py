@@ -66,6 +66,8 @@ TABLE = [
     ("train", "--reward", NAME),
     ("train", "--targets", NAME + ["hurray"]),  # Pepper's named pose, not the reacher's
     ("train", "--features", NAME),
+    ("train", "--body", ["dance"]),  # the reacher has one body
+    ("train", "--body", NAME, ["--env", "humanoid", "--out", "{tmp}/run"]),
     ("train", "--out", ["{file}", "{file}/run"]),
     ("train", "--resume", SWITCH + [("--resume",)]),  # nothing to resume in --out
     ("train", "--set", ["lr=-1", "lr=0", "lr=nan", "lr=inf", "lr=abc", "epochs=0", "num_envs=-1", "gamma=2",
@@ -166,6 +168,7 @@ TABLE = [
     ("dance", "--speed", POSITIVE),
     ("dance", "--cycles", COUNT),
     ("dance", "--targets", NAME),
+    ("dance", "--path", NAME),
     ("dance", "--understanding", ["no/such.pt", UNDERSTANDING], [HUMANOID, "--targets", "understand"]),
     ("dance", "--understanding", [UNDERSTANDING]),  # read only with --targets understand
     ("dance", "--seed", SEED),

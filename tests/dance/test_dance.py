@@ -184,3 +184,17 @@ def test_held_still_holds_every_kth_frame_of_the_clip_as_a_still_pose():
     assert out["poses"] == out["attempted"] == len(r.q[::20]) and 0 <= out["reached"] <= out["poses"]
     assert out["at_a_limit"] == pytest.approx(r.clamped[::20][:, r.driven].any(1).mean(), abs=1e-4)
     assert out["pose_set"] == "dance_a every 20th frame" and out["hold_frames"] == 50
+
+
+def test_a_policy_dances_on_its_own_bodys_whole_clip_path():
+    """follow(path="whole-clip"): the torso's targets chosen for the whole clip within the body's reach (the
+    checkpoint's body: its env_kwargs name it), shown as the env shows them; the result says which path and body."""
+    from mirrorlab.envs.humanoid_body import HUMANOID, HUMANOID_DANCE
+
+    policy, ckpt = load_policy(DATA / "humanoid-tracking" / "last.pt")
+    assert dance.body_of(ckpt) is HUMANOID
+    assert dance.body_of({**ckpt, "env_kwargs": {**ckpt["env_kwargs"], "body": "dance"}}) is HUMANOID_DANCE
+    d = dance.follow(policy, ckpt, "dance_a", speed=0.25, cycles=1, path="whole-clip")
+    assert d["path"] == "whole-clip" and "body" not in d and np.isfinite(d["wrist_error_mm"])
+    _, r = dance.clip_sequence("dance_a", HUMANOID, 0.25, 1, path="whole-clip")
+    assert np.abs(np.diff(r.q, axis=0)).max() <= HUMANOID.actuator.free_speed * 0.0165 + 1e-12

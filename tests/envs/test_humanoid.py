@@ -280,3 +280,24 @@ def test_privileged_keys_only_when_asked_and_bad_features_named():
     assert set(make("humanoid").observation_space.spaces) == {"state", "target_state", "image", "target_image"}
     with pytest.raises(MirrorlabError, match="unknown features 'angles': choose one of joint_angles, key_points"):
         make("humanoid", features="angles")
+
+
+def test_the_dance_body_has_four_times_the_torque_and_is_named_in_the_env_kwargs():
+    """body="dance": 64 N m against the thesis's 16, the same damping, so a free joint runs at 16 rad/s; a full
+    action from rest spins an elbow faster within a frame. A run on it records the body in its env_kwargs (what
+    every checkpoint and evaluation rebuild the env from); the thesis's body records nothing, as before."""
+    from mirrorlab.envs.humanoid_body import HUMANOID_DANCE, humanoid_body
+    from mirrorlab.training.spec import RunSpec
+
+    assert humanoid_body("dance") is HUMANOID_DANCE and HUMANOID_DANCE.actuator.free_speed == 16.0
+    assert humanoid_body().actuator.free_speed == 4.0
+    speed = {}
+    for body in ("thesis", "dance"):
+        env = make("humanoid", obs_keys=("state", "target_state"), body=body).unwrapped
+        env.reset(seed=0)
+        obs, *_ = env.step(np.array([0, 0, 1.0, 0, 0, 0], dtype=np.float32))
+        speed[body] = float(obs["state"][12 + 2])  # the right elbow's speed after one frame
+        env.close()
+    assert speed["dance"] > 2.5 * speed["thesis"] > 0
+    assert RunSpec.build(env="humanoid", body="dance", out="/tmp/x").env_kwargs["body"] == "dance"
+    assert "body" not in RunSpec.build(env="humanoid", out="/tmp/x").env_kwargs

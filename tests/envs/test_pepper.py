@@ -380,3 +380,53 @@ def test_registered_by_short_name():
     env = make("pepper", obs_keys=STATE_ONLY, targets="uniform")
     assert env.spec.id == "mirrorlab/Pepper-v0" and isinstance(env.unwrapped, PepperEnv)
     env.close()
+
+
+def test_the_speed_fraction_is_a_setting_the_thesis_s_by_default():
+    """Pepper's joints at the real robot's speeds (speed_fraction=1, step_fraction=1): one full action from rest
+    moves a shoulder more than three times as far as at the thesis's 10 % (the motor's effort limit, not the
+    command, bounds its first frame); the default stays the thesis's."""
+    lo, hi, vmax = (np.array([LIMITS[j][k] for j in NAOQI_ORDER]) for k in range(3))
+    moved = {}
+    for kwargs in ({}, {"speed_fraction": 1.0, "step_fraction": 1.0}):
+        env = make("pepper", obs_keys=STATE_ONLY, targets="uniform", **kwargs).unwrapped
+        obs0, _ = env.reset(seed=0)
+        obs1, *_ = env.step(np.zeros(12, dtype=np.float32) + np.array([1.0] + [0.0] * 11, dtype=np.float32))
+        moved[bool(kwargs)] = float(obs1["state"][0] - obs0["state"][0])
+        env.close()
+    assert moved[False] == pytest.approx(0.1 * vmax[0] * FRAME_S, rel=0.15)
+    assert 3 * moved[False] < moved[True] <= vmax[0] * FRAME_S * (1 + 1e-3)
+    assert get_agent("pepper").actuator.speed_fraction == 0.1
+
+
+@pytest.mark.parametrize("value", [0, -0.1, 1.5, float("nan"), "fast"])
+def test_a_speed_or_step_fraction_outside_0_1_is_one_line(value):
+    for name in ("speed_fraction", "step_fraction"):
+        with pytest.raises(MirrorlabError, match=rf"Pepper's {name} .* is outside \(0, 1\]: give a fraction") as e:
+            make("pepper", obs_keys=STATE_ONLY, **{name: value})
+        assert "\n" not in str(e.value)
+
+
+def test_pepper_holds_a_still_target_at_full_speed():
+    """At the real robot's speeds the position motors settle on a still target: the command moved onto each of 30
+    test poses (and the hurray pose) as fast as the actuator allows, then held; over the last 10 of 60 frames
+    (3 s) every joint is within 0.01 rad of its target, none ringing."""
+    from mirrorlab.envs.pepper_body import pepper_body
+    from mirrorlab.envs.poses import pose_pool
+
+    spec = pepper_body(speed_fraction=1.0, step_fraction=1.0)
+    low, high = spec.ranges[:, 0], spec.ranges[:, 1]
+    world = PybulletWorld(spec)
+    worst = 0.0
+    try:
+        for target in [*pose_pool(spec, "test").q[:30].astype(np.float64), np.array(HURRAY)]:
+            world.set_pose(np.array(STAND_INIT))
+            world.set_position_targets(np.array(STAND_INIT), 1.0)
+            for frame in range(60):
+                action = np.clip((target - world.commanded_angles()) / (high - low), -1, 1)
+                spec.actuator.frame(world, action, spec.physics.frame_skip)
+                if frame >= 50:
+                    worst = max(worst, float(np.abs(world.joint_state()[0] - target).max()))
+    finally:
+        world.close()
+    assert worst < 0.01, worst
