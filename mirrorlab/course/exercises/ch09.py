@@ -2,7 +2,7 @@
 
 | exercise | the learner writes |
 |---|---|
-| ``to_float_image(images)`` | uint8 pictures (N, 3, H, W) -> float32 in [0, 1], as the networks read them |
+| ``to_float_image(images, dtype)`` | pictures (..., 3, H, W) as the networks read them: uint8 -> floats in [0, 1] of ``dtype``, floats as they are |
 | ``fit_understanding(net, images, states, epochs, batch_size, lr, generator)`` | the training loop: shuffled minibatches, MSE, Adam; the mean training MSE of each epoch |
 | ``keypoint_errors(pred, true)`` | the mean distance per key point (metres) between predicted and true states (N, 2K) |
 
@@ -30,27 +30,53 @@ FIT_RULES = Rules(forbidden_objects=((_understand.train_understanding, "write th
 ERRORS_RULES = Rules(forbidden_objects=((_understand.point_errors, "write the distances yourself"),))
 
 
-def reference_to_float_image(images):
-    return to_float_image(images)
+def reference_to_float_image(images, dtype=torch.float32):
+    return to_float_image(images, dtype)
 
 
-def check_to_float_image(fn) -> None:
+def _written_to_float_image(images, dtype=torch.float32):
+    if images.dtype != torch.uint8:
+        return images  # already floats in [0, 1]
+    return images.to(dtype) / 255.0  # convert first, then divide: the division rounds in dtype
+
+
+def _to_float_cases():
     gen = torch.Generator().manual_seed(9)
     x = torch.randint(0, 256, (4, 3, 8, 8), dtype=torch.uint8, generator=gen)
     x[0, 0, 0, 0], x[0, 0, 0, 1] = 0, 255
-    got = call(fn, x.clone(), name="to_float_image", rules=FLOAT_IMAGE_RULES, references=_references("to_float_image"))
-    if not isinstance(got, torch.Tensor):
-        fail(f"to_float_image should return a torch tensor, not a {type(got).__name__}")
-    if not got.is_floating_point():
-        fail(f"to_float_image returned dtype {got.dtype}: convert with .float() before dividing")
-    expect_dtype(got, torch.float32, "to_float_image(images)", "the networks' weights are float32, so convert with "
-                 ".float(), not .double()")
-    want = reference_to_float_image(x)
-    wrong = [(x.double() / 256, "divide by 255, the largest uint8 value, so that white is exactly 1.0"),
-             (x.double(), "scale the pixels to [0, 1]: divide by 255"),
-             (x.double() / 127.5 - 1, "the networks read pixels in [0, 1], not [-1, 1]")]
-    expect_answer(got, want, "to_float_image(images)", wrong, rtol=1e-6)
-    passed("to_float_image")
+    pairs = torch.randint(0, 256, (2, 5, 3, 8, 8), dtype=torch.uint8, generator=gen)  # (pairs, frames, 3, H, W)
+    floats = torch.rand(3, 3, 8, 8, generator=gen)
+    return [(x, {}, torch.float32), (pairs, {"dtype": torch.float64}, torch.float64), (floats, {}, torch.float32)]
+
+
+def check_to_float_image(fn) -> None:
+    """``fn(images, dtype=torch.float32)``: uint8 (..., 3, H, W) -> images / 255 in ``dtype``; floats unchanged."""
+    for images, kwargs, want_dtype in _to_float_cases():
+        what = f"to_float_image({images.dtype} {tuple(images.shape)}{', dtype=' + str(kwargs['dtype']) if kwargs else ''})"
+        got = call(fn, images, name="to_float_image", rules=FLOAT_IMAGE_RULES, references=_references("to_float_image"),
+                   **kwargs)
+        if not isinstance(got, torch.Tensor):
+            fail(f"to_float_image should return a torch tensor, not a {type(got).__name__}")
+        if not got.is_floating_point():
+            fail(f"{what} returned dtype {got.dtype}: convert to floats with .to(dtype) before dividing (uint8 // 255 "
+                 f"is 0 or 1)")
+        if tuple(got.shape) != tuple(images.shape):
+            fail(f"{what} returned shape {tuple(got.shape)}: keep the pictures' shape, whatever the leading axes")
+        if images.dtype == torch.uint8:
+            expect_dtype(got, want_dtype, what, "convert with .to(dtype), the dtype asked for (float32 unless told)")
+            x = images.double()
+            wrong = [(x / 256, "divide by 255, the largest uint8 value, so that white is exactly 1.0"),
+                     (x, "scale the pixels to [0, 1]: divide by 255"),
+                     (x / 127.5 - 1, "the networks read pixels in [0, 1], not [-1, 1]")]
+            if want_dtype == torch.float64:
+                wrong.insert(0, ((images / 255.0).double(), "convert to the dtype first, then divide: images / 255 on "
+                                 "uint8 computes in float32, and converting after keeps float32's rounding"))
+        else:
+            wrong = [(images.double() / 255, "these pictures are already floats in [0, 1]: return them as they are "
+                      "(dividing again makes them 255 times too dark)")]
+        want = reference_to_float_image(images, **kwargs)
+        expect_answer(got, want, what, wrong, rtol=1e-14 if want_dtype == torch.float64 else 1e-6, atol=0)
+    passed("to_float_image", "uint8 of any leading shape in float32 or float64, floats left as they are")
 
 
 def reference_fit(net, images, states, epochs, batch_size, lr, generator, *, scale=True, shuffle="epoch",
@@ -177,7 +203,7 @@ def check_keypoint_errors(fn) -> None:
     passed("keypoint_errors")
 
 
-REFERENCE = {"to_float_image": lambda images: images.float() / 255.0, "fit_understanding": reference_fit,
+REFERENCE = {"to_float_image": _written_to_float_image, "fit_understanding": reference_fit,
              "keypoint_errors": reference_keypoint_errors}
 """exercise name -> a correct answer"""
 
@@ -189,7 +215,7 @@ CHECKS = {"to_float_image": check_to_float_image, "fit_understanding": check_fit
 def _references(name):
     """What an answer to exercise ``name`` may not call: the check's own answers and mirrorlab's function."""
     return {"to_float_image": {"ch09.reference_to_float_image": reference_to_float_image,
-                               "ch09.REFERENCE['to_float_image']": REFERENCE["to_float_image"],
+                               "ch09._written_to_float_image": _written_to_float_image,
                                "mirrorlab.learning.understanding.to_float_image": _understanding.to_float_image},
             "fit_understanding": {"ch09.reference_fit": reference_fit,
                                   "mirrorlab.training.understanding_training.train_understanding":

@@ -4,10 +4,11 @@
 |---|---|
 | ``split_first_conv(image, target, weight, bias)`` | conv(cat(image, target)) computed as conv(image) + conv(target), with the weights split (the stacked picture is never convolved) |
 | ``kickstart_loss(student_mean, teacher, obs)`` | kickstarting's loss: the mean squared gap between the student's action means and the teacher's, no gradient into the teacher |
-| ``read_through(w_target, mu, sigma, read_w, read_b)`` | a combined network's first-layer pixel columns and bias shift that put a linear read-out of the target where the modular layer reads the target state (``mirrorlab.training.graft``) |
+| ``read_through(weight, bias, mean, var, read_w, read_b)`` | the combined network's whole first layer (on cat(pixel features, state)) from the modular one's (on cat(state, normalised target state)) and a linear read-out of the target (``mirrorlab.training.graft``) |
 
 The references are torch's ``conv2d`` on the stacked picture, the teacher loss of
-``PPO.update`` and :func:`mirrorlab.training.graft.compose_readout`; the answers may not use them.
+``PPO.update`` and the first layer :func:`mirrorlab.training.graft.graft_readout` builds with
+:func:`mirrorlab.training.graft.compose_readout`; the answers may not use them.
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
@@ -16,7 +17,7 @@ import torch
 from torch.nn import functional as F
 
 from mirrorlab.training import graft as _graft
-from mirrorlab.course.exercises import KEEP_INPUTS, Rules, call, expect_answer, fail, passed
+from mirrorlab.course.exercises import KEEP_INPUTS, Rules, call, expect_answer, expect_same_dtype, fail, passed
 from mirrorlab.learning.networks import CoordinationNet
 from mirrorlab.learning.ppo import Policy
 from mirrorlab.training.graft import compose_readout
@@ -34,7 +35,8 @@ SPLIT_RULES = Rules(forbidden={n: "convolve the image and the target separately,
                                   "the kernel" for n in ("cat", "concat", "concatenate", "stack", "hstack", "vstack")},
                     required={"conv2d": "split_first_conv does not call F.conv2d: compute the two convolutions with it"},
                     watch=_no_stacked_conv)
-READ_RULES = Rules(forbidden_objects=((_graft.compose_readout, "write the two products yourself"),))
+READ_RULES = Rules(forbidden_objects=((_graft.compose_readout, "write the two products yourself"),
+                                     (_graft.graft_readout, "build the layer yourself")))
 
 
 def reference_split_first_conv(image, target, weight, bias):
@@ -117,44 +119,96 @@ def _reference_kickstart_loss(student_mean, teacher, obs):
     return ((student_mean - teacher_mean) ** 2).mean()
 
 
-def reference_read_through(w_target, mu, sigma, read_w, read_b):
-    return compose_readout(w_target, mu, sigma, read_w, read_b)
+EPS = 1e-8
+"""RunningNorm's: the normalised target is (t - mean) / sqrt(var + EPS)"""
 
 
-def _written_read_through(w_target, mu, sigma, read_w, read_b):
-    scaled = w_target / sigma
-    return scaled @ read_w, scaled @ (read_b - mu)
+def reference_read_through(weight, bias, mean, var, read_w, read_b):
+    """The combined first layer (hidden, pixel_dim + state_dim) and bias, as ``graft_readout`` builds them."""
+    state_dim = weight.shape[1] - read_w.shape[0]
+    columns, shift = compose_readout(weight[:, state_dim:], mean, torch.sqrt(var + EPS), read_w, read_b)
+    return torch.cat([columns, weight[:, :state_dim]], dim=1), bias + shift
+
+
+def _written_read_through(weight, bias, mean, var, read_w, read_b):
+    state_dim = weight.shape[1] - read_w.shape[0]  # the modular layer reads cat(state, target state)
+    scaled = weight[:, state_dim:] / torch.sqrt(var + 1e-8)  # the target's columns on the unnormalised target
+    return torch.cat([scaled @ read_w, weight[:, :state_dim]], dim=1), bias + scaled @ (read_b - mean)
+
+
+def _read_case():
+    """A modular first layer (64 hidden, state 6, target 4), its target statistics (one coordinate that never
+    moves: var 0), and a read-out from 128 pixel features; float64."""
+    gen = torch.Generator().manual_seed(11)
+    hidden, state_dim, target_dim, pixel_dim = 64, 6, 4, 128
+    weight = torch.randn(hidden, state_dim + target_dim, generator=gen, dtype=torch.float64)
+    bias = torch.randn(hidden, generator=gen, dtype=torch.float64) * 0.1
+    mean = torch.randn(target_dim, generator=gen, dtype=torch.float64) * 0.05
+    var = torch.rand(target_dim, generator=gen, dtype=torch.float64) * 0.04 + 0.01
+    var[3] = 0.0
+    read_w = torch.randn(target_dim, pixel_dim, generator=gen, dtype=torch.float64) * 0.01
+    read_b = torch.randn(target_dim, generator=gen, dtype=torch.float64) * 0.1
+    features = torch.rand(5, pixel_dim, generator=gen, dtype=torch.float64)
+    state = torch.randn(5, state_dim, generator=gen, dtype=torch.float64)
+    return (weight, bias, mean, var, read_w, read_b), features, state
 
 
 def check_read_through(fn) -> None:
-    gen = torch.Generator().manual_seed(11)
-    w_target, read_w = torch.randn(256, 4, generator=gen), torch.randn(4, 128, generator=gen) * 0.01
-    mu, sigma, read_b = torch.randn(4, generator=gen) * 0.05, torch.rand(4, generator=gen) * 0.2 + 0.1, torch.randn(4, generator=gen) * 0.1
-    got = call(fn, w_target, mu, sigma, read_w, read_b, name="read_through", rules=READ_RULES,
-               references=_references("read_through"))
+    """``fn(weight, bias, mean, var, read_w, read_b)`` -> the combined layer's (weight, bias)."""
+    args, features, state = _read_case()
+    weight, bias, mean, var, read_w, read_b = args
+    hidden, target_dim, pixel_dim = weight.shape[0], read_w.shape[0], read_w.shape[1]
+    state_dim = weight.shape[1] - target_dim
+    got = call(fn, *args, name="read_through", rules=READ_RULES, references=_references("read_through"))
     if not (isinstance(got, (tuple, list)) and len(got) == 2 and all(isinstance(g, torch.Tensor) for g in got)):
-        fail("read_through should return two tensors: (pixel columns (256, 128), bias shift (256,))")
-    columns, shift = got
-    if tuple(columns.shape) != (256, 128) or tuple(shift.shape) != (256,):
-        fail(f"read_through returned shapes {tuple(columns.shape)} and {tuple(shift.shape)}, expected (256, 128) "
-             f"and (256,): the columns are (hidden, pixel_dim), one per pixel feature")
-    # compare what the grafted layer computes on some pixel features: that is what must be right
-    features = torch.rand(5, 128, generator=gen)
-    scaled = w_target / sigma
+        fail(f"read_through should return two tensors: the combined layer's weight ({hidden}, {pixel_dim + state_dim}) "
+             f"and bias ({hidden},)")
+    new_weight, new_bias = got
+    if tuple(new_weight.shape) != (hidden, pixel_dim + state_dim) or tuple(new_bias.shape) != (hidden,):
+        fail(f"read_through returned shapes {tuple(new_weight.shape)} and {tuple(new_bias.shape)}, expected "
+             f"({hidden}, {pixel_dim + state_dim}) and ({hidden},): the combined layer reads cat(pixel features "
+             f"({pixel_dim}), state ({state_dim})), no target state")
+    expect_same_dtype(new_weight, weight, "read_through's weight")
+    expect_same_dtype(new_bias, bias, "read_through's bias")
+    # what each layer computes before its tanh: the combined one on cat(f, s), the modular one on cat(s, g_hat)
+    seen = read_w @ features.T + read_b[:, None]  # (target_dim, 5): the read-out's guess of the target
 
-    def out(cols, b):
-        return features @ cols.T + b
+    def modular(sigma, centre=True):
+        g = ((seen - mean[:, None]) if centre else seen) / sigma[:, None]
+        return weight[:, :state_dim] @ state.T + weight[:, state_dim:] @ g
 
+    def combined(w, b):
+        return w @ torch.cat([features, state], 1).T + b[:, None]
+
+    out = combined(new_weight, new_bias)
+    if not torch.isfinite(out).all():
+        fail("read_through's layer gives inf or NaN where a target coordinate never moves (var 0): divide by "
+             "sqrt(var + 1e-8), as RunningNorm does, not by sqrt(var)")
+    sigma = torch.sqrt(var + EPS)
+    scaled = weight[:, state_dim:] / sigma
     wrong = [
-        (out(w_target @ read_w, w_target @ (read_b - mu)),
-         "the modular layer reads the normalised target (t - mu) / sigma: divide its columns by sigma"),
-        (out(scaled @ read_w, scaled @ read_b), "the normalisation takes off mu: the bias shift is (w / sigma) @ (read_b - mu)"),
-        (out(scaled @ read_w, torch.zeros(256)),
-         "the read-out's bias and the normalisation's mean make a constant: it goes into the bias shift"),
+        (modular(torch.ones_like(sigma)) + bias[:, None],
+         "the modular layer reads the normalised target (t - mean) / sqrt(var + 1e-8): divide its target columns by "
+         "that standard deviation"),
+        (modular(var + EPS) + bias[:, None],
+         "sigma is the standard deviation sqrt(var + 1e-8), not the variance: divide the columns by its square root"),
+        (modular(sigma, centre=False) + bias[:, None],
+         "the normalisation takes off the mean: the bias shift is (W_g / sigma) (r - mean)"),
+        (modular(sigma) + bias[:, None] - (scaled @ (read_b - mean))[:, None],
+         "the read-out's bias and the normalisation's mean make a constant, (W_g / sigma) (r - mean): add it to the "
+         "bias"),
+        (modular(sigma), "the combined bias is the modular layer's bias plus the shift: keep the modular bias"),
+        (combined(torch.cat([weight[:, :state_dim], scaled @ read_w], 1), bias + scaled @ (read_b - mean)),
+         "the combined layer reads cat(pixel features, state): put the pixel columns first, then the state's"),
+        (combined(torch.cat([(weight[:, :target_dim] / sigma) @ read_w, weight[:, target_dim:]], 1),
+                  bias + (weight[:, :target_dim] / sigma) @ (read_b - mean)),
+         "the modular layer reads cat(state, target state): its target columns are the last ones, "
+         "weight[:, state_dim:] with state_dim = weight.shape[1] - read_w.shape[0]"),
     ]
-    want = out(*reference_read_through(w_target, mu, sigma, read_w, read_b))
-    expect_answer(out(columns, shift), want, "the grafted layer's output on pixel features", wrong,
-                  rtol=1e-4, atol=1e-4)
+    want = combined(*reference_read_through(*args))
+    expect_answer(out, modular(sigma) + bias[:, None], "the combined layer's output on pixel features and state",
+                  wrong, rtol=1e-9, atol=1e-9)
+    expect_answer(out, want, "the combined layer's output on pixel features and state", rtol=1e-9, atol=1e-9)
     passed("read_through", "the combined network now acts on what its reader sees, as the modular one on the state")
 
 

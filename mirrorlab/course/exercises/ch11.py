@@ -2,7 +2,7 @@
 
 | exercise | the learner writes |
 |---|---|
-| ``gravity_torque(masses, centres, angle)`` | the torque gravity puts on a shoulder holding a straight arm ``angle`` rad from hanging |
+| ``gravity_torque(masses, centres, angles)`` | the torque gravity puts on a shoulder holding a straight arm at each of ``angles`` (degrees from hanging, any shape) |
 | ``train_reach(seed, updates)`` | a short actor-critic script with one silent bug, found and fixed (the student copy holds the buggy script) |
 
 The references are the lever-arm formula the humanoid's torque margin was
@@ -16,39 +16,63 @@ import math
 
 from functools import lru_cache
 
+import numpy as np
 import torch
 from torch import nn
 
-from mirrorlab.course.exercises import KEEP_INPUTS, call, expect_answer, fail, is_close, passed
+from mirrorlab.course.exercises import KEEP_INPUTS, call, expect_answer, expect_same_dtype, fail, is_close, passed
 
 G = 9.81
 """m/s^2"""
 
 
-def reference_gravity_torque(masses, centres, angle):
-    """sum_i m_i g r_i sin(angle): each segment's weight times its horizontal lever arm (N m)."""
-    return float(sum(m * G * r * math.sin(angle) for m, r in zip(masses, centres)))
+def reference_gravity_torque(masses, centres, angles):
+    """g sin(theta) sum_i m_i r_i for each angle (degrees from hanging, any shape): N m, in the angles' dtype."""
+    angles = np.asarray(angles)
+    lever = float(np.dot(np.asarray(masses, dtype=np.float64), np.asarray(centres, dtype=np.float64)))
+    return (G * lever * np.sin(np.radians(angles.astype(np.float64)))).astype(angles.dtype)
+
+
+def _written_gravity_torque(masses, centres, angles):
+    theta = angles * (math.pi / 180)  # degrees -> radians, a new array in the angles' dtype
+    lever = float(np.sum(masses * centres))  # kg m; a Python float keeps float32 angles float32
+    return 9.81 * lever * np.sin(theta)
+
+
+ARM = (np.array([1.5, 1.0, 0.4]), np.array([0.14, 0.405, 0.575]))
+"""upper arm, forearm, hand of mirrorlab's humanoid: kg, and m from the shoulder"""
+
+
+def _torque_cases():
+    return [(*ARM, np.linspace(0.0, 180.0, 13)),
+            (np.array([1.5]), np.array([0.14]), np.array([[17.0, 90.0, 135.0], [0.0, 45.0, 160.0]], dtype=np.float32)),
+            (np.array([2.0, 1.0]), np.array([0.1, 0.3]), np.array([143.0]))]
 
 
 def check_gravity_torque(fn) -> None:
-    """``fn(masses, centres, angle)`` -> N m, for masses (kg) whose centres sit ``centres`` m from the shoulder."""
-    cases = [((1.5, 1.0, 0.4), (0.14, 0.405, 0.575), math.pi / 2), ((1.5,), (0.14,), 0.3),
-             ((1.5, 1.0, 0.4), (0.14, 0.405, 0.575), 0.0), ((2.0, 1.0), (0.1, 0.3), 2.5)]
-    for masses, centres, angle in cases:
-        want = reference_gravity_torque(masses, centres, angle)
-        got = call(fn, masses, centres, angle, name="gravity_torque", rules=KEEP_INPUTS,
-                   references={"ch11.reference_gravity_torque": reference_gravity_torque})
-        what = f"gravity_torque({masses}, {centres}, {angle:.3g})"
+    """``fn(masses (S,), centres (S,), angles (...) degrees)`` -> N m (...), in the angles' dtype."""
+    for masses, centres, angles in _torque_cases():
+        want = reference_gravity_torque(masses, centres, angles)
+        got = call(fn, masses, centres, angles, name="gravity_torque", rules=KEEP_INPUTS,
+                   references=_references("gravity_torque"))
+        what = f"gravity_torque of a {len(masses)}-segment arm at angles {angles.dtype} {angles.shape}"
+        if np.shape(got) != angles.shape:
+            fail(f"{what} has shape {np.shape(got)}, expected {angles.shape}: one torque per angle, summing over the "
+                 f"segments only")
+        expect_same_dtype(np.asarray(got), angles, "gravity_torque")
+        theta, lever = np.radians(angles.astype(np.float64)), float(np.dot(masses, centres))
         wrong = [
-            (float(sum(m * G * r * math.cos(angle) for m, r in zip(masses, centres))),
-             "the lever arm is r sin(angle) (angle measured from hanging straight down), not r cos(angle)"),
-            (float(sum(m * r * math.sin(angle) for m, r in zip(masses, centres))),
-             "the weight is m g: multiply the masses by g = 9.81 m/s^2"),
-            (float(sum(m * G * math.sin(angle) for m in masses) * max(centres)),
+            (G * lever * np.sin(angles.astype(np.float64)),
+             "np.sin takes radians: convert the angles from degrees first, theta = angle * pi / 180"),
+            (G * lever * np.cos(theta),
+             "the lever arm is r sin(theta) (theta measured from hanging straight down), not r cos(theta)"),
+            (lever * np.sin(theta), "the weight is m g: multiply the masses by g = 9.81 m/s^2"),
+            (G * masses.sum() * centres.max() * np.sin(theta),
              "each segment's weight acts at its own centre, not all at the arm's end"),
         ]
-        expect_answer(got, want, what, wrong, rtol=1e-6)
-    arm = reference_gravity_torque(*cases[0])
+        expect_answer(np.asarray(got, dtype=np.float64), want, what, wrong,
+                      rtol=1e-6 if angles.dtype == np.float32 else 1e-9, atol=1e-6)
+    arm = float(reference_gravity_torque(*ARM, np.array(90.0)))
     passed("gravity_torque", f"{arm:.1f} N m for a 1.5 + 1.0 + 0.4 kg arm held out sideways")
 
 
@@ -129,5 +153,14 @@ def check_train_reach(train_reach) -> None:
          f"bug and change nothing else (seed, sizes, the order of the random draws)")
 
 
-REFERENCE = {"gravity_torque": reference_gravity_torque, "train_reach": reference_train}
+REFERENCE = {"gravity_torque": _written_gravity_torque, "train_reach": reference_train}
+"""exercise name -> a correct answer"""
+
 CHECKS = {"gravity_torque": check_gravity_torque, "train_reach": check_train_reach}
+"""exercise name -> its check"""
+
+
+def _references(name):
+    """What an answer to exercise ``name`` may not call: the check's own answers."""
+    return {"gravity_torque": {"ch11.reference_gravity_torque": reference_gravity_torque,
+                               "ch11._written_gravity_torque": _written_gravity_torque}}[name]
