@@ -14,6 +14,7 @@ from mirrorlab.core.checkpoint import atomic_write_text
 from mirrorlab.evaluation.tracking import SKIP_FRAMES
 from mirrorlab.results.table_10 import table_10_markdown
 from mirrorlab.results.cpu import cpu_hours
+from mirrorlab.results.provenance import named
 from mirrorlab.results.recipes import RECIPES
 
 TABLE_TITLES = {"8": "Table 8: poses reached", "7": "Table 7: the reward functions on the reacher",
@@ -57,7 +58,7 @@ def rows_markdown(results: list[dict]) -> list[str]:
         for r in rows:
             own, total = r["recipe_frames"], r["frames_with_dependencies"]
             frames = f"{own:,}" + (f" ({total:,})" if total != own else "")
-            line = (f"| {r['title']} | {r['thesis']} | {_count(r)} | {frames} | {_frames(r['frames_to_95_percent'])} "
+            line = (f"| {named(r['title'], r['recipe'])} | {r['thesis']} | {_count(r)} | {frames} | {_frames(r['frames_to_95_percent'])} "
                     f"| {cpu_hours(r['cpu_s'])} |")
             if hurray:
                 h = r["hurray"]
@@ -149,7 +150,7 @@ def seeds_markdown(results: list[dict], seed: int, shipped: bool = False) -> str
                      else ("not yet" if i in r["missing_seeds"] else "") for i in range(width)]
             span = "-" if r["min"] is None else f"{_percent(r['min'])} - {_percent(r['max'])}"
             cpu = by_seed.get(0, {}).get("cpu_s")
-            line = (f"| {r['title']} | `{r['recipe']}` | {r['thesis']} | " + " | ".join(cells)
+            line = (f"| {named(r['title'], r['recipe'])} | `{r['recipe']}` | {r['thesis']} | " + " | ".join(cells)
                     + f" | {_percent(r['mean'])} | {span} | {cpu_hours(cpu)} |")
             if hurray:
                 line += " " + ", ".join(f"{e['hurray']['reached']}/{e['hurray']['attempted']}" for e in r["seeds"]) + " |"

@@ -461,7 +461,7 @@ ROWS = [
     Row("8", "Reacher, semi-modular, ground truth", "reacher-semi-modular", "94/98 (95.9 %)"),
     Row("8", "Reacher, semi-modular, understanding", "reacher-semi-modular", "86/91 (94.5 %)", targets="understand"),
     Row("8", "Reacher, combined", "reacher-combined", "85/95 (89.5 %)"),
-    Row("8", "Humanoid, modular, ground truth (velocity reward, computed-torque teacher)", "humanoid-modular",
+    Row("8", "Humanoid, modular, ground truth (velocity reward)", "humanoid-modular",
         "0/34 (0.0 %)"),
     Row("8", "Humanoid, velocity reward (the reward comparison)", "humanoid-velocity", "0/34 (0.0 %)", poses=100),
     Row("8", "Humanoid, velocity reward with movement cost", "humanoid-velocity-costs", "0/34 (0.0 %)", poses=100),

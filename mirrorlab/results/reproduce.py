@@ -34,7 +34,7 @@ from mirrorlab.results.markdown import compare_counts, results_markdown, seeds_m
 from mirrorlab.results.recipes import RECIPES, ROWS, UNDERSTANDING, recipe_env, seeds_of, stage_folder
 from mirrorlab.results.retrain import DONE_FILE
 from mirrorlab.results.ship import RECIPE_FILE, shipped_folder
-from mirrorlab.results.tables import (evaluate_row, evaluate_shipped, row_name, table_5, table_10_group,
+from mirrorlab.results.tables import (HURRAY_START_NOISE, evaluate_row, evaluate_shipped, row_name, table_5, table_10_group,
                                       understanding_errors)
 
 
@@ -143,6 +143,8 @@ def _same_evaluation(entry: dict, row, fingerprint: dict, checkpoint: Path) -> b
     git commit and frames match."""
     if entry.get("attempted") != row.poses or entry.get("targets", "ground-truth") != row.targets:
         return False
+    if row.hurray and (entry.get("hurray") or {}).get("start_noise", 0.0) != HURRAY_START_NOISE:
+        return False  # the hurray tries from one start (one episode repeated), before they started apart
     if "checkpoint_sha256" in entry:
         return all(entry.get(k) == fingerprint.get(k) for k in ("checkpoint_sha256", "understanding_sha256"))
     meta = torch.load(checkpoint, map_location="cpu", weights_only=True)

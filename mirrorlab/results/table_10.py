@@ -14,6 +14,7 @@ from mirrorlab.core.paths import DATA
 from mirrorlab.evaluation.lead import HUMANOID_LEAD, TRACKING_LEAD, Lead
 from mirrorlab.evaluation.tracking import evaluate_moving
 from mirrorlab.learning.loaders import load_policy
+from mirrorlab.results.provenance import named
 
 
 @dataclass(frozen=True)
@@ -119,7 +120,7 @@ def table_10_markdown(results: list[dict]) -> str:
     lines = ["| policy | targets | n | sequences | under 0.1 | mean potential | lag (frames) | targets reached |",
              "|---|---|---|---|---|---|---|---|"]
     for r in results:
-        lines.append(f"| {r['title']} | {r['targets']} | {r['moving']} | {r['sequences']} | "
+        lines.append(f"| {named(r['title'], Path(r['checkpoint']).parent.name)} | {r['targets']} | {r['moving']} | {r['sequences']} | "
                      f"{pct(r['fraction_under_threshold'])} | {r['mean_potential']:.4f} | {r['lag_frames']} | "
                      f"{pct(r['targets_reached'])} |")
     return "\n".join(lines) + "\n"

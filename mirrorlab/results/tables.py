@@ -39,6 +39,11 @@ def row_name(row) -> str:
     return row.recipe + ("-understand" if row.targets == "understand" else "")
 
 
+HURRAY_START_NOISE = 0.1
+"""rad: each of Table 6's tries at the hurray pose starts from the start pose with every joint moved by up to
+this much (its own draw of ``seed``'s noise): a deterministic policy from one start would repeat one episode"""
+
+
 def evaluate_row(row, checkpoint: Path, understanding: Path | None, seed: int, progress: bool = False):
     """One row on one checkpoint: (policy, ckpt, its pose evaluation, its summary with the hurray tries', the hurray
     tries' evaluation or None)."""
@@ -48,7 +53,7 @@ def evaluate_row(row, checkpoint: Path, understanding: Path | None, seed: int, p
     summary, hurray = result.summary(), None
     if row.hurray:
         hurray = evaluate_poses(policy, ckpt["env"], ckpt["env_kwargs"], poses=row.hurray, seed=seed,
-                                pose_set="hurray")
+                                pose_set="hurray", start_noise=HURRAY_START_NOISE)
         summary["hurray"] = hurray.summary()
     return policy, ckpt, result, summary, hurray
 

@@ -91,6 +91,7 @@ def test_frames_to_reach_reads_the_first_row_over_the_rate():
 def test_reproduce_writes_every_row_and_table_5(tmp_path):
     from PIL import Image
 
+    from mirrorlab.results.provenance import named
     from mirrorlab.results.reproduce import reproduce
     from mirrorlab.results.table_10 import TABLE_10
 
@@ -117,7 +118,7 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
     assert "Table 7: the reward functions" in md and (tmp_path / "reacher-absolute_potential.png").exists()
     assert "Table 6: Pepper" in md and "| 2/2 (median final potential" in md
     assert (tmp_path / "pepper-random_hurray_potential.png").exists()  # Figure 29
-    assert "Table 10: moving targets" in md and "| reacher, tracking | ground-truth | 1 | 1 |" in md
+    assert "Table 10: moving targets" in md and f"| {named('reacher, tracking', 'reacher-tracking')} | ground-truth | 1 | 1 |" in md
     assert (tmp_path / "reacher-tracking_episode.gif").exists()
     for r in results:  # each row names its recipe, as `reproduce --retrain --only` takes it
         assert f"- `{r['recipe']}`: {RECIPES[r['recipe']].about}" in md
