@@ -7,7 +7,8 @@ from pathlib import Path
 from mirrorlab.cli.validate import POSES, SEED, existing, whole, writable
 from mirrorlab.core.errors import MirrorlabError, unknown_name
 from mirrorlab.core.paths import DATA, FIGURES
-from mirrorlab.results.recipes import RECIPES, ROWS, plan
+from mirrorlab.results.recipes import RECIPES, plan
+from mirrorlab.results.rows import ROWS
 from mirrorlab.results.reproduce import evaluate_runs, reproduce
 from mirrorlab.results.retrain import check_ray_address, describe, retrain
 from mirrorlab.results.ship import ship

@@ -244,10 +244,45 @@ def _human_understanding(agent: str, body: str) -> Recipe:
 HUMANOID_HUMAN_UNDERSTANDING = _human_understanding("humanoid", "the humanoid torso")
 PEPPER_HUMAN_UNDERSTANDING = _human_understanding("pepper", "Pepper")
 
+# --- the reward alone: Table 8's other column ----------------------------------------------------------------
+# the thesis's method: no hand-written controller anywhere in the chain; a teacher or graft is itself learned from
+# the reward (mirrorlab.results.provenance checks it). The modular policy is Table 7's velocity run (the modular
+# recipe's settings, untaught), then a fine-tune whose 150-frame training episodes make a late arrival count as
+# missed and come back: that deadline lifted a reward-alone policy's late arrivals (targets behind the arm) on four
+# validation seeds (docs/experiments.md, "Shorter training episodes, 150 frames")
+REWARD_ALONE_DEADLINE = dict(REACHER_POLICY, lr=1e-4, train_episode_frames=150, retry_missed=0.5)
+REACHER_MODULAR_ALONE = Recipe(
+    "reacher-modular-reward-alone",
+    (Stage("scratch", "train", _train("reacher", 2_000_000, **REACHER_POLICY)),
+     Stage("policy", "train", _train("reacher", 500_000, **REWARD_ALONE_DEADLINE), {"init_policy": "scratch/last.pt"})),
+    checkpoint="last.pt",
+    about="Table 8's modular rows by the reward alone: the untaught velocity run, then 150-frame training episodes")
+REACHER_SEMI_MODULAR_ALONE = Recipe(
+    "reacher-semi-modular-reward-alone",
+    (Stage("policy", "train", _train("reacher", PIXEL_FRAMES, "semi-modular", **PIXEL_FINETUNE),
+           {"init_policy": "reacher-modular-reward-alone/policy/last.pt",
+            "teacher": "reacher-modular-reward-alone/policy/last.pt"}),),
+    about="Table 8's semi-modular rows by the reward alone: grafted from and taught by the reward-alone modular policy")
+REACHER_COMBINED_ALONE = Recipe(
+    "reacher-combined-reward-alone",
+    (Stage("policy", "train", _train("reacher", PIXEL_FRAMES, "combined", **PIXEL_FINETUNE),
+           {"init_policy": "reacher-modular-reward-alone/policy/last.pt",
+            "init_pixels": "reacher-target-reader/reader/best.pt",
+            "teacher": "reacher-modular-reward-alone/policy/last.pt"}),),
+    about="Table 8's combined row by the reward alone: the reward-alone modular policy on the target reader's guess")
+# the humanoid by the reward alone: the reward comparison's velocity run, at the headline row's 1M frames and its
+# periodic pose test choosing best.pt
+HUMANOID_ALONE = Recipe(
+    "humanoid-modular-reward-alone",
+    (Stage("policy", "train", _train("humanoid", 1_000_000, best_by="poses", test_poses=100)),),
+    about="Table 8's humanoid row by the reward alone: the key-point policy, velocity reward, untaught")
+REWARD_ALONE = (REACHER_MODULAR_ALONE, REACHER_SEMI_MODULAR_ALONE, REACHER_COMBINED_ALONE, HUMANOID_ALONE)
+"""Table 8's reward-alone column (mirrorlab.results.rows.Row.reward_alone names each row's)"""
+
 RECIPES: dict[str, Recipe] = {r.name: r for r in (
     REACHER_UNDERSTANDING, REACHER_TARGET_READER, REACHER_MODULAR, REACHER_SEMI_MODULAR, REACHER_COMBINED,
     REACHER_TRACKING, HUMANOID_TAUGHT, HUMANOID_TRACKING, PEPPER_RANDOM, PEPPER_TRACKING, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS,
-    HUMANOID_HUMAN_UNDERSTANDING, PEPPER_HUMAN_UNDERSTANDING)}
+    HUMANOID_HUMAN_UNDERSTANDING, PEPPER_HUMAN_UNDERSTANDING, *REWARD_ALONE)}
 """every recipe, by name"""
 
 
@@ -425,57 +460,3 @@ def plan(only: list[str] | None = None, seeds: int | None = None, runs: str | Pa
     return sorted(tasks, key=lambda t: t.seed)
 
 
-# --- the tables' rows: which recipe's result each evaluates, and how ------------------------------------------
-
-@dataclass(frozen=True)
-class Row:
-    """One row of a results table: a recipe's result, evaluated on every seed it was made on."""
-
-    table: str
-    """"8" (Table 8 and the humanoid's reward comparison), "7" (the rewards) or "6" (Pepper)"""
-    title: str
-    recipe: str
-    thesis: str
-    """the thesis's result, as text (Table 8: "119/123 (96.7 %)")"""
-    targets: str = "ground-truth"
-    """where the target state comes from at test time; "understand" reads it with the recipe's
-    seed of :data:`UNDERSTANDING`"""
-    poses: int = 1000
-    """test poses (1,000 for a headline row: a 1,000-pose rate spreads by about 0.3 points at 99 %)"""
-    hurray: int = 0
-    """tries at Pepper's hurray pose (Table 6), besides the random poses"""
-
-
-STATIC_TARGET_POSES = 20
-"""random test poses for Table 6's runs 0 and 1, which trained on the hurray pose alone: what they were made for is
-the hurray column; the random poses only show that nothing else was learned (none of 100 reached, every one of them
-tried for the full 300 frames of Pepper's physics: about 5 % of ``make reproduce``'s CPU for two zeros)"""
-
-UNDERSTANDING = {"reacher": "reacher-understanding"}
-"""the recipe of each agent's understanding network"""
-
-ROWS = [
-    Row("8", "Reacher, modular, ground-truth target states", "reacher-modular", "119/123 (96.7 %)"),
-    Row("8", "Reacher, modular, understanding-predicted targets", "reacher-modular", "115/121 (95.0 %)",
-        targets="understand"),
-    Row("8", "Reacher, semi-modular, ground truth", "reacher-semi-modular", "94/98 (95.9 %)"),
-    Row("8", "Reacher, semi-modular, understanding", "reacher-semi-modular", "86/91 (94.5 %)", targets="understand"),
-    Row("8", "Reacher, combined", "reacher-combined", "85/95 (89.5 %)"),
-    Row("8", "Humanoid, modular, ground truth (velocity reward)", "humanoid-modular",
-        "0/34 (0.0 %)"),
-    Row("8", "Humanoid, velocity reward (the reward comparison)", "humanoid-velocity", "0/34 (0.0 %)", poses=100),
-    Row("8", "Humanoid, velocity reward with movement cost", "humanoid-velocity-costs", "0/34 (0.0 %)", poses=100),
-    Row("8", "Humanoid, absolute reward", "humanoid-absolute", "0/34 (0.0 %)", poses=100),
-    Row("7", "Reacher, absolute reward", "reacher-absolute", "video only", poses=100),
-    Row("7", "Reacher, velocity reward", "reacher-velocity", "chosen: the most useful in the videos", poses=100),
-    Row("7", "Reacher, velocity reward with costs", "reacher-velocity-costs", "video only", poses=100),
-    Row("6", "run 0: absolute reward, static hurray target", "pepper-run0", "300,000 frames, 6.5 h: not reported as "
-        "reached", poses=STATIC_TARGET_POSES, hurray=10),
-    Row("6", "run 1: velocity reward, static hurray target", "pepper-run1", "550,000 frames, 11.5 h: reached "
-        "approximately, oscillating", poses=STATIC_TARGET_POSES, hurray=10),
-    Row("6", "run 2: velocity reward, random targets", "pepper-run2", "800,000 frames, 16.0 h: never reached; "
-        "hovered at a potential of about 1", poses=100, hurray=10),
-    Row("6", "random poses: the action mean zero at the target", "pepper-random", "(never reached random poses)",
-        hurray=10),
-]
-"""every row of the retrained tables, in the order they are written"""

@@ -31,7 +31,8 @@ from mirrorlab.results.cpu import cpu_markdown, recipe_cpu_s, shipped_cpu_s
 from mirrorlab.results.figures import tracking_figure
 from mirrorlab.results.manifest import sha256
 from mirrorlab.results.markdown import compare_counts, results_markdown, seeds_markdown, write_results
-from mirrorlab.results.recipes import RECIPES, ROWS, UNDERSTANDING, recipe_env, seeds_of, stage_folder
+from mirrorlab.results.recipes import RECIPES, recipe_env, seeds_of, stage_folder
+from mirrorlab.results.rows import ROWS, UNDERSTANDING
 from mirrorlab.results.retrain import DONE_FILE
 from mirrorlab.results.ship import RECIPE_FILE, shipped_folder
 from mirrorlab.results.tables import (HURRAY_START_NOISE, evaluate_row, evaluate_shipped, row_name, table_5, table_10_group,

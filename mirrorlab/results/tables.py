@@ -21,7 +21,8 @@ from mirrorlab.learning.networks import APPROACHES, count_parameters, make_netwo
 from mirrorlab.learning.understanding import UnderstandingNet
 from mirrorlab.results.experiments import TABLE_5
 from mirrorlab.results.figures import row_figures
-from mirrorlab.results.recipes import RECIPES, UNDERSTANDING, recipe_env, recipe_frames
+from mirrorlab.results.recipes import RECIPES, recipe_env, recipe_frames
+from mirrorlab.results.rows import UNDERSTANDING
 from mirrorlab.results.ship import RECIPE_FILE
 from mirrorlab.training.runfolder import read_log
 

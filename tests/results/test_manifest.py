@@ -7,7 +7,8 @@ from mirrorlab.core.paths import DATA
 from mirrorlab.envs.poses import pool_path
 from mirrorlab.envs.sequences import sequence_path
 from mirrorlab.results.manifest import MANIFEST, build_manifest, check_manifest, data_files
-from mirrorlab.results.recipes import RECIPES, ROWS
+from mirrorlab.results.recipes import RECIPES
+from mirrorlab.results.rows import ROWS
 from mirrorlab.results.ship import RECIPE_FILE, SEED_0_ONLY, SHIPPED_FILES, shipped_folder
 
 AGENTS, POOLS = ("reacher", "humanoid", "pepper"), ("train", "test")

@@ -6,7 +6,8 @@ import pytest
 
 from conftest import ROOT
 from mirrorlab.results.provenance import CONTROLLERS, controller_help, named
-from mirrorlab.results.recipes import RECIPES, ROWS
+from mirrorlab.results.recipes import RECIPES
+from mirrorlab.results.rows import ROWS
 from mirrorlab.results.table_10 import TABLE_10
 
 

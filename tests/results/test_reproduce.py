@@ -8,7 +8,8 @@ import torch
 from mirrorlab.core.checkpoint import RESUME_KEYS
 from mirrorlab.results.experiments import TABLE_5
 from mirrorlab.core.paths import DATA
-from mirrorlab.results.recipes import RECIPES, ROWS, plan
+from mirrorlab.results.recipes import RECIPES, plan
+from mirrorlab.results.rows import ROWS
 from mirrorlab.results.ship import RECIPE_FILE, shipped_folder
 
 

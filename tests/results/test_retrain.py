@@ -170,7 +170,7 @@ def test_killed_plan_resumes_and_skips_the_finished_stage(tmp_path):
 
 
 def test_written_tables_equal_what_evaluate_prints(tmp_path, cli):
-    from mirrorlab.results.recipes import Row
+    from mirrorlab.results.rows import Row
     from mirrorlab.results.reproduce import evaluate_runs
 
     recipes = tiny_recipes()
@@ -239,7 +239,7 @@ def test_ship_puts_each_seed_slim_into_data(tmp_path):
 
 def test_the_shipped_seeds_are_evaluated_without_retraining(tmp_path):
     """reproduce --seeds: each shipped seed of a row evaluated from data/, a seed that does not ship said so."""
-    from mirrorlab.results.recipes import Row
+    from mirrorlab.results.rows import Row
     from mirrorlab.results.reproduce import evaluate_runs
     from mirrorlab.results.ship import ship
 
@@ -287,7 +287,7 @@ def test_a_dataset_every_reader_has_finished_without_is_not_made_again(tmp_path,
 def test_a_row_evaluated_before_is_kept_and_a_changed_checkpoint_is_evaluated_again(tmp_path, monkeypatch):
     """evaluate_runs reuses results.json's entry for the same checkpoint file; other rows of it are kept."""
     import mirrorlab.results.reproduce as reproduce
-    from mirrorlab.results.recipes import Row
+    from mirrorlab.results.rows import Row
 
     recipes = tiny_recipes()
     retrain(plan(runs=tmp_path, recipes=recipes), progress=False, poll_s=0.2)
