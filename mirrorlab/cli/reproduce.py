@@ -8,7 +8,7 @@ from mirrorlab.cli.validate import POSES, SEED, existing, whole, writable
 from mirrorlab.core.errors import MirrorlabError, unknown_name
 from mirrorlab.core.paths import DATA, FIGURES
 from mirrorlab.results.recipes import RECIPES, plan
-from mirrorlab.results.rows import ROWS
+from mirrorlab.results.rows import EVALUATED_ROWS
 from mirrorlab.results.reproduce import evaluate_runs, reproduce
 from mirrorlab.results.retrain import check_ray_address, describe, retrain
 from mirrorlab.results.ship import ship
@@ -63,7 +63,7 @@ def _seeds(a) -> int:
         existing("--data", a.data, "folder", "give the folder of shipped runs (default: the checkout's data/)")
     out = Path(a.figures or FIGURES) / "seeds"
     writable("--figures", out.parent, "folder")
-    chosen = [r for r in ROWS if a.only is None or r.recipe in a.only]
+    chosen = [r for r in EVALUATED_ROWS if a.only is None or r.recipe in a.only]
     evaluate_runs(a.data or DATA, rows=chosen, seeds=a.seeds, seed=a.seed, out=out, progress=not a.no_progress,
                   shipped=True)
     return 0
@@ -97,7 +97,7 @@ def _retrain(a) -> int:
         print(describe(tasks))
         return 0
     retrain(tasks, jobs=a.jobs, ray=a.ray, progress=not a.no_progress)
-    chosen = [r for r in ROWS if a.only is None or r.recipe in a.only]
+    chosen = [r for r in EVALUATED_ROWS if a.only is None or r.recipe in a.only]
     if chosen:
         print(f"all {len(tasks)} stages finished under {a.runs}/; evaluating")
         evaluate_runs(a.runs, rows=chosen, seeds=a.seeds, seed=a.seed, out=a.figures or a.runs,

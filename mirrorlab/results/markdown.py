@@ -11,10 +11,11 @@ import json
 from pathlib import Path
 
 from mirrorlab.core.checkpoint import atomic_write_text
+from mirrorlab.evaluation.intervals import bootstrap_interval
 from mirrorlab.evaluation.tracking import SKIP_FRAMES
 from mirrorlab.results.table_10 import table_10_markdown
 from mirrorlab.results.cpu import cpu_hours
-from mirrorlab.results.provenance import named
+from mirrorlab.results.provenance import controller_help, named
 from mirrorlab.results.recipes import RECIPES
 
 TABLE_TITLES = {"8": "Table 8: poses reached", "7": "Table 7: the reward functions on the reacher",
@@ -47,19 +48,52 @@ def _count(r: dict) -> str:
     return f"{r['reached']}/{r['attempted']} ({100 * r['success_rate']:.1f} %)"
 
 
+def _table_8_lines(rows: list[dict], alone: dict[str, dict]) -> list[str]:
+    """Table 8 in two columns: each row's reward-alone result (``alone``, by the title of the row it belongs to)
+    and its own, kickstarted by the body's controller where one helped make it (named in the cell). A row whose
+    own recipe is learned from the reward alone (the humanoid's reward comparison) fills the first column."""
+    lines = ["| row | thesis | mirrorlab, the reward alone | mirrorlab, kickstarted by the body's controller | "
+             "frames (with what it builds on) | CPU h |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        helper = controller_help(r["recipe"])
+        if helper is None:
+            first, second = _count(r), "-"
+        else:
+            made = alone.get(r["title"])
+            first = _count(made) if made else (f"not yet (`{r['reward_alone']}`)" if r.get("reward_alone") else "-")
+            second = f"{_count(r)}, by {helper}"
+        frames = [_frames_cell(x) for x in (alone.get(r["title"]), r) if x]
+        cpu = [cpu_hours(x["cpu_s"]) for x in (alone.get(r["title"]), r) if x]
+        lines.append(f"| {r['title']} | {r['thesis']} | {first} | {second} | {' / '.join(frames)} | {' / '.join(cpu)} |")
+    return lines
+
+
+def _frames_cell(r: dict) -> str:
+    own, total = r["recipe_frames"], r["frames_with_dependencies"]
+    return f"{own:,}" + (f" ({total:,})" if total != own else "")
+
+
 def rows_markdown(results: list[dict]) -> list[str]:
-    """Tables 8, 7 and 6 (:data:`TABLE_TITLES`): one line per row of :func:`evaluate_shipped`."""
+    """Tables 8, 7 and 6 (:data:`TABLE_TITLES`): one line per row of :func:`evaluate_shipped`; Table 8's
+    reward-alone rows (``alone_of``) as its first column of mirrorlab's."""
+    alone = {r["alone_of"]: r for r in results if r.get("alone_of")}
     lines = []
-    for table, title, rows in _by_table(results):
+    for table, title, rows in _by_table([r for r in results if not r.get("alone_of")]):
+        if table == "8":
+            lines += ["", f"## {title}", "",
+                      "Two columns of mirrorlab's: the reward alone, the thesis's method, with no hand-written "
+                      "controller anywhere in the recipe's chain; and kickstarted, where the body's controller "
+                      "taught the policy on every frame in training (it reads the privileged joint angles; the "
+                      "policy acts on its observation alone). Where both are given, frames and CPU are the reward "
+                      "alone's / the kickstarted one's.", "", *_table_8_lines(rows, alone)]
+            continue
         hurray = table == "6"
         lines += ["", f"## {title}", "",
                   "| row | thesis | mirrorlab | frames (with what it builds on) | frames to 95 % (training log) | "
                   "CPU h" + (" | hurray held |" if hurray else " |"), "|---|---|---|---|---|---|" + "---|" * hurray]
         for r in rows:
-            own, total = r["recipe_frames"], r["frames_with_dependencies"]
-            frames = f"{own:,}" + (f" ({total:,})" if total != own else "")
-            line = (f"| {named(r['title'], r['recipe'])} | {r['thesis']} | {_count(r)} | {frames} | {_frames(r['frames_to_95_percent'])} "
-                    f"| {cpu_hours(r['cpu_s'])} |")
+            line = (f"| {named(r['title'], r['recipe'])} | {r['thesis']} | {_count(r)} | {_frames_cell(r)} | "
+                    f"{_frames(r['frames_to_95_percent'])} | {cpu_hours(r['cpu_s'])} |")
             if hurray:
                 h = r["hurray"]
                 line += f" {h['reached']}/{h['attempted']} (median final potential {h['median_final_potential']} rad) |"
@@ -135,27 +169,47 @@ def seeds_markdown(results: list[dict], seed: int, shipped: bool = False) -> str
     else:
         heading, made = "every recipe retrained from scratch", "Written by `python -m mirrorlab reproduce --retrain`. "
     lines = [f"# Results: {heading}", "", f"{made}Pose evaluation by the thesis code's protocol, "
-             f"exact (float64), test poses of evaluation seed {seed}; each training seed's count, then the mean "
-             f"and the range over seeds. CPU time: the recipe's own stages on that seed (its dependencies' are "
+             f"exact (float64), test poses of evaluation seed {seed}; each training seed's count, then the mean, "
+             f"the range over seeds and a 95 % bootstrap confidence interval over seeds and poses (stratified, "
+             f"as rliable reports; `mirrorlab.evaluation.intervals`). Table 8's rows \"the reward alone\": "
+             f"learned from the reward with no hand-written controller in the recipe's chain. CPU time: the recipe's own stages on that seed (its dependencies' are "
              f"theirs), in hours."]
     for table, title, rows in _by_table(results):
         hurray = table == "6"
         lines += ["", f"## {title}", "",
                   "| row | recipe | thesis | " + " | ".join(f"seed {i}" for i in range(width))
-                  + " | mean | min-max | CPU h (seed 0) |" + (" hurray held |" if hurray else ""),
-                  "|" + "---|" * (6 + width + hurray)]
-        for r in rows:
+                  + " | mean | min-max | 95 % CI | CPU h (seed 0) |" + (" hurray held |" if hurray else ""),
+                  "|" + "---|" * (7 + width + hurray)]
+        for r in _alone_after_own(rows):
             by_seed = {e["training_seed"]: e for e in r["seeds"]}
             cells = [f"{by_seed[i]['reached']}/{by_seed[i]['attempted']}" if i in by_seed
                      else ("not yet" if i in r["missing_seeds"] else "") for i in range(width)]
             span = "-" if r["min"] is None else f"{_percent(r['min'])} - {_percent(r['max'])}"
             cpu = by_seed.get(0, {}).get("cpu_s")
             line = (f"| {named(r['title'], r['recipe'])} | `{r['recipe']}` | {r['thesis']} | " + " | ".join(cells)
-                    + f" | {_percent(r['mean'])} | {span} | {cpu_hours(cpu)} |")
+                    + f" | {_percent(r['mean'])} | {span} | {_interval(r['seeds'])} | {cpu_hours(cpu)} |")
             if hurray:
                 line += " " + ", ".join(f"{e['hurray']['reached']}/{e['hurray']['attempted']}" for e in r["seeds"]) + " |"
             lines.append(line)
     return "\n".join(lines) + "\n"
+
+
+def _alone_after_own(rows: list[dict]) -> list[dict]:
+    """``rows`` with each reward-alone row (``alone_of``) right after the row it belongs to."""
+    alone = {r["alone_of"]: r for r in rows if r.get("alone_of")}
+    out = []
+    for r in rows:
+        if not r.get("alone_of"):
+            out += [r] + ([alone.pop(r["title"])] if r["title"] in alone else [])
+    return out + list(alone.values())
+
+
+def _interval(entries: list[dict]) -> str:
+    """The 95 % bootstrap interval over the seeds and poses of a row's ``entries`` (one per training seed)."""
+    if not entries:
+        return "-"
+    low, high = bootstrap_interval([(e["reached"], e["attempted"]) for e in entries])
+    return f"{_percent(low)} - {_percent(high)}"
 
 
 def compare_counts(old: dict, new: dict) -> list[str]:

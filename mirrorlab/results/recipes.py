@@ -23,7 +23,7 @@ order (:mod:`mirrorlab.results.retrain`).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from mirrorlab.core.errors import MirrorlabError, unknown_name
@@ -220,6 +220,8 @@ REACHER_REWARDS = tuple(
     _reward(f"reacher-{reward}", "reacher", reward, 2_000_000, f"Table 7: the modular recipe's settings, untaught, "
             f"with the {reward} reward", **REACHER_POLICY) for reward in ("velocity", "absolute", "velocity-costs"))
 """Table 7's rows: the reward alone decides, so no teacher (Table 8's modular policy is taught by a controller)"""
+# the velocity run is also where Table 8's reward-alone modular policy starts, on each of its three training seeds
+REACHER_REWARDS = tuple(replace(r, seeds=SEEDS) if r.name == "reacher-velocity" else r for r in REACHER_REWARDS)
 PEPPER_THESIS = (
     Recipe("pepper-run0", (Stage("policy", "train", _train("pepper", 300_000, reward="absolute", targets="hurray")),),
            seeds=(0,), about="Table 6, run 0: the static hurray target, absolute reward, the thesis's frames"),
@@ -246,17 +248,17 @@ PEPPER_HUMAN_UNDERSTANDING = _human_understanding("pepper", "Pepper")
 
 # --- the reward alone: Table 8's other column ----------------------------------------------------------------
 # the thesis's method: no hand-written controller anywhere in the chain; a teacher or graft is itself learned from
-# the reward (mirrorlab.results.provenance checks it). The modular policy is Table 7's velocity run (the modular
-# recipe's settings, untaught), then a fine-tune whose 150-frame training episodes make a late arrival count as
-# missed and come back: that deadline lifted a reward-alone policy's late arrivals (targets behind the arm) on four
-# validation seeds (docs/experiments.md, "Shorter training episodes, 150 frames")
+# the reward (mirrorlab.results.provenance checks it). The modular policy grows from Table 7's velocity run (the
+# modular recipe's settings, untaught: one run serves both tables), fine-tuned with 150-frame training episodes, so
+# that a late arrival counts as missed and comes back: that deadline lifted a reward-alone policy's late arrivals
+# (targets behind the arm) on four validation seeds (docs/experiments.md, "Shorter training episodes, 150 frames")
 REWARD_ALONE_DEADLINE = dict(REACHER_POLICY, lr=1e-4, train_episode_frames=150, retry_missed=0.5)
 REACHER_MODULAR_ALONE = Recipe(
     "reacher-modular-reward-alone",
-    (Stage("scratch", "train", _train("reacher", 2_000_000, **REACHER_POLICY)),
-     Stage("policy", "train", _train("reacher", 500_000, **REWARD_ALONE_DEADLINE), {"init_policy": "scratch/last.pt"})),
+    (Stage("policy", "train", _train("reacher", 500_000, **REWARD_ALONE_DEADLINE),
+           {"init_policy": "reacher-velocity/policy/last.pt"}),),
     checkpoint="last.pt",
-    about="Table 8's modular rows by the reward alone: the untaught velocity run, then 150-frame training episodes")
+    about="Table 8's modular rows by the reward alone: Table 7's velocity run, then 150-frame training episodes")
 REACHER_SEMI_MODULAR_ALONE = Recipe(
     "reacher-semi-modular-reward-alone",
     (Stage("policy", "train", _train("reacher", PIXEL_FRAMES, "semi-modular", **PIXEL_FINETUNE),

@@ -1,6 +1,6 @@
 """``make reproduce``: evaluate every shipped result and write the results.
 
-Every row of the tables (:data:`mirrorlab.results.recipes.ROWS`) is one recipe's result, and ``data/<recipe>/``
+Every row of the tables (:data:`mirrorlab.results.rows.EVALUATED_ROWS`) is one recipe's result, and ``data/<recipe>/``
 ships it: seed 0's checkpoint, put there by ``reproduce --retrain --ship`` with its log, run.json,
 stage.json and ``recipe.json`` (the stages that made it, their commits and CPU time). :func:`reproduce` runs
 every row as a job on a pool of processes and writes to ``figures/``:
@@ -32,7 +32,7 @@ from mirrorlab.results.figures import tracking_figure
 from mirrorlab.results.manifest import sha256
 from mirrorlab.results.markdown import compare_counts, results_markdown, seeds_markdown, write_results
 from mirrorlab.results.recipes import RECIPES, recipe_env, seeds_of, stage_folder
-from mirrorlab.results.rows import ROWS, UNDERSTANDING
+from mirrorlab.results.rows import EVALUATED_ROWS, UNDERSTANDING
 from mirrorlab.results.retrain import DONE_FILE
 from mirrorlab.results.ship import RECIPE_FILE, shipped_folder
 from mirrorlab.results.tables import (HURRAY_START_NOISE, evaluate_row, evaluate_shipped, row_name, table_5, table_10_group,
@@ -56,7 +56,7 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
               seed: int = 2026, hurray_tries: int | None = None, tracking_sequences: int | None = None,
               tracking_rows=None, rows=None, workers: int = 2) -> list[dict]:
     """Evaluate the shipped results and write ``results.md``, ``results.json`` and the figures:
-    each row of ``rows`` (default :data:`mirrorlab.results.recipes.ROWS`) on its own number of test poses
+    each row of ``rows`` (default :data:`mirrorlab.results.rows.EVALUATED_ROWS`) on its own number of test poses
     (``poses``, ``hurray_tries``: that many instead, for a quick run), and Table 10's rows on their
     sequence counts (``tracking_sequences``: at most that many, ``tracking_rows``: only these rows),
     on ``workers`` processes."""
@@ -65,7 +65,7 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
                              f"--hurray-tries {hurray_tries})")
     data, figures = Path(data or DATA), Path(figures or FIGURES)
     rows = [replace(r, poses=poses or r.poses, hurray=(hurray_tries or r.hurray) if r.hurray else 0)
-            for r in (ROWS if rows is None else rows)]
+            for r in (EVALUATED_ROWS if rows is None else rows)]
     shipped = [r for r in rows if (data / r.recipe / RECIPES[r.recipe].checkpoint).exists()]
     if not shipped:
         first = RECIPES[rows[0].recipe]
@@ -160,7 +160,7 @@ def result_folder(runs: Path, recipe, seed: int, shipped: bool) -> Path:
 
 def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int | None = None, seed: int = 2026,
                   out: str | Path | None = None, progress: bool = True, shipped: bool = False) -> list[dict]:
-    """Evaluate every row of ``rows`` (default :data:`mirrorlab.results.recipes.ROWS`) on each seed its recipe
+    """Evaluate every row of ``rows`` (default :data:`mirrorlab.results.rows.EVALUATED_ROWS`) on each seed its recipe
     was retrained on under ``runs``; write ``results.md`` and ``results.json`` to ``out`` (default:
     ``runs``). A seed whose result is not finished yet is left out of its row, and said so. ``shipped``: ``runs``
     is a ``data/`` folder, each seed's result in its :func:`~mirrorlab.results.ship.shipped_folder`
@@ -169,7 +169,7 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
     A row and seed that ``out/results.json`` already holds for the same checkpoint file (its SHA-256, and the
     understanding network's), poses and evaluation seed is taken from there, not evaluated again: a retrain
     resumed for one more seed evaluates that seed only. The rows of ``results.json`` outside ``rows`` are kept."""
-    rows, recipes, runs = ROWS if rows is None else rows, recipes or RECIPES, Path(runs)
+    rows, recipes, runs = EVALUATED_ROWS if rows is None else rows, recipes or RECIPES, Path(runs)
     out = Path(out or runs)
     earlier = _earlier_results(out, seed)
     results = []
@@ -202,14 +202,14 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
             entries.append(entry)
         rates = [e["success_rate"] for e in entries]
         results.append({"table": row.table, "title": row.title, "recipe": row.recipe, "thesis": row.thesis,
-                        "targets": row.targets, "poses": row.poses, "seeds": entries, "missing_seeds": missing,
+                        "targets": row.targets, "reward_alone": row.reward_alone, "alone_of": row.alone_of, "poses": row.poses, "seeds": entries, "missing_seeds": missing,
                         "mean": round(mean(rates), 4) if rates else None,
                         "min": min(rates, default=None), "max": max(rates, default=None)})
     chosen = {r["title"] for r in results}
     kept = [r for title, r in earlier.items() if title not in chosen]  # rows another --only evaluated
     # the tables' own order; rows of no table (a test's) keep the order results.json had, new ones go last
-    order = {r.title: i for i, r in enumerate(ROWS)}
-    order.update({t: len(ROWS) + i for i, t in enumerate(earlier) if t not in order})
+    order = {r.title: i for i, r in enumerate(EVALUATED_ROWS)}
+    order.update({t: len(EVALUATED_ROWS) + i for i, t in enumerate(earlier) if t not in order})
     results = sorted(results + kept, key=lambda r: order.get(r["title"], len(order)))
     out.mkdir(parents=True, exist_ok=True)
     md = seeds_markdown(results, seed, shipped) + cpu_markdown(runs, recipes, shipped_cpu_s if shipped else recipe_cpu_s)

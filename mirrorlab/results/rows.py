@@ -6,7 +6,7 @@ learned from the reward with no hand-written controller anywhere in its chain.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 @dataclass(frozen=True)
 class Row:
@@ -27,6 +27,8 @@ class Row:
     """tries at Pepper's hurray pose (Table 6), besides the random poses"""
     reward_alone: str | None = None
     """Table 8: the recipe of the row's reward-alone column (no controller in its chain), evaluated the same way"""
+    alone_of: str | None = None
+    """a row of :func:`reward_alone_rows`: the title of the row whose reward-alone column it fills"""
 
 
 STATIC_TARGET_POSES = 20
@@ -65,3 +67,14 @@ ROWS = [
         hurray=10),
 ]
 """every row of the retrained tables, in the order they are written"""
+
+
+def reward_alone_rows(rows=ROWS) -> list[Row]:
+    """Table 8's reward-alone column as rows of their own, evaluated as the rows they belong to are: each row's
+    :attr:`Row.reward_alone` recipe, on the same test poses and targets."""
+    return [replace(r, title=f"{r.title}, the reward alone", recipe=r.reward_alone, reward_alone=None,
+                    alone_of=r.title) for r in rows if r.reward_alone]
+
+
+EVALUATED_ROWS = ROWS + reward_alone_rows()
+"""every row ``reproduce`` evaluates: the tables' rows, then Table 8's reward-alone column"""

@@ -83,7 +83,7 @@ def evaluate_shipped(row, data: Path, figures: Path | None, seed: int) -> dict:
         row_figures(row, name, log, policy, ckpt, result, hurray, figures, seed)
     made = json.loads((folder / RECIPE_FILE).read_text()) if (folder / RECIPE_FILE).exists() else {}
     return {"table": row.table, "title": row.title, "recipe": row.recipe, "thesis": row.thesis,
-            "targets": row.targets, **summary, "checkpoint": in_repo(checkpoint), "trained_frames": ckpt["frames"],
+            "targets": row.targets, "reward_alone": row.reward_alone, "alone_of": row.alone_of, **summary, "checkpoint": in_repo(checkpoint), "trained_frames": ckpt["frames"],
             "recipe_frames": recipe_frames(recipe), "frames_with_dependencies": recipe_frames(recipe, True),
             "frames_to_95_percent": frames_to_reach(log), "eval_seconds": round(seconds, 1),
             "cpu_s": made.get("cpu_s"), "training_seed": made.get("seed"), "git_commit": ckpt["git_commit"]}

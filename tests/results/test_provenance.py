@@ -28,11 +28,28 @@ def test_no_row_built_with_a_controller_lacks_the_word_in_its_name(title, recipe
 
 
 def test_the_written_tables_name_the_controller_on_every_row_it_helped_make():
-    """figures/results.md as `make reproduce` wrote it: each table row whose recipe a controller helped make
-    (Tables 6-8 name the recipe's row; Table 10 its checkpoint) says "controller"."""
+    """figures/results.md as `make reproduce` wrote it: each table row whose recipe a controller helped make says
+    "controller" (Tables 6 and 7 in the row's name, Table 10 in its checkpoint's; Table 8 in the kickstarted cell,
+    beside its reward-alone column)."""
     md = (ROOT / "figures" / "results.md").read_text()
     lines = [line for line in md.splitlines() if line.startswith("| ") and not line.startswith("| row")]
-    helped = {named(r.title, r.recipe) for r in ROWS if controller_help(r.recipe)}
-    helped |= {named(r.title, r.checkpoint.split("/")[0]) for r in TABLE_10 if controller_help(r.checkpoint.split("/")[0])}
-    shown = {re.split(r" \| ", line[2:])[0] for line in lines}
-    assert helped <= shown, sorted(helped - shown)[:3]
+    cells = {re.split(r" \| ", line[2:])[0]: re.split(r" \| ", line[2:]) for line in lines}
+    for r in ROWS:
+        helper = controller_help(r.recipe)
+        if r.table == "8":
+            assert r.title in cells, r.title
+            row = cells[r.title]
+            assert len(row) == 6 and (helper is None or f"by {helper}" in row[3]), row  # both columns, named
+            assert "controller" not in row[2], row  # the reward alone's cell: no controller helped
+        elif helper:
+            assert named(r.title, r.recipe) in cells, named(r.title, r.recipe)
+    for r in TABLE_10:
+        if controller_help(r.checkpoint.split("/")[0]):
+            assert named(r.title, r.checkpoint.split("/")[0]) in cells, r.title
+
+
+def test_every_table_8_row_a_controller_helped_make_has_a_reward_alone_recipe_that_none_did():
+    for r in ROWS:
+        if r.table == "8" and controller_help(r.recipe):
+            assert r.reward_alone in RECIPES, r.title
+            assert controller_help(r.reward_alone) is None, r.reward_alone
