@@ -272,12 +272,19 @@ REACHER_COMBINED_ALONE = Recipe(
             "init_pixels": "reacher-target-reader/reader/best.pt",
             "teacher": "reacher-modular-reward-alone/policy/last.pt"}),),
     about="Table 8's combined row by the reward alone: the reward-alone modular policy on the target reader's guess")
-# the humanoid by the reward alone: the reward comparison's velocity run, at the headline row's 1M frames and its
-# periodic pose test choosing best.pt
+# the humanoid by the reward alone: the two stages the humanoid row had before the torso's controller taught it. A
+# teacher learned from the reward in joint space (its state and target as joint angles, the potential in radians:
+# the reward alone finds every pose there), then the key-point policy kickstarted by it on every frame: the
+# key-point reward alone leads into dead ends near the joint limits (93 of 100 test poses, `humanoid-velocity`),
+# taught so it reached 875 of 900 validation poses on seeds 0-2 (docs/experiments.md, "The joint-space teacher's row")
 HUMANOID_ALONE = Recipe(
     "humanoid-modular-reward-alone",
-    (Stage("policy", "train", _train("humanoid", 1_000_000, best_by="poses", test_poses=100)),),
-    about="Table 8's humanoid row by the reward alone: the key-point policy, velocity reward, untaught")
+    (Stage("teacher", "train", _train("humanoid", 1_000_000, features="joint_angles", best_by="poses",
+                                      test_poses=100)),
+     Stage("policy", "train", _train("humanoid", 1_000_000, teacher_coef=10.0, best_by="poses", test_poses=100),
+           {"teacher": "teacher/best.pt"})),
+    about="Table 8's humanoid row by the reward alone: a teacher learned in joint space, then the key-point policy "
+          "it kickstarts")
 REWARD_ALONE = (REACHER_MODULAR_ALONE, REACHER_SEMI_MODULAR_ALONE, REACHER_COMBINED_ALONE, HUMANOID_ALONE)
 """Table 8's reward-alone column (mirrorlab.results.rows.Row.reward_alone names each row's)"""
 

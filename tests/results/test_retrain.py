@@ -247,13 +247,21 @@ def test_the_shipped_seeds_are_evaluated_without_retraining(tmp_path):
     recipes["tiny-a"] = dataclasses.replace(recipes["tiny-a"], seeds=(0, 1, 2))
     retrain(plan(runs=tmp_path / "runs", recipes=recipes, seeds=2), progress=False, poll_s=0.2)
     ship(tmp_path / "runs", tmp_path / "data", recipes)
-    row = Row("8", "tiny", "tiny-a", "-", poses=3)
-    [result] = evaluate_runs(tmp_path / "data", rows=[row], recipes=recipes, seed=2026, out=tmp_path / "seeds",
-                             progress=False, shipped=True)
+    from mirrorlab.evaluation.intervals import bootstrap_interval
+    from mirrorlab.results.rows import reward_alone_rows
+
+    row = Row("8", "tiny", "tiny-a", "-", poses=3, reward_alone="tiny-b")
+    [result, alone] = evaluate_runs(tmp_path / "data", rows=[row, *reward_alone_rows([row])], recipes=recipes,
+                                    seed=2026, out=tmp_path / "seeds", progress=False, shipped=True)
     assert [e["training_seed"] for e in result["seeds"]] == [0, 1] and result["missing_seeds"] == [2]
     assert result["seeds"][1]["checkpoint"].endswith("data/seed1/tiny-a/last.pt")
     assert result["seeds"][1]["cpu_s"] > 0  # from its recipe.json
-    assert "tiny" in (tmp_path / "seeds/results.md").read_text()
+    assert alone["recipe"] == "tiny-b" and alone["alone_of"] == "tiny"
+    lines = [line for line in (tmp_path / "seeds/results.md").read_text().splitlines() if line.startswith("| tiny")]
+    # the reward-alone row right after its own, each with its bootstrap interval over seeds and poses
+    assert [line.split(" | ")[0] for line in lines] == ["| tiny", "| tiny, the reward alone"]
+    low, high = bootstrap_interval([(e["reached"], e["attempted"]) for e in result["seeds"]])
+    assert f"| {100 * low:.1f} % - {100 * high:.1f} % |" in lines[0]
 
 
 def test_ship_never_overwrites_a_folder_another_run_made(tmp_path):
