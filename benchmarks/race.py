@@ -16,6 +16,8 @@ seeds of the training seconds and frames at the first score of 95 % or more, and
   the body and the target in training only, and the policy it trains acts on the same state as every other;
 - ``sb3-tuned``: SB3's PPO with the tuned preset's settings (the same sizes, epochs, minibatch, gamma,
   lambda, learning rate, clip, gradient norm, networks) and VecNormalize on the observations;
+- ``sb3-fast``: SB3's PPO with the ``fast`` preset's settings (2x128 layers, 16 envs x 128 steps, the rest as
+  ``sb3-tuned``): set against ``mirrorlab-fast``, it tells the implementation's share of the lead from the settings';
 - ``sb3-defaults``: SB3's PPO with its defaults (``PPO("MultiInputPolicy", env)``, 8 envs).
 
     python benchmarks/race.py --only mirrorlab-fast sb3-tuned sb3-defaults --jobs 2 --json benchmarks/race.json
@@ -43,7 +45,7 @@ from mirrorlab.evaluation.still import evaluate_poses
 
 OBS = ("state", "target_state")
 TEST_SEED, FINAL_SEED = 10_000, 10_001
-CONTENDERS = ("mirrorlab-tuned", "mirrorlab-fast", "mirrorlab-taught", "sb3-tuned", "sb3-defaults")
+CONTENDERS = ("mirrorlab-tuned", "mirrorlab-fast", "mirrorlab-taught", "sb3-tuned", "sb3-fast", "sb3-defaults")
 
 
 def machine() -> dict:
@@ -156,6 +158,11 @@ class SB3Actor(torch.nn.Module):
         return dist.mode() if deterministic else dist.sample()
 
 
+SB3_PRESETS = {"sb3-tuned": "tuned", "sb3-fast": "fast"}
+"""the SB3 contenders that take a mirrorlab preset's settings (sizes, epochs, minibatch, gamma, lambda, learning rate,
+clip, gradient norm, networks, envs and steps per env), with VecNormalize on the observations"""
+
+
 def run_sb3(kind: str, seed: int, frames: int, every: int, poses: int) -> tuple[list, object]:
     import gymnasium as gym
     from stable_baselines3 import PPO as SB3PPO
@@ -165,10 +172,10 @@ def run_sb3(kind: str, seed: int, frames: int, every: int, poses: int) -> tuple[
 
     from mirrorlab.learning.settings import get_preset
 
-    envs = make_vec_env(lambda: gym.make("mirrorlab/Reacher-v0", obs_keys=OBS), n_envs=8, seed=seed,
-                        vec_env_cls=DummyVecEnv)
-    if kind == "sb3-tuned":
-        c = get_preset("tuned")
+    c = get_preset(SB3_PRESETS[kind]) if kind in SB3_PRESETS else None
+    envs = make_vec_env(lambda: gym.make("mirrorlab/Reacher-v0", obs_keys=OBS), n_envs=c.num_envs if c else 8,
+                        seed=seed, vec_env_cls=DummyVecEnv)
+    if c is not None:
         envs = VecNormalize(envs, norm_obs=True, norm_reward=False, gamma=c.gamma)
         model = SB3PPO("MultiInputPolicy", envs, n_steps=c.rollout_steps, batch_size=c.minibatch_size,
                        n_epochs=c.epochs, learning_rate=lambda f: c.lr * f, gamma=c.gamma, gae_lambda=c.gae_lambda,
