@@ -206,7 +206,10 @@ def evaluate_runs(runs: str | Path = "runs", rows=None, recipes=None, seeds: int
                         "mean": round(mean(rates), 4) if rates else None,
                         "min": min(rates, default=None), "max": max(rates, default=None)})
     chosen = {r["title"] for r in results}
-    kept = [r for title, r in earlier.items() if title not in chosen]  # rows another --only evaluated
+    # rows another --only evaluated, and a plan's own rows (a test's); a row of the tables' recipes under a title the
+    # tables no longer have is a renamed row's old entry, and goes
+    titles, ours = {r.title for r in EVALUATED_ROWS}, {r.recipe for r in EVALUATED_ROWS}
+    kept = [r for title, r in earlier.items() if title not in chosen and (title in titles or r["recipe"] not in ours)]
     # the tables' own order; rows of no table (a test's) keep the order results.json had, new ones go last
     order = {r.title: i for i, r in enumerate(EVALUATED_ROWS)}
     order.update({t: len(EVALUATED_ROWS) + i for i, t in enumerate(earlier) if t not in order})

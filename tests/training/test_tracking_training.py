@@ -171,7 +171,9 @@ def test_table_10_rows_give_what_their_command_prints(capsys):
     for key in ("fraction_under_threshold", "mean_potential", "lag_frames"):
         assert float(printed[key]) == pytest.approx(result[key]), key
     table = table_10_markdown([result])
-    assert f"| static | ground-truth | 3 | 1 | {100 * result['fraction_under_threshold']:.1f} % |" in table
+    # the row names the controller that taught its policy (mirrorlab.results.provenance)
+    assert (f"| static (kickstarted by the reacher's one-frame controller) | ground-truth | 3 | 1 | "
+            f"{100 * result['fraction_under_threshold']:.1f} % |") in table
 
 
 def test_a_still_only_teacher_teaches_on_still_frames_alone(tmp_path):
