@@ -10,19 +10,38 @@ The references are torch's own: autograd for the gradients, and
 ``torch.optim.SGD`` / ``torch.optim.Adam`` run side by side with the learner's
 step on the same gradients, compared after every step. Each check also
 rejects what the text rules out: autograd in the backward pass, torch.optim in
-the steps, and changing the given tensors in place. ``REFERENCE`` holds
-correct answers (the tests feed them to the checks).
+the steps (its fused kernels too), changing the given tensors in place, results
+in another dtype than the inputs' (float32 for float64), and calling the check's
+own answers. ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
 
 import torch
 
-from mirrorlab.course.exercises import Rules, call, expect_answer, fail, is_close, passed
+from mirrorlab.course.exercises import Rules, call, expect_answer, expect_same_dtype, fail, is_close, passed
 
+# torch.func's transforms (jacrev, grad) run autograd's `grad`, which the names catch when the call runs
 BACKWARD_RULES = Rules(forbidden={n: "apply the chain rule with tensor arithmetic, autograd is what the check "
-                                     "compares with" for n in ("backward", "grad", "autograd", "vjp", "jacobian")})
-OPTIM_RULES = Rules(forbidden={n: "write the step with tensor arithmetic, torch.optim is what the check compares "
-                                  "with" for n in ("optim", "SGD", "Adam")})
+                                     "compares with" for n in ("backward", "grad", "autograd", "vjp", "jacobian",
+                                                               "jacrev", "jacfwd")})
+_OPTIM = "write the step with tensor arithmetic, torch.optim is what the check compares with"
+
+
+def _optimiser_kernel(name, args, kwargs):
+    """torch.optim's fused and foreach kernels (torch._fused_adam_, ...) are torch.optim's step under another name."""
+    if "adam" in name.lower() or "sgd" in name.lower():
+        return f"your step runs torch's `{name}`, which this exercise rules out: {_OPTIM}"
+    return None
+
+
+OPTIM_RULES = Rules(forbidden={n: _OPTIM for n in ("optim", "SGD", "Adam")}, watch=_optimiser_kernel)
+
+
+def _same_dtypes(got, like, what: str) -> None:
+    """Each float tensor of ``got`` keeps the inputs' dtype (float64 in, float64 out: float32 loses digits)."""
+    for value in got:
+        if isinstance(value, torch.Tensor) and value.is_floating_point():
+            expect_same_dtype(value, like, what)
 
 
 # ---------------------------------------------------------------- backpropagation
@@ -56,9 +75,11 @@ def check_manual_backward(manual_backward) -> None:
     names = ("dW1", "db1", "dW2", "db2")
     for batch, n_in, hidden, n_out in [(8, 3, 5, 2), (6, 1, 4, 1)]:
         x, y, W1, b1, W2, b2 = _net(g, batch, n_in, hidden, n_out)
-        got = call(manual_backward, x, y, W1, b1, W2, b2, name="manual_backward", rules=BACKWARD_RULES)
+        got = call(manual_backward, x, y, W1, b1, W2, b2, name="manual_backward", rules=BACKWARD_RULES,
+                   references=_references("manual_backward"))
         if not isinstance(got, (tuple, list)) or len(got) != 4:
             fail("manual_backward should return four gradients, the tuple (dW1, db1, dW2, db2)")
+        _same_dtypes(got, x, "manual_backward")
         params = [p.clone().requires_grad_(True) for p in (W1, b1, W2, b2)]
         ((_forward(x, *params)[2] - y) ** 2).mean().backward()
         want = [p.grad for p in params]
@@ -116,14 +137,18 @@ def _two(got, name: str, what: str):
 
 def check_sgd_momentum_step(sgd_momentum_step) -> None:
     """``sgd_momentum_step(param, grad, buf, lr, momentum)`` -> (new param, new buf), as torch.optim.SGD."""
-    for seed, lr, momentum in [(0, 0.1, 0.9), (1, 0.05, 0.5)]:
+    # lr != 1 - momentum: an average (1 - momentum) grad and lr * grad in the buffer then differ
+    for seed, lr, momentum in [(0, 0.2, 0.9), (1, 0.05, 0.5)]:
         grads = _gradient_sequence(seed, 5, 6)
         p = _start(seed, 6).requires_grad_(True)
         opt = torch.optim.SGD([p], lr=lr, momentum=momentum)
         param, buf = p.detach().clone(), torch.zeros(6, dtype=torch.float64)
         for step, grad in enumerate(grads, 1):
             got_param, got_buf = _two(call(sgd_momentum_step, param.clone(), grad.clone(), buf.clone(), lr, momentum,
-                                           name="sgd_momentum_step", rules=OPTIM_RULES), "sgd_momentum_step", "new param, new buf")
+                                           name="sgd_momentum_step", rules=OPTIM_RULES,
+                                           references=_references("sgd_momentum_step")),
+                                      "sgd_momentum_step", "new param, new buf")
+            _same_dtypes((got_param, got_buf), param, "sgd_momentum_step")
             p.grad = grad.clone()
             opt.step()
             want_buf, want_param = opt.state[p]["momentum_buffer"], p.detach()
@@ -133,6 +158,8 @@ def check_sgd_momentum_step(sgd_momentum_step) -> None:
                  "buf = momentum * buf + grad, not an average with weight (1 - momentum)"),
                 (buf, "the buffer comes back unchanged: buf = momentum * buf + grad"),
                 (grad, "the buffer forgets its past: buf = momentum * buf + grad"),
+                (momentum * buf + lr * grad, "the buffer holds lr * grad: torch's buffer is momentum * buf + grad, "
+                 "and lr multiplies it in the step, param - lr * buf"),
             ])
             expect_answer(got_param, want_param, "the new param" + at, [
                 (param - lr * grad, "the step uses the gradient; with momentum it uses the new buffer: "
@@ -170,21 +197,28 @@ def check_adam_step(adam_step) -> None:
         b1, b2 = betas
         for t, grad in enumerate(grads, 1):
             got = call(adam_step, param.clone(), grad.clone(), m.clone(), v.clone(), t, lr, betas, eps,
-                       name="adam_step", rules=OPTIM_RULES)
+                       name="adam_step", rules=OPTIM_RULES, references=_references("adam_step"))
             if not isinstance(got, (tuple, list)) or len(got) != 3:
                 fail("adam_step should return the triple (new param, new m, new v)")
+            _same_dtypes(got, param, "adam_step")
+            if t == 1 and isinstance(got[0], torch.Tensor) and not bool(torch.isfinite(got[0]).all()):
+                fail("adam_step's first step is not finite: t counts steps from 1, so the bias correction divides "
+                     "by 1 - beta**t, which is 0 for t = 0")
             p.grad = grad.clone()
             opt.step()
             state = opt.state[p]
             want_param, want_m, want_v = p.detach(), state["exp_avg"], state["exp_avg_sq"]
             args = (param, grad, m, v, t, lr, betas, eps)
             at = f" at step t={t} (lr={lr}, betas={betas}, eps={eps})"
-            expect_answer(got[1], want_m, "the new m" + at, [
-                (b1 * m + grad, "the new gradient enters m with weight (1 - beta1): m = beta1 m + (1 - beta1) g"),
-                (b2 * m + (1 - b2) * grad, "m decays with beta1, not beta2"),
-                (want_m / (1 - b1 ** t), "return the raw moment m, not the bias-corrected m_hat "
-                 "(m_hat is recomputed from m at every step)"),
-            ])
+            m_hat = (want_m / (1 - b1 ** t), "return the raw moment m, not the bias-corrected m_hat (m_hat is "
+                                             "recomputed from m at every step)")
+            m_mistakes = [(b1 * m + grad, "the new gradient enters m with weight (1 - beta1): m = beta1 m + "
+                                          "(1 - beta1) g"),
+                          (b2 * m + (1 - b2) * grad, "m decays with beta1, not beta2")]
+            # at t = 1 m_hat is g, as is beta1 m + g: a right step says m was right, and m_hat returned
+            right_step = is_close(got[0], want_param)
+            expect_answer(got[1], want_m, "the new m" + at,
+                          [m_hat] + m_mistakes if right_step else m_mistakes + [m_hat])
             expect_answer(got[2], want_v, "the new v" + at, [
                 (_adam(*args, beta_v=b1)[2], "v decays with beta2, not beta1 (the thesis's equation 8 has this "
                  "typo): v = beta2 v + (1 - beta2) g^2"),
@@ -198,13 +232,18 @@ def check_adam_step(adam_step) -> None:
                 (_adam(*args, root=False)[0], "divide by the square root of v_hat, not by v_hat itself"),
                 (2 * param - want_param, "the step goes uphill: param - lr * m_hat / (sqrt(v_hat) + eps)"),
                 (param - lr * grad, "this is a plain SGD step; Adam steps by lr * m_hat / (sqrt(v_hat) + eps)"),
+                (_adam(*args[:4], t + 1, *args[5:])[0], "the bias correction uses t + 1: t is already this step's "
+                 "number (1 for the first), so divide by 1 - beta**t"),
             ])
             param, m, v = want_param.clone(), want_m.clone(), want_v.clone()
     passed("adam_step", "6 steps each with 2 settings agree with torch.optim.Adam")
 
 
 def _reference_backward(x, y, W1, b1, W2, b2):
-    return _gradients(x, y, W1, b1, W2, b2)
+    h = torch.tanh(x @ W1.T + b1)
+    d_y_hat = 2 * (h @ W2.T + b2 - y) / y.numel()
+    d_z = (d_y_hat @ W2) * (1 - h ** 2)
+    return d_z.T @ x, d_z.sum(0), d_y_hat.T @ h, d_y_hat.sum(0)
 
 
 def _reference_sgd_momentum(param, grad, buf, lr, momentum):
@@ -213,12 +252,24 @@ def _reference_sgd_momentum(param, grad, buf, lr, momentum):
 
 
 def _reference_adam(param, grad, m, v, t, lr, betas, eps):
-    return _adam(param, grad, m, v, t, lr, betas, eps)
+    m = betas[0] * m + (1 - betas[0]) * grad
+    v = betas[1] * v + (1 - betas[1]) * grad ** 2
+    return param - lr * (m / (1 - betas[0] ** t)) / ((v / (1 - betas[1] ** t)).sqrt() + eps), m, v
 
 
 REFERENCE = {"manual_backward": _reference_backward, "sgd_momentum_step": _reference_sgd_momentum,
              "adam_step": _reference_adam}
 """exercise name -> a correct answer"""
+
+
+def _references(name):
+    """What an answer to exercise ``name`` may not call: the check's own answers and the helpers they are made of."""
+    own = {"manual_backward": {"ch03._reference_backward": _reference_backward, "ch03._gradients": _gradients,
+                               "ch03._forward": _forward},
+           "sgd_momentum_step": {"ch03._reference_sgd_momentum": _reference_sgd_momentum},
+           "adam_step": {"ch03._reference_adam": _reference_adam, "ch03._adam": _adam}}
+    return own[name]
+
 
 CHECKS = {"manual_backward": check_manual_backward, "sgd_momentum_step": check_sgd_momentum_step,
           "adam_step": check_adam_step}

@@ -11,7 +11,9 @@ The references are torch's and mirrorlab's own: what a real
 ``nn.functional.conv2d`` makes (values and shape), ``count_parameters`` of real
 ``nn.RNN`` and :class:`mirrorlab.learning.understanding.UnderstandingNet` modules. The
 checks rule out using those references in the answer (a count "by formula"
-that builds the network and counts it is not one).
+that builds the network and counts it is not one: a count runs no torch
+operation at all, and a convolution by hand none of torch's convolutions), the
+check's own answers, and a size or count that is not an int.
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
@@ -25,17 +27,45 @@ from torch.nn import functional as F
 
 from mirrorlab.course.exercises import Rules, call, expect_answer, expect_dtype, fail, passed
 
-_CONV = "slide the kernel yourself with slices of x and sums (F.conv2d is what the check compares with)"
-CONV_RULES = Rules(forbidden={n: _CONV for n in ("conv2d", "Conv2d", "convolution", "_convolution", "unfold",
-                                                 "conv_stack")})
-SIZE_RULES = Rules(forbidden={n: "compute the side from n, kernel, stride and padding with the formula, not from "
-                                 "a real convolution" for n in ("conv2d", "Conv2d", "convolution")})
-COUNT_RULES = Rules(forbidden={n: "count by formula, from the layers' shapes; building the network and counting "
-                                  "its parameters is the reference the check compares with"
-                               for n in ("RNN", "UnderstandingNet", "count_parameters", "parameters", "numel",
-                                         "Conv2d", "Linear")})
+from mirrorlab.learning import understanding
 from mirrorlab.learning.networks import count_parameters
 from mirrorlab.learning.understanding import UnderstandingNet
+
+_CONV = "slide the kernel yourself with slices of x and sums (F.conv2d is what the check compares with)"
+
+
+def _no_convolution(label: str, instead: str):
+    """A watch that rejects every torch convolution: conv1d and conv3d (a conv2d with a kernel of depth 1),
+    conv_transpose, aten's convolution, whatever names lead to them."""
+    def watch(name, args, kwargs):
+        if "conv" in name.lower():
+            return f"{label} runs torch's `{name}`, which this exercise rules out: {instead}"
+        return None
+    return watch
+
+
+CONV_RULES = Rules(forbidden={n: _CONV for n in ("conv2d", "Conv2d", "convolution", "_convolution", "unfold",
+                                                 "conv_stack", "conv1d", "conv3d", "Conv3d")},
+                   watch=_no_convolution("conv2d_forward", _CONV))
+_SIZE = "compute the side from n, kernel, stride and padding with the formula, not from a real convolution"
+SIZE_RULES = Rules(forbidden={n: _SIZE for n in ("conv2d", "Conv2d", "convolution")},
+                   watch=_no_convolution("conv_output_size", _SIZE))
+_BY_FORMULA = ("count by formula, from the layers' shapes; building the network and counting its parameters is the "
+               "reference the check compares with")
+
+
+def _builds_tensors(name, args, kwargs):
+    """A count by formula is arithmetic on ints: any torch operation means a module or tensor is being built
+    (``nn.RNNCell(...)`` runs ``empty`` and ``uniform``), whatever names lead to it."""
+    return f"your count runs torch's `{name}`: {_BY_FORMULA}"
+
+
+COUNT_RULES = Rules(forbidden={n: _BY_FORMULA for n in ("RNN", "UnderstandingNet", "count_parameters", "parameters",
+                                                        "numel", "Conv2d", "Linear", "flat_size", "conv_stack",
+                                                        "state_dict")},
+                    forbidden_objects=tuple((f, _BY_FORMULA) for f in (count_parameters, understanding.flat_size,
+                                                                       understanding.conv_stack)),
+                    watch=_builds_tensors)
 
 
 def _whole_number(got, what: str) -> int:
@@ -46,6 +76,9 @@ def _whole_number(got, what: str) -> int:
         fail(f"{what} should be a whole number, but it is a {type(got).__name__}")
     if got != int(got):
         fail(f"{what} is {got}, not a whole number: use floor division // (a kernel that does not fit is not applied)")
+    if not isinstance(got, numbers.Integral):  # 18.0 is the right side, but no shape or range takes a float
+        fail(f"{what} is the float {got}: return an int, with floor division // of ints, not / or math.floor of "
+             f"a float")
     return int(got)
 
 
@@ -65,8 +98,8 @@ def check_conv_output_size(conv_output_size) -> None:
     # the thesis's chain first (its mistakes are the common ones), then padding and uneven fits
     for n, k, s, p in [(40, 5, 2, 0), (18, 5, 2, 0), (7, 5, 2, 0), (32, 3, 1, 1), (28, 5, 1, 2), (11, 3, 2, 1),
                        (10, 4, 3, 0), (64, 5, 2, 2)]:
-        got = _whole_number(call(conv_output_size, n, k, s, p, name="conv_output_size", rules=SIZE_RULES),
-                            f"conv_output_size({n}, {k}, {s}, {p})")
+        got = _whole_number(call(conv_output_size, n, k, s, p, name="conv_output_size", rules=SIZE_RULES,
+                                 references=_references("conv_output_size")), f"conv_output_size({n}, {k}, {s}, {p})")
         _expect_count(got, _conv_size(n, k, s, p), f"conv_output_size({n}, kernel={k}, stride={s}, padding={p})", [
             (n + 2 * p - k + 1, "the output size formula forgets the stride: (n + 2 padding - kernel) // stride + 1"),
             ((n - k) // s + 1, "the formula forgets the padding, which adds `padding` pixels on each side: "
@@ -101,7 +134,8 @@ def check_conv2d_forward(conv2d_forward) -> None:
         x = torch.randn(B, C, n, n, generator=g, dtype=torch.float64)
         weight = torch.randn(M, C, k, k, generator=g, dtype=torch.float64)
         bias = torch.randn(M, generator=g, dtype=torch.float64)
-        got = call(conv2d_forward, x, weight, bias, stride, name="conv2d_forward", rules=CONV_RULES)
+        got = call(conv2d_forward, x, weight, bias, stride, name="conv2d_forward", rules=CONV_RULES,
+                   references=_references("conv2d_forward"))
         want = F.conv2d(x, weight, bias, stride=stride)
         what = f"conv2d_forward on ({B}, {C}, {n}, {n}) with {k}x{k} kernels, stride {stride}"
         if not isinstance(got, torch.Tensor):
@@ -119,6 +153,8 @@ def check_conv2d_forward(conv2d_forward) -> None:
              "output map"),
             (_conv_by_slices(x, weight, bias, stride, with_bias=False) + bias.sum(),
              "each output map gets its own bias: add bias[m] to map m, broadcast as bias[None, :, None, None]"),
+            (_conv_by_slices(x, weight.transpose(-1, -2), bias, stride), "conv2d_forward transposes the kernel: "
+             "weight[:, :, u, v] meets the pixel u rows down and v columns right, x[..., s i + u, s j + v]"),
         ])
     passed("conv2d_forward", "agrees with torch's F.conv2d, the reacher's 40x40 picture at stride 2 among them")
 
@@ -126,8 +162,8 @@ def check_conv2d_forward(conv2d_forward) -> None:
 def check_rnn_parameter_count(rnn_parameter_count) -> None:
     """``rnn_parameter_count(input_size, hidden_size)`` -> parameters of ``nn.RNN(input_size, hidden_size)``."""
     for i, h in [(4, 8), (1, 16), (10, 3)]:
-        got = _whole_number(call(rnn_parameter_count, i, h, name="rnn_parameter_count", rules=COUNT_RULES),
-                            f"rnn_parameter_count({i}, {h})")
+        got = _whole_number(call(rnn_parameter_count, i, h, name="rnn_parameter_count", rules=COUNT_RULES,
+                                 references=_references("rnn_parameter_count")), f"rnn_parameter_count({i}, {h})")
         _expect_count(got, count_parameters(nn.RNN(i, h)), f"rnn_parameter_count({i}, {h})", [
             (h * (i + h) + h, "torch's RNN has two bias vectors, b_ih and b_hh, of hidden_size each"),
             (h * i + 2 * h, "the count forgets the recurrent weights W_hh (hidden_size x hidden_size): the memory"),
@@ -154,7 +190,7 @@ def check_understanding_parameter_count(understanding_parameter_count) -> None:
     """``understanding_parameter_count(image_size, target_dim)`` -> parameters of ``UnderstandingNet``."""
     for n, d in [(40, 4), (64, 4), (29, 12), (84, 6)]:
         got = _whole_number(call(understanding_parameter_count, n, d, name="understanding_parameter_count",
-                                 rules=COUNT_RULES),
+                                 rules=COUNT_RULES, references=_references("understanding_parameter_count")),
                             f"understanding_parameter_count({n}, {d})")
         want = count_parameters(UnderstandingNet(d, image_size=n))
         _expect_count(got, want, f"understanding_parameter_count({n}, {d})", [
@@ -170,13 +206,45 @@ def check_understanding_parameter_count(understanding_parameter_count) -> None:
     passed("understanding_parameter_count", "agrees with count_parameters(UnderstandingNet(...)), 243,204 at 40 pixels")
 
 
+def _written_conv2d(x, weight, bias, stride):
+    k = weight.shape[-1]
+    h, w = (x.shape[-2] - k) // stride + 1, (x.shape[-1] - k) // stride + 1
+    out = torch.zeros(x.shape[0], weight.shape[0], h, w, dtype=x.dtype)
+    for u in range(k):
+        for v in range(k):
+            patch = x[:, :, u:u + stride * (h - 1) + 1:stride, v:v + stride * (w - 1) + 1:stride]
+            out = out + torch.einsum("bchw,mc->bmhw", patch, weight[:, :, u, v])
+    return out + bias[None, :, None, None]
+
+
+def _written_understanding_count(image_size, target_dim):
+    side, channels, total = image_size, 3, 0
+    for maps in (64, 64, 64):
+        total += maps * (channels * 5 * 5 + 1)
+        side = (side - 5) // 2 + 1
+        channels = maps
+    return total + channels * side * side * 128 + 128 + 128 * target_dim + target_dim
+
+
 REFERENCE = {
     "conv_output_size": lambda n, kernel, stride, padding: (n + 2 * padding - kernel) // stride + 1,
-    "conv2d_forward": lambda x, weight, bias, stride: _conv_by_slices(x, weight, bias, stride),
+    "conv2d_forward": _written_conv2d,
     "rnn_parameter_count": lambda input_size, hidden_size: hidden_size * (input_size + hidden_size) + 2 * hidden_size,
-    "understanding_parameter_count": lambda image_size, target_dim: _understanding_count(image_size, target_dim),
+    "understanding_parameter_count": _written_understanding_count,
 }
 """exercise name -> a correct answer"""
+
+
+def _references(name):
+    """What an answer to exercise ``name`` may not call: the check's own answers and the helpers they are made of."""
+    own = {"conv_output_size": {"ch04._conv_size": _conv_size},
+           "conv2d_forward": {"ch04._conv_by_slices": _conv_by_slices, "ch04._written_conv2d": _written_conv2d},
+           "rnn_parameter_count": {},
+           "understanding_parameter_count": {"ch04._understanding_count": _understanding_count,
+                                             "ch04._written_understanding_count": _written_understanding_count,
+                                             "mirrorlab.learning.understanding.flat_size": understanding.flat_size}}
+    return {f"ch04.REFERENCE['{name}']": REFERENCE[name], **own[name]}
+
 
 CHECKS = {"conv_output_size": check_conv_output_size, "conv2d_forward": check_conv2d_forward,
           "rnn_parameter_count": check_rnn_parameter_count,

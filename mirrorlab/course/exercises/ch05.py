@@ -12,6 +12,9 @@ gradient), recognises the usual mistakes, and prints "correct: ..." or raises
 | ``reinforce_loss(log_probs, returns, baseline)`` | the loss whose gradient is REINFORCE's with a baseline (equation 22) |
 | ``td_errors(rewards, values, dones, next_value, gamma)`` | delta_t = r_t + gamma V(s_{t+1}) (1 - done_t) - V(s_t) |
 
+The answers may not call ``compute_gae`` (the exercises are its special cases,
+written by hand) nor the check's own answers, nor change their inputs in place,
+and they keep the inputs' dtype (float64 in, float64 out).
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
@@ -19,8 +22,12 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from mirrorlab.course.exercises import KEEP_INPUTS, call, expect_answer, fail, passed, to_numpy
+from mirrorlab.course.exercises import Rules, call, expect_answer, expect_same_dtype, fail, passed, to_numpy
+from mirrorlab.learning import ppo
 from mirrorlab.learning.ppo import compute_gae
+
+BY_HAND = Rules(forbidden_objects=((ppo.compute_gae, "write the recursion yourself, compute_gae is what the check "
+                                                     "compares with"),))
 
 
 def _gae_1d(rewards, values, dones, next_value, gamma: float, lam: float) -> np.ndarray:
@@ -55,12 +62,14 @@ def check_discounted_returns(discounted_returns) -> None:
     rng = np.random.default_rng(5)
     cases = [(np.array([1.0, 0.0, 0.0, 2.0]), 0.5), (rng.normal(size=7), 0.9), (rng.uniform(-1, 0, size=5), 0.99)]
     for rewards, gamma in cases:
-        got = call(discounted_returns, rewards.copy(), gamma, name="discounted_returns", rules=KEEP_INPUTS)
+        got = call(discounted_returns, rewards.copy(), gamma, name="discounted_returns", rules=BY_HAND,
+                   references=_references("discounted_returns"))
         T = len(rewards)
         want = reference_returns(rewards, gamma)
         M = _discount_matrix(T, gamma)
         if np.ndim(to_numpy(got)) == 0:
             fail("discounted_returns returns one number: return one return per step, an array as long as rewards")
+        _keeps_dtype(got, rewards, "discounted_returns")
         expect_answer(got, want, f"discounted_returns({np.round(rewards, 2).tolist()}, gamma={gamma})", [
             (np.cumsum(rewards[::-1])[::-1], "discounted_returns ignores gamma: the reward k steps ahead counts "
                                              "gamma**k times, not fully"),
@@ -78,6 +87,8 @@ def check_discounted_returns(discounted_returns) -> None:
             (want - rewards, "discounted_returns leaves out r_t itself: R_t = r_t + gamma R_{t+1}"),
             (np.cumsum(rewards * gamma ** np.arange(T)), "discounted_returns adds up the discounted rewards from "
                                                           "the start; R_t sums the rewards from t to the end"),
+            (np.r_[reference_returns(rewards[:-1], gamma), 0.0], "the loop skips the last step: R_{T-1} = r_{T-1}, "
+             "so run t from T - 1 down to 0, reversed(range(T))"),
         ])
     passed("discounted_returns", "agrees with mirrorlab.learning.ppo.compute_gae with V = 0 and lambda = 1")
 
@@ -97,13 +108,18 @@ def check_reinforce_loss(reinforce_loss) -> None:
         baseline = torch.randn(B, generator=g, dtype=torch.float64)
         if critic:
             baseline.requires_grad_(True)
-        got = call(reinforce_loss, log_probs, returns, baseline, name="reinforce_loss", rules=KEEP_INPUTS)
+        got = call(reinforce_loss, log_probs, returns, baseline, name="reinforce_loss", rules=BY_HAND,
+                   references=_references("reinforce_loss"))
+        if critic and not baseline.requires_grad:
+            fail("reinforce_loss detached the caller's baseline in place (detach_()): the critic can then not "
+                 "learn from its own loss, so use (returns - baseline).detach(), which makes a new tensor")
         if not isinstance(got, torch.Tensor):
             fail(f"reinforce_loss returns a {type(got).__name__}: return a torch tensor computed from log_probs, "
                  f"so that autograd can take its gradient")
         if got.numel() != 1:
             fail(f"reinforce_loss returns a tensor of shape {tuple(got.shape)}: average over the samples "
                  f"to one number")
+        expect_same_dtype(got, log_probs, "reinforce_loss")
         lp, R, b = log_probs.detach(), returns, baseline.detach()
         adv = R - b
         expect_answer(got.reshape(()), -(lp * adv).mean(), "reinforce_loss", [
@@ -144,7 +160,8 @@ def check_td_errors(td_errors) -> None:
     ]
     for rewards, values, dones, next_value, gamma in cases:
         got = call(td_errors, rewards.copy(), values.copy(), dones.copy(), next_value, gamma, name="td_errors",
-                   rules=KEEP_INPUTS)
+                   rules=BY_HAND, references=_references("td_errors"))
+        _keeps_dtype(got, rewards, "td_errors")
         v_next = np.append(values[1:], next_value)
         live = 1.0 - dones
         want = reference_td_errors(rewards, values, dones, next_value, gamma)
@@ -164,8 +181,19 @@ def check_td_errors(td_errors) -> None:
                                               "target, the error subtracts the current estimate"),
             (rewards + gamma * v_next * np.append(live[1:], 1.0) - values,
              "td_errors masks with dones[t + 1]: done_t says whether step t itself ended the episode"),
+            ((rewards + gamma * v_next - values) * live, "td_errors masks the whole error: only the bootstrap "
+                                                         "gamma V(s_{t+1}) stops at an episode's end, r_t - V(s_t) "
+                                                         "still counts"),
         ])
     passed("td_errors", "agrees with mirrorlab.learning.ppo.compute_gae with lambda = 0")
+
+
+def _keeps_dtype(got, like, what: str) -> None:
+    """An array or tensor keeps the inputs' float64: float32 loses the digits the check compares (a list of
+    Python floats is float64)."""
+    dtype = str(getattr(got, "dtype", "float64")).replace("torch.", "")
+    if dtype in ("float16", "bfloat16", "float32"):
+        fail(f"{what} returns {dtype} for {like.dtype} inputs: keep the input's dtype")
 
 
 def _reference_reinforce_loss(log_probs, returns, baseline):
@@ -191,6 +219,17 @@ REFERENCE = {
     "td_errors": _reference_td_errors,
 }
 """exercise name -> a correct answer"""
+
+
+def _references(name):
+    """What an answer to exercise ``name`` may not call: the check's own answers and mirrorlab's function."""
+    own = {"discounted_returns": {"ch05.reference_returns": reference_returns,
+                                  "ch05._reference_discounted_returns": _reference_discounted_returns},
+           "reinforce_loss": {"ch05._reference_reinforce_loss": _reference_reinforce_loss},
+           "td_errors": {"ch05.reference_td_errors": reference_td_errors,
+                         "ch05._reference_td_errors": _reference_td_errors}}
+    return {"ch05._gae_1d": _gae_1d, "mirrorlab.learning.ppo.compute_gae": ppo.compute_gae, **own[name]}
+
 
 CHECKS = {"discounted_returns": check_discounted_returns, "reinforce_loss": check_reinforce_loss,
           "td_errors": check_td_errors}

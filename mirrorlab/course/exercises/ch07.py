@@ -11,6 +11,10 @@ and prints "correct: ..." or raises :class:`~mirrorlab.course.exercises.Exercise
 | ``armature_step(q, dq, action, scale, damping, armature, duration)`` | the exact solution of A dq/dt = scale a - b dq over one frame | ``ArmatureActuator.frame`` |
 | ``potential(features, target_features)`` | D, the Euclidean distance between pose features | ``MirrorEnv.potential`` |
 
+The answers may not call what they are compared with (pybullet and
+:class:`~mirrorlab.envs.world.PybulletWorld`, the actuator, mirrorlab's distance
+functions) nor the check's own answers, nor change their inputs in place, and
+they keep the inputs' float64.
 ``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
@@ -22,13 +26,27 @@ import numpy as np
 
 from mirrorlab.course.exercises import KEEP_INPUTS, Rules, call, expect_answer, fail, passed, to_numpy
 from mirrorlab.envs import get_agent, make
+from mirrorlab.envs import world as _world
 from mirrorlab.envs.actuators import ArmatureActuator
 from mirrorlab.envs.world import PybulletWorld
 
-KINEMATICS_RULES = Rules(forbidden={n: "compute the key points with cos and sin, pybullet is what the check "
-                                       "compares with" for n in ("pybullet", "PybulletWorld", "getLinkState")})
+_KINEMATICS = "compute the key points with cos and sin, pybullet is what the check compares with"
+# the functions too: an alias (pb = pybullet, ls = pybullet.getLinkState) hides the name, not the object
+KINEMATICS_RULES = Rules(forbidden={n: _KINEMATICS for n in ("pybullet", "PybulletWorld", "getLinkState",
+                                                             "getLinkStates")},
+                         forbidden_objects=tuple((getattr(_world.pybullet, n), _KINEMATICS)
+                                                 for n in ("getLinkState", "getLinkStates")))
 ACTUATOR_RULES = Rules(forbidden={"ArmatureActuator": "write the exact solution yourself, the actuator is what "
                                                       "the check compares with"})
+
+
+def _keeps_dtype(got, what: str) -> None:
+    """Arrays keep the inputs' float64 (float32 loses the digits the check compares; a list of floats is float64)."""
+    for value in got:
+        dtype = getattr(value, "dtype", None)
+        if dtype is not None and np.dtype(dtype) in (np.float16, np.float32):
+            fail(f"{what} returns {np.dtype(dtype)} for float64 inputs: keep the input's dtype")
+
 
 LINK = 0.2
 """metres: the reacher's upper arm and forearm (reacher.urdf)"""
@@ -49,7 +67,9 @@ def check_forward_kinematics(forward_kinematics) -> None:
     world = PybulletWorld(get_agent("reacher"))
     try:
         for q in [np.array([0.0, 0.0]), np.array([0.6, -1.1]), np.array([2.5, 1.9]), np.array([-2.0, 3.0])]:
-            got = call(forward_kinematics, q.copy(), name="forward_kinematics", rules=KINEMATICS_RULES)
+            got = call(forward_kinematics, q.copy(), name="forward_kinematics", rules=KINEMATICS_RULES,
+                       references=_references("forward_kinematics"))
+            _keeps_dtype([got], "forward_kinematics")
             world.set_pose(q)
             want = world.features()  # pybullet's forward kinematics of reacher.urdf
             q1, q2 = q
@@ -103,9 +123,10 @@ def check_armature_step(armature_step) -> None:
     ]
     for q, dq, a, scale, b, A, T in cases:
         got = call(armature_step, q.copy(), dq.copy(), a.copy(), scale, b, A, T, name="armature_step",
-                   rules=ACTUATOR_RULES)
+                   rules=ACTUATOR_RULES, references=_references("armature_step"))
         if not (isinstance(got, (tuple, list)) and len(got) == 2):
             fail("armature_step should return two arrays, (q, dq): the angles and the speeds after the frame")
+        _keeps_dtype(got, "armature_step")
         q_want, dq_want = reference_armature_step(q, dq, a, scale, b, A, T)
         w, k = scale * a / b, b / A
         decay = math.exp(-k * T)
@@ -158,7 +179,9 @@ def check_potential(potential) -> None:
     finally:
         env.close()
     for f, t, want in pairs:
-        got = call(potential, f.copy(), t.copy(), name="potential", rules=KEEP_INPUTS)
+        got = call(potential, f.copy(), t.copy(), name="potential", rules=KEEP_INPUTS,
+                   references=_references("potential"))
+        _keeps_dtype([got], "potential")
         if np.ndim(to_numpy(got)) != 0:
             fail(f"potential returns an array of shape {np.shape(to_numpy(got))}: the potential is one number, "
                  f"the length of the difference vector")
@@ -182,7 +205,8 @@ def check_potential(potential) -> None:
 
 
 def _reference_forward_kinematics(q):
-    return _kinematics(q[0], q[1])
+    elbow = LINK * np.array([np.cos(q[0]), np.sin(q[0])])
+    return np.concatenate([elbow, elbow + LINK * np.array([np.cos(q[0] + q[1]), np.sin(q[0] + q[1])])])
 
 
 def _reference_armature_step(q, dq, action, scale, damping, armature, duration):
@@ -197,6 +221,25 @@ REFERENCE = {
     "potential": lambda features, target_features: float(np.linalg.norm(features - target_features)),
 }
 """exercise name -> a correct answer"""
+
+
+def _references(name):
+    """What an answer to exercise ``name`` may not call: the check's own answers and mirrorlab's code that does the
+    same (a class: building one, or calling its methods, e.g. ``make("reacher")``'s world's ``features()``)."""
+    if name == "potential":  # mirrorlab's distances, loaded here so that an answer's import finds them tripped
+        from mirrorlab.dance import measures
+        from mirrorlab.evaluation import tracking
+
+        return {"ch07.REFERENCE['potential']": REFERENCE["potential"],
+                "mirrorlab.evaluation.tracking.distance": tracking.distance,
+                "mirrorlab.dance.measures.frame_distances": measures.frame_distances}
+    return {"forward_kinematics": {"ch07._reference_forward_kinematics": _reference_forward_kinematics,
+                                   "ch07._kinematics": _kinematics,
+                                   "mirrorlab.envs.world.PybulletWorld": PybulletWorld},
+            "armature_step": {"ch07._reference_armature_step": _reference_armature_step,
+                              "ch07.reference_armature_step": reference_armature_step,
+                              "mirrorlab.envs.actuators.ArmatureActuator": ArmatureActuator}}[name]
+
 
 CHECKS = {"forward_kinematics": check_forward_kinematics, "armature_step": check_armature_step,
           "potential": check_potential}

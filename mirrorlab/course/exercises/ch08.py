@@ -7,7 +7,10 @@
 
 The references are mirrorlab's: :func:`mirrorlab.envs.rewards.episode_rewards` (the
 functions of ``REWARDS``, frame by frame as :class:`mirrorlab.envs.mirror.MirrorEnv`
-applies them) and ``COST_WEIGHT``. ``REFERENCE`` holds correct answers (the tests feed them to the checks).
+applies them) and ``COST_WEIGHT``. The answers may not call mirrorlab's reward
+functions (however they are reached: ``get_reward(kind)``, ``REWARDS[kind]``) nor the
+check's own answers, nor change their inputs in place, and keep the inputs' float64.
+``REFERENCE`` holds correct answers (the tests feed them to the checks).
 """
 from __future__ import annotations
 
@@ -17,9 +20,11 @@ from mirrorlab.envs import rewards as _rewards
 from mirrorlab.course.exercises import Rules, call, expect_answer, fail, passed
 from mirrorlab.envs.rewards import COST_WEIGHT, REWARDS, episode_rewards
 
+_LIBRARY = {f"mirrorlab.envs.rewards.{f.__name__}": f for f in (_rewards.episode_rewards, _rewards.get_reward,
+                                                                  *_rewards.REWARDS.values(),
+                                                                  *_rewards.BEYOND_THESIS.values())}
 TRACE_RULES = Rules(forbidden_objects=tuple(
-    (f, "write the three rewards from the potentials and actions yourself")
-    for f in (_rewards.episode_rewards, *REWARDS.values())))
+    (f, "write the three rewards from the potentials and actions yourself") for f in _LIBRARY.values()))
 
 
 def reference_rewards_from_trace(potentials, actions, kind):
@@ -44,7 +49,9 @@ def check_rewards_from_trace(fn) -> None:
         for kind in REWARDS:
             want = reference_rewards_from_trace(potentials, actions, kind)
             got = call(fn, potentials.copy(), actions.copy(), kind, name="rewards_from_trace",
-                       rules=TRACE_RULES)
+                       rules=TRACE_RULES, references=_references("rewards_from_trace"))
+            if np.asarray(got).dtype in (np.float16, np.float32):  # float32 loses the digits the check compares
+                fail(f"rewards_from_trace returns {np.asarray(got).dtype} for float64 inputs: keep the input's dtype")
             got = np.asarray(got, dtype=np.float64)
             what = f"rewards_from_trace(..., kind={kind!r}) on a {n}-frame episode"
             if got.shape == (n + 1,):
@@ -58,10 +65,14 @@ def check_rewards_from_trace(fn) -> None:
                 (d[:-1] - d[1:] + cost, "the movement cost is added: subtract it (the thesis code's sign bug)"),
                 (d[:-1] - d[1:] - COST_WEIGHT * np.abs(a).sum(1),
                  "|a_t| is the Euclidean norm of the action (np.linalg.norm), not the sum of absolute values"),
-                (-d[1:] - cost, "velocity-costs starts from the velocity reward D_(t-1) - D_t, not from -D_t"),
             ]
-            if kind != "velocity-costs":
+            # -D_t - cost is velocity-costs built on the wrong reward, or absolute with a cost it does not have
+            if kind == "velocity-costs":
+                wrong.append((-d[1:] - cost, "velocity-costs starts from the velocity reward D_(t-1) - D_t, not from "
+                                             "-D_t"))
+            else:
                 wrong.append((d[:-1] - d[1:] - cost, f"the movement cost belongs to 'velocity-costs' only, not {kind!r}"))
+                wrong.append((-d[1:] - cost, f"the movement cost belongs to 'velocity-costs' only, not {kind!r}"))
             if kind != "velocity":
                 wrong.append((d[:-1] - d[1:], f"this is the velocity reward; kind {kind!r} asks for another"))
             expect_answer(got, want, what, wrong)
@@ -77,11 +88,15 @@ def check_break_even_speed(fn) -> None:
     """``fn(action_norm, frame_s)`` -> m/s, for ``velocity-costs`` (cost weight ``COST_WEIGHT``)."""
     for norm, frame_s in [(1.0, 0.0165), (np.sqrt(2), 0.0165), (0.5, 0.05), (2.0, 0.01)]:
         want = reference_break_even_speed(norm, frame_s)
-        got = call(fn, norm, frame_s, name="break_even_speed")
+        got = call(fn, norm, frame_s, name="break_even_speed", references=_references("break_even_speed"))
         wrong = [
             (COST_WEIGHT * norm, "that is the cost per frame (m); divide by the frame's duration to get a speed in m/s"),
             (COST_WEIGHT * norm * frame_s, "divide the cost per frame by the frame's duration, don't multiply"),
             (norm / frame_s, "the cost is COST_WEIGHT * |a| (0.1 |a|), not |a|"),
+            (frame_s / (COST_WEIGHT * norm), "the speed is upside down: metres per second is the cost per frame "
+                                             "(m) divided by the frame's duration (s)"),
+            (COST_WEIGHT * norm ** 2 / frame_s, "the cost is COST_WEIGHT times the norm |a| itself, not its "
+                                                "square"),
         ]
         expect_answer(got, want, f"break_even_speed({norm:.3g}, {frame_s:.3g})", wrong)
     passed("break_even_speed", f"{reference_break_even_speed(np.sqrt(2), 0.0165):.1f} m/s for a full action on "
@@ -96,5 +111,19 @@ def _written_rewards_from_trace(potentials, actions, kind):
     return r - COST_WEIGHT * np.linalg.norm(a, axis=1) if kind == "velocity-costs" else r
 
 
-REFERENCE = {"rewards_from_trace": _written_rewards_from_trace, "break_even_speed": reference_break_even_speed}
+def _written_break_even_speed(action_norm, frame_s):
+    return COST_WEIGHT * action_norm / frame_s
+
+
+REFERENCE = {"rewards_from_trace": _written_rewards_from_trace, "break_even_speed": _written_break_even_speed}
 CHECKS = {"rewards_from_trace": check_rewards_from_trace, "break_even_speed": check_break_even_speed}
+
+
+def _references(name):
+    """What an answer to exercise ``name`` may not call: the check's own answers and mirrorlab's reward functions
+    (tripped wherever they are bound: ``REWARDS[kind]`` and ``get_reward(kind)`` too)."""
+    if name == "break_even_speed":
+        return {"ch08.reference_break_even_speed": reference_break_even_speed,
+                "ch08._written_break_even_speed": _written_break_even_speed}
+    return {"ch08.reference_rewards_from_trace": reference_rewards_from_trace,
+            "ch08._written_rewards_from_trace": _written_rewards_from_trace, **_LIBRARY}
