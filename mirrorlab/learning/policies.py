@@ -42,7 +42,7 @@ EVALUATION_ONLY = "evaluation_only"
 def evaluation_only(ckpt: dict) -> dict:
     """``ckpt`` without the critic's weights: what evaluating a policy reads, and a third less to download.
     The other training seeds ship so (``data/seed<N>/``, read by ``reproduce --seeds``); seed 0 keeps its critic,
-    since chapters and recipes fine-tune and graft from it."""
+    since chapters and tests fine-tune and graft from it, unless its recipe is ``evaluation_only``."""
     policy = {k: v for k, v in ckpt["policy"].items() if not k.startswith(CRITIC_PARTS)}
     return {**ckpt, "policy": policy, EVALUATION_ONLY: True}
 
@@ -50,8 +50,8 @@ def evaluation_only(ckpt: dict) -> dict:
 def refuse_evaluation_only(ckpt: dict, path) -> None:
     """A one-line error if ``ckpt`` has no critic: training on from it would start with a random one."""
     if ckpt.get(EVALUATION_ONLY):
-        raise MirrorlabError(f"checkpoint {path} ships without its critic, for evaluation only: train on from seed 0's "
-                             f"data/<recipe>/ or from a run folder under runs/ (reproduce --retrain remakes it)")
+        raise MirrorlabError(f"checkpoint {path} ships without its critic, for evaluation only: train on from a run "
+                             f"folder under runs/ (reproduce --retrain remakes it) or from seed 0's data/<recipe>/")
 
 
 def load_weights(policy: Policy, ckpt: dict, path) -> None:

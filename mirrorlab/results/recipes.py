@@ -68,6 +68,10 @@ class Recipe:
     also_ships: tuple[str, ...] = ()
     """files of its other stages that ``--ship`` puts into ``data/<recipe>/<stage>/`` too ("teacher/best.pt"):
     the ones a chapter or a test reads besides the result"""
+    evaluation_only: bool = False
+    """nothing trains on from its shipped result (no chapter, test or recipe: recipes start from runs/), so every
+    seed ships without its critic (:func:`mirrorlab.learning.policies.evaluation_only`), seed 0 too: a lighter
+    clone"""
 
     @property
     def result(self) -> Stage:
@@ -257,13 +261,14 @@ REACHER_MODULAR_ALONE = Recipe(
     "reacher-modular-reward-alone",
     (Stage("policy", "train", _train("reacher", 500_000, **REWARD_ALONE_DEADLINE),
            {"init_policy": "reacher-velocity/policy/last.pt"}),),
-    checkpoint="last.pt",
+    checkpoint="last.pt", evaluation_only=True,
     about="Table 8's modular rows by the reward alone: Table 7's velocity run, then 150-frame training episodes")
 REACHER_SEMI_MODULAR_ALONE = Recipe(
     "reacher-semi-modular-reward-alone",
     (Stage("policy", "train", _train("reacher", PIXEL_FRAMES, "semi-modular", **PIXEL_FINETUNE),
            {"init_policy": "reacher-modular-reward-alone/policy/last.pt",
             "teacher": "reacher-modular-reward-alone/policy/last.pt"}),),
+    evaluation_only=True,
     about="Table 8's semi-modular rows by the reward alone: grafted from and taught by the reward-alone modular policy")
 REACHER_COMBINED_ALONE = Recipe(
     "reacher-combined-reward-alone",
@@ -271,6 +276,7 @@ REACHER_COMBINED_ALONE = Recipe(
            {"init_policy": "reacher-modular-reward-alone/policy/last.pt",
             "init_pixels": "reacher-target-reader/reader/best.pt",
             "teacher": "reacher-modular-reward-alone/policy/last.pt"}),),
+    evaluation_only=True,
     about="Table 8's combined row by the reward alone: the reward-alone modular policy on the target reader's guess")
 # the humanoid by the reward alone: the two stages the humanoid row had before the torso's controller taught it. A
 # teacher learned from the reward in joint space (its state and target as joint angles, the potential in radians:
@@ -283,6 +289,7 @@ HUMANOID_ALONE = Recipe(
                                       test_poses=100)),
      Stage("policy", "train", _train("humanoid", 1_000_000, teacher_coef=10.0, best_by="poses", test_poses=100),
            {"teacher": "teacher/best.pt"})),
+    evaluation_only=True,
     about="Table 8's humanoid row by the reward alone: a teacher learned in joint space, then the key-point policy "
           "it kickstarts")
 REWARD_ALONE = (REACHER_MODULAR_ALONE, REACHER_SEMI_MODULAR_ALONE, REACHER_COMBINED_ALONE, HUMANOID_ALONE)

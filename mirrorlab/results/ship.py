@@ -108,7 +108,8 @@ def ship(runs: str | Path, data: str | Path, recipes=None, seeds: int | None = N
         shutil.rmtree(fresh, ignore_errors=True)
         fresh.mkdir(parents=True)
         ckpt = slim(load_checkpoint(folder / r.checkpoint))
-        if seed and ckpt.get("kind", "policy") == "policy":  # the other seeds are evaluated, never trained on
+        # the other seeds, and every seed of an evaluation-only recipe, are evaluated, never trained on
+        if (seed or r.evaluation_only) and ckpt.get("kind", "policy") == "policy":
             ckpt = evaluation_only(ckpt)
         atomic_save(ckpt, fresh / r.checkpoint)
         for name in SHIPPED_FILES:

@@ -222,7 +222,7 @@ def test_ship_puts_each_seed_slim_into_data(tmp_path):
     assert {k for k in full["policy"] if k not in a["policy"]} == {k for k in full["policy"] if k.startswith(CRITIC_PARTS)} != set()
     assert all(torch.equal(a["policy"][k], full["policy"][k]) for k in a["policy"])
     assert any(k.startswith(CRITIC_PARTS) for k in torch.load(tmp_path / "data/tiny-a/last.pt", weights_only=True)["policy"])
-    with pytest.raises(MirrorlabError, match="ships without its critic, for evaluation only: train on from seed 0"):
+    with pytest.raises(MirrorlabError, match="ships without its critic, for evaluation only: train on from a run folder"):
         train(frames=2048, out=tmp_path / "fine-tune", overrides={**SMALL, "init_policy": str(tmp_path / "data/seed1/tiny-a/last.pt")},
               progress=False, command="pytest")
     env = mirror_envs.make("reacher", obs_keys=NETWORKS["modular"].obs_keys, **full["env_kwargs"])
@@ -235,6 +235,22 @@ def test_ship_puts_each_seed_slim_into_data(tmp_path):
     [stage] = made["stages"]
     assert made["recipe"] == "tiny-b" and made["frames"] == 2048 and made["cpu_s"] == stage["cpu_s"] > 0
     assert stage["settings"]["overrides"]["init_policy"] == "runs/tiny-a/seed0/policy/last.pt"
+
+
+def test_an_evaluation_only_recipe_ships_seed_0_without_its_critic_too(tmp_path):
+    """Table 8's reward-alone results are evaluated, never trained on from data/: seed 0 ships as slim as the
+    others, acting as the full checkpoint does; a recipe that is not so keeps seed 0's critic."""
+    from mirrorlab.results.ship import ship
+
+    recipes = {"tiny-a": dataclasses.replace(tiny_recipes()["tiny-a"], evaluation_only=True)}
+    retrain(plan(runs=tmp_path / "runs", recipes=recipes), progress=False, poll_s=0.2)
+    ship(tmp_path / "runs", tmp_path / "data", recipes)
+    full = torch.load(tmp_path / "runs/tiny-a/seed0/policy/last.pt", weights_only=True)
+    a = torch.load(tmp_path / "data/tiny-a/last.pt", weights_only=True)
+    assert a[EVALUATION_ONLY] is True and not any(k.startswith(CRITIC_PARTS) for k in a["policy"])
+    assert all(torch.equal(a["policy"][k], full["policy"][k]) for k in a["policy"])
+    assert all(RECIPES[r].evaluation_only for r in ("reacher-modular-reward-alone", "humanoid-modular-reward-alone"))
+    assert not RECIPES["reacher-modular"].evaluation_only  # chapters and tests graft from and teach with it
 
 
 def test_the_shipped_seeds_are_evaluated_without_retraining(tmp_path):
