@@ -68,10 +68,10 @@ class Recipe:
     also_ships: tuple[str, ...] = ()
     """files of its other stages that ``--ship`` puts into ``data/<recipe>/<stage>/`` too ("teacher/best.pt"):
     the ones a chapter or a test reads besides the result"""
-    evaluation_only: bool = False
-    """nothing trains on from its shipped result (no chapter, test or recipe: recipes start from runs/), so every
-    seed ships without its critic (:func:`mirrorlab.learning.policies.evaluation_only`), seed 0 too: a lighter
-    clone"""
+    trained_on: bool = False
+    """a chapter or a test trains on from its shipped seed 0 (grafts, fine-tunes), so that one keeps its critic.
+    Every other shipped policy goes without it (:func:`mirrorlab.learning.policies.evaluation_only`): evaluating
+    and teaching read no critic, and recipes train on from runs/, never from data/. A lighter clone."""
 
     @property
     def result(self) -> Stage:
@@ -126,18 +126,20 @@ REACHER_MODULAR = Recipe(
     "reacher-modular",
     (Stage("policy", "train", _train("reacher", 1_000_000, **REACHER_POLICY, teacher="computed-torque",
                                      teacher_coef=10.0)),),
-    checkpoint="last.pt",
+    checkpoint="last.pt", trained_on=True,  # chapter 10 and the tests graft the pixel networks from it
     about="Table 8's modular rows (ground truth and understanding): kickstarted by the reacher's controller")
 REACHER_SEMI_MODULAR = Recipe(
     "reacher-semi-modular",
     (Stage("policy", "train", _train("reacher", PIXEL_FRAMES, "semi-modular", **PIXEL_FINETUNE),
            {"init_policy": "reacher-modular/policy/last.pt", "teacher": "reacher-modular/policy/last.pt"}),),
+    trained_on=True,  # a test fine-tunes from it
     about="Table 8's semi-modular rows: the modular policy grafted in, its pixel columns zero, then PPO")
 REACHER_COMBINED = Recipe(
     "reacher-combined",
     (Stage("policy", "train", _train("reacher", PIXEL_FRAMES, "combined", **PIXEL_FINETUNE),
            {"init_policy": "reacher-modular/policy/last.pt", "init_pixels": "reacher-target-reader/reader/best.pt",
             "teacher": "reacher-modular/policy/last.pt"}),),
+    trained_on=True,  # a test starts a run from it
     about="Table 8's combined row: the modular policy acting on the target reader's guess, then PPO")
 # the tracking network grown from the modular policy (its target-velocity columns zero, mirrorlab.training.graft), then
 # PPO on moving targets: every episode a train-pool sequence at a rate drawn from MOVING_SCHEDULE (still to a
@@ -207,6 +209,7 @@ HUMANOID_TAUGHT = Recipe(
 PEPPER_RANDOM = Recipe(
     "pepper-random",
     (Stage("policy", "train", _train("pepper", 150_000, zero_at_target=True, best_by="poses", test_poses=100)),),
+    trained_on=True,  # a test grows a tracker from it
     about="Pepper on random poses: the action mean made zero at the target")
 
 
@@ -261,14 +264,13 @@ REACHER_MODULAR_ALONE = Recipe(
     "reacher-modular-reward-alone",
     (Stage("policy", "train", _train("reacher", 500_000, **REWARD_ALONE_DEADLINE),
            {"init_policy": "reacher-velocity/policy/last.pt"}),),
-    checkpoint="last.pt", evaluation_only=True,
+    checkpoint="last.pt",
     about="Table 8's modular rows by the reward alone: Table 7's velocity run, then 150-frame training episodes")
 REACHER_SEMI_MODULAR_ALONE = Recipe(
     "reacher-semi-modular-reward-alone",
     (Stage("policy", "train", _train("reacher", PIXEL_FRAMES, "semi-modular", **PIXEL_FINETUNE),
            {"init_policy": "reacher-modular-reward-alone/policy/last.pt",
             "teacher": "reacher-modular-reward-alone/policy/last.pt"}),),
-    evaluation_only=True,
     about="Table 8's semi-modular rows by the reward alone: grafted from and taught by the reward-alone modular policy")
 REACHER_COMBINED_ALONE = Recipe(
     "reacher-combined-reward-alone",
@@ -276,7 +278,6 @@ REACHER_COMBINED_ALONE = Recipe(
            {"init_policy": "reacher-modular-reward-alone/policy/last.pt",
             "init_pixels": "reacher-target-reader/reader/best.pt",
             "teacher": "reacher-modular-reward-alone/policy/last.pt"}),),
-    evaluation_only=True,
     about="Table 8's combined row by the reward alone: the reward-alone modular policy on the target reader's guess")
 # the humanoid by the reward alone: the two stages the humanoid row had before the torso's controller taught it. A
 # teacher learned from the reward in joint space (its state and target as joint angles, the potential in radians:
@@ -289,7 +290,6 @@ HUMANOID_ALONE = Recipe(
                                       test_poses=100)),
      Stage("policy", "train", _train("humanoid", 1_000_000, teacher_coef=10.0, best_by="poses", test_poses=100),
            {"teacher": "teacher/best.pt"})),
-    evaluation_only=True,
     about="Table 8's humanoid row by the reward alone: a teacher learned in joint space, then the key-point policy "
           "it kickstarts")
 REWARD_ALONE = (REACHER_MODULAR_ALONE, REACHER_SEMI_MODULAR_ALONE, REACHER_COMBINED_ALONE, HUMANOID_ALONE)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from mirrorlab.core.checkpoint import atomic_save, atomic_write_text, load_checkpoint, slim
 from mirrorlab.core.errors import MirrorlabError
-from mirrorlab.learning.policies import evaluation_only
+from mirrorlab.learning.policies import EVALUATION_ONLY, evaluation_only
 from mirrorlab.results.manifest import write_manifest
 from mirrorlab.results.recipes import RECIPES, recipe_frames, seeds_of, stage_folder
 from mirrorlab.results.retrain import DONE_FILE, TASK_FILE, _portable
@@ -108,8 +108,7 @@ def ship(runs: str | Path, data: str | Path, recipes=None, seeds: int | None = N
         shutil.rmtree(fresh, ignore_errors=True)
         fresh.mkdir(parents=True)
         ckpt = slim(load_checkpoint(folder / r.checkpoint))
-        # the other seeds, and every seed of an evaluation-only recipe, are evaluated, never trained on
-        if (seed or r.evaluation_only) and ckpt.get("kind", "policy") == "policy":
+        if _without_critic(r, seed, ckpt):
             ckpt = evaluation_only(ckpt)
         atomic_save(ckpt, fresh / r.checkpoint)
         for name in SHIPPED_FILES:
@@ -126,6 +125,26 @@ def ship(runs: str | Path, data: str | Path, recipes=None, seeds: int | None = N
         os.replace(fresh, target)
         shutil.rmtree(old, ignore_errors=True)
         shipped.append(target)
-    if shipped:
+    if shipped or drop_critics(data, recipes or RECIPES):
         write_manifest(data)
     return shipped
+
+
+def _without_critic(r, seed: int, ckpt: dict) -> bool:
+    """A shipped policy is evaluated (and read as a teacher, which reads action means only), never trained on,
+    unless it is seed 0 of a recipe that a chapter or a test trains on from (:attr:`Recipe.trained_on`)."""
+    return ckpt.get("kind", "policy") == "policy" and (seed != 0 or not r.trained_on) and not ckpt.get(EVALUATION_ONLY)
+
+
+def drop_critics(data: str | Path, recipes=None) -> list[Path]:
+    """Rewrite each shipped checkpoint under ``data`` that :func:`_without_critic` says goes without its critic,
+    and still has it, as :func:`~mirrorlab.learning.policies.evaluation_only` (atomically; the acting weights
+    unchanged). ``--ship`` ends with it, so data/ follows :attr:`Recipe.trained_on` also for the results a
+    rule made earlier shipped with their critic. Returns the checkpoints rewritten."""
+    rewritten = []
+    for r, seed in ((r, s) for r in (recipes or RECIPES).values() for s in r.seeds):
+        path = shipped_folder(data, r.name, seed) / r.checkpoint
+        if path.exists() and _without_critic(r, seed, ckpt := load_checkpoint(path)):
+            atomic_save(evaluation_only(ckpt), path)
+            rewritten.append(path)
+    return rewritten

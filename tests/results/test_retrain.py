@@ -201,7 +201,7 @@ def test_ship_puts_each_seed_slim_into_data(tmp_path):
     from mirrorlab.results.ship import RECIPE_FILE, ship
 
     recipes = tiny_recipes()
-    recipes["tiny-a"] = dataclasses.replace(recipes["tiny-a"], seeds=(0, 1))
+    recipes["tiny-a"] = dataclasses.replace(recipes["tiny-a"], seeds=(0, 1), trained_on=True)
     retrain(plan(runs=tmp_path / "runs", recipes=recipes), progress=False, poll_s=0.2)
     (tmp_path / "data/tiny-a").mkdir(parents=True)
     (tmp_path / "data/tiny-a/run.json").write_text(json.dumps({"recipe": {"recipe": "tiny-a"}}))
@@ -237,20 +237,39 @@ def test_ship_puts_each_seed_slim_into_data(tmp_path):
     assert stage["settings"]["overrides"]["init_policy"] == "runs/tiny-a/seed0/policy/last.pt"
 
 
-def test_an_evaluation_only_recipe_ships_seed_0_without_its_critic_too(tmp_path):
-    """Table 8's reward-alone results are evaluated, never trained on from data/: seed 0 ships as slim as the
-    others, acting as the full checkpoint does; a recipe that is not so keeps seed 0's critic."""
-    from mirrorlab.results.ship import ship
+def test_a_result_nothing_trains_on_from_ships_seed_0_without_its_critic_too(tmp_path):
+    """Seed 0 keeps its critic only where a chapter or a test trains on from it (Recipe.trained_on); every other
+    shipped policy is slim, acting as the full checkpoint does, and --ship makes one shipped earlier with its
+    critic so too (drop_critics)."""
+    from mirrorlab.results.ship import drop_critics, ship
 
-    recipes = {"tiny-a": dataclasses.replace(tiny_recipes()["tiny-a"], evaluation_only=True)}
+    recipes = {"tiny-a": dataclasses.replace(tiny_recipes()["tiny-a"], trained_on=False)}
     retrain(plan(runs=tmp_path / "runs", recipes=recipes), progress=False, poll_s=0.2)
     ship(tmp_path / "runs", tmp_path / "data", recipes)
     full = torch.load(tmp_path / "runs/tiny-a/seed0/policy/last.pt", weights_only=True)
     a = torch.load(tmp_path / "data/tiny-a/last.pt", weights_only=True)
     assert a[EVALUATION_ONLY] is True and not any(k.startswith(CRITIC_PARTS) for k in a["policy"])
     assert all(torch.equal(a["policy"][k], full["policy"][k]) for k in a["policy"])
-    assert all(RECIPES[r].evaluation_only for r in ("reacher-modular-reward-alone", "humanoid-modular-reward-alone"))
-    assert not RECIPES["reacher-modular"].evaluation_only  # chapters and tests graft from and teach with it
+    # shipped with its critic by an earlier rule: --ship (or drop_critics alone) rewrites it, once
+    torch.save({k: v for k, v in full.items() if k not in RESUME_KEYS}, tmp_path / "data/tiny-a/last.pt")
+    assert drop_critics(tmp_path / "data", recipes) == [tmp_path / "data/tiny-a/last.pt"]
+    assert drop_critics(tmp_path / "data", recipes) == []
+    assert torch.load(tmp_path / "data/tiny-a/last.pt", weights_only=True)[EVALUATION_ONLY] is True
+
+
+def test_data_ships_critics_only_where_a_chapter_or_test_trains_on():
+    """What data/ holds follows Recipe.trained_on: seed 0 of reacher-modular (chapter 10 grafts from it) keeps
+    its critic; the reward-alone results, the reward comparison and the trackers do not."""
+    from mirrorlab.core.paths import DATA
+    from mirrorlab.results.ship import shipped_folder
+
+    for name, r in RECIPES.items():
+        path = shipped_folder(DATA, name, 0) / r.checkpoint
+        if not path.exists() or torch.load(path, weights_only=True).get("kind", "policy") != "policy":
+            continue
+        policy = torch.load(path, weights_only=True)["policy"]
+        assert any(k.startswith(CRITIC_PARTS) for k in policy) == r.trained_on, path
+    assert RECIPES["reacher-modular"].trained_on and not RECIPES["reacher-modular-reward-alone"].trained_on
 
 
 def test_the_shipped_seeds_are_evaluated_without_retraining(tmp_path):
