@@ -174,6 +174,8 @@ def seeds_markdown(results: list[dict], seed: int, shipped: bool = False) -> str
              f"as rliable reports; `mirrorlab.evaluation.intervals`). Table 8's rows \"the reward alone\": "
              f"learned from the reward with no hand-written controller in the recipe's chain. CPU time: the recipe's own stages on that seed (its dependencies' are "
              f"theirs), in hours."]
+    lines += ["", HEADLINE_TITLE, "", "Each cell: the mean over the training seeds, the lowest seed, the 95 % "
+              "interval (README.md's headline is this table).", "", *headline_markdown(results)]
     for table, title, rows in _by_table(results):
         hurray = table == "6"
         lines += ["", f"## {title}", "",
@@ -192,6 +194,35 @@ def seeds_markdown(results: list[dict], seed: int, shipped: bool = False) -> str
                 line += " " + ", ".join(f"{e['hurray']['reached']}/{e['hurray']['attempted']}" for e in r["seeds"]) + " |"
             lines.append(line)
     return "\n".join(lines) + "\n"
+
+
+HEADLINE_TITLE = "## The headline: Table 8 in two columns"
+
+
+def headline_markdown(results: list[dict]) -> list[str]:
+    """Table 8's rows over their shipped training seeds, in two columns: the reward alone (no hand-written
+    controller in the recipe's chain) and kickstarted by the body's controller, each cell the mean over seeds,
+    the lowest seed and the 95 % bootstrap interval. ``results``: :func:`seeds_markdown`'s rows. The README's
+    headline is these lines (a test holds it to ``figures/seeds/results.json``)."""
+    rows = [r for r in results if r["table"] == "8"]
+    alone = {r["alone_of"]: r for r in rows if r.get("alone_of")}
+
+    def cell(r: dict | None) -> str:
+        if r is None or not r["seeds"]:
+            return "not yet" if r is not None else "-"
+        lowest = min(e["reached"] / e["attempted"] for e in r["seeds"])
+        return (f"{_percent(r['mean'])} (lowest {_percent(lowest)}; {_interval(r['seeds'])}; "
+                f"{len(r['seeds'])} seed{'s' * (len(r['seeds']) > 1)})")
+
+    lines = ["| row | thesis | mirrorlab, the reward alone | mirrorlab, kickstarted by the body's controller |",
+             "|---|---|---|---|"]
+    for r in rows:
+        if r.get("alone_of"):
+            continue
+        helper = controller_help(r["recipe"])
+        first, second = (cell(r), "-") if helper is None else (cell(alone.get(r["title"])), f"{cell(r)}, by {helper}")
+        lines.append(f"| {r['title']} | {r['thesis']} | {first} | {second} |")
+    return lines
 
 
 def _alone_after_own(rows: list[dict]) -> list[dict]:
