@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from statistics import median
 
 from mirrorlab.core.checkpoint import atomic_write_text
 from mirrorlab.evaluation.intervals import bootstrap_interval
@@ -175,7 +176,8 @@ def seeds_markdown(results: list[dict], seed: int, shipped: bool = False) -> str
              f"learned from the reward with no hand-written controller in the recipe's chain. CPU time: the recipe's own stages on that seed (its dependencies' are "
              f"theirs), in hours."]
     lines += ["", HEADLINE_TITLE, "", "Each cell: the mean over the training seeds, the lowest seed, the 95 % "
-              "interval (README.md's headline is this table).", "", *headline_markdown(results)]
+              "interval, and how far off the policy ends (the seeds' median of the median final potential, metres "
+              "of key points). README.md's headline is this table.", "", *headline_markdown(results)]
     for table, title, rows in _by_table(results):
         hurray = table == "6"
         lines += ["", f"## {title}", "",
@@ -202,7 +204,7 @@ HEADLINE_TITLE = "## The headline: Table 8 in two columns"
 def headline_markdown(results: list[dict]) -> list[str]:
     """Table 8's rows over their shipped training seeds, in two columns: the reward alone (no hand-written
     controller in the recipe's chain) and kickstarted by the body's controller, each cell the mean over seeds,
-    the lowest seed and the 95 % bootstrap interval. ``results``: :func:`seeds_markdown`'s rows. The README's
+    the lowest seed, the 95 % bootstrap interval and the median final potential (how far off it ends). ``results``: :func:`seeds_markdown`'s rows. The README's
     headline is these lines (a test holds it to ``figures/seeds/results.json``)."""
     rows = [r for r in results if r["table"] == "8"]
     alone = {r["alone_of"]: r for r in rows if r.get("alone_of")}
@@ -211,8 +213,11 @@ def headline_markdown(results: list[dict]) -> list[str]:
         if r is None or not r["seeds"]:
             return "not yet" if r is not None else "-"
         lowest = min(e["reached"] / e["attempted"] for e in r["seeds"])
+        # how close it ends: the seeds' median of each seed's median final potential (metres for the reacher and
+        # the humanoid), where a target read from a picture shows even when the counts are all near 100 %
+        off = median(e["median_final_potential"] for e in r["seeds"])
         return (f"{_percent(r['mean'])} (lowest {_percent(lowest)}; {_interval(r['seeds'])}; "
-                f"{len(r['seeds'])} seed{'s' * (len(r['seeds']) > 1)})")
+                f"{len(r['seeds'])} seed{'s' * (len(r['seeds']) > 1)}), ends {off:.4f} off")
 
     lines = ["| row | thesis | mirrorlab, the reward alone | mirrorlab, kickstarted by the body's controller |",
              "|---|---|---|---|"]

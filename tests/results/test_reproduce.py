@@ -9,7 +9,7 @@ from mirrorlab.core.checkpoint import RESUME_KEYS
 from mirrorlab.results.experiments import TABLE_5
 from mirrorlab.core.paths import DATA
 from mirrorlab.results.recipes import RECIPES, plan
-from mirrorlab.results.rows import ROWS
+from mirrorlab.results.rows import EVALUATED_ROWS, ROWS
 from mirrorlab.results.ship import RECIPE_FILE, shipped_folder
 
 
@@ -29,7 +29,7 @@ def test_table_8_has_the_five_reacher_rows():
     assert all(r.poses == 1000 for r in ROWS if r.table == "8" and r.title.startswith("Reacher"))
 
 
-SHIPPED = sorted({r.recipe for r in ROWS} | {"reacher-understanding", "reacher-tracking", "humanoid-tracking",
+SHIPPED = sorted({r.recipe for r in EVALUATED_ROWS} | {"reacher-understanding", "reacher-tracking", "humanoid-tracking",
                                              "pepper-tracking", "humanoid-human-understanding",
                                              "pepper-human-understanding"})
 

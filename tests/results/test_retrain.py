@@ -299,8 +299,10 @@ def test_the_shipped_seeds_are_evaluated_without_retraining(tmp_path):
     assert f"| {100 * low:.1f} % - {100 * high:.1f} % |" in lines[0]
     # the headline: the row once, its mean, lowest seed and interval over the two shipped seeds
     lowest = min(e["success_rate"] for e in result["seeds"])
+    off = sorted(e["median_final_potential"] for e in result["seeds"])
     assert (f"| tiny | - | {100 * result['mean']:.1f} % (lowest {100 * lowest:.1f} %; {100 * low:.1f} % - "
-            f"{100 * high:.1f} %; 2 seeds) | - |") in (tmp_path / "seeds/results.md").read_text()
+            f"{100 * high:.1f} %; 2 seeds), ends {(off[0] + off[1]) / 2:.4f} off | - |") in (
+        tmp_path / "seeds/results.md").read_text()
 
 
 def test_ship_never_overwrites_a_folder_another_run_made(tmp_path):
