@@ -101,7 +101,7 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
     quick = [row for row in TABLE_10 if row.moving == 1 and row.targets == "ground-truth"]
     results = reproduce(figures=tmp_path, poses=2, seed=2026, hurray_tries=2, tracking_sequences=1,
                         tracking_rows=quick)
-    assert [(r["title"], r["targets"]) for r in results] == [(r.title, r.targets) for r in ROWS
+    assert [(r["title"], r["targets"]) for r in results] == [(r.title, r.targets) for r in EVALUATED_ROWS
                                                              if (DATA / r.recipe).exists()]
     assert all(r["attempted"] == 2 for r in results)
     md = (tmp_path / "results.md").read_text()

@@ -292,7 +292,8 @@ def test_the_shipped_seeds_are_evaluated_without_retraining(tmp_path):
     assert result["seeds"][1]["checkpoint"].endswith("data/seed1/tiny-a/last.pt")
     assert result["seeds"][1]["cpu_s"] > 0  # from its recipe.json
     assert alone["recipe"] == "tiny-b" and alone["alone_of"] == "tiny"
-    lines = [line for line in (tmp_path / "seeds/results.md").read_text().splitlines() if line.startswith("| tiny")]
+    lines = [line for line in (tmp_path / "seeds/results.md").read_text().splitlines()
+             if line.startswith("| tiny") and "| `tiny-" in line]  # the per-seed table's rows, not the headline's
     # the reward-alone row right after its own, each with its bootstrap interval over seeds and poses
     assert [line.split(" | ")[0] for line in lines] == ["| tiny", "| tiny, the reward alone"]
     low, high = bootstrap_interval([(e["reached"], e["attempted"]) for e in result["seeds"]])
