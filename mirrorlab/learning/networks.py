@@ -26,6 +26,7 @@ from torch.nn import functional as F
 
 from mirrorlab.core.errors import MirrorlabError, unknown_name
 from mirrorlab.envs.moving import HISTORY_FRAMES
+from mirrorlab.learning import plain_regions
 from mirrorlab.learning.understanding import conv_precision, conv_stack, flat_size, run_convs, to_float_image
 
 
@@ -231,39 +232,46 @@ class PixelPolicyNet(nn.Module):
             orthogonal_init(self.value, 1.0)
 
     def pixel_features(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """The pixel embedding (B, pixel_dim) of cat(image, target image), in the weights' dtype."""
+        """The pixel embedding (B, pixel_dim) of cat(image, target image), in the weights' dtype. In float64
+        (the exact evaluation) on uint8 pictures, the convolutions skip the background
+        (:mod:`mirrorlab.learning.plain_regions`): the same numbers for half the work."""
         image, target = obs["image"], obs["target_image"]
         first, rest = self.pixels[0], self.pixels[1:]
         w_image, w_target = first.weight[:, :3], first.weight[:, 3:]
         dtype = first.weight.dtype  # float32, or float64 for the exact evaluation
+        if dtype == torch.float64 and image.dtype == torch.uint8 and target.dtype == torch.uint8:
+            h = plain_regions.conv(plain_regions.from_images(image), w_image, first.bias, first.stride[0])
+            parts = lambda t: plain_regions.conv(plain_regions.from_images(t), w_target, None, first.stride[0])
+            h = h + self._target_parts(target, obs.get("target_id"), parts, plain_regions.unbatched,
+                                       plain_regions.stack)
+            return plain_regions.run_stack(rest, h)
         with conv_precision(image.device, dtype):
             h = F.conv2d(to_float_image(image, dtype), w_image, first.bias, first.stride)
-            ids = obs.get("target_id")
-            if ids is None:
-                h = h + F.conv2d(to_float_image(target, dtype), w_target, None, first.stride)
-            else:
-                unique, inverse = torch.unique(ids, return_inverse=True)
-                # the first sample of each distinct target stands for all of them
-                firsts = torch.full((len(unique),), len(ids), device=ids.device).scatter_reduce(
-                    0, inverse, torch.arange(len(ids), device=ids.device), "amin")
-                h = h + self._target_parts(target, unique, firsts, w_target, first.stride, dtype)[inverse]
+            parts = lambda t: F.conv2d(to_float_image(t, dtype), w_target, None, first.stride)
+            h = h + self._target_parts(target, obs.get("target_id"), parts, list, torch.stack)
             features = run_convs(rest, h)
         return features.to(dtype)
 
-    def _target_parts(self, target, unique, firsts, weight, stride, dtype) -> torch.Tensor:
-        """(len(unique), maps, oh, ow): the first convolution of each distinct target (its image is
-        ``target[firsts[j]]``), taken from :attr:`target_memo` where it holds one."""
+    def _target_parts(self, target, ids, parts, split, join):
+        """The first convolution's target part of each sample: ``parts(target images)`` computed once per
+        distinct target of ``ids`` (every sample when ``ids`` is None), taken from :attr:`target_memo` where
+        it holds one. ``split`` cuts a batch of parts into items for the memo, ``join`` makes a batch of them."""
+        if ids is None:
+            return parts(target)
+        unique, inverse = torch.unique(ids, return_inverse=True)
+        # the first sample of each distinct target stands for all of them
+        firsts = torch.full((len(unique),), len(ids), device=ids.device).scatter_reduce(
+            0, inverse, torch.arange(len(ids), device=ids.device), "amin")
         memo = self.target_memo
         if memo is None:
-            return F.conv2d(to_float_image(target[firsts], dtype), weight, None, stride)
-        ids = unique.tolist()
-        new = [j for j, i in enumerate(ids) if i not in memo]
+            return parts(target[firsts])[inverse]
+        keys = unique.tolist()
+        new = [j for j, i in enumerate(keys) if i not in memo]
         if new:
-            parts = F.conv2d(to_float_image(target[firsts[new]], dtype), weight, None, stride)
-            memo.update({ids[j]: part for j, part in zip(new, parts)})
-        for gone in set(memo) - set(ids):  # a target no lane shows any more
+            memo.update(zip([keys[j] for j in new], split(parts(target[firsts[new]]))))
+        for gone in set(memo) - set(keys):  # a target no lane shows any more
             del memo[gone]
-        return torch.stack([memo[i] for i in ids])
+        return join([memo[i] for i in keys])[inverse]
 
     def forward(self, obs: dict[str, torch.Tensor], with_features: bool = False):
         pixels = self.pixel_features(obs)

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from mirrorlab.learning import plain_regions
 from mirrorlab.envs.moving import TargetMotion, tracking_dims
 
 KIND = "understanding"
@@ -137,6 +138,8 @@ class UnderstandingNet(nn.Module):
 
     def forward(self, image: torch.Tensor) -> torch.Tensor:
         dtype = self.head[0].weight.dtype  # float32, or float64 for the exact evaluation
+        if dtype == torch.float64 and image.dtype == torch.uint8:  # the background skipped: the same numbers
+            return self.head(plain_regions.run_stack(self.features, plain_regions.from_images(image, dtype)))
         with conv_precision(image.device, dtype):
             f = run_convs(self.features, to_float_image(image, dtype))
         return self.head(f.to(dtype))
