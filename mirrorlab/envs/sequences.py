@@ -11,9 +11,11 @@ Each sequence starts from the agent's start pose (with its noise) and has its ow
 seed, ``(pool seed, index)``, so any sequence, or the first frames of one, can be made
 again alone. Two named pools per agent, like the pose pools: ``train`` (seed 10) for
 training, ``test`` (seed 11) for the tracking evaluation, which training never sees.
-They ship in ``data/sequences/<agent>-<pool>.npz``; ``python -m mirrorlab poses
---sequences test --env reacher`` remakes one, and a test checks the shipped files
-against fresh recordings.
+The test pools ship in ``data/sequences/<agent>-test.npz``, which the tables read; ``python
+-m mirrorlab poses --sequences test --env reacher`` remakes one, and a test checks the shipped
+files against fresh recordings. The train pools do not ship: only a tracker's training reads
+one, and it is made on demand, once per process (1 s of physics for the reacher, 4 s for the
+humanoid, 16 s for Pepper, against 2.1 MB in every clone).
 
 Only the joint angles are stored, in float32 (the mirror computes a target's features
 when it takes the pose): 100 sequences x 300 frames are 0.24 MB for the reacher,

@@ -136,15 +136,26 @@ def _without_critic(r, seed: int, ckpt: dict) -> bool:
     return ckpt.get("kind", "policy") == "policy" and (seed != 0 or not r.trained_on) and not ckpt.get(EVALUATION_ONLY)
 
 
-def drop_critics(data: str | Path, recipes=None) -> list[Path]:
+CHAPTER_RUNS_EVALUATED = ("reacher-scratch/modular/best.pt", "reacher-scratch/semi-modular/best.pt",
+                          "reacher-scratch/combined/best.pt")
+"""shipped runs that are no recipe's result and that nothing trains on from (chapter 10's from-scratch runs, which
+it evaluates and whose logs it draws): they ship without their critic too"""
+
+
+def drop_critics(data: str | Path, recipes=None, runs: tuple[str, ...] = CHAPTER_RUNS_EVALUATED) -> list[Path]:
     """Rewrite each shipped checkpoint under ``data`` that :func:`_without_critic` says goes without its critic,
-    and still has it, as :func:`~mirrorlab.learning.policies.evaluation_only` (atomically; the acting weights
-    unchanged). ``--ship`` ends with it, so data/ follows :attr:`Recipe.trained_on` also for the results a
-    rule made earlier shipped with their critic. Returns the checkpoints rewritten."""
+    and each of ``runs`` (paths under ``data``), that still has it, as
+    :func:`~mirrorlab.learning.policies.evaluation_only` (atomically; the acting weights unchanged). ``--ship``
+    ends with it, so data/ follows :attr:`Recipe.trained_on` also for the results a rule made earlier shipped
+    with their critic. Returns the checkpoints rewritten."""
     rewritten = []
     for r, seed in ((r, s) for r in (recipes or RECIPES).values() for s in r.seeds):
         path = shipped_folder(data, r.name, seed) / r.checkpoint
         if path.exists() and _without_critic(r, seed, ckpt := load_checkpoint(path)):
+            atomic_save(evaluation_only(ckpt), path)
+            rewritten.append(path)
+    for path in (Path(data) / rel for rel in runs):
+        if path.exists() and not (ckpt := load_checkpoint(path)).get(EVALUATION_ONLY):
             atomic_save(evaluation_only(ckpt), path)
             rewritten.append(path)
     return rewritten

@@ -30,7 +30,17 @@ def _features(env, q):
 
 # --- the sequence pools -----------------------------------------------------
 
-@pytest.mark.parametrize("split", ["train", "test"])
+def test_only_the_test_sequence_pools_ship_and_a_train_pool_is_made_on_demand():
+    agent = get_agent("reacher")
+    for name in ("reacher", "humanoid", "pepper"):
+        assert sequence_path(name, "test").is_file() and not sequence_path(name, "train").exists()
+    train = sequence_pool(agent, "train")
+    assert train.q.shape == (SEQUENCE_COUNT, SEQUENCE_FRAMES, agent.n_joints) and train.meta == sequence_meta("train")
+    np.testing.assert_allclose(train.q[3, :40], record_sequence(agent, 40, (SEQUENCE_SEEDS["train"], 3), SEQUENCE_HOLD),
+                               rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("split", ["test"])
 @pytest.mark.parametrize("name", ["reacher", "humanoid", "pepper"])
 def test_the_shipped_sequence_pools_are_remade_from_their_seed(name, split):
     # sequence i is recorded alone from seed (pool seed, i): its first 40 frames made afresh must be the file's

@@ -45,7 +45,7 @@ def _readers() -> dict[str, str]:
     for agent in AGENTS:
         for pool in POOLS:
             read[pool_path(agent, pool).relative_to(DATA).as_posix()] = "training's and evaluation's target poses"
-            read[sequence_path(agent, pool).relative_to(DATA).as_posix()] = "the tracking evaluation's sequences"
+        read[sequence_path(agent, "test").relative_to(DATA).as_posix()] = "the tracking evaluation's sequences"
     for recipe in RECIPES.values():
         for seed in recipe.seeds:
             folder = shipped_folder(DATA, recipe.name, seed).relative_to(DATA).as_posix()

@@ -252,8 +252,12 @@ def test_a_result_nothing_trains_on_from_ships_seed_0_without_its_critic_too(tmp
     assert all(torch.equal(a["policy"][k], full["policy"][k]) for k in a["policy"])
     # shipped with its critic by an earlier rule: --ship (or drop_critics alone) rewrites it, once
     torch.save({k: v for k, v in full.items() if k not in RESUME_KEYS}, tmp_path / "data/tiny-a/last.pt")
-    assert drop_critics(tmp_path / "data", recipes) == [tmp_path / "data/tiny-a/last.pt"]
-    assert drop_critics(tmp_path / "data", recipes) == []
+    assert drop_critics(tmp_path / "data", recipes, ()) == [tmp_path / "data/tiny-a/last.pt"]
+    assert drop_critics(tmp_path / "data", recipes, ()) == []
+    # a shipped run of a chapter's that is no recipe's result, named in runs: the same
+    torch.save({k: v for k, v in full.items() if k not in RESUME_KEYS}, tmp_path / "data/run.pt")
+    assert drop_critics(tmp_path / "data", recipes, ("run.pt",)) == [tmp_path / "data/run.pt"]
+    assert drop_critics(tmp_path / "data", recipes, ("run.pt",)) == []
     assert torch.load(tmp_path / "data/tiny-a/last.pt", weights_only=True)[EVALUATION_ONLY] is True
 
 
@@ -270,6 +274,12 @@ def test_data_ships_critics_only_where_a_chapter_or_test_trains_on():
         policy = torch.load(path, weights_only=True)["policy"]
         assert any(k.startswith(CRITIC_PARTS) for k in policy) == r.trained_on, path
     assert RECIPES["reacher-modular"].trained_on and not RECIPES["reacher-modular-reward-alone"].trained_on
+    # chapter 10's from-scratch runs, no recipe's, are only evaluated: they ship without theirs as well
+    from mirrorlab.results.ship import CHAPTER_RUNS_EVALUATED
+
+    for rel in CHAPTER_RUNS_EVALUATED:
+        ckpt = torch.load(DATA / rel, weights_only=True)
+        assert ckpt[EVALUATION_ONLY] is True and not any(k.startswith(CRITIC_PARTS) for k in ckpt["policy"]), rel
 
 
 def test_the_shipped_seeds_are_evaluated_without_retraining(tmp_path):
