@@ -1,16 +1,18 @@
 """Pose-evaluation speed of a pixel policy: what lanes and the float64 shortcuts save.
 
 Evaluates one shipped checkpoint (default: the semi-modular row's) exactly (float64) on the same
-poses three ways, alternating for ``--rounds`` rounds on this machine in this run, one torch thread:
+poses four ways, alternating for ``--rounds`` rounds on this machine in this run, one torch thread:
 
 - ``one at a time``: ``lanes=1``, torch's own convolutions, the target convolved every frame;
 - ``lanes, torch convolutions``: :data:`~mirrorlab.evaluation.still.PIXEL_LANES` poses side by side, the
   convolutions as before;
-- ``lanes, shortcuts``: the default: the wide float64 convolutions as one matrix product
+- ``lanes, dense shortcuts``: the wide float64 convolutions as one matrix product
   (:func:`mirrorlab.learning.understanding.im2col_conv2d`) and each target's part of the first convolution kept
-  while its pose is tried (``PixelPolicyNet.target_memo``).
+  while its pose is tried (``PixelPolicyNet.target_memo``);
+- ``lanes, background skipped``: the default: those shortcuts, and every convolution computed only where its
+  window sees more than the background (:mod:`mirrorlab.learning.plain_regions`).
 
-It reports the median seconds of each, the ratios, and whether all three reached every pose at the
+It reports the median seconds of each, the ratios, and whether all four reached every pose at the
 same frame (they must: these change the work, not the protocol).
 
     python benchmarks/evaluation.py
@@ -36,18 +38,37 @@ from mirrorlab.learning.loaders import load_policy
 from mirrorlab.core.paths import DATA
 
 
+def _float_pictures(pixel_features):
+    """``PixelPolicyNet.pixel_features`` fed float pictures, the same numbers uint8 ones are read as: the dense
+    path, which skips no background."""
+    def dense(self, obs):
+        return pixel_features(self, {**obs, "image": understanding.to_float_image(obs["image"], torch.float64),
+                                     "target_image": understanding.to_float_image(obs["target_image"], torch.float64)})
+    return dense
+
+
+@contextlib.contextmanager
+def dense_shortcuts():
+    """The dense float64 convolutions with their shortcuts (im2col, the target part kept), no background skipped."""
+    with mock.patch.object(networks.PixelPolicyNet, "pixel_features",
+                           _float_pictures(networks.PixelPolicyNet.pixel_features)):
+        yield
+
+
 @contextlib.contextmanager
 def torch_convolutions():
     """The evaluation as it was before the shortcuts: every layer torch's, no target part kept."""
     plain = lambda layers, x: layers(x)  # noqa: E731
-    with mock.patch.object(networks, "run_convs", plain), mock.patch.object(understanding, "run_convs", plain), \
-            mock.patch.object(networks.PixelPolicyNet, "_target_parts", lambda self, target, unique, firsts, w, s, dtype:
-                              torch.nn.functional.conv2d(understanding.to_float_image(target[firsts], dtype), w, None, s)):
+    with dense_shortcuts(), mock.patch.object(networks, "run_convs", plain), \
+            mock.patch.object(understanding, "run_convs", plain), \
+            mock.patch.object(networks.PixelPolicyNet, "_target_parts",
+                              lambda self, target, ids, parts, split, join: parts(target)):
         yield
 
 
 VARIANTS = {"one at a time": (1, torch_convolutions), "lanes, torch convolutions": (PIXEL_LANES, torch_convolutions),
-            "lanes, shortcuts": (PIXEL_LANES, contextlib.nullcontext)}
+            "lanes, dense shortcuts": (PIXEL_LANES, dense_shortcuts),
+            "lanes, background skipped": (PIXEL_LANES, contextlib.nullcontext)}
 
 
 def main() -> None:
@@ -75,15 +96,19 @@ def main() -> None:
     print(f"{a.checkpoint}: {a.poses} poses, seed {a.seed}, exact (float64), median of {a.rounds} rounds")
     for name, s in median.items():
         print(f"  {name:27s} {s:7.1f} s   ({base / s:.2f}x the first)")
-    print(f"  the shortcuts against torch's convolutions in lanes: "
-          f"{median['lanes, torch convolutions'] / median['lanes, shortcuts']:.2f}x faster")
+    print(f"  the dense shortcuts against torch's convolutions in lanes: "
+          f"{median['lanes, torch convolutions'] / median['lanes, dense shortcuts']:.2f}x faster")
+    print(f"  the background skipped against the dense shortcuts: "
+          f"{median['lanes, dense shortcuts'] / median['lanes, background skipped']:.2f}x faster")
     print(f"  the same potential at every frame of every pose: {same}")
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"checkpoint": os.path.relpath(a.checkpoint), "poses": a.poses, "seed": a.seed,
                        "rounds": a.rounds, "lanes": PIXEL_LANES, "seconds": {k: round(v, 2) for k, v in median.items()},
                        "speedup_lanes": round(base / median["lanes, torch convolutions"], 2),
-                       "speedup_shortcuts": round(median["lanes, torch convolutions"] / median["lanes, shortcuts"], 2),
+                       "speedup_shortcuts": round(median["lanes, torch convolutions"] / median["lanes, dense shortcuts"], 2),
+                       "speedup_background": round(median["lanes, dense shortcuts"] / median["lanes, background skipped"],
+                                                   2),
                        "same_potentials": same}, f, indent=2)
     if not same:
         raise SystemExit("the variants reached different poses or potentials")
