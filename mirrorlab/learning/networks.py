@@ -234,21 +234,26 @@ class PixelPolicyNet(nn.Module):
     def pixel_features(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         """The pixel embedding (B, pixel_dim) of cat(image, target image), in the weights' dtype. In float64
         (the exact evaluation) on uint8 pictures, the convolutions skip the background
-        (:mod:`mirrorlab.learning.plain_regions`): the same numbers for half the work."""
+        (:mod:`mirrorlab.learning.plain_regions`): the same numbers, 1.26x faster a frame (benchmarks/evaluation.py)."""
         image, target = obs["image"], obs["target_image"]
         first, rest = self.pixels[0], self.pixels[1:]
         w_image, w_target = first.weight[:, :3], first.weight[:, 3:]
         dtype = first.weight.dtype  # float32, or float64 for the exact evaluation
         if dtype == torch.float64 and image.dtype == torch.uint8 and target.dtype == torch.uint8:
+            def plain_parts(t):
+                return plain_regions.conv(plain_regions.from_images(t), w_target, None, first.stride[0])
+
             h = plain_regions.conv(plain_regions.from_images(image), w_image, first.bias, first.stride[0])
-            parts = lambda t: plain_regions.conv(plain_regions.from_images(t), w_target, None, first.stride[0])
-            h = h + self._target_parts(target, obs.get("target_id"), parts, plain_regions.unbatched,
+            h = h + self._target_parts(target, obs.get("target_id"), plain_parts, plain_regions.unbatched,
                                        plain_regions.stack)
             return plain_regions.run_stack(rest, h)
+
+        def dense_parts(t):
+            return F.conv2d(to_float_image(t, dtype), w_target, None, first.stride)
+
         with conv_precision(image.device, dtype):
             h = F.conv2d(to_float_image(image, dtype), w_image, first.bias, first.stride)
-            parts = lambda t: F.conv2d(to_float_image(t, dtype), w_target, None, first.stride)
-            h = h + self._target_parts(target, obs.get("target_id"), parts, list, torch.stack)
+            h = h + self._target_parts(target, obs.get("target_id"), dense_parts, list, torch.stack)
             features = run_convs(rest, h)
         return features.to(dtype)
 

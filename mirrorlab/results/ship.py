@@ -148,14 +148,14 @@ def drop_critics(data: str | Path, recipes=None, runs: tuple[str, ...] = CHAPTER
     :func:`~mirrorlab.learning.policies.evaluation_only` (atomically; the acting weights unchanged). ``--ship``
     ends with it, so data/ follows :attr:`Recipe.trained_on` also for the results a rule made earlier shipped
     with their critic. Returns the checkpoints rewritten."""
+    # (path, whether a checkpoint there goes without its critic): each recipe's shipped results, then ``runs``
+    checked = [(shipped_folder(data, r.name, seed) / r.checkpoint,
+                lambda ckpt, r=r, seed=seed: _without_critic(r, seed, ckpt))
+               for r in (recipes or RECIPES).values() for seed in r.seeds]
+    checked += [(Path(data) / rel, lambda ckpt: not ckpt.get(EVALUATION_ONLY)) for rel in runs]
     rewritten = []
-    for r, seed in ((r, s) for r in (recipes or RECIPES).values() for s in r.seeds):
-        path = shipped_folder(data, r.name, seed) / r.checkpoint
-        if path.exists() and _without_critic(r, seed, ckpt := load_checkpoint(path)):
-            atomic_save(evaluation_only(ckpt), path)
-            rewritten.append(path)
-    for path in (Path(data) / rel for rel in runs):
-        if path.exists() and not (ckpt := load_checkpoint(path)).get(EVALUATION_ONLY):
+    for path, without in checked:
+        if path.exists() and without(ckpt := load_checkpoint(path)):
             atomic_save(evaluation_only(ckpt), path)
             rewritten.append(path)
     return rewritten
