@@ -201,6 +201,7 @@ class MirrorEnv(gym.Env):
             self.sequences = sequence_pool(agent, sequences)
         self.sequence, self.rate, self.target_index = 0, math.inf, 0
         self.motion = TargetMotion(f)  # the tracking inputs, from the target states shown
+        self._tracks = bool(set(self.obs_keys) & set(TRACKING_KEYS))  # else the motion is not kept up to date
 
     def _make_world(self, agent: AgentSpec):
         """The world the agent's body lives in (the backend seam): pybullet; Pepper's env can put NAOqi there."""
@@ -237,7 +238,8 @@ class MirrorEnv(gym.Env):
     def potential(self) -> float:
         """D: Euclidean distance between the agent's and the target's pose features."""
         self.features = self.world.features()
-        return float(np.linalg.norm(self.features - self.target_features))
+        d = self.features - self.target_features
+        return math.sqrt(d.dot(d))  # np.linalg.norm's own sum, without its checks (a frame's hot path)
 
     # --- gymnasium API ------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -300,7 +302,8 @@ class MirrorEnv(gym.Env):
                 # re-measures the potential against it, so the next reward holds no jump
                 self.target_index += 1
                 self.set_target(self.sequences.q[self.sequence, self.target_index])
-        self.motion.step(self.target_features)
+        if self._tracks:
+            self.motion.step(self.target_features)
         return self._observation(), reward, False, truncated, info
 
     def render(self):
@@ -333,6 +336,14 @@ class MirrorEnv(gym.Env):
                 memo[key] = picture
         return picture
 
+    def picture_at(self, q: np.ndarray) -> np.ndarray:
+        """The target picture (3, H, W) uint8 that a target at pose ``q`` (radians) will show, as
+        :meth:`set_target` and the observation make it. It moves the mirror to ``q``: call it between
+        episodes (the next reset sets the target again)."""
+        self.target_q = np.asarray(q, dtype=np.float64)
+        self.mirror.set_pose(self.target_q)
+        return self._target_picture()
+
     def _check_action(self, action) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
@@ -340,7 +351,7 @@ class MirrorEnv(gym.Env):
             raise MirrorlabError(f"action of shape {a.shape} for {self.agent.name}: expected shape ({n},) with values in [-1, 1]")
         if not np.isfinite(a).all():
             raise MirrorlabError(f"action {a.tolist()} holds NaN or inf: the policy diverged; check its inputs and learning rate")
-        return a.clip(-1.0, 1.0)
+        return np.minimum(np.maximum(a, -1.0), 1.0)  # a.clip's numbers, without its dispatch
 
     def _observation(self) -> dict:
         obs = {}
@@ -361,7 +372,8 @@ class MirrorEnv(gym.Env):
             obs["joint_state"] = np.concatenate([q, qd]).astype(np.float32)
         if "target_joints" in self.obs_keys:
             obs["target_joints"] = self.target_q.astype(np.float32)
-        obs.update(self.motion.observation(self.obs_keys))
+        if self._tracks:
+            obs.update(self.motion.observation(self.obs_keys))
         return obs
 
 

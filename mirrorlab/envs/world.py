@@ -112,7 +112,12 @@ class PybulletWorld:
         """
         if self.agent.features == "joint_angles":
             return self.joint_state()[0]
-        return self.key_points()[:, list(self.agent.key_point_axes)].reshape(-1)
+        return self.key_points()[:, self._axes].reshape(-1)
+
+    @functools.cached_property
+    def _axes(self) -> np.ndarray:
+        """The agent's key-point axes as an index array, made once."""
+        return np.array(self.agent.key_point_axes, dtype=np.intp)
 
     # --- motion -------------------------------------------------------------
     def set_torques(self, torque) -> None:

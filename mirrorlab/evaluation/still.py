@@ -47,6 +47,7 @@ from mirrorlab import envs as mirror_envs
 from mirrorlab.core.errors import MirrorlabError, unknown_name
 from mirrorlab.envs.moving import TRACKING_KEYS
 from mirrorlab.core.paths import DATA, in_repo
+from mirrorlab.learning.plain_regions import FrameMemo
 from mirrorlab.learning.ppo import Policy, obs_to_tensors
 from mirrorlab.learning.understanding import UnderstoodTargets, shared_guesses
 from mirrorlab.learning.loaders import load_understanding
@@ -54,7 +55,7 @@ from mirrorlab.learning.loaders import load_understanding
 POTENTIALS = ("euclidean", "sum-abs")
 TARGET_SOURCES = ("ground-truth", "understand")
 """where the policy's target state comes from at test time"""
-PIXEL_LANES = 25
+PIXEL_LANES = 50
 """poses a pixel policy tries side by side in :func:`evaluate_poses` (one batch per frame)"""
 
 
@@ -176,10 +177,12 @@ def evaluate_poses(policy: Policy, env: str = "reacher", env_kwargs: dict | None
         for lane in range(len(envs)):
             next_pose(lane)
         # a pixel network convolves a target image once per pose, not once per frame (networks.PixelPolicyNet):
-        # each pose's index is its target's number, and the float64 copy keeps the parts between frames
+        # each pose's index is its target's number, and the float64 copy keeps the parts between frames; it
+        # names the lane's episode too, so each frame computes only the windows whose pixels changed
         target_ids = "target_image" in policy.obs_keys
         if exact and target_ids and hasattr(getattr(policy, "net", None), "target_memo"):
             policy.net.target_memo = {}
+            policy.net.frame_memo = FrameMemo()
         with tqdm(total=poses, disable=not progress, desc="poses", unit="pose") as bar:
             while running:
                 order = list(running)

@@ -50,6 +50,7 @@ from mirrorlab.envs.moving import TRACKING_KEYS, check_moving
 from mirrorlab.envs.sequences import sequence_pool
 from mirrorlab.evaluation.still import as_exact, make_test_env, understanding_checkpoint
 from mirrorlab.learning.ppo import obs_to_tensors
+from mirrorlab.learning.understanding import UnderstoodTargets
 
 SKIP_FRAMES = 20
 """frames at the start of each sequence left out of the fractions and the mean (the approach)"""
@@ -258,6 +259,9 @@ def evaluate_moving(policy, env: str = "reacher", env_kwargs: dict | None = None
         for s in range(sequences):
             base.reset(seed=seed if s == 0 else None, options={"sequence": s, "moving": n, "sequence_start": 0})
             starts.append(base.start_q.copy())
+        if isinstance(envs[0], UnderstoodTargets):
+            # every target picture the sequences will show (each shows all its poses), read in batches first
+            envs[0].read_ahead(base.picture_at(q) for q in pool.q[:sequences].reshape(-1, base.agent.n_joints))
         while len(envs) < lanes:
             envs.append(make_test_env(policy, env, kwargs, targets, understanding, exact=exact, wrap=wrap))
         with tqdm(total=sequences, disable=not progress, desc="sequences", unit="sequence") as bar:

@@ -215,6 +215,9 @@ class PixelPolicyNet(nn.Module):
         self.use_target_state = use_target_state
         self.target_memo: dict[int, torch.Tensor] | None = None
         """target number -> its part of the first convolution (maps, oh, ow), kept between calls; None: not kept"""
+        self.frame_memo: plain_regions.FrameMemo | None = None
+        """the exact evaluation's previous frame of each ``target_id`` (one episode each), whose unchanged windows
+        the next frame copies instead of computing (:class:`mirrorlab.learning.plain_regions.FrameMemo`); None: none"""
         self.obs_keys = ("state", "target_state", "image", "target_image") if use_target_state else (
             "state", "image", "target_image")
         self.pixels = conv_stack(6, maps)
@@ -243,10 +246,22 @@ class PixelPolicyNet(nn.Module):
             def plain_parts(t):
                 return plain_regions.conv(plain_regions.from_images(t), w_target, None, first.stride[0])
 
-            h = plain_regions.conv(plain_regions.from_images(image), w_image, first.bias, first.stride[0])
-            h = h + self._target_parts(target, obs.get("target_id"), plain_parts, plain_regions.unbatched,
-                                       plain_regions.stack)
-            return plain_regions.run_stack(rest, h)
+            memo = self.frame_memo if obs.get("target_id") is not None else None
+            x = plain_regions.from_images(image)
+            if memo is not None:
+                memo.start(obs["target_id"])
+                x.same = memo.unchanged(image, memo.before())
+                memo.keep(image)
+            own = plain_regions.conv(x, w_image, first.bias, first.stride[0], memo.before() if memo else None)
+            if memo is not None:
+                memo.keep(own.values)
+            h = own + self._target_parts(target, obs.get("target_id"), plain_parts, plain_regions.unbatched,
+                                         plain_regions.stack)
+            h.same = own.same  # the target's part is one and the same in every frame of an episode
+            features = plain_regions.run_stack(rest, h, memo)
+            if memo is not None:
+                memo.finish()
+            return features
 
         def dense_parts(t):
             return F.conv2d(to_float_image(t, dtype), w_target, None, first.stride)
@@ -270,13 +285,19 @@ class PixelPolicyNet(nn.Module):
         memo = self.target_memo
         if memo is None:
             return parts(target[firsts])[inverse]
+        order = ids.tolist()
+        last = getattr(self, "_last_target_batch", None)
+        if last is not None and last[0] is memo and last[1] == order:
+            return last[2]  # the lanes show the targets they showed a call before: the batch made then
         keys = unique.tolist()
         new = [j for j, i in enumerate(keys) if i not in memo]
         if new:
             memo.update(zip([keys[j] for j in new], split(parts(target[firsts[new]]))))
         for gone in set(memo) - set(keys):  # a target no lane shows any more
             del memo[gone]
-        return join([memo[i] for i in keys])[inverse]
+        batch = join([memo[i] for i in keys])[inverse]
+        self._last_target_batch = (memo, order, batch)
+        return batch
 
     def forward(self, obs: dict[str, torch.Tensor], with_features: bool = False):
         pixels = self.pixel_features(obs)

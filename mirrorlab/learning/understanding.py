@@ -209,6 +209,11 @@ def shared_guesses(net: nn.Module) -> dict:
     return _GUESSES.setdefault((type(net).__qualname__, digest.digest()), {})
 
 
+def _picture_key(image: np.ndarray) -> bytes:
+    """A digest of a picture's bytes: the key of its guess in a shared guesses dict."""
+    return hashlib.blake2b(np.ascontiguousarray(image).data, digest_size=16).digest()
+
+
 class UnderstoodTargets(gym.ObservationWrapper):
     """Gymnasium wrapper: the target state the policy sees is the understanding network's guess.
 
@@ -253,10 +258,27 @@ class UnderstoodTargets(gym.ObservationWrapper):
         self._first = True
         return self.observation(obs), info
 
+    def read_ahead(self, pictures, batch: int = 256) -> None:
+        """Read target ``pictures`` (an iterable of (3, H, W) uint8) into the shared guesses now, ``batch`` at a
+        time. An evaluation that knows which pictures its targets will show (Table 10's sequences) reads them so,
+        not one per call: 4x less time per picture in float64. The guesses are the one-at-a-time ones but for
+        the order of a batch's float64 sums (~1e-16, far under the float32 a guess is kept in)."""
+        todo: dict[bytes, np.ndarray] = {}
+        for picture in pictures:
+            key = _picture_key(picture)
+            if key not in self.guesses:
+                todo.setdefault(key, picture)
+        keys = list(todo)
+        for i in range(0, len(keys), batch):
+            chunk = keys[i:i + batch]
+            with torch.no_grad():
+                guesses = self.net(torch.from_numpy(np.stack([todo[k] for k in chunk]))).numpy().astype(np.float32)
+            self.guesses.update(zip(chunk, guesses))
+
     def observation(self, obs: dict) -> dict:
         image = obs["target_image"]
         if self._last_image is None or not np.array_equal(image, self._last_image):
-            key = hashlib.blake2b(np.ascontiguousarray(image).data, digest_size=16).digest()
+            key = _picture_key(image)
             if key not in self.guesses:
                 with torch.no_grad():
                     self.guesses[key] = self.net(torch.from_numpy(image[None].copy()))[0].numpy().astype(np.float32)

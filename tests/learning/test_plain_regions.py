@@ -75,3 +75,66 @@ def test_a_strided_convolution_of_an_odd_size_matches_torchs():
     out = plain_regions.conv(plain_regions.from_images(images), w, b, 3)
     dense = F.conv2d(to_float_image(images, torch.float64), w, b, 3)
     assert torch.allclose(out.values.permute(0, 3, 1, 2), dense, rtol=0, atol=1e-12)
+
+
+def moving_frames(frames: int, seed: int) -> list[torch.Tensor]:
+    """(frames) pictures (1, 3, 40, 40) uint8 of one episode: a blob that moves one pixel a frame, or stays."""
+    base = pictures(1, seed, 1.0)
+    out = []
+    for t in range(frames):
+        x = base.clone()
+        r = 10 + t // 2  # every second frame the same as the one before
+        x[:, :, r:r + 6, 12:20] = torch.tensor([250, 30, 30], dtype=torch.uint8)[None, :, None, None]
+        out.append(x)
+    return out
+
+
+@pytest.mark.parametrize("net_class", [SemiModularNet, CombinedNet])
+def test_the_frame_memo_gives_the_dense_numbers_as_lanes_start_and_end_episodes(net_class):
+    torch.manual_seed(0)
+    net = net_class(6, 4, 2).double().eval()
+    episodes = {i: moving_frames(8, 10 + i) for i in range(4)}
+    targets = {i: pictures(1, 20 + i, 0.97) for i in range(4)}
+    # lanes: episodes 0 and 1 side by side, then 1 and 2 (0 ended, 2 started, in lane 0's place), then 2 alone
+    schedule = [(0, 1)] * 3 + [(2, 1)] * 3 + [(2,)] * 2
+    step = {i: 0 for i in episodes}
+    net.target_memo, net.frame_memo = {}, plain_regions.FrameMemo()
+    with torch.no_grad():
+        for ids in schedule:
+            images = torch.cat([episodes[i][step[i]] for i in ids])
+            target = torch.cat([targets[i] for i in ids])
+            for i in ids:
+                step[i] += 1
+            dense = net.pixel_features({"image": to_float_image(images, torch.float64),
+                                        "target_image": to_float_image(target, torch.float64)})
+            kept = net.pixel_features({"image": images, "target_image": target, "target_id": torch.tensor(ids)})
+            assert torch.allclose(kept, dense, rtol=0, atol=1e-12)
+
+
+def test_a_frame_that_did_not_change_computes_no_window_and_a_new_episode_reuses_nothing():
+    torch.manual_seed(0)
+    w = torch.randn(4, 3, 5, 5, dtype=torch.float64)
+    frame = pictures(2, 6, 0.9)
+    memo = plain_regions.FrameMemo()
+    outs = []
+    for ids in ([0, 1], [0, 1], [0, 2]):
+        memo.start(torch.tensor(ids))
+        x = plain_regions.from_images(frame)
+        x.same = memo.unchanged(frame, memo.before())
+        memo.keep(frame)
+        outs.append(plain_regions.conv(x, w, None, 2, memo.before()))
+        memo.keep(outs[-1].values)
+        memo.finish()
+    assert outs[0].same is None  # nothing before the first frame
+    assert outs[1].same.all()  # the same pictures: every window copied
+    assert outs[2].same[0].all() and not outs[2].same[1].any()  # episode 2 is new in lane 1
+    assert all(torch.equal(o.values, outs[0].values) for o in outs)
+
+
+def test_changed_weights_are_not_read_from_an_old_patch_matrix():
+    images = pictures(2, 7, 0.5)
+    w = torch.ones(3, 3, 5, 5, dtype=torch.float64)
+    before = plain_regions.conv(plain_regions.from_images(images), w, None, 2).values
+    w.mul_(2.0)  # in place: the same tensor, a new version
+    after = plain_regions.conv(plain_regions.from_images(images), w, None, 2).values
+    assert torch.allclose(after, 2 * before, rtol=1e-12, atol=0)
