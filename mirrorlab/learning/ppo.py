@@ -278,7 +278,10 @@ class PPO:
         self.train_keys = keys
         self.total_frames = int(total_frames)
         self.device = torch.device(device)
-        self.optimizer = torch.optim.Adam(policy.parameters(), lr=config.lr, eps=config.adam_eps)
+        # foreach: every parameter updated by one call per step of Adam's arithmetic instead of a loop over the
+        # tensors (torch's default on CPU), the same numbers bit for bit and a quarter of an update's time less
+        # on the small networks here (benchmarks/same_numbers.py holds the numbers)
+        self.optimizer = torch.optim.Adam(policy.parameters(), lr=config.lr, eps=config.adam_eps, foreach=True)
         self.frames = 0
         self.updates = 0
         self.seed = seed

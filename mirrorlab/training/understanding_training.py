@@ -119,7 +119,7 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
            else UnderstandingNet(f, meta["image_size"])).to(dev)
     # a reader's validation pairs are fixed, so its epochs are compared on the same pairs
     val_partners = np.random.default_rng(seed).permutation(len(val_split.states)) if pairs else None
-    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    opt = torch.optim.Adam(net.parameters(), lr=lr, foreach=True)  # PPO's Adam: the same numbers, less time
     generator = torch.Generator().manual_seed(seed)
     epoch, best_val, elapsed0, cpu0 = 0, math.inf, 0.0, 0.0
     if ckpt is not None:
