@@ -1,7 +1,7 @@
 """Pose-evaluation speed of a pixel policy: what lanes and the float64 shortcuts save.
 
 Evaluates one shipped checkpoint (default: the semi-modular row's) exactly (float64) on the same
-poses four ways, alternating for ``--rounds`` rounds on this machine in this run, one torch thread:
+poses five ways, alternating for ``--rounds`` rounds on this machine in this run, one torch thread:
 
 - ``one at a time``: ``lanes=1``, torch's own convolutions, the target convolved every frame;
 - ``lanes, torch convolutions``: :data:`~mirrorlab.evaluation.still.PIXEL_LANES` poses side by side, the
@@ -9,10 +9,12 @@ poses four ways, alternating for ``--rounds`` rounds on this machine in this run
 - ``lanes, dense shortcuts``: the wide float64 convolutions as one matrix product
   (:func:`mirrorlab.learning.understanding.im2col_conv2d`) and each target's part of the first convolution kept
   while its pose is tried (``PixelPolicyNet.target_memo``);
-- ``lanes, background skipped``: the default: those shortcuts, and every convolution computed only where its
-  window sees more than the background (:mod:`mirrorlab.learning.plain_regions`).
+- ``lanes, background skipped``: those shortcuts, and every convolution computed only where its window sees
+  more than the background (:mod:`mirrorlab.learning.plain_regions`);
+- ``lanes, unchanged windows copied``: the default: that, and each frame copies from the pose's previous frame
+  every window whose pixels did not change (:class:`mirrorlab.learning.plain_regions.FrameMemo`).
 
-It reports the median seconds of each, the ratios, and whether all four reached every pose at the
+It reports the median seconds of each, the ratios, and whether all five reached every pose at the
 same frame (they must: these change the work, not the protocol).
 
     python benchmarks/evaluation.py
@@ -33,6 +35,7 @@ import torch
 from mirrorlab.learning import networks
 
 from mirrorlab.learning import understanding
+from mirrorlab.evaluation import still
 from mirrorlab.evaluation.still import PIXEL_LANES, evaluate_poses
 from mirrorlab.learning.loaders import load_policy
 from mirrorlab.core.paths import DATA
@@ -66,9 +69,17 @@ def torch_convolutions():
         yield
 
 
+@contextlib.contextmanager
+def no_frame_memo():
+    """The background skipped, every window that sees more than it computed at every frame."""
+    with mock.patch.object(still, "FrameMemo", lambda: None):
+        yield
+
+
 VARIANTS = {"one at a time": (1, torch_convolutions), "lanes, torch convolutions": (PIXEL_LANES, torch_convolutions),
             "lanes, dense shortcuts": (PIXEL_LANES, dense_shortcuts),
-            "lanes, background skipped": (PIXEL_LANES, contextlib.nullcontext)}
+            "lanes, background skipped": (PIXEL_LANES, no_frame_memo),
+            "lanes, unchanged windows copied": (PIXEL_LANES, contextlib.nullcontext)}
 
 
 def main() -> None:
@@ -95,11 +106,13 @@ def main() -> None:
     base = median["one at a time"]
     print(f"{a.checkpoint}: {a.poses} poses, seed {a.seed}, exact (float64), median of {a.rounds} rounds")
     for name, s in median.items():
-        print(f"  {name:27s} {s:7.1f} s   ({base / s:.2f}x the first)")
+        print(f"  {name:32s} {s:7.1f} s   ({base / s:.2f}x the first)")
     print(f"  the dense shortcuts against torch's convolutions in lanes: "
           f"{median['lanes, torch convolutions'] / median['lanes, dense shortcuts']:.2f}x faster")
     print(f"  the background skipped against the dense shortcuts: "
           f"{median['lanes, dense shortcuts'] / median['lanes, background skipped']:.2f}x faster")
+    print(f"  the unchanged windows copied against the background skipped: "
+          f"{median['lanes, background skipped'] / median['lanes, unchanged windows copied']:.2f}x faster")
     print(f"  the same potential at every frame of every pose: {same}")
     if a.json:
         with open(a.json, "w") as f:
@@ -109,6 +122,8 @@ def main() -> None:
                        "speedup_shortcuts": round(median["lanes, torch convolutions"] / median["lanes, dense shortcuts"], 2),
                        "speedup_background": round(median["lanes, dense shortcuts"] / median["lanes, background skipped"],
                                                    2),
+                       "speedup_frame_memo": round(median["lanes, background skipped"]
+                                                   / median["lanes, unchanged windows copied"], 2),
                        "same_potentials": same}, f, indent=2)
     if not same:
         raise SystemExit("the variants reached different poses or potentials")
