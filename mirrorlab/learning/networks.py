@@ -215,6 +215,9 @@ class PixelPolicyNet(nn.Module):
         self.use_target_state = use_target_state
         self.target_memo: dict[int, torch.Tensor] | None = None
         """target number -> its part of the first convolution (maps, oh, ow), kept between calls; None: not kept"""
+        self._last_target_batch: tuple | None = None
+        """(the memo, the sample ids, the target parts' batch) of the last call with a memo: the next call with the
+        same ids reuses the batch instead of stacking it again"""
         self.frame_memo: plain_regions.FrameMemo | None = None
         """the exact evaluation's previous frame of each ``target_id`` (one episode each), whose unchanged windows
         the next frame copies instead of computing (:class:`mirrorlab.learning.plain_regions.FrameMemo`); None: none"""
@@ -286,7 +289,7 @@ class PixelPolicyNet(nn.Module):
         if memo is None:
             return parts(target[firsts])[inverse]
         order = ids.tolist()
-        last = getattr(self, "_last_target_batch", None)
+        last = self._last_target_batch
         if last is not None and last[0] is memo and last[1] == order:
             return last[2]  # the lanes show the targets they showed a call before: the batch made then
         keys = unique.tolist()
