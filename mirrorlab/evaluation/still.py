@@ -55,7 +55,7 @@ from mirrorlab.learning.loaders import load_understanding
 POTENTIALS = ("euclidean", "sum-abs")
 TARGET_SOURCES = ("ground-truth", "understand")
 """where the policy's target state comes from at test time"""
-PIXEL_LANES = 50
+PIXEL_LANES = 25
 """poses a pixel policy tries side by side in :func:`evaluate_poses` (one batch per frame)"""
 
 
