@@ -322,13 +322,15 @@ class MirrorEnv(gym.Env):
         self.mirror.close()
 
     # --- helpers ------------------------------------------------------------
-    def _target_picture(self) -> np.ndarray:
-        """The mirror's picture at the target pose, (3, H, W) uint8: rendered, or the process's copy
-        (:func:`shared_target_pictures`; only for the plain pybullet mirror, whose picture is its pose's)."""
+    def _target_picture(self, q: np.ndarray | None = None) -> np.ndarray:
+        """The mirror's picture at pose ``q`` (default: the target's, where the mirror stands), (3, H, W) uint8:
+        rendered, or the process's copy (:func:`shared_target_pictures`; only for the plain pybullet mirror, whose
+        picture is its pose's)."""
+        q = self.target_q if q is None else q
         memo = _PICTURES
         if memo is None or type(self.mirror) is not PybulletWorld:
             return self.mirror.render(self.image_size)
-        key = (self.agent.name, self.image_size, self.target_q.tobytes())
+        key = (self.agent.name, self.image_size, q.tobytes())
         picture = memo.get(key)
         if picture is None:
             picture = self.mirror.render(self.image_size)
@@ -339,10 +341,10 @@ class MirrorEnv(gym.Env):
     def picture_at(self, q: np.ndarray) -> np.ndarray:
         """The target picture (3, H, W) uint8 that a target at pose ``q`` (radians) will show, as
         :meth:`set_target` and the observation make it. It moves the mirror to ``q``: call it between
-        episodes (the next reset sets the target again)."""
-        self.target_q = np.asarray(q, dtype=np.float64)
-        self.mirror.set_pose(self.target_q)
-        return self._target_picture()
+        episodes (the next reset puts the mirror at its target again)."""
+        q = np.asarray(q, dtype=np.float64)
+        self.mirror.set_pose(q)
+        return self._target_picture(q)
 
     def _check_action(self, action) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
