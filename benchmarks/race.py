@@ -103,13 +103,16 @@ def run_mirrorlab(preset: str, seed: int, frames: int, every: int, poses: int, *
     from mirrorlab.learning.ppo import PPO
     from mirrorlab.learning.settings import get_preset
     from mirrorlab.learning.policies import build_policy
+    from mirrorlab.training.curricula import training_wrappers
     from mirrorlab.training.loop import extra_losses, make_envs, train_obs_keys
 
     torch.manual_seed(seed)
     config = get_preset(preset, vector="sync", **settings)
     teacher = load_teacher(config.extensions.teacher, "reacher") if config.extensions.teacher else None
     keys = train_obs_keys("modular", config, teacher.obs_keys if teacher is not None else None)
-    envs = make_envs("reacher", config.num_envs, config.vector, obs_keys=keys, reward="velocity", targets="visited")
+    curriculum = config.curriculum  # wired as train wires it, so a preset's curriculum races too
+    envs = make_envs("reacher", config.num_envs, config.vector, obs_keys=keys, reward="velocity", targets="visited",
+                     wrappers=training_wrappers(curriculum.retry_missed, curriculum.train_episode_frames))
     policy = build_policy("modular", envs.single_observation_space, envs.single_action_space, config)
     ppo = PPO(envs, policy, config.ppo, total_frames=frames, seed=seed, device=torch.device("cpu"),
               losses=extra_losses(policy, config, teacher))

@@ -35,3 +35,30 @@ def test_the_taught_contender_is_kickstarted_by_the_reacher_controller_and_acts_
             assert {"joint_state", "target_joints"} <= set(seen[0][1])
         else:
             assert not seen
+
+
+
+def _limits(env) -> list[int]:
+    """The step limits of every TimeLimit wrapper around ``env``, outermost first."""
+    limits = []
+    while hasattr(env, "env"):
+        if type(env).__name__ == "TimeLimit":
+            limits.append(env._max_episode_steps)
+        env = env.env
+    return limits
+
+
+def test_a_presets_curriculum_races_as_train_wires_it(monkeypatch):
+    """A curriculum setting (here 64-frame training episodes) reaches the race's training envs as ``train``'s
+    wrappers: without them the race would train every candidate on the env's own 300-frame episodes."""
+    import mirrorlab.training.loop as loop
+
+    torch.set_num_threads(1)
+    made = []
+    real = loop.make_envs
+    monkeypatch.setattr(loop, "make_envs", lambda *a, **k: made.append(real(*a, **k)) or made[-1])
+    race.run_mirrorlab("fast", 3, 2048, 2048, 1, train_episode_frames=64)
+    race.run_mirrorlab("fast", 3, 2048, 2048, 1)
+    curriculum, plain = made
+    assert all(64 in _limits(env) for env in curriculum.envs)
+    assert not any(64 in _limits(env) for env in plain.envs)
