@@ -169,8 +169,13 @@ def body_of(ckpt: dict):
     return get_agent(ckpt["env"])
 
 
+VIDEO_SIZE = 224
+"""pixels, the side of each of a dance video's three pictures (the human, the agent, its target): with the two
+4-pixel gaps a frame is 680 pixels wide, at least the 640 a video needs to be watched"""
+
+
 def follow(policy, ckpt: dict, clip: str, speed: float = 1.0, cycles: int = 2, seed: int = 1,
-           targets: str = "ground-truth", understanding=None, video: str | None = None, size: int = 160,
+           targets: str = "ground-truth", understanding=None, video: str | None = None, size: int = VIDEO_SIZE,
            lead: float | None = None, path: str = "frame-by-frame") -> dict:
     """Run ``policy`` on clip ``clip`` retargeted onto its agent, a new target every frame (the moving-target
     mode of :func:`mirrorlab.evaluation.tracking.evaluate_moving`, exact), and measure it.

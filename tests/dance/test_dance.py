@@ -55,6 +55,7 @@ def test_the_video_shows_human_agent_and_target_frame_by_frame(followed):
     with Image.open(video) as gif:
         assert gif.n_frames >= out["frames"] // 2  # identical neighbours may merge
         assert gif.size[0] > 2.5 * gif.size[1]  # three pictures side by side
+        assert gif.size[0] >= 640  # wide enough to watch
 
 
 def test_an_mp4_is_written_by_opencv(tmp_path):
