@@ -176,6 +176,21 @@ def arm_from_agent(agent, q: np.ndarray, dt: float = 1 / 60) -> ArmPose:
     return ArmPose(parts[0], parts[1], parts[2], parts[3], np.arange(len(q)) * dt)
 
 
+def arm_key_points(agent, q: np.ndarray) -> np.ndarray:
+    """(T, 4, 3) metres: ``agent``'s elbows and wrists at joint angles ``q`` (T, n_joints, radians), by the
+    arms' forward kinematics (:mod:`mirrorlab.human.arms`, the retargeting's), in the agent's key-point order
+    (:data:`mirrorlab.human.arms.KEY_POINT_SIDES`: elbow, wrist, elbow, wrist). What an error in joint angles
+    means in space: near a singularity (Pepper's ElbowYaw with the elbow straight) an angle moves no point."""
+    spec = get_agent(agent) if isinstance(agent, str) else agent
+    if spec.name not in GEOMETRY:
+        raise MirrorlabError(f"{spec.name} has no arms to measure: use humanoid or pepper")
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    fk = humanoid_fk if spec.name == "humanoid" else pepper_fk
+    arms = {side: fk(q[:, _side_columns(spec, side)], side) for side in SIDES}
+    sides = KEY_POINT_SIDES[spec.name]
+    return np.stack([arms[sides[i]][i % 2] for i in range(4)], axis=1)
+
+
 def save_sequence(path, r: Retargeted, body: np.ndarray | None = None, meta: dict | None = None) -> None:
     """Write ``r`` to ``path`` (.npz) atomically: arrays ``q``, ``raw``, ``driven``, ``key_points``,
     ``times``, ``body`` (the agent's own key points at ``q``, if given) and ``meta`` (JSON text)."""

@@ -37,6 +37,8 @@ from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.training.runfolder import RunFolder
 from mirrorlab.learning.understanding import KINDS, READS, PixelReader, UnderstandingNet
 from mirrorlab.envs import get_agent
+from mirrorlab.human.arms import GEOMETRY, KEY_POINT_SIDES
+from mirrorlab.human.motion import arm_key_points
 from mirrorlab.training.loop import cpu_seconds, device
 
 
@@ -54,6 +56,25 @@ def point_errors(pred: np.ndarray, true: np.ndarray, agent) -> dict[str, float]:
     else:
         d, names = np.abs(pred - true), agent.joints
     errors = {name: float(d[:, i].mean()) for i, name in enumerate(names)}
+    errors["mean"] = float(d.mean())
+    return errors
+
+
+ARM_POINT_NAMES = {agent: tuple(f"{side}_{part}" for side, part in zip(sides, ("elbow", "wrist") * 2))
+                   for agent, sides in KEY_POINT_SIDES.items()}
+"""each agent's elbows and wrists by name, in its key-point order: the points of :func:`arm_point_errors_mm`"""
+
+
+def arm_point_errors_mm(pred: np.ndarray, true: np.ndarray, agent) -> dict[str, float] | None:
+    """For an agent whose state is joint angles and who has arms (Pepper): the mean error per elbow and wrist
+    in millimetres between the poses at ``pred`` and at ``true`` (N, n_joints, radians), plus ``"mean"``, by the
+    arms' forward kinematics (:func:`mirrorlab.human.motion.arm_key_points`). An angle's error says little
+    near a singularity (ElbowYaw with the elbow straight moves no point); the points' say what a reader gets
+    wrong in space. None for an agent measured in key points already, or without arms."""
+    if agent.features == "key_points" or agent.name not in GEOMETRY:
+        return None
+    d = np.linalg.norm(arm_key_points(agent, pred) - arm_key_points(agent, true), axis=-1) * 1000.0  # (N, 4)
+    errors = {name: float(d[:, i].mean()) for i, name in enumerate(ARM_POINT_NAMES[agent.name])}
     errors["mean"] = float(d.mean())
     return errors
 
@@ -84,8 +105,10 @@ def predict(net: UnderstandingNet, images: np.ndarray, batch: int = 4096, partne
 def log_columns(agent) -> list[str]:
     unit = error_unit(agent)
     names = agent.key_points if agent.features == "key_points" else agent.joints
+    in_mm = ([] if agent.features == "key_points" or agent.name not in GEOMETRY
+             else [f"val_error_{n}_mm" for n in (*ARM_POINT_NAMES[agent.name], "mean")])  # arm_point_errors_mm's
     return (["epoch", "time_s", "train_mse", "val_mse"] + [f"val_error_{n}_{unit}" for n in names]
-            + [f"val_error_mean_{unit}"])
+            + [f"val_error_mean_{unit}"] + in_mm)
 
 
 def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, batch: int = 1024,
@@ -186,13 +209,16 @@ def train_understanding(dataset: str | Path, out: str | Path, epochs: int = 20, 
                     val_true = val_split.states
                 val_mse = float(np.mean((val_pred - val_true) ** 2))
                 errors = point_errors(val_pred, val_true, agent)
+                errors_mm = arm_point_errors_mm(val_pred, val_true, agent)
                 unit = error_unit(agent)
                 row = {"epoch": epoch, "time_s": round(elapsed0 + time.perf_counter() - start, 1),
                        "train_mse": total / count, "val_mse": val_mse,
-                       **{f"val_error_{k}_{unit}": v for k, v in errors.items()}}
+                       **{f"val_error_{k}_{unit}": v for k, v in errors.items()},
+                       **{f"val_error_{k}_mm": v for k, v in (errors_mm or {}).items()}}
                 if val_mse < best_val:
                     best_val = val_mse
                     folder.save_best(checkpoint({"val_mse": val_mse, "val_errors": errors, "unit": unit,
+                                                 **({"val_errors_mm": errors_mm} if errors_mm else {}),
                                                  **({"val_errors_own": val_own} if val_own is not None else {})}))
                 folder.save_last(checkpoint({"optimizer": opt.state_dict(), "rng": generator.get_state(),
                                              "best_val_mse": best_val}))

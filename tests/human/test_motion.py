@@ -14,7 +14,9 @@ from mirrorlab.human import pepper_retarget
 
 from mirrorlab.dance import measures
 from mirrorlab.envs import get_agent
+from mirrorlab.envs.poses import pose_pool
 from mirrorlab.envs.world import PybulletWorld
+from mirrorlab.training.understanding_training import arm_point_errors_mm, log_columns
 from mirrorlab.core.errors import MirrorlabError
 
 AGENTS = ("humanoid", "pepper")
@@ -344,3 +346,31 @@ def test_the_one_frame_behind_baseline_on_the_agents_own_bodies():
     assert b_half["joint_error_rad"] == pytest.approx(expected, abs=1e-4)
     torso = dance.behind_baseline(motion.clip_targets("dance_a", "humanoid", speed=1.0))
     assert 20 < torso["wrist_error_mm"] < 100  # the human's own is 48 mm at 60 Hz
+
+
+@pytest.mark.parametrize("agent", ["humanoid", "pepper"])
+def test_arm_key_points_are_the_models_elbows_and_wrists(agent):
+    """The analytic forward kinematics put the elbows and wrists where pybullet's model has them (its key-point
+    links), on visited poses of each agent, to within a few millimetres."""
+    q = pose_pool(get_agent(agent), "test").q[:20].astype(np.float64)
+    ours, models = motion.arm_key_points(agent, q), dance.body_key_points(agent, q)
+    origin = models - ours  # the two frames may differ by a fixed offset (where the model's torso stands)
+    assert np.abs(origin - origin[0]).max() < 0.005
+    assert np.abs(np.diff(ours, axis=0)).max() > 0.01  # the poses do differ
+
+
+def test_pepper_reader_errors_in_millimetres_see_through_the_elbow_singularity():
+    """Pepper's reader errors in mm: none for the true pose; an ElbowYaw error with the elbow straight moves no
+    point (its radians overstate it), and the same error with the elbow bent moves the wrist."""
+    pepper = get_agent("pepper")
+    yaw, roll = pepper.joints.index("LElbowYaw"), pepper.joints.index("LElbowRoll")
+    true = np.tile(np.asarray(pepper.start_pose, dtype=np.float64), (2, 1))
+    true[0, roll], true[1, roll] = -0.0, -1.2  # straight (Pepper's left elbow rolls negative), bent
+    off = true.copy()
+    off[:, yaw] += 0.5
+    assert arm_point_errors_mm(true, true, pepper)["mean"] == 0.0
+    straight = arm_point_errors_mm(off[:1], true[:1], pepper)
+    bent = arm_point_errors_mm(off[1:], true[1:], pepper)
+    assert straight["left_wrist"] < 1.0 < 20.0 < bent["left_wrist"]
+    assert set(f"val_error_{k}_mm" for k in bent) <= set(log_columns(pepper))
+    assert arm_point_errors_mm(true, true, get_agent("humanoid")) is None  # the torso is read in key points
