@@ -27,7 +27,7 @@ from mirrorlab.learning.networks import NETWORKS, PixelPolicyNet
 from mirrorlab.learning.loaders import load_policy
 from mirrorlab.learning.ppo import Policy
 from mirrorlab.control.ceiling import torque_action
-from mirrorlab.envs import get_agent
+from mirrorlab.envs.humanoid_body import humanoid_body
 from mirrorlab.envs.world import PybulletWorld
 
 
@@ -95,10 +95,11 @@ class ComputedTorqueTeacher(ControllerTeacher):
     Input: ``joint_state`` (B, 12: joint angles, rad, then speeds, rad/s), ``target_joints`` (B, 6, rad).
     Output: action means (B, 6) in [-1, 1], value (B,) zeros."""
 
-    def __init__(self, time_constant: float = 1.0):
+    def __init__(self, time_constant: float = 1.0, body: str = "thesis"):
         super().__init__()
-
-        self.world, self.time_constant = PybulletWorld(get_agent("humanoid")), float(time_constant)
+        # the body's own model and motors: the dance's torso (64 N m) asks a quarter of the thesis's action
+        # for the same torque
+        self.world, self.time_constant = PybulletWorld(humanoid_body(body)), float(time_constant)
         # PPO asks for the same rollout frames once per epoch; the controller is a pure function of a frame,
         # and one inverse-dynamics call (~17 us) costs more than looking a frame up, so each frame's action is
         # kept until the memo holds a few rollouts' worth
@@ -171,17 +172,19 @@ def env_features(env: str, env_kwargs: dict) -> str:
     return env_kwargs.get("features") or mirror_envs.get_agent(env).features
 
 
-def load_teacher(path: str | Path, env: str, features: str | None = None) -> torch.nn.Module:
+def load_teacher(path: str | Path, env: str, features: str | None = None, body: str | None = None) -> torch.nn.Module:
     """The teacher of the ``teacher`` setting: a state-only policy trained on ``env``, on the
     student's features (a plain :class:`Policy`) or, for a key-point student, on joint angles
     (wrapped in :class:`JointSpaceTeacher`); or, named :data:`COMPUTED_TORQUE`, the torso's
-    :class:`ComputedTorqueTeacher`, the reacher's :class:`ArmatureTeacher` or Pepper's
-    :class:`ProportionalTeacher`. Frozen, in eval mode."""
+    :class:`ComputedTorqueTeacher` (for the run's ``body``: the thesis's torso, or the dance's), the reacher's
+    :class:`ArmatureTeacher` or Pepper's :class:`ProportionalTeacher`. Frozen, in eval mode."""
     if str(path) == COMPUTED_TORQUE:
         controllers = {"reacher": ArmatureTeacher, "humanoid": ComputedTorqueTeacher, "pepper": ProportionalTeacher}
         if env not in controllers:
             raise MirrorlabError(f"teacher {COMPUTED_TORQUE} is the reacher's, the torso's or Pepper's controller, "
                                  f"not {env}'s: give a checkpoint of a {env} run")
+        if env == "humanoid":
+            return ComputedTorqueTeacher(body=body or "thesis").eval()
         return controllers[env]().eval()
     teacher, ckpt = load_policy(path, {"env": env})
     if issubclass(NETWORKS[ckpt["approach"]], PixelPolicyNet):

@@ -357,6 +357,26 @@ def test_the_computed_torque_teacher_is_the_ceilings_controller_on_the_privilege
     assert len(err.splitlines()) == 1 and "computed-torque" in err and not (tmp_path / "x").exists()
 
 
+def test_the_dance_bodys_teacher_is_its_own_bodys_controller():
+    """teacher=computed-torque on the dance's torso (body=dance, 64 N m) asks the torques of the same
+    acceleration in that body's action units: a quarter of the thesis's action wherever neither is clipped
+    (the same model and damping, four times the torque per unit action)."""
+    from mirrorlab.training.kickstart import COMPUTED_TORQUE, load_teacher
+
+    x = _humanoid_random_movement(("joint_state", "target_joints"), 40)
+    x["joint_state"][:, 6:] = 0.0  # at rest,
+    x["target_joints"] = x["joint_state"][:, :6] + 0.002  # 2 mrad from the target: most actions unclipped
+    thesis, dance = load_teacher(COMPUTED_TORQUE, "humanoid")(x)[0], load_teacher(COMPUTED_TORQUE, "humanoid",
+                                                                                    body="dance")(x)[0]
+    free = thesis.abs() < 0.99
+    assert free.float().mean() > 0.5 and thesis[free].abs().max() > 0.01
+    torch.testing.assert_close(dance[free], thesis[free] / 4, rtol=1e-4, atol=1e-6)
+    x["target_joints"] = x["joint_state"][:, :6] + 0.05  # further: the thesis's motors clip, the dance's less
+    clipped = [(t(x)[0].abs() > 0.999).float().mean() for t in (load_teacher(COMPUTED_TORQUE, "humanoid"),
+                                                                 load_teacher(COMPUTED_TORQUE, "humanoid", body="dance"))]
+    assert clipped[0] > clipped[1]
+
+
 def test_a_shipped_checkpoint_cannot_resume_and_says_so(tmp_path):
     """A slim checkpoint (data/'s, without the optimiser's state) in a run folder: --resume is a one-line error,
     not a KeyError deep in the optimiser."""
