@@ -21,7 +21,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from mirrorlab.core.errors import MirrorlabError, unknown_name
-from mirrorlab.envs.moving import parse_moving
+from mirrorlab.envs.moving import TRAINING_SEQUENCES, parse_moving
 from mirrorlab.learning.networks import TRACKING_APPROACHES
 from mirrorlab.training.kickstart import COMPUTED_TORQUE
 from mirrorlab.training.loop import VECTOR_MODES
@@ -172,6 +172,7 @@ def ppo_settings() -> dict:
         "teacher_coef": weight, "teacher_still": boolean, "vector": one_of("vector mode", VECTOR_MODES), "test_every": count,
         "test_episodes": count, "test_poses": whole(0), "retry_missed": real(least=0, below=1),
         "train_episode_frames": whole(0), "best_by": one_of("best_by", BEST_BY), "moving": parse_moving,
+        "train_sequences": one_of("train_sequences", TRAINING_SEQUENCES),
     }
 
 

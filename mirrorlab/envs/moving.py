@@ -22,7 +22,8 @@ from collections import deque
 
 import numpy as np
 
-from mirrorlab.core.errors import MirrorlabError
+from mirrorlab.core.errors import MirrorlabError, unknown_name
+from mirrorlab.envs.sequences import BOTH, SYNTHETIC
 
 STILL = math.inf
 """n = infinity: the target never advances (a still target, drawn from a sequence)"""
@@ -117,7 +118,10 @@ def tracking_dims(key: str, feature_dim: int) -> int:
 # --- training on moving targets (the curriculum's ``moving`` setting) --------------------------------------------------------
 
 TRAIN_SEQUENCES = "train"
-"""the sequence pool training draws from (the test pool is the tracking evaluation's)"""
+"""the sequence pool training draws from by default (the test pool is the tracking evaluation's)"""
+TRAINING_SEQUENCES = (TRAIN_SEQUENCES, SYNTHETIC, BOTH)
+"""the pools a training run's moving targets may come from (the setting ``train_sequences``): the agent's own
+random movement, synthetic motion at a dance's speed (:mod:`mirrorlab.envs.synthetic_motion`), or both"""
 
 
 def parse_moving(text: str):
@@ -138,15 +142,21 @@ def parse_moving(text: str):
     return rates if len(rates) > 1 else rates[0]
 
 
-def training_env_kwargs(moving, retry_missed: float = 0.0) -> dict:
+def training_env_kwargs(moving, retry_missed: float = 0.0, sequences: str = TRAIN_SEQUENCES) -> dict:
     """The training envs' moving-target kwargs for the setting ``moving`` (None: none):
-    ``{"moving": rates, "sequences": "train"}``. Like ``retry_missed`` they are a training
-    curriculum, not the task, so they stay out of a run's ``env_kwargs``. A bad value, or
-    ``retry_missed`` beside it (a still-target curriculum), is a one-line error."""
+    ``{"moving": rates, "sequences": sequences}``, ``sequences`` one of :data:`TRAINING_SEQUENCES` (the
+    setting ``train_sequences``). Like ``retry_missed`` they are a training curriculum, not the task, so they
+    stay out of a run's ``env_kwargs``. A bad value, ``retry_missed`` beside it (a still-target curriculum), or
+    ``sequences`` other than the train pool without ``moving``, is a one-line error."""
+    if sequences not in TRAINING_SEQUENCES:
+        raise unknown_name("train_sequences", sequences, TRAINING_SEQUENCES)
     if moving is None:
+        if sequences != TRAIN_SEQUENCES:
+            raise MirrorlabError(f"train_sequences={sequences} chooses the moving targets' sequences: set moving too, "
+                                 f"e.g. --set moving=inf,30,10,3,1")
         return {}
     rates = check_moving(moving)
     if retry_missed:
         raise MirrorlabError(f"moving {moving!r} and retry_missed {retry_missed}: retry_missed is for still targets; "
                              f"set retry_missed=0 with moving targets")
-    return {"moving": rates if len(rates) > 1 else rates[0], "sequences": TRAIN_SEQUENCES}
+    return {"moving": rates if len(rates) > 1 else rates[0], "sequences": sequences}

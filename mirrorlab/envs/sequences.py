@@ -31,10 +31,12 @@ from pathlib import Path
 
 import numpy as np
 
+from mirrorlab.envs import get_agent
 from mirrorlab.envs.body import AgentSpec
 from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.envs.poses import once
 from mirrorlab.core.paths import DATA
+from mirrorlab.envs.synthetic_motion import DANCE_SPEED, HOLD, synthetic_sequence
 from mirrorlab.envs.world import PybulletWorld
 
 SEQUENCE_SEEDS = {"train": 10, "test": 11}
@@ -45,6 +47,13 @@ SEQUENCE_FRAMES = 300
 """poses (frames of movement) per sequence of a named pool"""
 SEQUENCE_HOLD = 10
 """frames each random action is held (as in the pose pools)"""
+SYNTHETIC = "synthetic"
+"""the pool of synthetic motion at a dance's speed (:mod:`mirrorlab.envs.synthetic_motion`), for training only:
+:data:`SEQUENCE_COUNT` sequences of :data:`SEQUENCE_FRAMES` poses, seed :data:`SYNTHETIC_SEED`, made on demand"""
+SYNTHETIC_SEED = 13
+"""the synthetic pool's seed (12 is the lead rule's validation movement)"""
+BOTH = "train+synthetic"
+"""the train pool and the synthetic pool together, a tracker's practice at both the body's speed and a dance's"""
 
 
 @dataclass
@@ -136,6 +145,16 @@ def record_sequences(agent: AgentSpec, count: int, frames: int, seed: int, hold:
     return SequenceSet(agent.name, q.astype(np.float32), meta)
 
 
+def synthetic_sequences(agent: AgentSpec, count: int, frames: int, seed: int, speed: float = DANCE_SPEED,
+                        hold: int = HOLD) -> SequenceSet:
+    """``count`` synthetic sequences of ``frames`` poses at a mean joint speed of about ``speed`` rad/s; sequence i
+    is :func:`mirrorlab.envs.synthetic_motion.synthetic_sequence` with seed ``(seed, i)``."""
+    q = np.stack([synthetic_sequence(agent, frames, (seed, i), speed, hold) for i in range(count)])
+    meta = {"seed": seed, "hold": hold, "frames": frames, "speed": speed,
+            "source": "synthetic: smooth random joint paths at a dance's speed"}
+    return SequenceSet(agent.name, q.astype(np.float32), meta)
+
+
 def sequence_meta(split: str) -> dict:
     """The metadata a named sequence pool's file must carry."""
     return {"seed": SEQUENCE_SEEDS[split], "hold": SEQUENCE_HOLD, "frames": SEQUENCE_FRAMES,
@@ -153,6 +172,9 @@ def make_named_sequences(agent: AgentSpec, split: str) -> SequenceSet:
 
 
 def _named_sequences(agent: AgentSpec, split: str) -> SequenceSet:
+    # the named pools are the thesis body's movement whichever body asks (the dance's torso included): a pool is
+    # made once per process and name, so it must not depend on which body asked first
+    agent = get_agent(agent.name)
     agent_name, path = agent.name, sequence_path(agent.name, split)
     if not path.is_file():
         return make_named_sequences(agent, split)
@@ -164,10 +186,22 @@ def _named_sequences(agent: AgentSpec, split: str) -> SequenceSet:
     return pool
 
 
+def _synthetic_pool(agent: AgentSpec) -> SequenceSet:
+    agent = get_agent(agent.name)  # joint ranges and frame time are every body's of that agent
+    return synthetic_sequences(agent, SEQUENCE_COUNT, SEQUENCE_FRAMES, SYNTHETIC_SEED)
+
+
 def sequence_pool(agent: AgentSpec, sequences: str | Path) -> SequenceSet:
-    """The sequence pool named ``"train"`` or ``"test"``, or loaded from an ``.npz`` path."""
+    """The sequence pool named ``"train"`` or ``"test"`` (random movement), :data:`SYNTHETIC` or :data:`BOTH`
+    (the train pool's sequences, then the synthetic pool's), or loaded from an ``.npz`` path."""
     if isinstance(sequences, str) and sequences in SEQUENCE_SEEDS:
         return once(("sequences", agent.name, sequences), lambda: _named_sequences(agent, sequences))
+    if sequences == SYNTHETIC:
+        return once(("sequences", agent.name, SYNTHETIC), lambda: _synthetic_pool(agent))
+    if sequences == BOTH:
+        train, synthetic = sequence_pool(agent, "train"), sequence_pool(agent, SYNTHETIC)
+        return SequenceSet(agent.name, np.concatenate([train.q, synthetic.q]), {"source": BOTH})
     if isinstance(sequences, (str, Path)) and str(sequences).endswith(".npz"):
         return SequenceSet.load(sequences, agent)
-    raise MirrorlabError(f"unknown sequence set {sequences!r}: use 'train', 'test' or a path to a .npz sequence file")
+    raise MirrorlabError(f"unknown sequence set {sequences!r}: use 'train', 'test', {SYNTHETIC!r}, {BOTH!r} or a "
+                         f"path to a .npz sequence file")

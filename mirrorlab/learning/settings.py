@@ -71,6 +71,10 @@ class Curriculum:
     rates, one drawn per episode (:data:`mirrorlab.envs.moving.MOVING_SCHEDULE`). None: still targets from the
     pose pool. The periodic tests keep still poses, so best.pt compares with the static runs'
     (:func:`mirrorlab.envs.moving.training_env_kwargs`)"""
+    train_sequences: str = "train"
+    """where ``moving``'s sequences come from: "train" (the agent's own random movement), "synthetic" (smooth
+    random joint paths at a dance's speed, :mod:`mirrorlab.envs.synthetic_motion`) or "train+synthetic" (both);
+    never a clip (:data:`mirrorlab.envs.moving.TRAINING_SEQUENCES`)"""
 
 
 @dataclass(frozen=True)

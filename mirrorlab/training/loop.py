@@ -158,7 +158,7 @@ def train(spec: RunSpec | None = None, *, progress: bool = True, command: str | 
     envs = make_envs(env, config.num_envs, harness.vector,
                      wrappers=training_wrappers(curriculum.retry_missed, curriculum.train_episode_frames),
                      obs_keys=train_obs_keys(approach, settings, teacher_keys), **env_kwargs,
-                     **training_env_kwargs(curriculum.moving, curriculum.retry_missed))
+                     **training_env_kwargs(curriculum.moving, curriculum.retry_missed, curriculum.train_sequences))
     test_env = mirror_envs.make(env, obs_keys=APPROACHES[approach].obs_keys, **env_kwargs)
     policy = build_policy(approach, envs.single_observation_space, envs.single_action_space, settings).to(dev)
     if ckpt is None and ext.init_pixels:

@@ -48,7 +48,8 @@ def check_settings(settings: Settings, approach: str) -> None:
         raise MirrorlabError("best_by=poses needs periodic test poses: set test_poses to a positive number")
     curriculum = settings.curriculum
     training_wrappers(curriculum.retry_missed, curriculum.train_episode_frames)  # checks the curriculum's values
-    training_env_kwargs(curriculum.moving, curriculum.retry_missed)  # moving targets: a bad rate is a one-line error
+    # moving targets: a bad rate or pool is a one-line error
+    training_env_kwargs(curriculum.moving, curriculum.retry_missed, curriculum.train_sequences)
     if ext.init_pixels and not issubclass(APPROACHES[approach], PixelPolicyNet):
         raise MirrorlabError(f"init_pixels is for the pixel approaches (semi-modular, combined): the {approach} "
                              f"network has no convolutions")
