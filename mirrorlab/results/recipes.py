@@ -81,13 +81,16 @@ class Recipe:
 # --- the recipes --------------------------------------------------------------------------------------------
 
 def _train(env: str, frames: int, approach: str = "modular", reward: str = "velocity", targets: str = "visited",
-           features: str | None = None, **overrides) -> dict:
+           features: str | None = None, body: str | None = None, **overrides) -> dict:
     """``train``'s settings: the tuned preset, one process (``vector=sync``: stepping the envs in the
-    training process keeps a stage on the one core its job was given)."""
+    training process keeps a stage on the one core its job was given); ``body``: the torso's, "dance" for its
+    dance body."""
     settings = {"env": env, "approach": approach, "preset": "tuned", "frames": frames, "reward": reward,
                 "targets": targets, "overrides": {"vector": "sync", **overrides}}
     if features:
         settings["features"] = features
+    if body:
+        settings["body"] = body
     return settings
 
 
@@ -177,6 +180,18 @@ HUMANOID_TRACKING = Recipe(
     checkpoint="last.pt", seeds=(0,),
     about="Table 10's humanoid tracking row: the humanoid row's policy grown to read the target's velocity, trained "
           "on moving targets, kickstarted by the torso's computed-torque controller")
+# the dance's tracker: the dance's torso (body=dance, 64 N m), the tracking network from scratch, kickstarted on every
+# frame by that body's computed-torque controller, on moving targets of its random movement and of synthetic motion
+# at a dance's speed (train_sequences, mirrorlab.envs.synthetic_motion), never a clip: on the synthetic pool it
+# follows dance_a twice as close as on random movement alone (docs/experiments.md, "The dance's tracker")
+HUMANOID_DANCE_TRACKING = Recipe(
+    "humanoid-dance-tracking",
+    (Stage("policy", "train", _train("humanoid", 500_000, "tracking", reward="velocity-distance", body="dance",
+                                     lr=3e-4, gamma=0.99, moving=MOVING_SCHEDULE, train_sequences="train+synthetic",
+                                     teacher="computed-torque", teacher_coef=10.0)),),
+    checkpoint="last.pt", seeds=(0,),
+    about="the dance's tracker on the dance's torso (64 N m): trained on random and synthetic motion at a dance's "
+          "speed, kickstarted by that body's computed-torque controller")
 # Pepper's tracker: its still-target policy points the right way but closes a gap about ten times too slowly to
 # be at a target moving every frame (position control reaches a commanded angle within the frame, so a gain-1
 # controller is). So it is the reacher's design: the residual tracking network holding pepper-random's policy
@@ -298,7 +313,7 @@ REWARD_ALONE = (REACHER_MODULAR_ALONE, REACHER_SEMI_MODULAR_ALONE, REACHER_COMBI
 RECIPES: dict[str, Recipe] = {r.name: r for r in (
     REACHER_UNDERSTANDING, REACHER_TARGET_READER, REACHER_MODULAR, REACHER_SEMI_MODULAR, REACHER_COMBINED,
     REACHER_TRACKING, HUMANOID_TAUGHT, HUMANOID_TRACKING, PEPPER_RANDOM, PEPPER_TRACKING, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS,
-    HUMANOID_HUMAN_UNDERSTANDING, PEPPER_HUMAN_UNDERSTANDING, *REWARD_ALONE)}
+    HUMANOID_HUMAN_UNDERSTANDING, PEPPER_HUMAN_UNDERSTANDING, *REWARD_ALONE, HUMANOID_DANCE_TRACKING)}
 """every recipe, by name"""
 
 
