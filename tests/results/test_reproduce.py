@@ -31,7 +31,7 @@ def test_table_8_has_the_five_reacher_rows():
 
 SHIPPED = sorted({r.recipe for r in EVALUATED_ROWS} | {"reacher-understanding", "reacher-tracking", "humanoid-tracking",
                                              "pepper-tracking", "humanoid-human-understanding",
-                                             "pepper-human-understanding"})
+                                             "pepper-human-understanding", "humanoid-dance-tracking"})
 
 
 SHIPPED_SEEDS = [(name, seed) for name in SHIPPED for seed in RECIPES[name].seeds
