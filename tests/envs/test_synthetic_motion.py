@@ -26,7 +26,8 @@ def test_the_synthetic_pool_moves_at_a_dances_speed_inside_the_limits(name):
     assert (pool.q >= low + inner).all() and (pool.q <= high - inner).all()
     speed = _speeds(agent, pool.q)
     assert speed.mean() == pytest.approx(DANCE_SPEED, rel=0.05)
-    assert speed.mean() > 3 * _speeds(agent, seqs.sequence_pool(agent, "train").q).mean()  # random movement's is slower
+    # the random movement of the tracking test pool (shipped: nothing to record) is much slower
+    assert speed.mean() > 3 * _speeds(agent, seqs.sequence_pool(agent, "test").q).mean()
     dt = agent.physics.timestep * agent.physics.frame_skip
     acceleration = np.abs(np.diff(pool.q.astype(np.float64), 2, axis=1)) / dt ** 2
     assert acceleration.max() < 600.0  # rad/s^2: smooth; a jump of 0.3 rad in one of the torso's frames is 1,100

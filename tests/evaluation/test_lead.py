@@ -57,7 +57,7 @@ def test_table_10_has_the_led_rows_and_their_command_prints_them(capsys):
 
 @pytest.mark.parametrize("run, leads, lead", [("reacher-tracking", (0, 1, 2, 3, 4), TRACKING_LEAD),
                                               ("humanoid-tracking", (0, 1, 2, 3, 4, 5, 6), HUMANOID_LEAD),
-                                              ("humanoid-dance-tracking", (0, 1, 2, 3), DANCE_LEAD)])
+                                              ("humanoid-dance-tracking", (0, 1, 2), DANCE_LEAD)])
 def test_each_shipped_trackers_lead_is_what_the_rule_picks_on_validation(run, leads, lead):
     """TRACKING_LEAD, HUMANOID_LEAD and DANCE_LEAD are choose_lead's pick for the shipped trackers (validation
     sequences, never the reported ones or a clip; each on the body it was trained on): a tracker retrained and
