@@ -198,9 +198,9 @@ def sequence_pool(agent: AgentSpec, sequences: str | Path) -> SequenceSet:
         return once(("sequences", agent.name, sequences), lambda: _named_sequences(agent, sequences))
     if sequences == SYNTHETIC:
         return once(("sequences", agent.name, SYNTHETIC), lambda: _synthetic_pool(agent))
-    if sequences == BOTH:
-        train, synthetic = sequence_pool(agent, "train"), sequence_pool(agent, SYNTHETIC)
-        return SequenceSet(agent.name, np.concatenate([train.q, synthetic.q]), {"source": BOTH})
+    if sequences == BOTH:  # made once a process, as its parts are: each training env asks for it
+        return once(("sequences", agent.name, BOTH), lambda: SequenceSet(agent.name, np.concatenate(
+            [sequence_pool(agent, "train").q, sequence_pool(agent, SYNTHETIC).q]), {"source": BOTH}))
     if isinstance(sequences, (str, Path)) and str(sequences).endswith(".npz"):
         return SequenceSet.load(sequences, agent)
     raise MirrorlabError(f"unknown sequence set {sequences!r}: use 'train', 'test', {SYNTHETIC!r}, {BOTH!r} or a "

@@ -155,25 +155,33 @@ def _side_columns(spec, side: str) -> list[int]:
     return [spec.joints.index(side[0].upper() + j) for j in ("ShoulderPitch", "ShoulderRoll", "ElbowYaw", "ElbowRoll")]
 
 
+def _arms(agent, q: np.ndarray, what: str) -> tuple:
+    """(spec, {side: (elbow, wrist)}): ``agent``'s elbows and wrists (T, 3 each, metres) at joint angles ``q``
+    (T, n_joints, rad) by the arms' forward kinematics; an agent without arms is a one-line error naming ``what``
+    needed them."""
+    spec = get_agent(agent) if isinstance(agent, str) else agent
+    if spec.name not in GEOMETRY:
+        raise MirrorlabError(f"{spec.name} has no arms {what}: use humanoid or pepper")
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    fk = humanoid_fk if spec.name == "humanoid" else pepper_fk
+    return spec, {side: fk(q[:, _side_columns(spec, side)], side) for side in SIDES}
+
+
 def arm_from_agent(agent, q: np.ndarray, dt: float = 1 / 60) -> ArmPose:
     """The human arm pose that mimics ``agent`` at joint angles ``q`` (T, n_joints): each of the agent's
     upper arms and forearms points the human's the same way (the inverse of :func:`retarget` where no
     limit is hit: retargeting it gives ``q`` back). For pictures of a human in poses the agent can take:
     the human understanding dataset. ``times``: frames ``dt`` s apart."""
-    spec = get_agent(agent) if isinstance(agent, str) else agent
-    if spec.name not in GEOMETRY:
-        raise MirrorlabError(f"{spec.name} has no arms for a human to mimic: use humanoid or pepper")
-    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
-    fk = humanoid_fk if spec.name == "humanoid" else pepper_fk
+    spec, arms = _arms(agent, q, "for a human to mimic")
     unit = lambda v: v / np.linalg.norm(v, axis=1, keepdims=True)  # noqa: E731
     parts = []
     for side in SIDES:
-        elbow, wrist = fk(q[:, _side_columns(spec, side)], side)
+        elbow, wrist = arms[side]
         shoulder = np.asarray(GEOMETRY[spec.name][side].shoulder)
         # agent frame -> skeleton frame (SKELETON_TO_AGENT is a rotation: its inverse is its transpose)
         upper, forearm = unit(elbow - shoulder) @ SKELETON_TO_AGENT, unit(wrist - elbow) @ SKELETON_TO_AGENT
         parts += list(arm_from_directions(upper, forearm))
-    return ArmPose(parts[0], parts[1], parts[2], parts[3], np.arange(len(q)) * dt)
+    return ArmPose(parts[0], parts[1], parts[2], parts[3], np.arange(len(elbow)) * dt)
 
 
 def arm_key_points(agent, q: np.ndarray) -> np.ndarray:
@@ -181,12 +189,7 @@ def arm_key_points(agent, q: np.ndarray) -> np.ndarray:
     arms' forward kinematics (:mod:`mirrorlab.human.arms`, the retargeting's), in the agent's key-point order
     (:data:`mirrorlab.human.arms.KEY_POINT_SIDES`: elbow, wrist, elbow, wrist). What an error in joint angles
     means in space: near a singularity (Pepper's ElbowYaw with the elbow straight) an angle moves no point."""
-    spec = get_agent(agent) if isinstance(agent, str) else agent
-    if spec.name not in GEOMETRY:
-        raise MirrorlabError(f"{spec.name} has no arms to measure: use humanoid or pepper")
-    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
-    fk = humanoid_fk if spec.name == "humanoid" else pepper_fk
-    arms = {side: fk(q[:, _side_columns(spec, side)], side) for side in SIDES}
+    spec, arms = _arms(agent, q, "to measure")
     sides = KEY_POINT_SIDES[spec.name]
     return np.stack([arms[sides[i]][i % 2] for i in range(4)], axis=1)
 

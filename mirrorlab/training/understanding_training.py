@@ -65,16 +65,23 @@ ARM_POINT_NAMES = {agent: tuple(f"{side}_{part}" for side, part in zip(sides, ("
 """each agent's elbows and wrists by name, in its key-point order: the points of :func:`arm_point_errors_mm`"""
 
 
+def _points_in_mm(agent) -> tuple[str, ...]:
+    """The elbows and wrists a reader of ``agent`` is scored on in mm: an agent whose state is joint angles and
+    who has arms (Pepper); none for one measured in key points already, or without arms."""
+    return () if agent.features == "key_points" or agent.name not in GEOMETRY else ARM_POINT_NAMES[agent.name]
+
+
 def arm_point_errors_mm(pred: np.ndarray, true: np.ndarray, agent) -> dict[str, float] | None:
     """For an agent whose state is joint angles and who has arms (Pepper): the mean error per elbow and wrist
     in millimetres between the poses at ``pred`` and at ``true`` (N, n_joints, radians), plus ``"mean"``, by the
     arms' forward kinematics (:func:`mirrorlab.human.motion.arm_key_points`). An angle's error says little
     near a singularity (ElbowYaw with the elbow straight moves no point); the points' say what a reader gets
     wrong in space. None for an agent measured in key points already, or without arms."""
-    if agent.features == "key_points" or agent.name not in GEOMETRY:
+    names = _points_in_mm(agent)
+    if not names:
         return None
     d = np.linalg.norm(arm_key_points(agent, pred) - arm_key_points(agent, true), axis=-1) * 1000.0  # (N, 4)
-    errors = {name: float(d[:, i].mean()) for i, name in enumerate(ARM_POINT_NAMES[agent.name])}
+    errors = {name: float(d[:, i].mean()) for i, name in enumerate(names)}
     errors["mean"] = float(d.mean())
     return errors
 
@@ -105,8 +112,7 @@ def predict(net: UnderstandingNet, images: np.ndarray, batch: int = 4096, partne
 def log_columns(agent) -> list[str]:
     unit = error_unit(agent)
     names = agent.key_points if agent.features == "key_points" else agent.joints
-    in_mm = ([] if agent.features == "key_points" or agent.name not in GEOMETRY
-             else [f"val_error_{n}_mm" for n in (*ARM_POINT_NAMES[agent.name], "mean")])  # arm_point_errors_mm's
+    in_mm = [f"val_error_{n}_mm" for n in (*_points_in_mm(agent), "mean")] if _points_in_mm(agent) else []
     return (["epoch", "time_s", "train_mse", "val_mse"] + [f"val_error_{n}_{unit}" for n in names]
             + [f"val_error_mean_{unit}"] + in_mm)
 
