@@ -169,7 +169,7 @@ def ppo_settings() -> dict:
         "init_policy": checkpoint_or_none, "init_pixels": checkpoint_or_none, "hidden": count,
         "separate_critic": boolean, "ortho_init": boolean, "reward_scale": positive,
         "bootstrap_truncation": boolean, "aux_target_coef": weight, "teacher": teacher_or_none,
-        "teacher_coef": weight, "teacher_still": boolean, "vector": one_of("vector mode", VECTOR_MODES), "test_every": count,
+        "teacher_coef": weight, "teacher_lead": weight, "teacher_still": boolean, "vector": one_of("vector mode", VECTOR_MODES), "test_every": count,
         "test_episodes": count, "test_poses": whole(0), "retry_missed": real(least=0, below=1),
         "train_episode_frames": whole(0), "best_by": one_of("best_by", BEST_BY), "moving": parse_moving,
         "train_sequences": one_of("train_sequences", TRAINING_SEQUENCES),

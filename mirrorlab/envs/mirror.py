@@ -52,7 +52,9 @@ from mirrorlab.envs.rewards import REWARDS, get_reward
 from mirrorlab.envs.sequences import sequence_pool
 
 OBS_KEYS = ("state", "target_state", "image", "target_image")
-PRIVILEGED_KEYS = ("joint_state", "target_joints")
+PRIVILEGED_KEYS = ("joint_state", "target_joints", "target_joint_velocity")
+"""what only a teacher reads: the body's joints, the target's joint angles and their velocity (rad per frame,
+:class:`~mirrorlab.envs.moving.TargetMotion` over the joint angles: what a controller that leads needs)"""
 FEATURES = ("key_points", "joint_angles")
 TARGET_SAMPLING = ("visited", "balanced", "uniform")
 
@@ -183,6 +185,7 @@ class MirrorEnv(gym.Env):
             "target_joints": gym.spaces.Box(-joint_high[:n], joint_high[:n], dtype=np.float32),
             "target_velocity": gym.spaces.Box(-np.inf, np.inf, shape=(f,), dtype=np.float32),
             "target_history": gym.spaces.Box(-np.inf, np.inf, shape=(HISTORY_FRAMES * f,), dtype=np.float32),
+            "target_joint_velocity": gym.spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float32),
         }
         self.observation_space = gym.spaces.Dict({k: spaces[k] for k in self.obs_keys})
 
@@ -202,6 +205,8 @@ class MirrorEnv(gym.Env):
         self.sequence, self.rate, self.target_index = 0, math.inf, 0
         self.motion = TargetMotion(f)  # the tracking inputs, from the target states shown
         self._tracks = bool(set(self.obs_keys) & set(TRACKING_KEYS))  # else the motion is not kept up to date
+        # the target's joint-angle velocity, for a teacher that leads (a privileged key: no policy reads it)
+        self.joint_motion = TargetMotion(n) if "target_joint_velocity" in self.obs_keys else None
 
     def _make_world(self, agent: AgentSpec):
         """The world the agent's body lives in (the backend seam): pybullet; Pepper's env can put NAOqi there."""
@@ -260,6 +265,8 @@ class MirrorEnv(gym.Env):
         (:class:`mirrorlab.training.curricula.RetryMissed` uses it); returns (observation, info) as ``reset`` does."""
         self.set_target(q)
         self.motion.reset(self.target_features)
+        if self.joint_motion is not None:
+            self.joint_motion.reset(self.target_q)
         self._frame = 0
         info = {"potential": self._potential}
         if self.moving is not None:
@@ -304,6 +311,8 @@ class MirrorEnv(gym.Env):
                 self.set_target(self.sequences.q[self.sequence, self.target_index])
         if self._tracks:
             self.motion.step(self.target_features)
+        if self.joint_motion is not None:
+            self.joint_motion.step(self.target_q)
         return self._observation(), reward, False, truncated, info
 
     def render(self):
@@ -374,6 +383,8 @@ class MirrorEnv(gym.Env):
             obs["joint_state"] = np.concatenate([q, qd]).astype(np.float32)
         if "target_joints" in self.obs_keys:
             obs["target_joints"] = self.target_q.astype(np.float32)
+        if self.joint_motion is not None:
+            obs["target_joint_velocity"] = self.joint_motion.velocity.astype(np.float32)
         if self._tracks:
             obs.update(self.motion.observation(self.obs_keys))
         return obs

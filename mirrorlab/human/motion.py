@@ -51,10 +51,12 @@ from mirrorlab.human.skeleton import SIDES, SKELETON_TO_AGENT, ArmPose, arm_from
 from mirrorlab.human.torso_path import torso_path
 from mirrorlab.human.torso_retarget import retarget_humanoid
 
-PATHS = ("frame-by-frame", "whole-clip")
-"""how :func:`retarget` chooses the torso's path: each frame's best pose on its own (what the tables and the
-shipped dance trackers were measured on), or the whole clip at once, continuous and within the body's speed and
-out of its own way (:func:`mirrorlab.human.torso_path.torso_path`). Pepper's is always chosen over the whole clip."""
+PATHS = ("frame-by-frame", "whole-clip", "nearest")
+"""how :func:`retarget` chooses the torso's path: each frame's pose by the retargeting formulas on its own (what
+the tables and the torso's first trackers were measured on); the whole clip at once, continuous and within the
+body's speed and out of its own way (:func:`mirrorlab.human.torso_path.torso_path`); or each frame's nearest pose
+to the human on its own, out of the body's way but with no bound on its steps (the same solver with no cost on
+steps: the likeness a continuous path is held to). Pepper's is always chosen over the whole clip."""
 
 
 @dataclass(frozen=True)
@@ -141,10 +143,13 @@ def retarget(arm: ArmPose, agent, path: str = "frame-by-frame") -> Retargeted:
             max_step = None if speeds is None or frame <= 0 else np.asarray(speeds, dtype=np.float64)[cols] * frame
             r, c = retarget_pepper(d, f, side, ranges[cols], rest_yaw=spec.start_pose[cols[2]], max_step=max_step)
         raw[:, cols], q[:, cols], driven[cols] = r, c, True
-    if spec.name == "humanoid" and path == "whole-clip":
+    if spec.name == "humanoid" and path != "frame-by-frame":
         directions = {side: tuple(v @ SKELETON_TO_AGENT.T for v in arm.directions(side)) for side in SIDES}
-        step = np.full(spec.n_joints, spec.actuator.free_speed * frame)
-        raw, q = torso_path(directions, {side: arm.elbow(side) for side in SIDES}, ranges, step)
+        elbows = {side: arm.elbow(side) for side in SIDES}
+        if path == "whole-clip":
+            raw, q = torso_path(directions, elbows, ranges, np.full(spec.n_joints, spec.actuator.free_speed * frame))
+        else:  # nearest: no continuity, no speed bound
+            raw, q = torso_path(directions, elbows, ranges, np.full(spec.n_joints, np.inf), continuity=0.0, overspeed=0.0)
     return Retargeted(spec.name, q, raw, driven, human_targets(arm, spec.name), arm.times.copy())
 
 

@@ -155,13 +155,16 @@ def limit_steps(q: np.ndarray, max_step: np.ndarray, low: np.ndarray, high: np.n
     return out
 
 
-def torso_path(directions: dict, elbow: dict, ranges: np.ndarray, max_step: np.ndarray, steps: int = PATH_STEPS) -> tuple[np.ndarray, np.ndarray]:
+def torso_path(directions: dict, elbow: dict, ranges: np.ndarray, max_step: np.ndarray, steps: int = PATH_STEPS,
+               continuity: float = TORSO_PATH_CONTINUITY, overspeed: float = TORSO_OVERSPEED) -> tuple[np.ndarray, np.ndarray]:
     """The torso's (T, 6) target angles for a whole clip: raw (the chosen solutions before clamping: the
     clip's demand) and the path (within the limits, continuous, out of the body's way), radians.
 
     ``directions``: side -> (upper, forearm), the human's unit directions (T, 3) each in the agents' frame;
     ``elbow``: side -> the human's elbow angles (T,); ``ranges``: (6, 2) limits; ``max_step``: (6,) the most a
     joint moves in one frame (rad: its free speed times the frame). The steps are in the module's docstring.
+    ``continuity`` and ``overspeed`` (m^2/rad^2) weigh the steps against the distances; both 0 with an infinite
+    ``max_step`` gives each frame's nearest pose on its own, out of the body's way (the likeness's bound).
     """
     low, high = ranges[:, 0], ranges[:, 1]
     want, raws = [], []
@@ -202,8 +205,8 @@ def torso_path(directions: dict, elbow: dict, ranges: np.ndarray, max_step: np.n
     raw = np.stack([np.concatenate([raws[0][a], raws[1][b]], 1) for a, b in pairings], 1)  # (T, 4, 6)
     offered = raw.clip(low, high)
     cost = np.stack([np.sum(residuals(offered[:, k]) ** 2, 1) for k in range(len(pairings))], 1)
-    chosen = choose_branches(cost, offered, TORSO_PATH_CONTINUITY)
+    chosen = choose_branches(cost, offered, continuity)
     frames = np.arange(n)
-    q = smooth_path(offered[frames, chosen], np.ones(n, dtype=bool), residuals, low, high, TORSO_PATH_CONTINUITY,
-                    TORSO_OVERSPEED, max_step, steps, jacobian)
+    q = smooth_path(offered[frames, chosen], np.ones(n, dtype=bool), residuals, low, high, continuity,
+                    overspeed, max_step, steps, jacobian)
     return raw[frames, chosen], limit_steps(q, max_step, low, high)

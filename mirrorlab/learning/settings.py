@@ -95,6 +95,11 @@ class Extensions:
     (kickstarting, :mod:`mirrorlab.training.kickstart`); "" for none"""
     teacher_coef: float = 0.0
     """weight of the teacher loss"""
+    teacher_lead: float = 0.0
+    """frames a controller teacher (``teacher=computed-torque``) aims ahead of its target, along the target's
+    joint velocity (the privileged ``target_joint_velocity``): 1 on a path that moves every frame puts the body
+    on the target when the frame ends, as :func:`mirrorlab.control.ceiling.computed_torque` does, and teaches
+    the student to anticipate"""
     teacher_still: bool = False
     """teach only on the frames whose target is still (its ``target_velocity`` zero): a tracker keeps its
     still-target teacher's actions there and is free where the target moves"""

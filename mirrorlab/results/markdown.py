@@ -14,6 +14,7 @@ from statistics import median
 from mirrorlab.core.checkpoint import atomic_write_text
 from mirrorlab.evaluation.intervals import bootstrap_interval
 from mirrorlab.evaluation.tracking import SKIP_FRAMES
+from mirrorlab.results.dance_table import dance_lines
 from mirrorlab.results.table_10 import table_10_markdown
 from mirrorlab.results.cpu import cpu_hours
 from mirrorlab.results.provenance import controller_help, named
@@ -103,10 +104,10 @@ def rows_markdown(results: list[dict]) -> list[str]:
 
 
 def results_markdown(results: list[dict], seed: int, counts: list[dict], understanding: list[dict],
-                     moving: list[dict] = ()) -> str:
+                     moving: list[dict] = (), danced: list[dict] = ()) -> str:
     """``figures/results.md``: the rows of :func:`mirrorlab.results.tables.evaluate_shipped` (evaluation seed
     ``seed``), Table 5's parameter ``counts``, the ``understanding`` networks' errors, Table 10's ``moving`` rows
-    and the recipes with their checkpoints' commits."""
+    the dance's rows (``danced``) and the recipes with their checkpoints' commits."""
     lines = [
         "# Results: the thesis vs mirrorlab",
         "",
@@ -133,6 +134,8 @@ def results_markdown(results: list[dict], seed: int, counts: list[dict], underst
                          f"| {per} |")
     if moving:
         lines += table_10_lines(moving)
+    if danced:
+        lines += dance_lines(danced)
     lines += ["", "## The recipes", "",
               "Each result is remade from scratch by `python -m mirrorlab reproduce --retrain --only RECIPE` (with "
               "the recipes it builds on, if they are not under `runs/` yet); the commit is its checkpoint's.", ""]
@@ -249,7 +252,7 @@ def _interval(entries: list[dict]) -> str:
 
 
 def compare_counts(old: dict, new: dict) -> list[str]:
-    """The counts (poses reached, hurray held, parameters, Table 10's numbers) of ``new`` results that differ from
+    """The counts (poses reached, hurray held, parameters, Table 10's and the dance's numbers) of ``new`` results that differ from
     ``old``'s, row by row, one line each ("row: 99/100 before, 98/100 now"); rows in only one of them are named too."""
     def counts(report: dict) -> dict:
         out = {}
@@ -264,6 +267,9 @@ def compare_counts(old: dict, new: dict) -> list[str]:
             out[f"Table 10, {r['title']}, {r['targets']}, n = {r['moving']}"] = (
                 f"{r['fraction_under_threshold']} under the threshold, mean potential {r['mean_potential']}, "
                 f"lag {r['lag_frames']}")
+        for r in report.get("dance") or []:
+            out[f"The dance, {r['title']}, {r['clip']} at {r['speed']:g}x, {r['targets']}"] = (
+                f"wrist {r['wrist_error_mm']} mm, lag {r['lag_frames']}")
         return out
 
     a, b = counts(old), counts(new)

@@ -26,6 +26,7 @@ import torch
 
 from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.core.paths import DATA, FIGURES, in_repo
+from mirrorlab.results.dance_table import DANCE_ROWS, dance_table
 from mirrorlab.results.table_10 import TABLE_10
 from mirrorlab.results.cpu import cpu_markdown, recipe_cpu_s, shipped_cpu_s
 from mirrorlab.results.figures import tracking_figure
@@ -54,12 +55,13 @@ def _one_thread() -> None:
 
 def reproduce(data: str | Path | None = None, figures: str | Path | None = None, poses: int | None = None,
               seed: int = 2026, hurray_tries: int | None = None, tracking_sequences: int | None = None,
-              tracking_rows=None, rows=None, workers: int = 2) -> list[dict]:
+              tracking_rows=None, rows=None, workers: int = 2, dance_rows=None) -> list[dict]:
     """Evaluate the shipped results and write ``results.md``, ``results.json`` and the figures:
     each row of ``rows`` (default :data:`mirrorlab.results.rows.EVALUATED_ROWS`) on its own number of test poses
     (``poses``, ``hurray_tries``: that many instead, for a quick run), and Table 10's rows on their
-    sequence counts (``tracking_sequences``: at most that many, ``tracking_rows``: only these rows),
-    on ``workers`` processes."""
+    sequence counts (``tracking_sequences``: at most that many, ``tracking_rows``: only these rows), and the
+    dance's rows (``dance_rows``, default :data:`mirrorlab.results.dance_table.DANCE_ROWS`), on ``workers``
+    processes."""
     if (poses is not None and poses < 1) or (hurray_tries is not None and hurray_tries < 1):
         raise MirrorlabError(f"reproduce needs at least one pose and one hurray try (got --poses {poses}, "
                              f"--hurray-tries {hurray_tries})")
@@ -89,6 +91,11 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     jobs = [("10", f"Table 10: {g[0].agent}, understood targets" if g[0].targets == "understand" else
              f"Table 10: {g[0].title}", table_10_group, (data, g, tracking_sequences)) for g in by_cost]
     jobs.append(("gif", "Table 10's GIF", tracking_figure, (data, figures)))
+    # the dance's table: one job per tracker (its rows share the body's path and controller)
+    trackers = {}
+    for row in DANCE_ROWS if dance_rows is None else dance_rows:
+        trackers.setdefault(row.checkpoint, []).append(row)
+    jobs += [("dance", f"the dance: {g[0].title}", dance_table, (tuple(g), data)) for g in trackers.values()]
     # the 1,000-pose rows first, the slowest (pictures, Pepper) before the others
     by_poses = sorted(shipped, key=lambda r: (-r.poses, r.targets == "ground-truth", "pepper" not in r.recipe))
     # a result evaluated by two rows (Table 8's ground-truth and understanding rows) draws its figures once,
@@ -110,9 +117,10 @@ def reproduce(data: str | Path | None = None, figures: str | Path | None = None,
     order = {(row.title, row.targets, row.moving): i for i, row in enumerate(rows_10)}
     moving = sorted((r for (kind, _, _, _), group in zip(jobs, out) if kind == "10" for r in group),
                     key=lambda r: order[(r["title"], r["targets"], r["moving"])])
+    danced = [r for (kind, _, _, _), group in zip(jobs, out) if kind == "dance" for r in group]
     counts, understanding = table_5(), understanding_errors(data)
-    md = results_markdown(results, seed, counts, understanding, moving)
-    report = {"eval_seed": seed, "rows": results, "table_5": counts, "table_10": moving,
+    md = results_markdown(results, seed, counts, understanding, moving, danced)
+    report = {"eval_seed": seed, "rows": results, "table_5": counts, "table_10": moving, "dance": danced,
               "understanding": understanding}
     before = figures / "results.json"
     differences = compare_counts(json.loads(before.read_text()), report) if before.exists() else []

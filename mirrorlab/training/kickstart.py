@@ -66,10 +66,24 @@ class ControllerTeacher(torch.nn.Module):
     the privileged keys, the body's joint angles and speeds and the target's joint angles. A subclass gives
     :meth:`action`; its value output is zero, since only action means are taught.
 
-    Input: ``joint_state`` (B, 2n: angles, rad, then speeds, rad/s), ``target_joints`` (B, n, rad).
+    ``lead`` (frames): aim at the target led along its joint velocity, ``g + lead * v``, which reads the
+    privileged ``target_joint_velocity`` too (rad per frame); 0 aims at the target shown. A controller that
+    lands on the target when the frame ends is one frame behind on a path that moves every frame; led by one
+    frame it is at the path's next point, what :func:`mirrorlab.control.ceiling.computed_torque` does.
+
+    Input: ``joint_state`` (B, 2n: angles, rad, then speeds, rad/s), ``target_joints`` (B, n, rad),
+    ``target_joint_velocity`` (B, n, rad per frame; with a lead).
     Output: action means (B, n) in [-1, 1], value (B,) zeros."""
 
     obs_keys = ("joint_state", "target_joints")
+    lead = 0.0
+
+    def led(self, lead: float) -> "ControllerTeacher":
+        """This teacher aiming ``lead`` frames ahead (see the class docstring); returns itself."""
+        self.lead = float(lead)
+        if self.lead:
+            self.obs_keys = (*type(self).obs_keys, "target_joint_velocity")
+        return self
 
     def action(self, q: torch.Tensor, dq: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
         """The action (B, n) at joint angles ``q``, speeds ``dq`` and target ``g`` (B, n each, float64)."""
@@ -79,7 +93,10 @@ class ControllerTeacher(torch.nn.Module):
         target = obs["target_joints"]
         state = obs["joint_state"].detach().double()
         n = target.shape[1]
-        mean = self.action(state[:, :n], state[:, n:], target.detach().double()).clamp(-1.0, 1.0)
+        g = target.detach().double()
+        if self.lead:
+            g = g + self.lead * obs["target_joint_velocity"].detach().double()
+        mean = self.action(state[:, :n], state[:, n:], g).clamp(-1.0, 1.0)
         mean = mean.to(dtype=target.dtype, device=target.device)
         return mean, torch.zeros(len(mean), dtype=mean.dtype, device=mean.device)
 
@@ -172,20 +189,21 @@ def env_features(env: str, env_kwargs: dict) -> str:
     return env_kwargs.get("features") or mirror_envs.get_agent(env).features
 
 
-def load_teacher(path: str | Path, env: str, features: str | None = None, body: str | None = None) -> torch.nn.Module:
+def load_teacher(path: str | Path, env: str, features: str | None = None, body: str | None = None,
+                 lead: float = 0.0) -> torch.nn.Module:
     """The teacher of the ``teacher`` setting: a state-only policy trained on ``env``, on the
     student's features (a plain :class:`Policy`) or, for a key-point student, on joint angles
     (wrapped in :class:`JointSpaceTeacher`); or, named :data:`COMPUTED_TORQUE`, the torso's
     :class:`ComputedTorqueTeacher` (for the run's ``body``: the thesis's torso, or the dance's), the reacher's
-    :class:`ArmatureTeacher` or Pepper's :class:`ProportionalTeacher`. Frozen, in eval mode."""
+    :class:`ArmatureTeacher` or Pepper's :class:`ProportionalTeacher`, aiming ``lead`` frames ahead
+    (:meth:`ControllerTeacher.led`). Frozen, in eval mode."""
     if str(path) == COMPUTED_TORQUE:
         controllers = {"reacher": ArmatureTeacher, "humanoid": ComputedTorqueTeacher, "pepper": ProportionalTeacher}
         if env not in controllers:
             raise MirrorlabError(f"teacher {COMPUTED_TORQUE} is the reacher's, the torso's or Pepper's controller, "
                                  f"not {env}'s: give a checkpoint of a {env} run")
-        if env == "humanoid":
-            return ComputedTorqueTeacher(body=body or "thesis").eval()
-        return controllers[env]().eval()
+        controller = ComputedTorqueTeacher(body=body or "thesis") if env == "humanoid" else controllers[env]()
+        return controller.led(lead).eval()
     teacher, ckpt = load_policy(path, {"env": env})
     if issubclass(NETWORKS[ckpt["approach"]], PixelPolicyNet):
         raise MirrorlabError(f"teacher {path} is a {ckpt['approach']} policy: a teacher must read states, not "

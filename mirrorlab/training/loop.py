@@ -151,7 +151,7 @@ def train(spec: RunSpec | None = None, *, progress: bool = True, command: str | 
     np.random.seed(seed)
     dev = device()
     config, harness, ext, curriculum = settings.ppo, settings.harness, settings.extensions, settings.curriculum
-    teacher = load_teacher(ext.teacher, env, features, env_kwargs.get("body")) if ext.teacher else None
+    teacher = load_teacher(ext.teacher, env, features, env_kwargs.get("body"), ext.teacher_lead) if ext.teacher else None
     teacher_keys = teacher.obs_keys if teacher is not None else None
     # the curriculum reaches the training envs only (wrappers, and moving targets' env kwargs): the tests and the
     # evaluation rebuild their envs from env_kwargs

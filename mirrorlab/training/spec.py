@@ -21,6 +21,7 @@ from mirrorlab.envs.humanoid_body import BODIES
 from mirrorlab.envs.mirror import FEATURES, TARGET_SAMPLING
 from mirrorlab.envs.moving import training_env_kwargs
 from mirrorlab.envs.rewards import get_reward
+from mirrorlab.training.kickstart import COMPUTED_TORQUE
 from mirrorlab.learning.networks import NETWORKS, TRACKING_APPROACHES, PixelPolicyNet
 from mirrorlab.learning.settings import Settings, get_preset
 from mirrorlab.training.curricula import training_wrappers
@@ -63,6 +64,9 @@ def check_settings(settings: Settings, approach: str) -> None:
     if approach == "tracking-residual" and not ext.init_policy:
         raise MirrorlabError("approach tracking-residual grows from a still-target policy, which it keeps frozen: "
                              "add --set init_policy=PATH (a modular run's checkpoint)")
+    if ext.teacher_lead and ext.teacher != COMPUTED_TORQUE:
+        raise MirrorlabError(f"teacher_lead leads a controller teacher: add --set teacher={COMPUTED_TORQUE} "
+                             f"(a checkpoint teacher acts as it was trained)")
     if ext.teacher_still and not ext.teacher:
         raise MirrorlabError("teacher_still needs a teacher: add --set teacher=PATH (a still-target run's checkpoint)")
     if ext.teacher_still and approach not in TRACKING_APPROACHES:

@@ -82,5 +82,19 @@ def test_an_unknown_body_or_path_is_one_line():
     with pytest.raises(MirrorlabError, match="unknown humanoid body 'fast': choose one of dance, thesis"):
         humanoid_body("fast")
     arm = clips.resample(clips.load_clip("walk"), dt=FRAME)
-    with pytest.raises(MirrorlabError, match="unknown target path 'smooth': choose one of frame-by-frame, whole-clip"):
+    with pytest.raises(MirrorlabError, match="unknown target path 'smooth': choose one of frame-by-frame, nearest, whole-clip"):
         motion.retarget(arm, "humanoid", path="smooth")
+
+
+@pytest.mark.parametrize("clip", ["dance_a", "dance_b"])
+def test_the_whole_clip_path_is_nearly_as_like_the_human_as_each_frames_nearest_pose(clip):
+    """The likeness a continuous path pays: its wrists against the human's at most 1.25 times those of each
+    frame's nearest pose taken on its own (``path="nearest"``, no cost on steps), on the dance's torso at 1x;
+    and that nearest pose is nearer the human than the formulas' frame-by-frame pose."""
+    from mirrorlab.dance.perform import clip_sequence, retarget_loss
+    from mirrorlab.envs.humanoid_body import humanoid_body
+
+    wrist = {path: retarget_loss(clip_sequence(clip, humanoid_body("dance"), 1.0, 1, path=path)[1])["wrist_mm"]
+             for path in ("frame-by-frame", "whole-clip", "nearest")}
+    assert wrist["whole-clip"] <= 1.25 * wrist["nearest"], wrist
+    assert wrist["nearest"] < wrist["frame-by-frame"], wrist

@@ -94,13 +94,17 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
 
     from mirrorlab.results.provenance import named
     from mirrorlab.results.reproduce import reproduce
+    from mirrorlab.results.dance_table import DANCE_ROWS
     from mirrorlab.results.table_10 import TABLE_10
 
     # 2 poses and 2 hurray tries: every row, table and figure, not the numbers
     # Table 10: one sequence of each n = 1 row on true targets (all 30 rows were a minute more)
     quick = [row for row in TABLE_10 if row.moving == 1 and row.targets == "ground-truth"]
+    # the dance: one row of the dance's tracker, the shortest of its clips and speeds
+    dance = [row for row in DANCE_ROWS if row.checkpoint.startswith("humanoid-dance") and row.clip == "dance_b"
+             and row.speed == 1.0 and row.targets == "ground-truth"]
     results = reproduce(figures=tmp_path, poses=2, seed=2026, hurray_tries=2, tracking_sequences=1,
-                        tracking_rows=quick)
+                        tracking_rows=quick, dance_rows=dance)
     assert [(r["title"], r["targets"]) for r in results] == [(r.title, r.targets) for r in EVALUATED_ROWS
                                                              if (DATA / r.recipe).exists()]
     assert all(r["attempted"] == 2 for r in results)
@@ -129,6 +133,10 @@ def test_reproduce_writes_every_row_and_table_5(tmp_path):
     # the rows ran as jobs on two processes, and come back in the table's order
     assert [(r["title"], r["moving"]) for r in saved["table_10"]] == [(row.title, row.moving) for row in quick]
     assert saved["rows"] == json.loads(json.dumps(results))
+    # the dance's table: its row, named for the controller that helped make it, with its baseline beside it
+    assert "## The dance" in md and [(r["clip"], r["speed"]) for r in saved["dance"]] == [("dance_b", 1.0)]
+    assert named(dance[0].title, "humanoid-dance-tracking") in md and "computed-torque" in md
+    assert saved["dance"][0]["one_frame_behind"]["wrist_error_mm"] > 0
 
 
 def test_table_7s_rows_were_each_trained_with_their_own_reward():

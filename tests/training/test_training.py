@@ -377,6 +377,36 @@ def test_the_dance_bodys_teacher_is_its_own_bodys_controller():
     assert clipped[0] > clipped[1]
 
 
+def test_a_led_controller_teacher_anticipates_the_dance_on_the_privileged_joint_velocity(tmp_path):
+    """teacher_lead=1: the controller aims along the target's joint velocity (the env's privileged
+    target_joint_velocity, rad per frame), the anticipating ceiling of mirrorlab.control.ceiling.computed_torque.
+    Run as a policy on dance_b at 1x (the dance's torso, whole-clip path) it is under half of one frame behind,
+    where the same controller aiming at the target shown is no better than one frame behind. A lead for a
+    checkpoint teacher is refused before any work."""
+    from mirrorlab.dance.perform import follow
+    from mirrorlab.training.kickstart import COMPUTED_TORQUE, load_teacher
+
+    class Acting:  # the teacher's action means as a deterministic policy
+        def __init__(self, teacher):
+            self.teacher, self.obs_keys = teacher, teacher.obs_keys
+
+        def act(self, obs, deterministic=True):
+            return self.teacher(obs)[0]
+
+    ckpt = {"env": "humanoid", "env_kwargs": {"reward": "velocity-distance", "targets": "visited", "body": "dance"}}
+    wrist = {}
+    for lead in (0.0, 1.0):
+        teacher = load_teacher(COMPUTED_TORQUE, "humanoid", body="dance", lead=lead)
+        assert ("target_joint_velocity" in teacher.obs_keys) == bool(lead)
+        r = follow(Acting(teacher), ckpt, "dance_b", 1.0, cycles=1, path="whole-clip")
+        wrist[lead] = r["wrist_error_mm"] / r["one_frame_behind"]["wrist_error_mm"]
+    assert wrist[1.0] < 0.5 and wrist[0.0] > 0.9, wrist
+    with pytest.raises(MirrorlabError, match="teacher_lead leads a controller teacher"):
+        train(frames=512, out=tmp_path / "x", progress=False,
+              overrides={**SMALL, "teacher": str(DATA / "reacher-modular" / "last.pt"), "teacher_coef": 1.0,
+                         "teacher_lead": 1.0})
+
+
 def test_a_shipped_checkpoint_cannot_resume_and_says_so(tmp_path):
     """A slim checkpoint (data/'s, without the optimiser's state) in a run folder: --resume is a one-line error,
     not a KeyError deep in the optimiser."""
