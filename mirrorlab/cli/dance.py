@@ -30,8 +30,9 @@ def add_parser(sub) -> None:
     p.add_argument("--lead", type=real(least=0), default=None, metavar="K",
                    help="a tracking policy acts on its target led K frames along the target's velocity")
     p.add_argument("--path", default="frame-by-frame",
-                   help="the torso's targets: frame-by-frame (default: each frame's best pose) or whole-clip "
-                        "(chosen for the whole clip: continuous, within the body's speed, no arm in the body)")
+                   help="the torso's targets: frame-by-frame (default: each frame's pose by the formulas), whole-clip "
+                        "(chosen for the whole clip: continuous, within the body's speed, no arm in the body) or "
+                        "nearest (each frame's nearest pose to the human on its own)")
     p.add_argument("--video", help="write the human, the agent and its target side by side: OUT.mp4 or OUT.gif")
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
