@@ -180,18 +180,20 @@ HUMANOID_TRACKING = Recipe(
     checkpoint="last.pt", seeds=(0,),
     about="Table 10's humanoid tracking row: the humanoid row's policy grown to read the target's velocity, trained "
           "on moving targets, kickstarted by the torso's computed-torque controller")
-# the dance's tracker: the dance's torso (body=dance, 64 N m), the tracking network from scratch, kickstarted on every
-# frame by that body's computed-torque controller, on moving targets of its random movement and of synthetic motion
-# at a dance's speed (train_sequences, mirrorlab.envs.synthetic_motion), never a clip: on the synthetic pool it
-# follows dance_a twice as close as on random movement alone (docs/experiments.md, "The dance's tracker")
+# the dance's tracker: the dance's torso (body=dance, 64 N m), the tracking network from scratch on joint angles,
+# kickstarted on every frame by that body's computed-torque controller aiming a frame ahead (teacher_lead), on moving
+# targets of its random movement and of synthetic motion at a dance's speed, never a clip. Synthetic motion halves
+# the error on dance_a, and joint angles halve it again: on key points the network does not copy its teacher near
+# the shoulder's limits (docs/experiments.md, "The dance's tracker")
 HUMANOID_DANCE_TRACKING = Recipe(
     "humanoid-dance-tracking",
-    (Stage("policy", "train", _train("humanoid", 500_000, "tracking", reward="velocity-distance", body="dance",
-                                     lr=3e-4, gamma=0.99, moving=MOVING_SCHEDULE, train_sequences="train+synthetic",
-                                     teacher="computed-torque", teacher_coef=10.0)),),
+    (Stage("policy", "train", _train("humanoid", 500_000, "tracking", reward="velocity-distance",
+                                     features="joint_angles", body="dance", lr=3e-4, gamma=0.99, moving=MOVING_SCHEDULE,
+                                     train_sequences="train+synthetic", teacher="computed-torque", teacher_coef=10.0,
+                                     teacher_lead=1.0)),),
     checkpoint="last.pt", seeds=(0,),
-    about="the dance's tracker on the dance's torso (64 N m): trained on random and synthetic motion at a dance's "
-          "speed, kickstarted by that body's computed-torque controller")
+    about="the dance's tracker on the dance's torso (64 N m), on joint angles: trained on random and synthetic motion "
+          "at a dance's speed, kickstarted by that body's computed-torque controller aiming a frame ahead")
 # Pepper's tracker: its still-target policy points the right way but closes a gap about ten times too slowly to
 # be at a target moving every frame (position control reaches a commanded angle within the frame, so a gain-1
 # controller is). So it is the reacher's design: the residual tracking network holding pepper-random's policy
