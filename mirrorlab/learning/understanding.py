@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from mirrorlab.core.errors import MirrorlabError
 from mirrorlab.learning import plain_regions
 from mirrorlab.envs.moving import TargetMotion, tracking_dims
 
@@ -240,6 +241,12 @@ class UnderstoodTargets(gym.ObservationWrapper):
         if set(tracking) & set(env.observation_space.spaces):
             raise ValueError("UnderstoodTargets computes the tracking keys from its guesses: the env must not observe them")
         f = env.unwrapped.agent.feature_dim
+        reads = net.head[-1].out_features
+        if reads != f:
+            agent = env.unwrapped.agent
+            raise MirrorlabError(f"the understanding network reads {reads} numbers from a picture, and this policy's "
+                                 f"target is {f} ({agent.features} of {agent.name}): give a reader trained on labels of "
+                                 f"the same features as the policy")
         spaces = dict(env.observation_space.spaces)
         spaces["target_state"] = gym.spaces.Box(-np.inf, np.inf, shape=(f,), dtype=np.float32)
         for key in tracking:
