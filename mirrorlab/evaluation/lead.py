@@ -94,7 +94,7 @@ validation sequences (a test checks it; the sweep is in docs/experiments.md, "Tr
 HUMANOID_LEAD = 1
 """frames the humanoid's tracking policy leads its target by: :func:`choose_lead`'s pick on the torso's
 validation sequences (a test checks it; the sweep is in docs/experiments.md, "Tracking: what was tried")"""
-DANCE_LEAD = 1
+DANCE_LEAD = 0
 """frames the dance's tracker (recipe ``humanoid-dance-tracking``, on the dance's torso) leads its target by:
 :func:`choose_lead`'s pick on the torso's validation sequences, never a clip (a test checks it; the sweep is in
 docs/experiments.md, "The dance's tracker")"""

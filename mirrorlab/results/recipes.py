@@ -185,15 +185,16 @@ HUMANOID_TRACKING = Recipe(
 # targets of its random movement and of synthetic motion at a dance's speed, never a clip. Synthetic motion halves
 # the error on dance_a, and joint angles halve it again: on key points the network does not copy its teacher near
 # the shoulder's limits (docs/experiments.md, "The dance's tracker")
-HUMANOID_DANCE_TRACKING = Recipe(
-    "humanoid-dance-tracking",
-    (Stage("policy", "train", _train("humanoid", 500_000, "tracking", reward="velocity-distance",
-                                     features="joint_angles", body="dance", lr=3e-4, gamma=0.99, moving=MOVING_SCHEDULE,
-                                     train_sequences="train+synthetic", teacher="computed-torque", teacher_coef=10.0,
-                                     teacher_lead=1.0)),),
+DANCE_TRACKERS = tuple(Recipe(
+    name, (Stage("policy", "train", _train("humanoid", 500_000, "tracking", reward="velocity-distance",
+                                           features="joint_angles", body=body, lr=3e-4, gamma=0.99, moving=MOVING_SCHEDULE,
+                                           train_sequences="train+synthetic", teacher="computed-torque",
+                                           teacher_coef=10.0, teacher_lead=1.0)),),
     checkpoint="last.pt", seeds=(0,),
-    about="the dance's tracker on the dance's torso (64 N m), on joint angles: trained on random and synthetic motion "
-          "at a dance's speed, kickstarted by that body's computed-torque controller aiming a frame ahead")
+    about=f"the dance's tracker on {whose}, on joint angles: trained on random and synthetic motion at a dance's "
+          "speed, kickstarted by that body's computed-torque controller aiming a frame ahead")
+    for name, body, whose in (("humanoid-dance-tracking", "dance", "the dance's torso (64 N m)"),
+                              ("humanoid-thesis-dance-tracking", None, "the thesis's torso (16 N m)")))
 # Pepper's tracker: its still-target policy points the right way but closes a gap about ten times too slowly to
 # be at a target moving every frame (position control reaches a commanded angle within the frame, so a gain-1
 # controller is). So it is the reacher's design: the residual tracking network holding pepper-random's policy
@@ -315,7 +316,7 @@ REWARD_ALONE = (REACHER_MODULAR_ALONE, REACHER_SEMI_MODULAR_ALONE, REACHER_COMBI
 RECIPES: dict[str, Recipe] = {r.name: r for r in (
     REACHER_UNDERSTANDING, REACHER_TARGET_READER, REACHER_MODULAR, REACHER_SEMI_MODULAR, REACHER_COMBINED,
     REACHER_TRACKING, HUMANOID_TAUGHT, HUMANOID_TRACKING, PEPPER_RANDOM, PEPPER_TRACKING, *HUMANOID_REWARDS, *REACHER_REWARDS, *PEPPER_THESIS,
-    HUMANOID_HUMAN_UNDERSTANDING, PEPPER_HUMAN_UNDERSTANDING, *REWARD_ALONE, HUMANOID_DANCE_TRACKING)}
+    HUMANOID_HUMAN_UNDERSTANDING, PEPPER_HUMAN_UNDERSTANDING, *REWARD_ALONE, *DANCE_TRACKERS)}
 """every recipe, by name"""
 
 
