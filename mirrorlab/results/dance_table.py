@@ -56,16 +56,19 @@ class DanceRow:
                    if self.targets == "understand" else ""))
 
 
-TRACKERS = (("the dance's torso (64 N m), tracking on joint angles", "humanoid-dance-tracking/last.pt", (1.0, 0.5),
-             DANCE_LEAD, "whole-clip", False),
-            ("the thesis's torso (16 N m), tracking", "humanoid-tracking/last.pt", (0.25,), HUMANOID_LEAD, "whole-clip",
-             True),
-            ("Pepper at the thesis's 10 % of max speed, tracking", "pepper-tracking/last.pt", (0.5,), None,
+TRACKERS = (("the dance's torso (64 N m), the dance's tracker", "humanoid-dance-tracking/last.pt", (1.0, 0.5),
+             DANCE_LEAD or None, "whole-clip", False),
+            ("the thesis's torso (16 N m), the dance's tracker", "humanoid-thesis-dance-tracking/last.pt", (0.25,), None,
+             "whole-clip", False),
+            ("the thesis's torso (16 N m), Table 10's tracker", "humanoid-tracking/last.pt", (0.25,), HUMANOID_LEAD,
+             "whole-clip", True),
+            ("Pepper at the thesis's 10 % of max speed, Table 10's tracker", "pepper-tracking/last.pt", (0.5,), None,
              "frame-by-frame", True))
 """(title, checkpoint under data/, clip speeds, lead, path, from pictures too): the trackers the dance's table runs.
 The thesis's torso runs at 0.25x, the fastest at which its motors (4 rad/s) can follow a dance's path; Pepper at
-0.5x, the thesis's joint speeds. The dance's torso reads joint angles, and the torso's reader of the human reads
-key points (:data:`READERS`), so it has no rows from pictures"""
+0.5x, the thesis's joint speeds. The dance's trackers (recipes ``humanoid-dance-tracking`` and
+``humanoid-thesis-dance-tracking``) read joint angles, and the torso's reader of the human reads key points
+(:data:`READERS`), so they have no rows from pictures"""
 
 DANCE_ROWS = tuple(DanceRow(title, ckpt, clip, speed, targets, lead, path)
                    for title, ckpt, speeds, lead, path, pictures in TRACKERS for clip in CLIPS for speed in speeds
@@ -124,7 +127,7 @@ def dance_lines(results: list[dict]) -> list[str]:
              "human: the body at its targets against the human's wrists (moved onto its shoulders, at its "
              "lengths), and the same for each frame's nearest pose taken on its own (the likeness a "
              "continuous path pays). From pictures: the targets the human-understanding network reads from the "
-             "human's picture (none for the dance's torso, which reads joint angles, where the torso's reader "
+             "human's picture (none for the dance's trackers, which read joint angles, where the torso's reader "
              "reads key points). The tables' bodies are the thesis's; the dance's torso is named so.", "",
              "| tracker | clip | speed | targets | wrist mm | one frame behind mm | ratio | lag | controller mm | "
              "path vs human mm | nearest vs human mm |", "|---|---|---|---|---|---|---|---|---|---|---|"]

@@ -1,5 +1,5 @@
-"""The dance's tracker (recipe humanoid-dance-tracking): the dance's torso, trained on random and synthetic motion,
-on the whole-clip path, led by DANCE_LEAD. Its measured numbers are in docs/dance.md; these bounds hold them
+"""The dance's tracker (recipe humanoid-dance-tracking): the dance's torso, on joint angles, trained on random and
+synthetic motion, on the whole-clip path, led by DANCE_LEAD. Its measured numbers are in docs/dance.md; these bounds hold them
 with a little room, so a retrain that loses the dance fails here."""
 import pytest
 
@@ -19,12 +19,13 @@ def tracker():
 def test_the_dance_tracker_is_on_the_dance_body(tracker):
     _, ckpt = tracker
     assert ckpt["env_kwargs"]["body"] == "dance" and ckpt["approach"] == "tracking"
+    assert ckpt["env_kwargs"]["features"] == "joint_angles"
 
 
-@pytest.mark.parametrize("clip, at_most", [("dance_b", 1.1), ("dance_a", 2.5)])
+@pytest.mark.parametrize("clip, at_most", [("dance_b", 0.8), ("dance_a", 1.25)])
 def test_the_dance_tracker_follows_a_clip_at_1x_near_one_frame_behind(tracker, clip, at_most):
-    """Wrist error against the body at its targets, 1x, one cycle: dance_b within 1.1 times one frame behind
-    (1.03 measured on two cycles), dance_a within 2.5 times (2.28), on the same path and frames."""
+    """Wrist error against the body at its targets, 1x, one cycle: dance_b within 0.8 times one frame behind
+    (0.67 measured on two cycles), dance_a within 1.25 times (1.07), on the same path and frames."""
     policy, ckpt = tracker
     out = follow(policy, ckpt, clip, speed=1.0, cycles=1, lead=DANCE_LEAD, path="whole-clip")
     behind = out["one_frame_behind"]["wrist_error_mm"]

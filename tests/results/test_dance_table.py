@@ -8,12 +8,12 @@ from mirrorlab.results.dance_table import CLIPS, DANCE_ROWS, dance_lines
 def test_every_tracker_runs_both_dances_from_true_targets_and_where_a_reader_reads_its_features_from_pictures():
     for checkpoint in {r.checkpoint for r in DANCE_ROWS}:
         rows = [r for r in DANCE_ROWS if r.checkpoint == checkpoint]
-        sources = ("ground-truth",) if checkpoint.startswith("humanoid-dance") else ("ground-truth", "understand")
+        sources = ("ground-truth",) if "dance-tracking" in checkpoint else ("ground-truth", "understand")
         assert {(r.clip, r.targets) for r in rows} == {(c, t) for c in CLIPS for t in sources}
     # the thesis's torso at a quarter speed, the dance's torso at 1x and 0.5x, on the whole-clip path
     assert {(r.checkpoint.split("/")[0], r.speed, r.path) for r in DANCE_ROWS if r.agent == "humanoid"} == {
         ("humanoid-dance-tracking", 1.0, "whole-clip"), ("humanoid-dance-tracking", 0.5, "whole-clip"),
-        ("humanoid-tracking", 0.25, "whole-clip")}
+        ("humanoid-thesis-dance-tracking", 0.25, "whole-clip"), ("humanoid-tracking", 0.25, "whole-clip")}
 
 
 def test_each_rows_command_is_one_the_dance_command_takes():
@@ -27,7 +27,7 @@ def test_each_rows_command_is_one_the_dance_command_takes():
 
 
 def test_the_tables_lines_name_the_controller_and_the_ratio_to_one_frame_behind():
-    row = {"title": "the dance's torso (64 N m), tracking on joint angles", "checkpoint": "humanoid-dance-tracking/last.pt",
+    row = {"title": "the dance's torso (64 N m), the dance's tracker", "checkpoint": "humanoid-dance-tracking/last.pt",
            "clip": "dance_b", "speed": 1.0, "targets": "ground-truth", "wrist_error_mm": 22.5, "lag_frames": 0,
            "one_frame_behind": {"wrist_error_mm": 21.8}, "controller_wrist_mm": 5.7, "path_vs_human_mm": 59.1,
            "nearest_vs_human_mm": 59.0}
