@@ -138,9 +138,20 @@ def clip_sequence(clip: str, agent, speed: float = 1.0, cycles: int = 1,
     humanoid, 0.05 s Pepper): the human's arms (:class:`mirrorlab.human.skeleton.ArmPose`) and their targets in
     the agent's joint space, the torso's chosen by ``path`` (:data:`mirrorlab.human.motion.PATHS`)."""
     spec = get_agent(agent) if isinstance(agent, str) else agent
-    arm = clips.resample(clips.load_clip(clip), speed=speed, dt=spec.physics.timestep * spec.physics.frame_skip,
-                          cycles=cycles)
-    return arm, motion.retarget(arm, spec, path=path)
+    key = (clip, repr(spec), float(speed), int(cycles), path)
+    if key not in _SEQUENCES:
+        arm = clips.resample(clips.load_clip(clip), speed=speed, dt=spec.physics.timestep * spec.physics.frame_skip,
+                             cycles=cycles)
+        if len(_SEQUENCES) >= 16:
+            _SEQUENCES.clear()
+        _SEQUENCES[key] = (arm, motion.retarget(arm, spec, path=path))
+    return _SEQUENCES[key]
+
+
+_SEQUENCES: dict = {}
+"""(clip, body, speed, cycles, path) -> :func:`clip_sequence`'s answer, kept for the process: a whole-clip path of a
+slow clip takes seconds to choose, and a dance's row asks for it several times (the policy, the controller, the
+likeness). Its arrays are shared: a caller copies before it changes one."""
 
 
 def human_understanding(agent: str, path=None):

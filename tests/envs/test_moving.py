@@ -102,6 +102,23 @@ def test_the_target_advances_exactly_every_n_frames_and_the_agent_is_never_reset
     env.close()
 
 
+@pytest.mark.parametrize("n", [1, 3])
+def test_the_privileged_target_joint_velocity_is_the_targets_last_step_per_frame(n):
+    """target_joint_velocity (what a teacher that leads reads): the target's last change of joint angles over the
+    frames the pose before it was shown, zero before the first change and once a new pose is overdue."""
+    env = mirror_envs.make("humanoid", moving=n, sequences="test", episode_frames=12,
+                           obs_keys=("state", "target_state", "target_joint_velocity")).unwrapped
+    seq = env.sequences.q[3].astype(np.float64)
+    obs, _ = env.reset(seed=0, options={"sequence": 3, "sequence_start": 0})
+    assert np.array_equal(obs["target_joint_velocity"], np.zeros(6))
+    for t in range(10):
+        obs, *_ = env.step(np.zeros(6))
+        shown = (t + 1) // n  # the pose shown after frame t
+        want = (seq[shown] - seq[shown - 1]) / n if shown >= 1 else np.zeros(6)
+        np.testing.assert_allclose(obs["target_joint_velocity"], want, atol=1e-6)
+    env.close()
+
+
 def test_a_shared_target_picture_is_the_picture_a_render_makes():
     """Inside shared_target_pictures a second env shown the same moving target gets the first one's pictures,
     and they equal what rendering the pose gives; outside it nothing is kept."""
