@@ -11,7 +11,7 @@ with ``g`` the target state, ``v`` the ``target_velocity`` input (per frame, :cl
 TargetMotion`) and ``k`` the lead in frames. Nothing is trained: the same network acts on a target
 ``k`` frames ahead, so a still target (``v = 0``) is unchanged and the still-pose counts stay what they
 were. ``k`` is chosen on the validation sequences (docs/decisions.md, "Tracking"): :func:`choose_lead`, the
-rule that set :data:`TRACKING_LEAD`, :data:`HUMANOID_LEAD` and :data:`DANCE_LEAD`.
+rule that set :data:`TRACKING_LEAD`, :data:`HUMANOID_LEAD`, :data:`DANCE_LEAD` and :data:`THESIS_DANCE_LEAD`.
 """
 from __future__ import annotations
 
@@ -97,4 +97,7 @@ validation sequences (a test checks it; the sweep is in docs/experiments.md, "Tr
 DANCE_LEAD = 0
 """frames the dance's tracker (recipe ``humanoid-dance-tracking``, on the dance's torso) leads its target by:
 :func:`choose_lead`'s pick on the torso's validation sequences, never a clip (a test checks it; the sweep is in
-docs/experiments.md, "The dance's tracker")"""
+docs/experiments.md, "The dance's tracker"). Taught by a controller that aims a frame ahead, it anticipates on
+its own"""
+THESIS_DANCE_LEAD = 1
+"""the same for the dance's tracker on the thesis's torso (recipe ``humanoid-thesis-dance-tracking``)"""

@@ -17,7 +17,7 @@ from mirrorlab.control.ceiling import CommandFollower
 from mirrorlab.core.paths import DATA
 from mirrorlab.dance import perform as dance
 from mirrorlab.dance.ceiling import torso_ceiling
-from mirrorlab.evaluation.lead import DANCE_LEAD, HUMANOID_LEAD
+from mirrorlab.evaluation.lead import DANCE_LEAD, HUMANOID_LEAD, THESIS_DANCE_LEAD
 from mirrorlab.learning.loaders import load_policy
 from mirrorlab.results.provenance import named
 
@@ -58,8 +58,8 @@ class DanceRow:
 
 TRACKERS = (("the dance's torso (64 N m), the dance's tracker", "humanoid-dance-tracking/last.pt", (1.0, 0.5),
              DANCE_LEAD or None, "whole-clip", False),
-            ("the thesis's torso (16 N m), the dance's tracker", "humanoid-thesis-dance-tracking/last.pt", (0.25,), None,
-             "whole-clip", False),
+            ("the thesis's torso (16 N m), the dance's tracker", "humanoid-thesis-dance-tracking/last.pt", (0.25,),
+             THESIS_DANCE_LEAD or None, "whole-clip", False),
             ("the thesis's torso (16 N m), Table 10's tracker", "humanoid-tracking/last.pt", (0.25,), HUMANOID_LEAD,
              "whole-clip", True),
             ("Pepper at the thesis's 10 % of max speed, Table 10's tracker", "pepper-tracking/last.pt", (0.5,), None,

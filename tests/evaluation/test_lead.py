@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from mirrorlab.core.errors import MirrorlabError
-from mirrorlab.evaluation.lead import DANCE_LEAD, HUMANOID_LEAD, TRACKING_LEAD, Lead, choose_lead
+from mirrorlab.evaluation.lead import DANCE_LEAD, HUMANOID_LEAD, THESIS_DANCE_LEAD, TRACKING_LEAD, Lead, choose_lead
 from mirrorlab.learning.loaders import load_policy
 from mirrorlab.core.paths import DATA
 from mirrorlab.results.table_10 import TABLE_10, TrackingRow, table_10
@@ -57,7 +57,8 @@ def test_table_10_has_the_led_rows_and_their_command_prints_them(capsys):
 
 @pytest.mark.parametrize("run, leads, lead", [("reacher-tracking", (0, 1, 2, 3, 4), TRACKING_LEAD),
                                               ("humanoid-tracking", (0, 1, 2, 3, 4, 5, 6), HUMANOID_LEAD),
-                                              ("humanoid-dance-tracking", (0, 1, 2), DANCE_LEAD)])
+                                              ("humanoid-dance-tracking", (0, 1, 2), DANCE_LEAD),
+                                              ("humanoid-thesis-dance-tracking", (0, 1, 2), THESIS_DANCE_LEAD)])
 def test_each_shipped_trackers_lead_is_what_the_rule_picks_on_validation(run, leads, lead):
     """TRACKING_LEAD, HUMANOID_LEAD and DANCE_LEAD are choose_lead's pick for the shipped trackers (validation
     sequences, never the reported ones or a clip; each on the body it was trained on): a tracker retrained and
