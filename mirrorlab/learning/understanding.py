@@ -241,7 +241,8 @@ class UnderstoodTargets(gym.ObservationWrapper):
         if set(tracking) & set(env.observation_space.spaces):
             raise ValueError("UnderstoodTargets computes the tracking keys from its guesses: the env must not observe them")
         f = env.unwrapped.agent.feature_dim
-        reads = net.head[-1].out_features
+        head = getattr(net, "head", None)  # an UnderstandingNet's; a stand-in network is taken as it is
+        reads = head[-1].out_features if isinstance(head, nn.Sequential) else f
         if reads != f:
             agent = env.unwrapped.agent
             raise MirrorlabError(f"the understanding network reads {reads} numbers from a picture, and this policy's "

@@ -387,3 +387,18 @@ def test_understood_targets_share_the_guesses_of_one_network_and_not_of_another(
     assert reads == [1]
     for w in wrapped:
         w.close()
+
+
+def test_a_reader_of_other_features_than_the_policys_is_one_line():
+    """The torso's reader of the human reads key points (12 numbers); a policy on joint angles (6) cannot act on
+    them: refused when the env is made, naming both and the fix."""
+    from mirrorlab import envs as mirror_envs
+    from mirrorlab.learning.loaders import load_understanding
+    from mirrorlab.learning.understanding import UnderstoodTargets
+
+    net, _ = load_understanding(DATA / "humanoid-human-understanding" / "best.pt", env="humanoid")
+    base = mirror_envs.make("humanoid", obs_keys=("state", "target_image"), features="joint_angles")
+    with pytest.raises(MirrorlabError, match=r"reads 12 numbers .* target is 6 \(joint_angles of humanoid\): give a "
+                                             r"reader trained on labels of the same features"):
+        UnderstoodTargets(base, net)
+    base.close()
