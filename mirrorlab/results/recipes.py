@@ -183,13 +183,13 @@ HUMANOID_TRACKING = Recipe(
 # the dance's tracker: the dance's torso (body=dance, 64 N m), the tracking network from scratch on joint angles,
 # kickstarted on every frame by that body's computed-torque controller aiming a frame ahead (teacher_lead), on moving
 # targets of its random movement and of synthetic motion at a dance's speed, never a clip. Synthetic motion halves
-# the error on dance_a, and joint angles halve it again: on key points the network does not copy its teacher near
-# the shoulder's limits (docs/experiments.md, "The dance's tracker")
+# the error on dance_a, joint angles halve it again (on key points the network does not copy its teacher near the
+# shoulder's limits), and a teacher weight of 100 takes a fifth off that (docs/experiments.md, "The dance's tracker")
 DANCE_TRACKERS = tuple(Recipe(
     name, (Stage("policy", "train", _train("humanoid", 500_000, "tracking", reward="velocity-distance",
                                            features="joint_angles", body=body, lr=3e-4, gamma=0.99, moving=MOVING_SCHEDULE,
                                            train_sequences="train+synthetic", teacher="computed-torque",
-                                           teacher_coef=10.0, teacher_lead=1.0)),),
+                                           teacher_coef=100.0, teacher_lead=1.0)),),
     checkpoint="last.pt", seeds=(0,),
     about=f"the dance's tracker on {whose}, on joint angles: trained on random and synthetic motion at a dance's "
           "speed, kickstarted by that body's computed-torque controller aiming a frame ahead")
