@@ -99,5 +99,5 @@ DANCE_LEAD = 0
 :func:`choose_lead`'s pick on the torso's validation sequences, never a clip (a test checks it; the sweep is in
 docs/experiments.md, "The dance's tracker"). Taught by a controller that aims a frame ahead, it anticipates on
 its own"""
-THESIS_DANCE_LEAD = 1
+THESIS_DANCE_LEAD = 0
 """the same for the dance's tracker on the thesis's torso (recipe ``humanoid-thesis-dance-tracking``)"""

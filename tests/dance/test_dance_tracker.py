@@ -22,10 +22,10 @@ def test_the_dance_tracker_is_on_the_dance_body(tracker):
     assert ckpt["env_kwargs"]["features"] == "joint_angles"
 
 
-@pytest.mark.parametrize("clip, at_most", [("dance_b", 0.8), ("dance_a", 1.25)])
+@pytest.mark.parametrize("clip, at_most", [("dance_b", 0.6), ("dance_a", 1.1)])
 def test_the_dance_tracker_follows_a_clip_at_1x_near_one_frame_behind(tracker, clip, at_most):
-    """Wrist error against the body at its targets, 1x, one cycle: dance_b within 0.8 times one frame behind
-    (0.67 measured on two cycles), dance_a within 1.25 times (1.07), on the same path and frames."""
+    """Wrist error against the body at its targets, 1x, one cycle: dance_b within 0.6 times one frame behind
+    (0.45 measured on two cycles), dance_a within 1.1 times (0.96), on the same path and frames."""
     policy, ckpt = tracker
     out = follow(policy, ckpt, clip, speed=1.0, cycles=1, lead=DANCE_LEAD, path="whole-clip")
     behind = out["one_frame_behind"]["wrist_error_mm"]
